@@ -1,0 +1,56 @@
+//! Reduced Lagrangian dynamics (§4; seed S-11 … S-16, corrected per the model page).
+//!
+//! `M̄ ν̇ + V̄(ω) ν + F̄(ν) + Ḡ + τ̄_d = B̄ τ` on flat ground (Ḡ = 0), with the disturbance
+//! entered as wheel torques `τ_d` added to the motor torques, `τ̄_d = −B̄ τ_d`. Eliminating the
+//! constraint force with `S(q)ᵀ` (S-13) leaves this 2-dimensional system in ν = (v, ω).
+
+use crate::params::RobotParams;
+use nalgebra::Vector2;
+
+/// Body acceleration `ν̇ = M̄⁻¹ (B̄(τ + τ_d) − V̄(ω)ν − F̄(ν))`, in (m/s², rad/s²).
+///
+/// `tau` are the actuator torques at the wheels and `tau_d` disturbance torques at the wheels,
+/// both `(right, left)` in N·m.
+#[inline]
+pub fn acceleration(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>, tau_d: Vector2<f64>) -> Vector2<f64> {
+    let m = p.m_bar();
+    let f = p.b_bar(tau + tau_d) - p.coriolis(nu[1], nu) - p.friction_force(nu);
+    Vector2::new(f[0] / m[0], f[1] / m[1])
+}
+
+/// The inverse model `τ̄ = M̄ ν̇ + V̄(ω) w + F̄(ν)`: the generalised force that produces the
+/// acceleration `nu_dot` (the NN's target, S-37, with `w = v_c` there and `w = ν` for logs).
+#[inline]
+pub fn generalised_force(p: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, nu_dot: Vector2<f64>) -> Vector2<f64> {
+    let m = p.m_bar();
+    Vector2::new(m[0] * nu_dot[0], m[1] * nu_dot[1]) + p.coriolis(nu[1], w) + p.friction_force(nu)
+}
+
+/// Mechanical power delivered by the wheel torques, `τᵀ φ̇ = (B̄τ)ᵀ ν`, W. With no friction and no
+/// disturbance, `dE/dt` equals it exactly (V̄ is skew-symmetric and does no work).
+#[inline]
+pub fn input_power(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>) -> f64 {
+    p.b_bar(tau).dot(&nu)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coriolis_does_no_work() {
+        let p = RobotParams::default();
+        let nu = Vector2::new(0.8, -1.7);
+        assert!(p.coriolis(nu[1], nu).dot(&nu).abs() < 1e-14);
+    }
+
+    #[test]
+    fn inverse_model_inverts_forward_model() {
+        let p = RobotParams { friction: crate::params::Friction { viscous: 0.02, coulomb: 0.1, smoothing: 0.1 }, ..Default::default() };
+        let nu = Vector2::new(0.4, 0.9);
+        let tau = Vector2::new(0.3, -0.2);
+        let a = acceleration(&p, nu, tau, Vector2::zeros());
+        let back = p.b_bar_inv(generalised_force(&p, nu, nu, a));
+        assert!((back - tau).norm() < 1e-12);
+    }
+}

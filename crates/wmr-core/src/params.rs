@@ -1,0 +1,241 @@
+//! Physical parameters of the robot (§2) and the quantities derived from them (§4).
+//!
+//! Defaults are the 18 kg research platform of Dhaouadi & Abu Hatab (2013), the reference the
+//! project's model page uses.
+
+use nalgebra::Vector2;
+
+/// A parameter that failed validation: the key (as written in scenario files), the value and
+/// what was expected. Collected by the caller, so the core needs no allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Violation {
+    /// Key of the offending value, relative to its section (e.g. `"wheel_radius"`).
+    pub key: &'static str,
+    /// The value found.
+    pub value: f64,
+    /// What was expected, in words (e.g. `"a finite number > 0"`).
+    pub expected: &'static str,
+}
+
+/// Checks `value` is finite and `> 0`, reporting a [`Violation`] otherwise.
+pub fn check_positive(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
+    if !(value.is_finite() && value > 0.0) {
+        report(Violation { key, value, expected: "a finite number > 0" });
+    }
+}
+
+/// Checks `value` is finite and `≥ 0`, reporting a [`Violation`] otherwise.
+pub fn check_non_negative(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
+    if !(value.is_finite() && value >= 0.0) {
+        report(Violation { key, value, expected: "a finite number >= 0" });
+    }
+}
+
+/// Checks `value` is finite, reporting a [`Violation`] otherwise.
+pub fn check_finite(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
+    if !value.is_finite() {
+        report(Violation { key, value, expected: "a finite number" });
+    }
+}
+
+/// Wheel friction torque per wheel, `τ_f(φ̇) = b φ̇ + c tanh(φ̇/ε)` (§4): viscous plus Coulomb
+/// friction smoothed by `tanh` so the right-hand side stays Lipschitz for the integrators.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct Friction {
+    /// Viscous coefficient `b`, N·m·s/rad (per wheel). Default 0. Typical 0.001–0.05.
+    pub viscous: f64,
+    /// Coulomb level `c`, N·m (per wheel). Default 0. Typical 0.01–0.5.
+    pub coulomb: f64,
+    /// Smoothing speed `ε` of the Coulomb term, rad/s. Default 0.1; must be > 0.
+    pub smoothing: f64,
+}
+
+impl Default for Friction {
+    fn default() -> Self {
+        Self { viscous: 0.0, coulomb: 0.0, smoothing: 0.1 }
+    }
+}
+
+impl Friction {
+    /// Friction torque of one wheel turning at `phi_dot` (rad/s), N·m, opposing the motion.
+    #[inline]
+    pub fn torque(&self, phi_dot: f64) -> f64 {
+        self.viscous * phi_dot + self.coulomb * libm::tanh(phi_dot / self.smoothing)
+    }
+
+    /// Whether this friction model dissipates nothing (`b = c = 0`).
+    pub fn is_zero(&self) -> bool {
+        self.viscous == 0.0 && self.coulomb == 0.0
+    }
+
+    /// Reports every out-of-range coefficient.
+    pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
+        check_non_negative("friction.viscous", self.viscous, report);
+        check_non_negative("friction.coulomb", self.coulomb, report);
+        check_positive("friction.smoothing", self.smoothing, report);
+    }
+}
+
+/// Geometry, masses and inertias of the robot (§2), plus its wheel friction (§4).
+///
+/// Point **A** is the mid-point of the driving-wheel axle (the pose is A's); **C**, the platform's
+/// centre of mass, is `com_offset` ahead of A.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct RobotParams {
+    /// `m_c`, kg: the platform without its driving wheels. Default 17.
+    pub platform_mass: f64,
+    /// `m_w`, kg: each driving wheel (with its motor rotor). Default 0.5.
+    pub wheel_mass: f64,
+    /// `I_c`, kg·m²: platform yaw inertia about C. Default 0.537.
+    pub platform_inertia: f64,
+    /// `I_w`, kg·m²: each wheel about its axle; add the reflected rotor inertia `N² J_rotor`
+    /// here when motors are modelled. Default 0.0023.
+    pub wheel_spin_inertia: f64,
+    /// `I_m`, kg·m²: each wheel about a diameter. Default 0.0011.
+    pub wheel_yaw_inertia: f64,
+    /// `d`, m: C ahead of A along the body x-axis (the seed's `a`). Default 0.05. May be negative.
+    pub com_offset: f64,
+    /// `L`, m: A to each wheel (half the track). Default 0.24.
+    pub half_track: f64,
+    /// `r`, m: wheel radius (the seed's `R_a`). Default 0.095.
+    pub wheel_radius: f64,
+    /// Wheel friction (none by default).
+    pub friction: Friction,
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        Self {
+            platform_mass: 17.0,
+            wheel_mass: 0.5,
+            platform_inertia: 0.537,
+            wheel_spin_inertia: 0.0023,
+            wheel_yaw_inertia: 0.0011,
+            com_offset: 0.05,
+            half_track: 0.24,
+            wheel_radius: 0.095,
+            friction: Friction::default(),
+        }
+    }
+}
+
+impl RobotParams {
+    /// Total mass `m = m_c + 2 m_w`, kg (§2).
+    #[inline]
+    pub fn total_mass(&self) -> f64 {
+        self.platform_mass + 2.0 * self.wheel_mass
+    }
+
+    /// Yaw inertia about A, `I = I_c + m_c d² + 2 m_w L² + 2 I_m`, kg·m² (§2; parallel-axis
+    /// theorem for the platform and the wheels).
+    #[inline]
+    pub fn yaw_inertia(&self) -> f64 {
+        let d = self.com_offset;
+        let l = self.half_track;
+        self.platform_inertia
+            + self.platform_mass * d * d
+            + 2.0 * self.wheel_mass * l * l
+            + 2.0 * self.wheel_yaw_inertia
+    }
+
+    /// Diagonal of the reduced inertia matrix
+    /// `M̄ = diag(m + 2 I_w/r², I + 2 L² I_w/r²)` (§4), in kg and kg·m².
+    #[inline]
+    pub fn m_bar(&self) -> Vector2<f64> {
+        let r2 = self.wheel_radius * self.wheel_radius;
+        let l = self.half_track;
+        Vector2::new(
+            self.total_mass() + 2.0 * self.wheel_spin_inertia / r2,
+            self.yaw_inertia() + 2.0 * l * l * self.wheel_spin_inertia / r2,
+        )
+    }
+
+    /// `V̄(ω) w = (−m_c d ω w₂, m_c d ω w₁)` (§4): the Coriolis/centripetal matrix applied to a
+    /// vector `w` (the body velocity ν in the dynamics, `v_c` in the NN target).
+    #[inline]
+    pub fn coriolis(&self, omega: f64, w: Vector2<f64>) -> Vector2<f64> {
+        let k = self.platform_mass * self.com_offset * omega;
+        Vector2::new(-k * w[1], k * w[0])
+    }
+
+    /// `B̄ τ = (1/r)(τ_R + τ_L, L(τ_R − τ_L))` (§4): wheel torques → generalised forces
+    /// (force along the body x-axis in N, yaw torque in N·m).
+    #[inline]
+    pub fn b_bar(&self, tau: Vector2<f64>) -> Vector2<f64> {
+        let r = self.wheel_radius;
+        Vector2::new((tau[0] + tau[1]) / r, self.half_track * (tau[0] - tau[1]) / r)
+    }
+
+    /// `B̄⁻¹ τ̄ = (r/2)(F + T/L, F − T/L)`: generalised forces → wheel torques.
+    #[inline]
+    pub fn b_bar_inv(&self, tau_bar: Vector2<f64>) -> Vector2<f64> {
+        let r = self.wheel_radius;
+        let t = tau_bar[1] / self.half_track;
+        Vector2::new(0.5 * r * (tau_bar[0] + t), 0.5 * r * (tau_bar[0] - t))
+    }
+
+    /// Generalised friction `F̄(ν) = B̄ τ_f(φ̇_R, φ̇_L)` (§4).
+    #[inline]
+    pub fn friction_force(&self, nu: Vector2<f64>) -> Vector2<f64> {
+        if self.friction.is_zero() {
+            return Vector2::zeros();
+        }
+        let phi = crate::kinematics::wheel_speeds(self, nu);
+        self.b_bar(Vector2::new(self.friction.torque(phi[0]), self.friction.torque(phi[1])))
+    }
+
+    /// Kinetic energy `½ νᵀ M̄ ν`, J.
+    #[inline]
+    pub fn kinetic_energy(&self, nu: Vector2<f64>) -> f64 {
+        let m = self.m_bar();
+        0.5 * (m[0] * nu[0] * nu[0] + m[1] * nu[1] * nu[1])
+    }
+
+    /// Reports every out-of-range parameter: masses, inertias, radius and track must be finite and
+    /// positive; the centre-of-mass offset finite; a wheel's inertia about a diameter may not
+    /// exceed its spin inertia (`I_m ≤ I_w`: true of any rigid wheel no wider than √3 r, and
+    /// still true when reflected rotor inertia is added to `I_w`). No bound `I_w ≤ m_w r²` is
+    /// imposed, because §2 tells users to fold the reflected rotor inertia `N² J_rotor` into `I_w`.
+    pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
+        check_positive("platform_mass", self.platform_mass, report);
+        check_positive("wheel_mass", self.wheel_mass, report);
+        check_positive("platform_inertia", self.platform_inertia, report);
+        check_positive("wheel_spin_inertia", self.wheel_spin_inertia, report);
+        check_positive("wheel_yaw_inertia", self.wheel_yaw_inertia, report);
+        check_finite("com_offset", self.com_offset, report);
+        check_positive("half_track", self.half_track, report);
+        check_positive("wheel_radius", self.wheel_radius, report);
+        if self.wheel_yaw_inertia > self.wheel_spin_inertia * (1.0 + 1e-9) {
+            report(Violation {
+                key: "wheel_yaw_inertia",
+                value: self.wheel_yaw_inertia,
+                expected: "at most wheel_spin_inertia (perpendicular-axis theorem for a rigid wheel)",
+            });
+        }
+        self.friction.validate(report);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn b_bar_inverse_is_inverse() {
+        let p = RobotParams::default();
+        let tau = Vector2::new(0.7, -1.3);
+        let back = p.b_bar_inv(p.b_bar(tau));
+        assert!((back - tau).norm() < 1e-12);
+    }
+
+    #[test]
+    fn default_rigid_wheel_is_valid() {
+        let mut n = 0;
+        RobotParams::default().validate(&mut |_| n += 1);
+        assert_eq!(n, 0);
+    }
+}

@@ -1,0 +1,227 @@
+//! Reference trajectories (§6).
+//!
+//! A reference gives the posture `q_r = (x_r, y_r, θ_r)`, the velocities `(v_r, ω_r)` and their
+//! derivatives `(v̇_r, ω̇_r)` at any time. Analytic curves go through the differential flatness
+//! of the unicycle: from a planar curve `(x(t), y(t))` and its first three derivatives,
+//!
+//! ```text
+//! v_r = √(ẋ² + ẏ²)            θ_r = atan2(ẏ, ẋ)          v̇_r = (ẋẍ + ẏÿ)/v_r
+//! ω_r = (ẋÿ − ẏẍ)/v_r²        ω̇_r = (ẋy⃛ − ẏx⃛)/v_r² − 2(ẋÿ − ẏẍ)(ẋẍ + ẏÿ)/v_r⁴
+//! ```
+//!
+//! Waypoint splines and sampled CSV poses, which need storage, live in `wmr-sim`.
+
+use crate::kinematics::Pose;
+
+/// The reference at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefPoint {
+    /// Reference posture; `theta` is in (−π, π] for flat curves (only differences matter).
+    pub pose: Pose,
+    /// `v_r`, m/s.
+    pub v: f64,
+    /// `ω_r`, rad/s.
+    pub omega: f64,
+    /// `v̇_r`, m/s².
+    pub v_dot: f64,
+    /// `ω̇_r`, rad/s².
+    pub omega_dot: f64,
+}
+
+/// Anything that gives a reference at time `t` (s).
+pub trait Reference {
+    /// The reference at time `t`, s.
+    fn eval(&self, t: f64) -> RefPoint;
+}
+
+impl<R: Reference + ?Sized> Reference for &R {
+    fn eval(&self, t: f64) -> RefPoint {
+        (**self).eval(t)
+    }
+}
+
+/// Position and its first three time derivatives of a planar curve at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatOutput {
+    /// `(x, y)`, m.
+    pub p: [f64; 2],
+    /// `(ẋ, ẏ)`, m/s.
+    pub d1: [f64; 2],
+    /// `(ẍ, ÿ)`, m/s².
+    pub d2: [f64; 2],
+    /// `(x⃛, y⃛)`, m/s³.
+    pub d3: [f64; 2],
+}
+
+impl FlatOutput {
+    /// The unicycle reference of this curve point (flatness formulas in the module docs). At a
+    /// point where the curve stops (`v_r = 0`) heading and yaw rate are undefined: they are
+    /// returned as 0 and the caller should avoid such points.
+    pub fn to_reference(&self) -> RefPoint {
+        let [xd, yd] = self.d1;
+        let [xdd, ydd] = self.d2;
+        let [xddd, yddd] = self.d3;
+        let v2 = xd * xd + yd * yd;
+        let v = libm::sqrt(v2);
+        if v2 == 0.0 {
+            return RefPoint { pose: Pose::new(self.p[0], self.p[1], 0.0), ..RefPoint::default() };
+        }
+        let cross = xd * ydd - yd * xdd;
+        let dot = xd * xdd + yd * ydd;
+        RefPoint {
+            pose: Pose::new(self.p[0], self.p[1], libm::atan2(yd, xd)),
+            v,
+            omega: cross / v2,
+            v_dot: dot / v,
+            omega_dot: (xd * yddd - yd * xddd) / v2 - 2.0 * cross * dot / (v2 * v2),
+        }
+    }
+}
+
+/// A straight line at constant speed from `start`, heading `heading`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Line {
+    /// Position at t = 0, m.
+    pub start: [f64; 2],
+    /// Direction of travel, rad.
+    pub heading: f64,
+    /// Speed, m/s (> 0).
+    pub speed: f64,
+}
+
+impl Reference for Line {
+    fn eval(&self, t: f64) -> RefPoint {
+        let (s, c) = libm::sincos(self.heading);
+        RefPoint {
+            pose: Pose::new(self.start[0] + self.speed * t * c, self.start[1] + self.speed * t * s, crate::wrap_angle(self.heading)),
+            v: self.speed,
+            omega: 0.0,
+            v_dot: 0.0,
+            omega_dot: 0.0,
+        }
+    }
+}
+
+/// A circle at constant speed: `p(t) = c + R (cos φ(t), sin φ(t))`, `φ(t) = φ₀ ± (v/R) t`
+/// (counter-clockwise for `clockwise = false`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Circle {
+    /// Centre, m.
+    pub centre: [f64; 2],
+    /// Radius R, m (> 0).
+    pub radius: f64,
+    /// Speed along the circle, m/s (> 0).
+    pub speed: f64,
+    /// Polar angle φ₀ of the start point about the centre, rad.
+    pub start_angle: f64,
+    /// Direction of travel.
+    pub clockwise: bool,
+}
+
+impl Circle {
+    /// The curve and its derivatives at time t.
+    pub fn flat(&self, t: f64) -> FlatOutput {
+        let rate = if self.clockwise { -self.speed / self.radius } else { self.speed / self.radius };
+        let (s, c) = libm::sincos(self.start_angle + rate * t);
+        let r = self.radius;
+        let (w, w2, w3) = (rate, rate * rate, rate * rate * rate);
+        FlatOutput {
+            p: [self.centre[0] + r * c, self.centre[1] + r * s],
+            d1: [-r * w * s, r * w * c],
+            d2: [-r * w2 * c, -r * w2 * s],
+            d3: [r * w3 * s, -r * w3 * c],
+        }
+    }
+}
+
+impl Reference for Circle {
+    fn eval(&self, t: f64) -> RefPoint {
+        self.flat(t).to_reference()
+    }
+}
+
+/// A figure-eight (lemniscate of Gerono, time-parametrised): `x = c_x + A sin Ωt`,
+/// `y = c_y + (A/2) sin 2Ωt`. Its speed never vanishes, so the reference is smooth everywhere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FigureEight {
+    /// Centre, m.
+    pub centre: [f64; 2],
+    /// Half-width A, m (> 0).
+    pub amplitude: f64,
+    /// Angular frequency Ω, rad/s (> 0); one lap takes 2π/Ω.
+    pub frequency: f64,
+}
+
+impl FigureEight {
+    /// The curve and its derivatives at time t.
+    pub fn flat(&self, t: f64) -> FlatOutput {
+        let a = self.amplitude;
+        let w = self.frequency;
+        let (s1, c1) = libm::sincos(w * t);
+        let (s2, c2) = libm::sincos(2.0 * w * t);
+        FlatOutput {
+            p: [self.centre[0] + a * s1, self.centre[1] + 0.5 * a * s2],
+            d1: [a * w * c1, a * w * c2],
+            d2: [-a * w * w * s1, -2.0 * a * w * w * s2],
+            d3: [-a * w * w * w * c1, -4.0 * a * w * w * w * c2],
+        }
+    }
+}
+
+impl Reference for FigureEight {
+    fn eval(&self, t: f64) -> RefPoint {
+        self.flat(t).to_reference()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wrap_angle;
+
+    fn check_derivatives(r: &dyn Reference, t0: f64, t1: f64) {
+        let h = 1e-5;
+        let mut t = t0;
+        while t < t1 {
+            let p = r.eval(t);
+            let (a, b) = (r.eval(t + h), r.eval(t - h));
+            let xd = (a.pose.x - b.pose.x) / (2.0 * h);
+            let yd = (a.pose.y - b.pose.y) / (2.0 * h);
+            let thd = wrap_angle(a.pose.theta - b.pose.theta) / (2.0 * h);
+            let vd = (a.v - b.v) / (2.0 * h);
+            let wd = (a.omega - b.omega) / (2.0 * h);
+            let (s, c) = libm::sincos(p.pose.theta);
+            assert!((xd - p.v * c).abs() < 1e-6, "ẋ at {t}");
+            assert!((yd - p.v * s).abs() < 1e-6, "ẏ at {t}");
+            assert!((thd - p.omega).abs() < 1e-6, "θ̇ at {t}: {thd} vs {}", p.omega);
+            assert!((vd - p.v_dot).abs() < 1e-6, "v̇ at {t}: {vd} vs {}", p.v_dot);
+            assert!((wd - p.omega_dot).abs() < 1e-6, "ω̇ at {t}: {wd} vs {}", p.omega_dot);
+            t += 0.173;
+        }
+    }
+
+    #[test]
+    fn analytic_derivatives_match_central_differences() {
+        check_derivatives(&Line { start: [1.0, -2.0], heading: 2.5, speed: 0.7 }, 0.0, 10.0);
+        check_derivatives(&Circle { centre: [0.5, 0.5], radius: 2.0, speed: 0.6, start_angle: -1.0, clockwise: false }, 0.0, 30.0);
+        check_derivatives(&Circle { centre: [0.0, 0.0], radius: 1.5, speed: 0.4, start_angle: 0.3, clockwise: true }, 0.0, 30.0);
+        check_derivatives(&FigureEight { centre: [0.0, 0.0], amplitude: 2.0, frequency: 0.25 }, 0.0, 30.0);
+    }
+
+    #[test]
+    fn circle_heading_is_tangent_and_crosses_pi() {
+        let c = Circle { centre: [0.0, 0.0], radius: 1.0, speed: 1.0, start_angle: 0.0, clockwise: false };
+        let mut crossed = false;
+        let mut prev = c.eval(0.0).pose.theta;
+        for k in 1..700 {
+            let th = c.eval(k as f64 * 0.01).pose.theta;
+            if (th - prev).abs() > core::f64::consts::PI {
+                crossed = true;
+            }
+            // The wrapped step stays small even where the raw value jumps by 2π.
+            assert!(wrap_angle(th - prev).abs() < 0.011);
+            prev = th;
+        }
+        assert!(crossed, "a full lap must cross ±π");
+    }
+}
