@@ -1,1 +1,19 @@
-//! placeholder
+//! # wmr-sim — simulation of wheeled mobile robots under tracking control
+//!
+//! The `std` layer over [`wmr_core`]: integrators ([`integrate`]), the closed-loop run
+//! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]), logs
+//! ([`log`]), metrics ([`metrics`]), reference trajectories that need storage ([`spline`],
+//! [`sampled`]), logged-command playback ([`open_loop`]), and offline training of the NN
+//! ([`train`], [`weights`]).
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub use wmr_core as core;
+
+pub mod integrate;
+pub mod log;
+pub mod metrics;
+pub mod sampled;
+pub mod spline;
+pub mod train;
+pub mod weights;

@@ -1,0 +1,137 @@
+//! The per-tick log of a run, and its CSV form.
+//!
+//! One [`LogRow`] per control tick `t_k` (§8): the plant state sampled at the start of the tick
+//! (true state, before sensor noise), the reference, the body-frame errors of the true pose, the
+//! kinematic law's `v_c` and `e_c = v_c − ν`, the command held over the tick and what the
+//! actuators deliver at its start, and the Lyapunov functions. Columns are documented in
+//! `docs/output.md`; every header names its unit. Angles are wrapped to (−π, π].
+
+use std::io::{self, Write};
+use wmr_core::control::NnDiagnostics;
+use wmr_core::wrap_angle;
+
+/// One row of a run log.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LogRow {
+    /// Tick time, s.
+    pub t: f64,
+    /// True pose of A: x (m), y (m), θ (rad, continuous; wrapped when written).
+    pub pose: [f64; 3],
+    /// True body velocities (v m/s, ω rad/s).
+    pub nu: [f64; 2],
+    /// Reference pose (x_r, y_r, θ_r).
+    pub ref_pose: [f64; 3],
+    /// Reference velocities (v_r, ω_r).
+    pub ref_nu: [f64; 2],
+    /// Body-frame tracking error of the true pose (e_x m, e_y m, e_θ rad wrapped).
+    pub error: [f64; 3],
+    /// Velocity command of the kinematic law (v_c m/s, ω_c rad/s); NaN for open-loop runs.
+    pub v_c: [f64; 2],
+    /// Velocity error e_c = v_c − ν; NaN for open-loop runs.
+    pub e_c: [f64; 2],
+    /// Wheel torques delivered by the actuators at the start of the tick (τ_R, τ_L), N·m.
+    pub torque: [f64; 2],
+    /// Commanded wheel torques (τ_R, τ_L), N·m (NaN when the controller commands voltages).
+    pub torque_cmd: [f64; 2],
+    /// Applied (clipped) motor voltages (u_R, u_L), V; zero with ideal actuators.
+    pub voltage: [f64; 2],
+    /// Armature currents (i_R, i_L), A; zero with ideal actuators.
+    pub current: [f64; 2],
+    /// Whether an actuator is at its limit this tick (voltage at ±U_max, or torque at the
+    /// scenario's `torque_limit`).
+    pub saturated: bool,
+    /// Kinematic Lyapunov function V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y, m².
+    pub v1: f64,
+    /// V₂ = V₁ + ½ e_cᵀ M̄ e_c with the true M̄ (mixed units, as in Fierro & Lewis).
+    pub v2: f64,
+    /// NN internals (NN controller only).
+    pub nn: Option<NnDiagnostics>,
+}
+
+/// Which optional column groups a CSV has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Columns {
+    /// Motor voltage and current columns.
+    pub motors: bool,
+    /// NN weight columns.
+    pub nn: bool,
+}
+
+/// The CSV header (with units) for the given column groups.
+pub fn csv_header(cols: Columns) -> String {
+    let mut h = String::from(
+        "t_s,x_m,y_m,theta_rad,v_mps,omega_radps,xr_m,yr_m,thetar_rad,vr_mps,omegar_radps,\
+         ex_m,ey_m,etheta_rad,vc_mps,omegac_radps,ecv_mps,ecomega_radps,\
+         tau_r_Nm,tau_l_Nm,taucmd_r_Nm,taucmd_l_Nm",
+    );
+    if cols.motors {
+        h.push_str(",u_r_V,u_l_V,i_r_A,i_l_A");
+    }
+    h.push_str(",saturated,V1_m2,V2_mixed");
+    if cols.nn {
+        h.push_str(",nn_w_norm,nn_v_norm,nn_w_1_0,nn_w_2_1,nn_v_0_1,nn_v_1_2,nn_fhat_F_N,nn_fhat_T_Nm");
+    }
+    h
+}
+
+/// Writes `x` with the shortest representation that round-trips (Rust's `{}` for f64).
+fn num(out: &mut impl Write, x: f64) -> io::Result<()> {
+    write!(out, ",{x}")
+}
+
+/// Writes one row (no trailing newline handling needed by callers: a `\n` ends it).
+pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Result<()> {
+    write!(out, "{}", r.t)?;
+    num(out, r.pose[0])?;
+    num(out, r.pose[1])?;
+    num(out, wrap_angle(r.pose[2]))?;
+    for x in r.nu {
+        num(out, x)?;
+    }
+    num(out, r.ref_pose[0])?;
+    num(out, r.ref_pose[1])?;
+    num(out, wrap_angle(r.ref_pose[2]))?;
+    for x in r.ref_nu.iter().chain(&r.error).chain(&r.v_c).chain(&r.e_c).chain(&r.torque).chain(&r.torque_cmd) {
+        num(out, *x)?;
+    }
+    if cols.motors {
+        for x in r.voltage.iter().chain(&r.current) {
+            num(out, *x)?;
+        }
+    }
+    write!(out, ",{}", u8::from(r.saturated))?;
+    num(out, r.v1)?;
+    num(out, r.v2)?;
+    if cols.nn {
+        let d = r.nn.unwrap_or_default();
+        for x in [d.w_norm, d.v_norm, d.w_sel[0], d.w_sel[1], d.v_sel[0], d.v_sel[1], d.f_hat[0], d.f_hat[1]] {
+            num(out, x)?;
+        }
+    }
+    out.write_all(b"\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_has_as_many_fields_as_header() {
+        for cols in [Columns::default(), Columns { motors: true, nn: false }, Columns { motors: true, nn: true }, Columns { motors: false, nn: true }] {
+            let mut buf = Vec::new();
+            write_csv_row(&mut buf, cols, &LogRow::default()).unwrap();
+            let line = String::from_utf8(buf).unwrap();
+            assert_eq!(line.trim_end().split(',').count(), csv_header(cols).split(',').count());
+        }
+    }
+
+    #[test]
+    fn angles_are_wrapped_when_written() {
+        let r = LogRow { pose: [0.0, 0.0, 7.0], ref_pose: [0.0, 0.0, -7.0], ..Default::default() };
+        let mut buf = Vec::new();
+        write_csv_row(&mut buf, Columns::default(), &r).unwrap();
+        let s = String::from_utf8(buf).unwrap();
+        let f: Vec<f64> = s.trim_end().split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((f[3] - wrap_angle(7.0)).abs() < 1e-15 && (f[8] - wrap_angle(-7.0)).abs() < 1e-15);
+    }
+}
