@@ -1,1 +1,91 @@
-fn main() {}
+//! `wmr`: the command-line front end.
+//!
+//! Exit codes: 0 success; 1 a run failed (diverged); 2 bad input or usage.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+mod cmd_run;
+
+/// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
+#[derive(Parser, Debug)]
+#[command(name = "wmr", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scenario: one CSV per controller in the output folder.
+    Run {
+        /// Scenario file (TOML) or built-in scenario name (`wmr scenario list`).
+        scenario: String,
+        /// Output folder (created; must be absent or empty unless --force).
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Write into an existing, non-empty output folder.
+        #[arg(long)]
+        force: bool,
+        /// Print nothing but errors.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Built-in scenarios.
+    Scenario {
+        #[command(subcommand)]
+        action: ScenarioAction,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ScenarioAction {
+    /// List the built-in scenarios.
+    List,
+    /// Print a built-in scenario's TOML (copy it to a file and edit it).
+    Show {
+        /// Name, as listed by `wmr scenario list`.
+        name: String,
+    },
+}
+
+/// What a command returns: success, a failed run, or bad input.
+pub enum Outcome {
+    /// Everything ran.
+    Ok,
+    /// At least one run diverged.
+    RunFailed,
+}
+
+/// Errors that end the command with exit code 2.
+pub type CliError = Box<dyn std::error::Error>;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { scenario, out, force, quiet } => cmd_run::run(&scenario, &out, force, quiet),
+        Command::Scenario { action: ScenarioAction::List } => {
+            for (name, text) in wmr_sim::scenario::BUILTIN {
+                let desc = wmr_sim::scenario::parse(text, name, PathBuf::from(".")).map(|s| s.scenario.description).unwrap_or_default();
+                println!("{name:<16} {desc}");
+            }
+            Ok(Outcome::Ok)
+        }
+        Command::Scenario { action: ScenarioAction::Show { name } } => match wmr_sim::scenario::BUILTIN.iter().find(|(n, _)| *n == name) {
+            Some((_, text)) => {
+                print!("{text}");
+                Ok(Outcome::Ok)
+            }
+            None => Err(format!("no built-in scenario `{name}` (see `wmr scenario list`)").into()),
+        },
+    };
+    match result {
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::RunFailed) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

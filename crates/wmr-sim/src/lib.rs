@@ -10,8 +10,15 @@
 
 pub use wmr_core as core;
 
+pub mod disturbance;
+pub mod error;
 pub mod integrate;
 pub mod log;
+pub mod open_loop;
+pub mod output;
+pub mod reference;
+pub mod run;
+pub mod scenario;
 pub mod metrics;
 pub mod sampled;
 pub mod spline;

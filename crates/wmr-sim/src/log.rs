@@ -74,14 +74,15 @@ pub fn csv_header(cols: Columns) -> String {
     h
 }
 
-/// Writes `x` with the shortest representation that round-trips (Rust's `{}` for f64).
+/// Writes `x` in the shortest form that round-trips exactly (Rust's `{:?}` for f64: plain
+/// decimals for ordinary magnitudes, an exponent for very small or large ones).
 fn num(out: &mut impl Write, x: f64) -> io::Result<()> {
-    write!(out, ",{x}")
+    write!(out, ",{x:?}")
 }
 
 /// Writes one row (no trailing newline handling needed by callers: a `\n` ends it).
 pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Result<()> {
-    write!(out, "{}", r.t)?;
+    write!(out, "{:?}", r.t)?;
     num(out, r.pose[0])?;
     num(out, r.pose[1])?;
     num(out, wrap_angle(r.pose[2]))?;

@@ -1,0 +1,567 @@
+//! Disturbances and model changes during a run (`[[disturbance]]` entries).
+//!
+//! Each entry acts only inside its window `[start, end)` (or at its `time`), so a run with and
+//! without it is identical outside. Three ways they act, matching where they enter the loop:
+//!
+//! - **Wheel torques** (`torque_*`, `friction`) are added to the actuator torques inside the
+//!   plant's right-hand side, evaluated at every RK4 stage time (§8 step 5): `τ̄_d = −B̄ τ_d`.
+//! - **Events** (`velocity_jump`, `pose_jump`, `payload`) change the true state or plant at the
+//!   first control tick at or after their `time`, before that tick's measurement.
+//! - **Measurement** faults (`sensor_noise`, `delay`) change what the controller sees, not the
+//!   plant.
+
+use crate::error::InputIssue;
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use wmr_core::kinematics::{self, Pose};
+use wmr_core::params::{Friction, RobotParams};
+use wmr_core::plant::{ix, PlantState};
+use wmr_core::rng::SplitMix64;
+
+fn inf() -> f64 {
+    f64::INFINITY
+}
+fn zero() -> f64 {
+    0.0
+}
+fn is_inf(x: &f64) -> bool {
+    x.is_infinite()
+}
+
+/// One `[[disturbance]]` entry, selected by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceSpec {
+    /// Constant wheel torques `amplitude` (N·m, `[right, left]`) over `[start, end)`.
+    TorqueStep {
+        /// `[τ_R, τ_L]`, N·m.
+        amplitude: [f64; 2],
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// A rectangular pulse train: `amplitude` for the first `width` s of every `period` s,
+    /// counted from `start`, inside `[start, end)`.
+    TorquePulse {
+        /// `[τ_R, τ_L]` during a pulse, N·m.
+        amplitude: [f64; 2],
+        /// Pulse period, s.
+        period: f64,
+        /// Pulse width, s (< period).
+        width: f64,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// `amplitude · sin(2π frequency (t − start) + phase)` inside `[start, end)`.
+    TorqueSine {
+        /// `[τ_R, τ_L]` peak, N·m.
+        amplitude: [f64; 2],
+        /// Frequency, Hz.
+        frequency: f64,
+        /// Phase, rad. Default 0.
+        #[serde(default)]
+        phase: f64,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// Band-limited noise with standard deviation `std` (N·m per wheel): a random-phase
+    /// multisine of 64 components with frequencies uniform in (0, bandwidth] Hz, a smooth,
+    /// deterministic function of time (so every RK4 stage sees a consistent value).
+    TorqueNoise {
+        /// Standard deviation per wheel `[σ_R, σ_L]`, N·m.
+        std: [f64; 2],
+        /// Highest frequency, Hz.
+        bandwidth: f64,
+        /// Seed; absent: derived from `simulation.seed` and the entry's index.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        seed: Option<u64>,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// Unmodelled wheel friction (viscous + smoothed Coulomb, per wheel) over `[start, end)`,
+    /// on top of `[robot.friction]` and unknown to the controllers.
+    Friction {
+        /// Viscous coefficient, N·m·s/rad. Default 0.
+        #[serde(default)]
+        viscous: f64,
+        /// Coulomb level, N·m. Default 0.
+        #[serde(default)]
+        coulomb: f64,
+        /// Smoothing speed, rad/s. Default 0.1.
+        #[serde(default = "default_smoothing")]
+        smoothing: f64,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// A sudden change of the body velocities (a wheel slip): `ν += delta` at `time`.
+    VelocityJump {
+        /// When, s.
+        time: f64,
+        /// `[Δv m/s, Δω rad/s]`.
+        delta: [f64; 2],
+    },
+    /// A sudden change of the pose (a bump): `q += delta` (world frame) at `time`.
+    PoseJump {
+        /// When, s.
+        time: f64,
+        /// `[Δx m, Δy m, Δθ rad]`.
+        delta: [f64; 3],
+    },
+    /// A payload placed on the platform at `time`: mass `mass` (kg) with its centre `offset` m
+    /// ahead of A and inertia `inertia` (kg·m²) about its own centre. The platform's mass,
+    /// centre of mass and inertia about C are updated by the parallel-axis theorem; ν is kept.
+    Payload {
+        /// When, s. Default 0 (present from the start).
+        #[serde(default = "zero")]
+        time: f64,
+        /// Mass, kg.
+        mass: f64,
+        /// Position of its centre ahead of A, m. Default 0.
+        #[serde(default)]
+        offset: f64,
+        /// Yaw inertia about its own centre, kg·m². Default 0 (a point mass).
+        #[serde(default)]
+        inertia: f64,
+    },
+    /// Gaussian white noise on the measured pose and velocities over `[start, end)`.
+    SensorNoise {
+        /// Standard deviations `[σ_x m, σ_y m, σ_θ rad]`. Default zeros.
+        #[serde(default)]
+        pose_std: [f64; 3],
+        /// Standard deviations `[σ_v m/s, σ_ω rad/s]`. Default zeros.
+        #[serde(default)]
+        velocity_std: [f64; 2],
+        /// Seed; absent: derived from `simulation.seed` and the entry's index.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        seed: Option<u64>,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+    /// The controller sees the measurement of `ticks` control periods ago over `[start, end)`
+    /// (before the run's first tick it sees the initial state).
+    Delay {
+        /// Delay in control ticks (1 ..= 10000).
+        ticks: u32,
+        /// Window start, s. Default 0.
+        #[serde(default = "zero")]
+        start: f64,
+        /// Window end, s. Default: end of run.
+        #[serde(default = "inf", skip_serializing_if = "is_inf")]
+        end: f64,
+    },
+}
+
+fn default_smoothing() -> f64 {
+    0.1
+}
+
+impl DisturbanceSpec {
+    /// The `kind` as written in files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::TorqueStep { .. } => "torque_step",
+            Self::TorquePulse { .. } => "torque_pulse",
+            Self::TorqueSine { .. } => "torque_sine",
+            Self::TorqueNoise { .. } => "torque_noise",
+            Self::Friction { .. } => "friction",
+            Self::VelocityJump { .. } => "velocity_jump",
+            Self::PoseJump { .. } => "pose_jump",
+            Self::Payload { .. } => "payload",
+            Self::SensorNoise { .. } => "sensor_noise",
+            Self::Delay { .. } => "delay",
+        }
+    }
+
+    fn window(&self) -> Option<(f64, f64)> {
+        match *self {
+            Self::TorqueStep { start, end, .. }
+            | Self::TorquePulse { start, end, .. }
+            | Self::TorqueSine { start, end, .. }
+            | Self::TorqueNoise { start, end, .. }
+            | Self::Friction { start, end, .. }
+            | Self::SensorNoise { start, end, .. }
+            | Self::Delay { start, end, .. } => Some((start, end)),
+            _ => None,
+        }
+    }
+
+    /// Reports every problem: finite values, non-negative levels, and a window (or time) inside
+    /// the run `[0, duration]`.
+    pub fn validate(&self, p: &str, duration: f64, issues: &mut Vec<InputIssue>) {
+        let finite = |key: &str, xs: &[f64], issues: &mut Vec<InputIssue>| {
+            for (i, x) in xs.iter().enumerate() {
+                if !x.is_finite() {
+                    let k = if xs.len() > 1 { format!("{p}{key}[{i}]") } else { format!("{p}{key}") };
+                    issues.push(InputIssue::new(k, x, "a finite number"));
+                }
+            }
+        };
+        match self {
+            Self::TorqueStep { amplitude, .. } => finite("amplitude", amplitude, issues),
+            Self::TorquePulse { amplitude, period, width, .. } => {
+                finite("amplitude", amplitude, issues);
+                if !(period.is_finite() && *period > 0.0) {
+                    issues.push(InputIssue::new(format!("{p}period"), period, "a finite number > 0"));
+                } else if !(width.is_finite() && *width > 0.0 && width < period) {
+                    issues.push(InputIssue::new(format!("{p}width"), width, format!("a number in (0, period = {period})")));
+                }
+            }
+            Self::TorqueSine { amplitude, frequency, phase, .. } => {
+                finite("amplitude", amplitude, issues);
+                finite("phase", &[*phase], issues);
+                if !(frequency.is_finite() && *frequency > 0.0) {
+                    issues.push(InputIssue::new(format!("{p}frequency"), frequency, "a finite number > 0 (Hz)"));
+                }
+            }
+            Self::TorqueNoise { std, bandwidth, .. } => {
+                for (i, s) in std.iter().enumerate() {
+                    if !(s.is_finite() && *s >= 0.0) {
+                        issues.push(InputIssue::new(format!("{p}std[{i}]"), s, "a finite number >= 0"));
+                    }
+                }
+                if !(bandwidth.is_finite() && *bandwidth > 0.0) {
+                    issues.push(InputIssue::new(format!("{p}bandwidth"), bandwidth, "a finite number > 0 (Hz)"));
+                }
+            }
+            Self::Friction { viscous, coulomb, smoothing, .. } => {
+                let f = Friction { viscous: *viscous, coulomb: *coulomb, smoothing: *smoothing };
+                f.validate(&mut |v| issues.push(InputIssue::new(format!("{p}{}", v.key.trim_start_matches("friction.")), v.value, v.expected)));
+            }
+            Self::VelocityJump { delta, .. } => finite("delta", delta, issues),
+            Self::PoseJump { delta, .. } => finite("delta", delta, issues),
+            Self::Payload { mass, offset, inertia, .. } => {
+                if !(mass.is_finite() && *mass > 0.0) {
+                    issues.push(InputIssue::new(format!("{p}mass"), mass, "a finite number > 0 (kg)"));
+                }
+                finite("offset", &[*offset], issues);
+                if !(inertia.is_finite() && *inertia >= 0.0) {
+                    issues.push(InputIssue::new(format!("{p}inertia"), inertia, "a finite number >= 0 (kg m^2)"));
+                }
+            }
+            Self::SensorNoise { pose_std, velocity_std, .. } => {
+                for (i, s) in pose_std.iter().chain(velocity_std).enumerate() {
+                    if !(s.is_finite() && *s >= 0.0) {
+                        let key = if i < 3 { format!("{p}pose_std[{i}]") } else { format!("{p}velocity_std[{}]", i - 3) };
+                        issues.push(InputIssue::new(key, s, "a finite number >= 0"));
+                    }
+                }
+            }
+            Self::Delay { ticks, .. } => {
+                if !(1..=10_000).contains(ticks) {
+                    issues.push(InputIssue::new(format!("{p}ticks"), ticks, "an integer in 1..=10000"));
+                }
+            }
+        }
+        match self {
+            Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } => {
+                if !(time.is_finite() && *time >= 0.0 && *time < duration) {
+                    issues.push(InputIssue::new(format!("{p}time"), time, format!("a time inside the run, in [0, {duration}) s")));
+                }
+            }
+            _ => {}
+        }
+        if let Some((start, end)) = self.window() {
+            if !(start.is_finite() && start >= 0.0 && start < duration) {
+                issues.push(InputIssue::new(format!("{p}start"), start, format!("a time inside the run, in [0, {duration}) s")));
+            } else if !(end > start && (end <= duration || end.is_infinite())) {
+                issues.push(InputIssue::new(format!("{p}end"), end, format!("a time in (start = {start}, {duration}] s (or absent: end of run)")));
+            }
+        }
+    }
+}
+
+#[inline]
+fn in_window(t: f64, start: f64, end: f64) -> bool {
+    t >= start && t < end
+}
+
+/// A wheel-torque disturbance, ready to evaluate.
+#[derive(Clone, Debug)]
+enum TorqueTerm {
+    Step { a: Vector2<f64>, start: f64, end: f64 },
+    Pulse { a: Vector2<f64>, period: f64, width: f64, start: f64, end: f64 },
+    Sine { a: Vector2<f64>, w: f64, phase: f64, start: f64, end: f64 },
+    Noise { std: Vector2<f64>, comps: Vec<(f64, f64, f64)>, start: f64, end: f64 },
+    Friction { f: Friction, start: f64, end: f64 },
+}
+
+/// Number of sinusoids in band-limited noise.
+const NOISE_COMPONENTS: usize = 64;
+
+impl TorqueTerm {
+    #[inline]
+    fn eval(&self, t: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+        match self {
+            TorqueTerm::Step { a, start, end } => {
+                if in_window(t, *start, *end) {
+                    *a
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            TorqueTerm::Pulse { a, period, width, start, end } => {
+                if in_window(t, *start, *end) && (t - start).rem_euclid(*period) < *width {
+                    *a
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            TorqueTerm::Sine { a, w, phase, start, end } => {
+                if in_window(t, *start, *end) {
+                    a * (w * (t - start) + phase).sin()
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            TorqueTerm::Noise { std, comps, start, end } => {
+                if !in_window(t, *start, *end) {
+                    return Vector2::zeros();
+                }
+                // Each wheel: Σ √(2/K) sin(ω_k t + φ_k) has unit variance (random phases).
+                let mut s = Vector2::<f64>::zeros();
+                for &(w, p_r, p_l) in comps {
+                    s[0] += (w * t + p_r).sin();
+                    s[1] += (w * t + p_l).sin();
+                }
+                let k = (2.0 / comps.len() as f64).sqrt();
+                Vector2::new(std[0] * k * s[0], std[1] * k * s[1])
+            }
+            TorqueTerm::Friction { f, start, end } => {
+                if in_window(t, *start, *end) {
+                    let phi = kinematics::wheel_speeds(robot, nu);
+                    -Vector2::new(f.torque(phi[0]), f.torque(phi[1]))
+                } else {
+                    Vector2::zeros()
+                }
+            }
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Event {
+    Velocity { time: f64, delta: Vector2<f64> },
+    Pose { time: f64, delta: [f64; 3] },
+    Payload { time: f64, mass: f64, offset: f64, inertia: f64 },
+}
+
+impl Event {
+    fn time(&self) -> f64 {
+        match *self {
+            Event::Velocity { time, .. } | Event::Pose { time, .. } | Event::Payload { time, .. } => time,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Noise {
+    pose_std: [f64; 3],
+    vel_std: [f64; 2],
+    rng: SplitMix64,
+    start: f64,
+    end: f64,
+}
+
+/// All disturbances of a run, ready to apply. Built once per run; allocates only when built.
+#[derive(Clone, Debug, Default)]
+pub struct Disturbances {
+    torques: Vec<TorqueTerm>,
+    events: Vec<Event>,
+    next_event: usize,
+    noise: Vec<Noise>,
+    delays: Vec<(u32, f64, f64)>,
+    history: VecDeque<(Pose, Vector2<f64>)>,
+}
+
+/// Adds a payload to the platform (parallel-axis theorem), returning the new parameters:
+/// `m_c' = m_c + m_p`, `d' = (m_c d + m_p p)/m_c'`,
+/// `I_c' = I_c + m_c (d − d')² + I_p + m_p (p − d')²`.
+pub fn add_payload(robot: &RobotParams, mass: f64, offset: f64, inertia: f64) -> RobotParams {
+    let mc = robot.platform_mass;
+    let d = robot.com_offset;
+    let m_new = mc + mass;
+    let d_new = (mc * d + mass * offset) / m_new;
+    let i_new = robot.platform_inertia + mc * (d - d_new).powi(2) + inertia + mass * (offset - d_new).powi(2);
+    RobotParams { platform_mass: m_new, com_offset: d_new, platform_inertia: i_new, ..*robot }
+}
+
+impl Disturbances {
+    /// Builds the run-time disturbances; random ones are seeded from `seed` and their index
+    /// unless they carry their own seed.
+    pub fn new(specs: &[DisturbanceSpec], seed: u64) -> Self {
+        let mut d = Disturbances::default();
+        let mut max_delay = 0;
+        for (i, s) in specs.iter().enumerate() {
+            let stream = |own: Option<u64>| own.map(SplitMix64::new).unwrap_or_else(|| SplitMix64::for_stream(seed, 1000 + i as u64));
+            match s.clone() {
+                DisturbanceSpec::TorqueStep { amplitude, start, end } => d.torques.push(TorqueTerm::Step { a: amplitude.into(), start, end }),
+                DisturbanceSpec::TorquePulse { amplitude, period, width, start, end } => {
+                    d.torques.push(TorqueTerm::Pulse { a: amplitude.into(), period, width, start, end })
+                }
+                DisturbanceSpec::TorqueSine { amplitude, frequency, phase, start, end } => {
+                    d.torques.push(TorqueTerm::Sine { a: amplitude.into(), w: 2.0 * std::f64::consts::PI * frequency, phase, start, end })
+                }
+                DisturbanceSpec::TorqueNoise { std, bandwidth, seed: own, start, end } => {
+                    let mut g = stream(own);
+                    let tau = 2.0 * std::f64::consts::PI;
+                    let comps = (0..NOISE_COMPONENTS)
+                        .map(|_| (tau * bandwidth * (1.0 - g.uniform()), tau * g.uniform(), tau * g.uniform()))
+                        .collect();
+                    d.torques.push(TorqueTerm::Noise { std: std.into(), comps, start, end })
+                }
+                DisturbanceSpec::Friction { viscous, coulomb, smoothing, start, end } => {
+                    d.torques.push(TorqueTerm::Friction { f: Friction { viscous, coulomb, smoothing }, start, end })
+                }
+                DisturbanceSpec::VelocityJump { time, delta } => d.events.push(Event::Velocity { time, delta: delta.into() }),
+                DisturbanceSpec::PoseJump { time, delta } => d.events.push(Event::Pose { time, delta }),
+                DisturbanceSpec::Payload { time, mass, offset, inertia } => d.events.push(Event::Payload { time, mass, offset, inertia }),
+                DisturbanceSpec::SensorNoise { pose_std, velocity_std, seed: own, start, end } => {
+                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), start, end })
+                }
+                DisturbanceSpec::Delay { ticks, start, end } => {
+                    max_delay = max_delay.max(ticks);
+                    d.delays.push((ticks, start, end));
+                }
+            }
+        }
+        // Stable sort: events at the same time apply in file order.
+        d.events.sort_by(|a, b| a.time().total_cmp(&b.time()));
+        d.history = VecDeque::with_capacity(max_delay as usize + 1);
+        d
+    }
+
+    /// Whether there are any wheel-torque terms (lets the run loop skip their evaluation).
+    pub fn has_torques(&self) -> bool {
+        !self.torques.is_empty()
+    }
+
+    /// Total disturbance torque at the wheels at time `t` (any RK4 stage time), N·m.
+    #[inline]
+    pub fn torque(&self, t: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+        let mut s = Vector2::zeros();
+        for term in &self.torques {
+            s += term.eval(t, robot, nu);
+        }
+        s
+    }
+
+    /// Applies the events due at tick time `t` (those with `time ≤ t` not yet applied) to the
+    /// true state and plant. Returns whether anything changed.
+    pub fn apply_events(&mut self, t: f64, half_period: f64, state: &mut PlantState, robot: &mut RobotParams) -> bool {
+        let mut changed = false;
+        // An event fires at the first tick at or after its time (with a half-period tolerance
+        // against rounding of t_k = k T_c).
+        while let Some(e) = self.events.get(self.next_event) {
+            if e.time() > t + half_period * 1e-6 {
+                break;
+            }
+            match *e {
+                Event::Velocity { delta, .. } => {
+                    state[ix::V] += delta[0];
+                    state[ix::OMEGA] += delta[1];
+                }
+                Event::Pose { delta, .. } => {
+                    state[ix::X] += delta[0];
+                    state[ix::Y] += delta[1];
+                    state[ix::THETA] += delta[2];
+                }
+                Event::Payload { mass, offset, inertia, .. } => *robot = add_payload(robot, mass, offset, inertia),
+            }
+            self.next_event += 1;
+            changed = true;
+        }
+        changed
+    }
+
+    /// What the controller measures at tick time `t` given the true pose and velocities: sensor
+    /// noise, then measurement delay.
+    pub fn measure(&mut self, t: f64, pose: Pose, nu: Vector2<f64>) -> (Pose, Vector2<f64>) {
+        let (mut p, mut n) = (pose, nu);
+        for z in &mut self.noise {
+            if in_window(t, z.start, z.end) {
+                p.x += z.pose_std[0] * z.rng.normal();
+                p.y += z.pose_std[1] * z.rng.normal();
+                p.theta += z.pose_std[2] * z.rng.normal();
+                n[0] += z.vel_std[0] * z.rng.normal();
+                n[1] += z.vel_std[1] * z.rng.normal();
+            }
+        }
+        if self.delays.is_empty() {
+            return (p, n);
+        }
+        let cap = self.history.capacity().max(1);
+        if self.history.len() == cap {
+            self.history.pop_front();
+        }
+        self.history.push_back((p, n));
+        let k = self.delays.iter().filter(|(_, s, e)| in_window(t, *s, *e)).map(|(k, _, _)| *k as usize).max().unwrap_or(0);
+        let idx = self.history.len().saturating_sub(1 + k);
+        self.history[idx]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn payload_parallel_axis() {
+        let r = RobotParams::default();
+        // A point payload at the platform's own centre of mass: d unchanged, I_c unchanged.
+        let p = add_payload(&r, 10.0, r.com_offset, 0.0);
+        assert!((p.com_offset - r.com_offset).abs() < 1e-15);
+        assert!((p.platform_inertia - r.platform_inertia).abs() < 1e-15);
+        assert_eq!(p.platform_mass, 27.0);
+        // Yaw inertia about A is additive: I_A' = I_A + I_p + m_p p².
+        let q = add_payload(&r, 4.0, -0.1, 0.02);
+        assert!((q.yaw_inertia() - (r.yaw_inertia() + 0.02 + 4.0 * 0.01)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn band_limited_noise_has_requested_std() {
+        let d = Disturbances::new(&[DisturbanceSpec::TorqueNoise { std: [0.5, 0.2], bandwidth: 5.0, seed: Some(3), start: 0.0, end: f64::INFINITY }], 0);
+        let r = RobotParams::default();
+        let n = 200_000;
+        let (mut s0, mut s1) = (0.0, 0.0);
+        for k in 0..n {
+            let v = d.torque(k as f64 * 0.01, &r, Vector2::zeros());
+            s0 += v[0] * v[0];
+            s1 += v[1] * v[1];
+        }
+        let (sd0, sd1) = ((s0 / n as f64).sqrt(), (s1 / n as f64).sqrt());
+        assert!((sd0 - 0.5).abs() < 0.03 && (sd1 - 0.2).abs() < 0.012, "{sd0} {sd1}");
+    }
+
+    #[test]
+    fn delay_returns_older_measurements() {
+        let mut d = Disturbances::new(&[DisturbanceSpec::Delay { ticks: 3, start: 0.0, end: f64::INFINITY }], 0);
+        for k in 0..10 {
+            let (p, _) = d.measure(k as f64, Pose::new(k as f64, 0.0, 0.0), Vector2::zeros());
+            assert_eq!(p.x, (k as f64 - 3.0).max(0.0));
+        }
+    }
+}

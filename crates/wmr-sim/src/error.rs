@@ -1,0 +1,84 @@
+//! Input errors: every message names the file, the key, the value and what was expected.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// One problem found in an input file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputIssue {
+    /// Dotted key path inside the file (`robot.wheel_radius`, `controller[1].gains.kp`), or the
+    /// CSV column; empty when the problem is with the file as a whole.
+    pub key: String,
+    /// The offending value as written (or as understood), if any.
+    pub value: Option<String>,
+    /// What was expected, in words.
+    pub expected: String,
+    /// 1-based line (and column) in the file, when known.
+    pub line: Option<(usize, usize)>,
+}
+
+impl InputIssue {
+    /// An issue about `key` with `value`, expecting `expected`.
+    pub fn new(key: impl Into<String>, value: impl fmt::Display, expected: impl Into<String>) -> Self {
+        Self { key: key.into(), value: Some(value.to_string()), expected: expected.into(), line: None }
+    }
+}
+
+/// Errors reading or checking user input (exit code 2 in the CLI).
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file was read but is invalid; all problems found are listed.
+    #[error("{}", format_issues(file, issues))]
+    Invalid {
+        /// The file (or a built-in scenario's name).
+        file: String,
+        /// Everything wrong with it.
+        issues: Vec<InputIssue>,
+    },
+}
+
+impl InputError {
+    /// An [`InputError::Invalid`] with a single issue.
+    pub fn one(file: impl Into<String>, issue: InputIssue) -> Self {
+        Self::Invalid { file: file.into(), issues: vec![issue] }
+    }
+
+    /// An [`InputError::Io`] for `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Self::Io { path: path.to_path_buf(), source }
+    }
+}
+
+fn format_issues(file: &str, issues: &[InputIssue]) -> String {
+    let mut s = String::new();
+    for (i, it) in issues.iter().enumerate() {
+        if i > 0 {
+            s.push('\n');
+        }
+        s.push_str(file);
+        if let Some((l, c)) = it.line {
+            s.push_str(&format!(":{l}:{c}"));
+        }
+        s.push_str(": ");
+        if !it.key.is_empty() {
+            s.push_str(&format!("key `{}`", it.key));
+            if let Some(v) = &it.value {
+                s.push_str(&format!(" = {v}"));
+            }
+            s.push_str(": ");
+        } else if let Some(v) = &it.value {
+            s.push_str(&format!("{v}: "));
+        }
+        s.push_str("expected ");
+        s.push_str(&it.expected);
+    }
+    s
+}

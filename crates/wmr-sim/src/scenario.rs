@@ -1,0 +1,717 @@
+//! Scenario files (TOML): the true robot, what the controllers believe, the reference, the
+//! controllers to run side by side, disturbances, and the simulation settings.
+//!
+//! Every key, its unit and its default is documented in `docs/scenarios.md`. Parsing uses
+//! `deny_unknown_fields` everywhere so a typo is an error, not a silently ignored key; defaults
+//! are filled in; then [`Scenario::validate`] checks every value and reports all problems at
+//! once, each with file, key, value and expectation.
+
+use crate::error::{InputError, InputIssue};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use wmr_core::actuator::DcMotor;
+use wmr_core::control::computed_torque::ComputedTorque;
+use wmr_core::control::nn::NnGains;
+use wmr_core::control::pd::PdGains;
+use wmr_core::control::KinematicLaw;
+use wmr_core::params::{RobotParams, Violation};
+
+/// A whole scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, used for output file names (sanitised) and report titles.
+    pub name: String,
+    /// Free text describing the scenario.
+    #[serde(default)]
+    pub description: String,
+    /// Time step, duration and run-wide settings.
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    /// The true plant.
+    #[serde(default)]
+    pub robot: RobotParams,
+    /// DC motors of the true plant; absent means ideal torque actuators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motors: Option<DcMotor>,
+    /// What model-based controllers believe, as overrides of `[robot]` (and of `[motors]` in a
+    /// `[model.motors]` sub-table); absent keys take the robot's values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<toml::Table>,
+    /// Initial state.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// The reference trajectory.
+    #[serde(default)]
+    pub reference: ReferenceSpec,
+    /// Controllers run side by side, one run each; absent means all three of the study.
+    #[serde(default, rename = "controller", skip_serializing_if = "Vec::is_empty")]
+    pub controllers: Vec<ControllerSpec>,
+    /// Disturbances and model changes during the run.
+    #[serde(default, rename = "disturbance", skip_serializing_if = "Vec::is_empty")]
+    pub disturbances: Vec<crate::disturbance::DisturbanceSpec>,
+}
+
+/// `[simulation]`: what a run means (§8 of the model page).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    /// Run length, s. Default 20.
+    pub duration: f64,
+    /// Plant integration step h (classic RK4), s. Default 0.001.
+    pub plant_step: f64,
+    /// Control period T_c = n·h, s; must be a whole multiple of `plant_step`. Default 0.001.
+    pub control_period: f64,
+    /// Write every k-th tick to the log. Default 1.
+    pub log_every: u64,
+    /// Symmetric limit on commanded wheel torques, N·m (ideal actuators); absent: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<f64>,
+    /// A run whose |v| exceeds this has diverged, m/s. Default 50.
+    pub max_speed: f64,
+    /// A run whose |ω| exceeds this has diverged, rad/s. Default 500.
+    pub max_yaw_rate: f64,
+    /// Seed of every random element (noise, random NN weights unless given per controller).
+    pub seed: u64,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self { duration: 20.0, plant_step: 1e-3, control_period: 1e-3, log_every: 1, torque_limit: None, max_speed: 50.0, max_yaw_rate: 500.0, seed: 1 }
+    }
+}
+
+impl SimulationSpec {
+    /// Plant steps per control period, if `control_period` is a whole multiple of `plant_step`
+    /// (to 1e-9 relative).
+    pub fn substeps(&self) -> Option<u64> {
+        if !(self.plant_step > 0.0 && self.control_period > 0.0) {
+            return None;
+        }
+        let n = (self.control_period / self.plant_step).round();
+        if n >= 1.0 && ((n * self.plant_step - self.control_period).abs() <= 1e-9 * self.control_period) {
+            Some(n as u64)
+        } else {
+            None
+        }
+    }
+
+    /// Number of control ticks in the run: `round(duration / T_c)`.
+    pub fn ticks(&self) -> u64 {
+        (self.duration / self.control_period).round().max(0.0) as u64
+    }
+}
+
+/// `[initial]`: initial state of the robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Pose of A, `[x m, y m, θ rad]`. Default `[0, 0, 0]`.
+    pub pose: [f64; 3],
+    /// Body velocities `[v m/s, ω rad/s]`. Default `[0, 0]`.
+    pub velocity: [f64; 2],
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        Self { pose: [0.0; 3], velocity: [0.0; 2] }
+    }
+}
+
+/// `[reference]`: the trajectory to track (§6), selected by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// A straight line at constant speed.
+    Line {
+        /// Position at t = 0, m. Default `[0, 0]`.
+        #[serde(default)]
+        start: [f64; 2],
+        /// Direction, rad. Default 0.
+        #[serde(default)]
+        heading: f64,
+        /// Speed, m/s. Default 0.5.
+        #[serde(default = "default_speed")]
+        speed: f64,
+    },
+    /// A circle at constant speed.
+    Circle {
+        /// Centre, m. Default `[0, 0]`.
+        #[serde(default)]
+        centre: [f64; 2],
+        /// Radius, m. Default 2.
+        #[serde(default = "default_radius")]
+        radius: f64,
+        /// Speed, m/s. Default 0.5.
+        #[serde(default = "default_speed")]
+        speed: f64,
+        /// Polar angle of the start point about the centre, rad. Default −π/2 (start below the
+        /// centre, heading +x when counter-clockwise).
+        #[serde(default = "default_start_angle")]
+        start_angle: f64,
+        /// Direction of travel. Default false (counter-clockwise).
+        #[serde(default)]
+        clockwise: bool,
+    },
+    /// The figure-eight `x = c_x + A sin Ωt, y = c_y + (A/2) sin 2Ωt`.
+    FigureEight {
+        /// Centre, m. Default `[0, 0]`.
+        #[serde(default)]
+        centre: [f64; 2],
+        /// Half-width A, m. Default 2.
+        #[serde(default = "default_radius")]
+        amplitude: f64,
+        /// Ω, rad/s. Default 0.2.
+        #[serde(default = "default_frequency")]
+        frequency: f64,
+    },
+    /// Time-stamped waypoints `[[t s, x m, y m], …]` through a C² cubic spline.
+    Waypoints {
+        /// The waypoints, times strictly increasing.
+        points: Vec<[f64; 3]>,
+    },
+    /// A CSV of sampled poses (`t,x,y[,theta]`), path relative to the scenario file.
+    Csv {
+        /// Path of the CSV file.
+        path: PathBuf,
+    },
+}
+
+fn default_speed() -> f64 {
+    0.5
+}
+fn default_radius() -> f64 {
+    2.0
+}
+fn default_frequency() -> f64 {
+    0.2
+}
+fn default_start_angle() -> f64 {
+    -core::f64::consts::FRAC_PI_2
+}
+
+impl Default for ReferenceSpec {
+    fn default() -> Self {
+        ReferenceSpec::Line { start: [0.0, 0.0], heading: 0.0, speed: default_speed() }
+    }
+}
+
+/// Gains of computed torque (`[controller.gains]` of `kind = "computed_torque"`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CtGains {
+    /// `K₄ = diag(k4[0], k4[1])`, 1/s. Default `[10, 10]`.
+    pub k4: [f64; 2],
+}
+
+impl Default for CtGains {
+    fn default() -> Self {
+        Self { k4: [10.0, 10.0] }
+    }
+}
+
+/// Initial NN weights.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NnInit {
+    /// Hidden-layer width N_h, 1 ..= 64. Default 10.
+    pub hidden: usize,
+    /// Weight file (JSON, `docs/weights.md`), relative to the scenario file; absent: Ŵ = 0 and
+    /// V̂ uniform in ±`init_scale` from `seed`. `wmr compare` fills it with offline-trained weights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weights: Option<PathBuf>,
+    /// Half-width of the random V̂ entries. Default 1.
+    pub init_scale: f64,
+    /// Seed of the random V̂; absent: `simulation.seed`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+}
+
+impl Default for NnInit {
+    fn default() -> Self {
+        Self { hidden: 10, weights: None, init_scale: 1.0, seed: None }
+    }
+}
+
+/// What the open-loop controller plays back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OpenLoopInput {
+    /// Wheel torques, N·m.
+    Torque,
+    /// Motor voltages, V (needs `[motors]`).
+    Voltage,
+}
+
+/// One `[[controller]]` entry, selected by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerSpec {
+    /// (a) Kinematic law + PD wheel loops.
+    KinematicPd {
+        /// Run name (output file name); default `kinematic_pd`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        /// Kinematic-law gains.
+        #[serde(default)]
+        kinematic: KinematicLaw,
+        /// PD gains.
+        #[serde(default)]
+        gains: PdGains,
+    },
+    /// (b) Backstepping computed torque with the nominal `[model]`.
+    ComputedTorque {
+        /// Run name; default `computed_torque`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        /// Kinematic-law gains.
+        #[serde(default)]
+        kinematic: KinematicLaw,
+        /// Velocity-loop gains.
+        #[serde(default)]
+        gains: CtGains,
+    },
+    /// (c) NN inverse-model controller.
+    Nn {
+        /// Run name; default `nn`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        /// Kinematic-law gains.
+        #[serde(default)]
+        kinematic: KinematicLaw,
+        /// Feedback and tuning-law gains.
+        #[serde(default)]
+        gains: NnGains,
+        /// Network size and initial weights.
+        #[serde(default)]
+        network: NnInit,
+    },
+    /// Playback of logged commands (CSV `t,left,right`, zero-order hold).
+    OpenLoop {
+        /// Run name; default `open_loop`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        /// CSV path, relative to the scenario file.
+        path: PathBuf,
+        /// Torques or voltages. Default torque.
+        #[serde(default = "default_open_loop_input")]
+        input: OpenLoopInput,
+    },
+}
+
+fn default_open_loop_input() -> OpenLoopInput {
+    OpenLoopInput::Torque
+}
+
+impl ControllerSpec {
+    /// The three controllers of the study with default gains.
+    pub fn study_set() -> Vec<ControllerSpec> {
+        vec![
+            ControllerSpec::KinematicPd { name: None, kinematic: KinematicLaw::default(), gains: PdGains::default() },
+            ControllerSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains::default() },
+            ControllerSpec::Nn { name: None, kinematic: KinematicLaw::default(), gains: NnGains::default(), network: NnInit::default() },
+        ]
+    }
+
+    /// The `kind` as written in files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ControllerSpec::KinematicPd { .. } => "kinematic_pd",
+            ControllerSpec::ComputedTorque { .. } => "computed_torque",
+            ControllerSpec::Nn { .. } => "nn",
+            ControllerSpec::OpenLoop { .. } => "open_loop",
+        }
+    }
+
+    /// The run name: `name` if given, else the kind.
+    pub fn name(&self) -> &str {
+        let n = match self {
+            ControllerSpec::KinematicPd { name, .. }
+            | ControllerSpec::ComputedTorque { name, .. }
+            | ControllerSpec::Nn { name, .. }
+            | ControllerSpec::OpenLoop { name, .. } => name.as_deref(),
+        };
+        n.unwrap_or(self.kind())
+    }
+
+    /// The kinematic law, for closed-loop controllers.
+    pub fn kinematic(&self) -> Option<&KinematicLaw> {
+        match self {
+            ControllerSpec::KinematicPd { kinematic, .. } | ControllerSpec::ComputedTorque { kinematic, .. } | ControllerSpec::Nn { kinematic, .. } => Some(kinematic),
+            ControllerSpec::OpenLoop { .. } => None,
+        }
+    }
+}
+
+/// A scenario with its model resolved and its origin remembered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedScenario {
+    /// The parsed scenario.
+    pub scenario: Scenario,
+    /// What the controllers believe (`[robot]` overridden by `[model]`).
+    pub model: RobotParams,
+    /// Nominal motors of the model (`[motors]` overridden by `[model.motors]`).
+    pub model_motors: Option<DcMotor>,
+    /// File name used in messages (path, or `builtin:NAME`).
+    pub origin: String,
+    /// Directory that relative paths in the scenario are resolved against.
+    pub base_dir: PathBuf,
+}
+
+impl LoadedScenario {
+    /// Resolves a path written in the scenario relative to the scenario's directory.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+
+    /// The controllers to run (the study's three when the file lists none).
+    pub fn controllers(&self) -> Vec<ControllerSpec> {
+        if self.scenario.controllers.is_empty() {
+            ControllerSpec::study_set()
+        } else {
+            self.scenario.controllers.clone()
+        }
+    }
+}
+
+/// Reads and validates a scenario file.
+pub fn load(path: &Path) -> Result<LoadedScenario, InputError> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    parse(&text, &path.display().to_string(), base)
+}
+
+/// Parses and validates scenario text; `origin` names it in messages, `base_dir` anchors
+/// relative paths.
+pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenario, InputError> {
+    let scenario: Scenario = toml::from_str(text).map_err(|e| InputError::one(origin, toml_issue(text, &e)))?;
+    let (model, model_motors) = resolve_model(&scenario).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+    let loaded = LoadedScenario { scenario, model, model_motors, origin: origin.to_string(), base_dir };
+    let issues = loaded.validate();
+    if issues.is_empty() {
+        Ok(loaded)
+    } else {
+        Err(InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) })
+    }
+}
+
+/// Turns a TOML/serde error into an issue with line, column and the dotted key path.
+fn toml_issue(text: &str, e: &toml::de::Error) -> InputIssue {
+    let msg = e.message().to_string();
+    let (line, col, key) = match e.span() {
+        Some(span) => {
+            let (l, c) = line_col(text, span.start);
+            (Some((l, c)), c, key_path_at(text, span.start, &msg))
+        }
+        None => (None, 0, String::new()),
+    };
+    let _ = col;
+    // serde's messages are "invalid type: string \"x\", expected f64" and similar: split them
+    // into what was found and what was expected.
+    let (value, expected) = match msg.split_once(", expected ") {
+        Some((found, exp)) => (Some(found.trim().to_string()), exp.trim().to_string()),
+        None => (None, msg.clone()),
+    };
+    let expected = if expected.starts_with("one of") || expected.starts_with('`') { format!("{expected} (as a key or value here)") } else { expected };
+    InputIssue { key, value, expected, line }
+}
+
+/// 1-based (line, column) of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    (line, col)
+}
+
+/// Best-effort dotted key path at a byte offset: the last table header before it, plus the key
+/// on the offset's line (or the field named in an "unknown field" message).
+fn key_path_at(text: &str, offset: usize, msg: &str) -> String {
+    let before = &text[..offset.min(text.len())];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[line_start..].find('\n').map_or(text.len(), |i| line_start + i);
+    let line = text[line_start..line_end].trim();
+    let mut header = String::new();
+    let mut array_counts: std::collections::HashMap<String, usize> = Default::default();
+    for l in text[..line_end].lines() {
+        let t = l.trim();
+        if let Some(h) = t.strip_prefix("[[").and_then(|s| s.split("]]").next()) {
+            let h = h.trim().to_string();
+            let n = array_counts.entry(h.clone()).or_insert(0);
+            header = format!("{h}[{n}]");
+            *n += 1;
+        } else if let Some(h) = t.strip_prefix('[').and_then(|s| s.split(']').next()) {
+            let h = h.trim();
+            // A sub-table of the last array element (`[controller.gains]` after `[[controller]]`).
+            header = match array_counts.iter().find(|(a, _)| h.starts_with(&format!("{a}."))) {
+                Some((a, n)) => format!("{a}[{}]{}", n - 1, &h[a.len()..]),
+                None => h.to_string(),
+            };
+        }
+    }
+    let field = if let Some(rest) = msg.strip_prefix("unknown field `") {
+        rest.split('`').next().map(str::to_string)
+    } else if !line.starts_with('[') {
+        line.split('=').next().map(|k| k.trim().trim_matches('"').to_string()).filter(|k| !k.is_empty())
+    } else if let Some(rest) = msg.strip_prefix("missing field `") {
+        rest.split('`').next().map(str::to_string)
+    } else {
+        None
+    };
+    match (header.is_empty(), field) {
+        (true, Some(f)) => f,
+        (false, Some(f)) => format!("{header}.{f}"),
+        (_, None) => header,
+    }
+}
+
+/// Adds line numbers to validation issues whose key can be found in the text.
+fn locate(text: &str, mut issues: Vec<InputIssue>) -> Vec<InputIssue> {
+    for it in &mut issues {
+        if it.line.is_some() || it.key.is_empty() {
+            continue;
+        }
+        let leaf = it.key.rsplit('.').next().unwrap_or(&it.key);
+        let leaf = leaf.split('[').next().unwrap_or(leaf);
+        // The last occurrence of `leaf =` whose header path matches the issue's key.
+        for (i, l) in text.lines().enumerate() {
+            let t = l.trim_start();
+            if t.starts_with(leaf) && t[leaf.len()..].trim_start().starts_with('=') {
+                let offset: usize = text.lines().take(i).map(|l| l.len() + 1).sum();
+                let path = key_path_at(text, offset + (l.len() - t.len()), "");
+                let norm = |s: &str| s.replace("[0]", "");
+                if path == it.key || norm(&path) == norm(&it.key) || path.ends_with(&it.key) || it.key.ends_with(&path) {
+                    it.line = Some((i + 1, l.len() - t.len() + 1));
+                }
+            }
+        }
+    }
+    issues
+}
+
+/// Resolves `[model]` over `[robot]` (and `[model.motors]` over `[motors]`).
+fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<InputIssue>> {
+    let Some(over) = &s.model else {
+        return Ok((s.robot, s.motors));
+    };
+    let mut over = over.clone();
+    let motors_over = over.remove("motors");
+    let mut base = toml::Table::try_from(s.robot).map_err(|e| vec![InputIssue::new("model", "", e.to_string())])?;
+    merge(&mut base, over);
+    let model = RobotParams::deserialize(toml::Value::Table(base)).map_err(|e| vec![value_issue("model", &e)])?;
+    let motors = match motors_over {
+        None => s.motors,
+        Some(toml::Value::Table(t)) => {
+            let mut base = toml::Table::try_from(s.motors.unwrap_or_default()).map_err(|e| vec![InputIssue::new("model.motors", "", e.to_string())])?;
+            merge(&mut base, t);
+            Some(DcMotor::deserialize(toml::Value::Table(base)).map_err(|e| vec![value_issue("model.motors", &e)])?)
+        }
+        Some(v) => return Err(vec![InputIssue::new("model.motors", v, "a table of motor parameters")]),
+    };
+    Ok((model, motors))
+}
+
+fn value_issue(section: &str, e: &toml::de::Error) -> InputIssue {
+    let msg = e.message();
+    let key = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map_or(section.to_string(), |f| format!("{section}.{f}"));
+    match msg.split_once(", expected ") {
+        Some((found, exp)) => InputIssue { key, value: Some(found.to_string()), expected: exp.to_string(), line: None },
+        None => InputIssue { key, value: None, expected: msg.to_string(), line: None },
+    }
+}
+
+/// Deep-merges `over` into `base` (tables merge key by key; other values replace).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Pushes core [`Violation`]s as issues under a key prefix.
+fn collect<'a>(prefix: &str, issues: &'a mut Vec<InputIssue>) -> impl FnMut(Violation) + 'a {
+    let prefix = prefix.to_string();
+    move |v: Violation| issues.push(InputIssue::new(format!("{prefix}{}", v.key), v.value, v.expected))
+}
+
+fn check_finite_all(key: &str, xs: &[f64], issues: &mut Vec<InputIssue>) {
+    for (i, x) in xs.iter().enumerate() {
+        if !x.is_finite() {
+            issues.push(InputIssue::new(format!("{key}[{i}]"), x, "a finite number"));
+        }
+    }
+}
+
+fn check_pos(key: String, x: f64, issues: &mut Vec<InputIssue>) {
+    if !(x.is_finite() && x > 0.0) {
+        issues.push(InputIssue::new(key, x, "a finite number > 0"));
+    }
+}
+
+impl LoadedScenario {
+    /// Every problem with the scenario's values (empty when it is valid). Paths to other files
+    /// are checked for existence here; their contents are checked when they are read.
+    pub fn validate(&self) -> Vec<InputIssue> {
+        let s = &self.scenario;
+        let mut issues = Vec::new();
+        if s.name.trim().is_empty() {
+            issues.push(InputIssue::new("name", "\"\"", "a non-empty name"));
+        }
+        let sim = &s.simulation;
+        check_pos("simulation.duration".into(), sim.duration, &mut issues);
+        check_pos("simulation.plant_step".into(), sim.plant_step, &mut issues);
+        check_pos("simulation.control_period".into(), sim.control_period, &mut issues);
+        if sim.plant_step > 0.0 && sim.control_period > 0.0 && sim.substeps().is_none() {
+            issues.push(InputIssue::new(
+                "simulation.control_period",
+                sim.control_period,
+                format!("a whole multiple of simulation.plant_step = {}", sim.plant_step),
+            ));
+        }
+        if sim.duration.is_finite() && sim.control_period > 0.0 && sim.duration < sim.control_period {
+            issues.push(InputIssue::new("simulation.duration", sim.duration, format!("at least one control period ({} s)", sim.control_period)));
+        }
+        if sim.log_every == 0 {
+            issues.push(InputIssue::new("simulation.log_every", 0, "an integer >= 1"));
+        }
+        if let Some(l) = sim.torque_limit {
+            check_pos("simulation.torque_limit".into(), l, &mut issues);
+        }
+        check_pos("simulation.max_speed".into(), sim.max_speed, &mut issues);
+        check_pos("simulation.max_yaw_rate".into(), sim.max_yaw_rate, &mut issues);
+        s.robot.validate(&mut collect("robot.", &mut issues));
+        if let Some(m) = &s.motors {
+            m.validate(&mut collect("", &mut issues));
+        }
+        if s.model.is_some() {
+            self.model.validate(&mut collect("model.", &mut issues));
+            if let Some(m) = &self.model_motors {
+                m.validate(&mut collect("model.", &mut issues));
+            }
+        }
+        check_finite_all("initial.pose", &s.initial.pose, &mut issues);
+        check_finite_all("initial.velocity", &s.initial.velocity, &mut issues);
+        self.validate_reference(&mut issues);
+        let controllers = self.controllers();
+        let mut names = std::collections::HashSet::new();
+        for (i, c) in controllers.iter().enumerate() {
+            let p = format!("controller[{i}].");
+            if !names.insert(c.name().to_string()) {
+                issues.push(InputIssue::new(format!("{p}name"), format!("\"{}\"", c.name()), "a name not used by another controller of this scenario"));
+            }
+            if let Some(k) = c.kinematic() {
+                k.validate(&mut collect(&format!("{p}kinematic."), &mut issues));
+            }
+            match c {
+                ControllerSpec::KinematicPd { gains, .. } => {
+                    check_pos(format!("{p}gains.kp"), gains.kp, &mut issues);
+                    if !(gains.kd.is_finite() && gains.kd >= 0.0) {
+                        issues.push(InputIssue::new(format!("{p}gains.kd"), gains.kd, "a finite number >= 0"));
+                    }
+                }
+                ControllerSpec::ComputedTorque { gains, .. } => {
+                    check_pos(format!("{p}gains.k4[0]"), gains.k4[0], &mut issues);
+                    check_pos(format!("{p}gains.k4[1]"), gains.k4[1], &mut issues);
+                }
+                ControllerSpec::Nn { gains, network, .. } => {
+                    gains.validate(&mut collect(&format!("{p}gains."), &mut issues));
+                    if !(1..=wmr_core::control::nn::MAX_HIDDEN).contains(&network.hidden) {
+                        issues.push(InputIssue::new(format!("{p}network.hidden"), network.hidden, format!("an integer in 1..={}", wmr_core::control::nn::MAX_HIDDEN)));
+                    }
+                    check_pos(format!("{p}network.init_scale"), network.init_scale, &mut issues);
+                    if let Some(w) = &network.weights {
+                        let path = self.resolve(w);
+                        if !path.is_file() {
+                            issues.push(InputIssue::new(format!("{p}network.weights"), format!("\"{}\"", w.display()), format!("an existing weight file (looked for {})", path.display())));
+                        }
+                    }
+                }
+                ControllerSpec::OpenLoop { path, input, .. } => {
+                    let full = self.resolve(path);
+                    if !full.is_file() {
+                        issues.push(InputIssue::new(format!("{p}path"), format!("\"{}\"", path.display()), format!("an existing CSV file (looked for {})", full.display())));
+                    }
+                    if *input == OpenLoopInput::Voltage && s.motors.is_none() {
+                        issues.push(InputIssue::new(format!("{p}input"), "\"voltage\"", "\"torque\", or a [motors] section (voltages need DC motors)"));
+                    }
+                }
+            }
+        }
+        for (i, d) in s.disturbances.iter().enumerate() {
+            d.validate(&format!("disturbance[{i}]."), sim.duration, &mut issues);
+        }
+        issues
+    }
+
+    fn validate_reference(&self, issues: &mut Vec<InputIssue>) {
+        match &self.scenario.reference {
+            ReferenceSpec::Line { start, heading, speed } => {
+                check_finite_all("reference.start", start, issues);
+                check_finite_all("reference.heading", &[*heading], issues);
+                check_pos("reference.speed".into(), *speed, issues);
+            }
+            ReferenceSpec::Circle { centre, radius, speed, start_angle, .. } => {
+                check_finite_all("reference.centre", centre, issues);
+                check_pos("reference.radius".into(), *radius, issues);
+                check_pos("reference.speed".into(), *speed, issues);
+                check_finite_all("reference.start_angle", &[*start_angle], issues);
+            }
+            ReferenceSpec::FigureEight { centre, amplitude, frequency } => {
+                check_finite_all("reference.centre", centre, issues);
+                check_pos("reference.amplitude".into(), *amplitude, issues);
+                check_pos("reference.frequency".into(), *frequency, issues);
+            }
+            ReferenceSpec::Waypoints { points } => {
+                if let Err(e) = crate::reference::waypoint_spline(points) {
+                    issues.push(InputIssue { key: "reference.points".into(), value: None, expected: e.to_string(), line: None });
+                }
+            }
+            ReferenceSpec::Csv { path } => {
+                let full = self.resolve(path);
+                if !full.is_file() {
+                    issues.push(InputIssue::new("reference.path", format!("\"{}\"", path.display()), format!("an existing CSV file (looked for {})", full.display())));
+                }
+            }
+        }
+    }
+
+    /// The controller as it will run: computed torque needs the model; kept here so the CLI and
+    /// sweeps build controllers the same way.
+    pub fn computed_torque(&self, kinematic: KinematicLaw, gains: &CtGains) -> ComputedTorque {
+        ComputedTorque::new(kinematic, nalgebra::Vector2::new(gains.k4[0], gains.k4[1]), self.model)
+    }
+}
+
+/// Built-in scenarios, embedded in the binary: `(name, TOML text)`.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("line", include_str!("../scenarios/line.toml")),
+    ("circle", include_str!("../scenarios/circle.toml")),
+    ("figure_eight", include_str!("../scenarios/figure_eight.toml")),
+    ("motors", include_str!("../scenarios/motors.toml")),
+    ("waypoints", include_str!("../scenarios/waypoints.toml")),
+];
+
+/// Loads a built-in scenario by name.
+pub fn builtin(name: &str) -> Option<Result<LoadedScenario, InputError>> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(n, text)| parse(text, &format!("builtin:{n}"), PathBuf::from(".")))
+}
+
+/// Loads a scenario given on the command line: an existing file path, or a built-in name.
+pub fn load_any(arg: &str) -> Result<LoadedScenario, InputError> {
+    let p = Path::new(arg);
+    if p.exists() || arg.ends_with(".toml") {
+        return load(p);
+    }
+    builtin(arg).unwrap_or_else(|| {
+        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+        Err(InputError::one(arg, InputIssue { key: String::new(), value: None, expected: format!("a scenario file or a built-in scenario name ({})", names.join(", ")), line: None }))
+    })
+}
