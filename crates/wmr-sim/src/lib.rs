@@ -18,6 +18,7 @@ pub mod open_loop;
 pub mod output;
 pub mod reference;
 pub mod run;
+pub mod runner;
 pub mod scenario;
 pub mod metrics;
 pub mod sampled;

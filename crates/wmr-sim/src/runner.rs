@@ -1,0 +1,152 @@
+//! Runs every controller of a scenario: CSV logs (optional), streaming metrics, and a
+//! decimated copy of the log for figures (optional).
+
+use crate::error::InputError;
+use crate::log::{csv_header, write_csv_row, LogRow};
+use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
+use crate::output::{sanitize, AtomicFile};
+use crate::run::{build_controller, simulate, AnyController, RunStatus, Setup};
+use crate::scenario::{ControllerSpec, LoadedScenario};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// What to keep from each run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Write one CSV per controller into this folder (which must exist).
+    pub csv_dir: Option<PathBuf>,
+    /// Keep at most this many log rows in memory per run (evenly decimated); `None` keeps none.
+    pub keep_rows: Option<usize>,
+}
+
+/// The result of one controller's run.
+#[derive(Clone, Debug)]
+pub struct RunRecord {
+    /// Run name (the controller entry's name).
+    pub name: String,
+    /// Controller kind.
+    pub kind: &'static str,
+    /// How the run ended.
+    pub status: RunStatus,
+    /// Metrics over the logged rows (up to divergence, if it diverged).
+    pub metrics: Metrics,
+    /// Kept rows (decimated), if asked for.
+    pub rows: Vec<LogRow>,
+    /// The CSV written, if any.
+    pub csv: Option<PathBuf>,
+}
+
+/// Errors of a batch of runs: bad input (before anything ran) or output failure.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Bad input.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// Writing output failed.
+    #[error("{}: {source}", path.display())]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+/// A scenario with all its controllers built: everything that can fail on input has been
+/// checked when this exists.
+pub struct Prepared {
+    /// The scenario.
+    pub loaded: LoadedScenario,
+    /// Its run setup.
+    pub setup: Setup,
+    /// Controller entries and their built controllers.
+    pub controllers: Vec<(ControllerSpec, AnyController)>,
+}
+
+impl Prepared {
+    /// Builds the setup and every controller of a loaded scenario.
+    pub fn new(loaded: LoadedScenario) -> Result<Self, InputError> {
+        let setup = Setup::new(&loaded)?;
+        let mut controllers = Vec::new();
+        for spec in loaded.controllers() {
+            let c = build_controller(&loaded, &spec)?;
+            controllers.push((spec, c));
+        }
+        Ok(Self { loaded, setup, controllers })
+    }
+
+    /// The metrics settings of this scenario's runs.
+    pub fn metrics_settings(&self) -> MetricsSettings {
+        let mut m = MetricsSettings::new(self.setup.control_period() * self.setup.log_every as f64, self.loaded.scenario.simulation.duration);
+        m.torque_limit = self.setup.torque_limit;
+        m
+    }
+
+    /// Runs controller `i` (see [`run_one`]).
+    pub fn run(&self, i: usize, opts: &RunOptions) -> Result<RunRecord, RunError> {
+        let (spec, ctrl) = &self.controllers[i];
+        run_one(self, spec, ctrl.clone(), opts)
+    }
+
+    /// Runs every controller in order.
+    pub fn run_all(&self, opts: &RunOptions) -> Result<Vec<RunRecord>, RunError> {
+        (0..self.controllers.len()).map(|i| self.run(i, opts)).collect()
+    }
+}
+
+/// The CSV file name of a run: `SCENARIO_CONTROLLER.csv`, both sanitised.
+pub fn csv_name(scenario: &str, controller: &str) -> String {
+    format!("{}_{}.csv", sanitize(scenario), sanitize(controller))
+}
+
+/// Runs one controller of a prepared scenario.
+pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opts: &RunOptions) -> Result<RunRecord, RunError> {
+    let setup = &p.setup;
+    let cols = setup.columns(matches!(spec, ControllerSpec::Nn { .. }));
+    let out_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RunError::Output { path: path.clone(), source }
+    };
+    let mut file = match &opts.csv_dir {
+        Some(dir) => {
+            let path = dir.join(csv_name(&p.loaded.scenario.name, spec.name()));
+            let mut f = AtomicFile::create(&path).map_err(out_err(&path))?;
+            writeln!(f, "{}", csv_header(cols)).map_err(out_err(&path))?;
+            Some((f, path))
+        }
+        None => None,
+    };
+    let mut acc = MetricsAccumulator::new(p.metrics_settings());
+    let logged = setup.ticks / setup.log_every + 1;
+    let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
+    let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
+    let mut index = 0u64;
+    let summary = simulate(setup, &mut ctrl, spec.kinematic().map(|k| k.ky), |row: &LogRow| {
+        acc.push(row);
+        if let Some(k) = keep_every {
+            if index % k == 0 {
+                rows.push(*row);
+            }
+        }
+        index += 1;
+        match &mut file {
+            Some((f, _)) => write_csv_row(f.writer(), cols, row),
+            None => Ok(()),
+        }
+    });
+    let summary = match (summary, &file) {
+        (Ok(s), _) => s,
+        (Err(e), Some((_, path))) => return Err(RunError::Output { path: path.clone(), source: e }),
+        (Err(e), None) => return Err(RunError::Output { path: PathBuf::new(), source: e }),
+    };
+    let csv = match file {
+        Some((mut f, path)) => {
+            if let RunStatus::Diverged { .. } = summary.status {
+                writeln!(f, "# status: {}", summary.status).map_err(out_err(&path))?;
+            }
+            Some(f.commit().map_err(out_err(&path))?)
+        }
+        None => None,
+    };
+    Ok(RunRecord { name: spec.name().to_string(), kind: spec.kind(), status: summary.status, metrics: acc.finish(), rows, csv })
+}
