@@ -25,10 +25,7 @@ impl Pose {
 #[inline]
 pub fn body_velocity(p: &RobotParams, phi_dot: Vector2<f64>) -> Vector2<f64> {
     let r = p.wheel_radius;
-    Vector2::new(
-        0.5 * r * (phi_dot[0] + phi_dot[1]),
-        0.5 * r * (phi_dot[0] - phi_dot[1]) / p.half_track,
-    )
+    Vector2::new(0.5 * r * (phi_dot[0] + phi_dot[1]), 0.5 * r * (phi_dot[0] - phi_dot[1]) / p.half_track)
 }
 
 /// Body velocities → wheel speeds (S-2): `φ̇_R = (v + Lω)/r`, `φ̇_L = (v − Lω)/r`, rad/s.

@@ -136,10 +136,7 @@ impl RobotParams {
     pub fn yaw_inertia(&self) -> f64 {
         let d = self.com_offset;
         let l = self.half_track;
-        self.platform_inertia
-            + self.platform_mass * d * d
-            + 2.0 * self.wheel_mass * l * l
-            + 2.0 * self.wheel_yaw_inertia
+        self.platform_inertia + self.platform_mass * d * d + 2.0 * self.wheel_mass * l * l + 2.0 * self.wheel_yaw_inertia
     }
 
     /// Diagonal of the reduced inertia matrix

@@ -5,9 +5,9 @@
 //! are states only for DC motors with inductance; otherwise they stay 0 and their rate is 0.
 
 use crate::actuator::Actuator;
+use crate::dynamics;
 use crate::kinematics::{self, Pose};
 use crate::params::RobotParams;
-use crate::dynamics;
 use nalgebra::{SVector, Vector2};
 
 /// Number of plant states.

@@ -249,7 +249,9 @@ impl DisturbanceSpec {
             }
             Self::Friction { viscous, coulomb, smoothing, .. } => {
                 let f = Friction { viscous: *viscous, coulomb: *coulomb, smoothing: *smoothing };
-                f.validate(&mut |v| issues.push(InputIssue::new(format!("{p}{}", v.key.trim_start_matches("friction.")), v.value, v.expected)));
+                f.validate(&mut |v| {
+                    issues.push(InputIssue::new(format!("{p}{}", v.key.trim_start_matches("friction.")), v.value, v.expected))
+                });
             }
             Self::VelocityJump { delta, .. } => finite("delta", delta, issues),
             Self::PoseJump { delta, .. } => finite("delta", delta, issues),
@@ -276,19 +278,20 @@ impl DisturbanceSpec {
                 }
             }
         }
-        match self {
-            Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } => {
-                if !(time.is_finite() && *time >= 0.0 && *time < duration) {
-                    issues.push(InputIssue::new(format!("{p}time"), time, format!("a time inside the run, in [0, {duration}) s")));
-                }
+        if let Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } = self {
+            if !(time.is_finite() && *time >= 0.0 && *time < duration) {
+                issues.push(InputIssue::new(format!("{p}time"), time, format!("a time inside the run, in [0, {duration}) s")));
             }
-            _ => {}
         }
         if let Some((start, end)) = self.window() {
             if !(start.is_finite() && start >= 0.0 && start < duration) {
                 issues.push(InputIssue::new(format!("{p}start"), start, format!("a time inside the run, in [0, {duration}) s")));
             } else if !(end > start && (end <= duration || end.is_infinite())) {
-                issues.push(InputIssue::new(format!("{p}end"), end, format!("a time in (start = {start}, {duration}] s (or absent: end of run)")));
+                issues.push(InputIssue::new(
+                    format!("{p}end"),
+                    end,
+                    format!("a time in (start = {start}, {duration}] s (or absent: end of run)"),
+                ));
             }
         }
     }
@@ -418,7 +421,9 @@ impl Disturbances {
         for (i, s) in specs.iter().enumerate() {
             let stream = |own: Option<u64>| own.map(SplitMix64::new).unwrap_or_else(|| SplitMix64::for_stream(seed, 1000 + i as u64));
             match s.clone() {
-                DisturbanceSpec::TorqueStep { amplitude, start, end } => d.torques.push(TorqueTerm::Step { a: amplitude.into(), start, end }),
+                DisturbanceSpec::TorqueStep { amplitude, start, end } => {
+                    d.torques.push(TorqueTerm::Step { a: amplitude.into(), start, end })
+                }
                 DisturbanceSpec::TorquePulse { amplitude, period, width, start, end } => {
                     d.torques.push(TorqueTerm::Pulse { a: amplitude.into(), period, width, start, end })
                 }
@@ -543,7 +548,10 @@ mod tests {
 
     #[test]
     fn band_limited_noise_has_requested_std() {
-        let d = Disturbances::new(&[DisturbanceSpec::TorqueNoise { std: [0.5, 0.2], bandwidth: 5.0, seed: Some(3), start: 0.0, end: f64::INFINITY }], 0);
+        let d = Disturbances::new(
+            &[DisturbanceSpec::TorqueNoise { std: [0.5, 0.2], bandwidth: 5.0, seed: Some(3), start: 0.0, end: f64::INFINITY }],
+            0,
+        );
         let r = RobotParams::default();
         let n = 200_000;
         let (mut s0, mut s1) = (0.0, 0.0);

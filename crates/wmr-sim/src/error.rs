@@ -35,6 +35,9 @@ pub enum InputError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// A problem in a data file whose reader already names file, line and column.
+    #[error("{0}")]
+    Data(String),
     /// The file was read but is invalid; all problems found are listed.
     #[error("{}", format_issues(file, issues))]
     Invalid {

@@ -126,7 +126,13 @@ impl DormandPrince {
     /// Integrates `ẋ = f(t, x)` from `(t0, x0)` to `t1` (≥ t0) with error control
     /// `‖err_i / (atol + rtol max(|x_i|, |x⁺_i|))‖_RMS ≤ 1` and the standard step-size
     /// controller (safety 0.9, factor limits 0.2 … 5). Returns the state at `t1` exactly.
-    pub fn integrate<const N: usize, F>(&self, mut f: F, t0: f64, x0: SVector<f64, N>, t1: f64) -> Result<(SVector<f64, N>, DpStats), IntegrationFailure>
+    pub fn integrate<const N: usize, F>(
+        &self,
+        mut f: F,
+        t0: f64,
+        x0: SVector<f64, N>,
+        t1: f64,
+    ) -> Result<(SVector<f64, N>, DpStats), IntegrationFailure>
     where
         F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
     {
@@ -226,7 +232,9 @@ mod tests {
         let f = |_t: f64, x: &nalgebra::Vector1<f64>| nalgebra::Vector1::new(x[0] * x[0]);
         let r = dp.integrate(f, 0.0, nalgebra::Vector1::new(1.0), 2.0);
         match r {
-            Err(IntegrationFailure::StepCollapse { t, .. }) | Err(IntegrationFailure::NonFinite { t }) | Err(IntegrationFailure::TooManySteps { t }) => {
+            Err(IntegrationFailure::StepCollapse { t, .. })
+            | Err(IntegrationFailure::NonFinite { t })
+            | Err(IntegrationFailure::TooManySteps { t }) => {
                 assert!((t - 1.0).abs() < 1e-3, "stopped at {t}")
             }
             Ok((x, _)) => panic!("blow-up not detected: {x}"),

@@ -118,7 +118,12 @@ mod tests {
 
     #[test]
     fn row_has_as_many_fields_as_header() {
-        for cols in [Columns::default(), Columns { motors: true, nn: false }, Columns { motors: true, nn: true }, Columns { motors: false, nn: true }] {
+        for cols in [
+            Columns::default(),
+            Columns { motors: true, nn: false },
+            Columns { motors: true, nn: true },
+            Columns { motors: false, nn: true },
+        ] {
             let mut buf = Vec::new();
             write_csv_row(&mut buf, cols, &LogRow::default()).unwrap();
             let line = String::from_utf8(buf).unwrap();

@@ -79,19 +79,11 @@ impl MetricsSettings {
         check_non_negative("settling_tolerance", self.settling_tolerance, report);
         let w = self.steady_state_window;
         if !(w.is_finite() && w > 0.0 && w <= self.duration) {
-            report(Violation {
-                key: "steady_state_window",
-                value: w,
-                expected: "a finite number in (0, duration]",
-            });
+            report(Violation { key: "steady_state_window", value: w, expected: "a finite number in (0, duration]" });
         }
         let tr = self.transient;
         if !(tr.is_finite() && tr >= 0.0 && tr < self.duration) {
-            report(Violation {
-                key: "transient",
-                value: tr,
-                expected: "a finite number in [0, duration)",
-            });
+            report(Violation { key: "transient", value: tr, expected: "a finite number in [0, duration)" });
         }
         if let Some(l) = self.torque_limit {
             check_positive("torque_limit", l, report);
@@ -489,19 +481,11 @@ mod tests {
 
     /// `n` rows at `t_k = k h`, each built by `f(k, t_k)`.
     fn rows(n: usize, h: f64, f: impl Fn(usize, f64) -> LogRow) -> Vec<LogRow> {
-        (0..n)
-            .map(|k| LogRow {
-                t: k as f64 * h,
-                ..f(k, k as f64 * h)
-            })
-            .collect()
+        (0..n).map(|k| LogRow { t: k as f64 * h, ..f(k, k as f64 * h) }).collect()
     }
 
     fn err(ex: f64, ey: f64) -> LogRow {
-        LogRow {
-            error: [ex, ey, 0.0],
-            ..Default::default()
-        }
+        LogRow { error: [ex, ey, 0.0], ..Default::default() }
     }
 
     #[track_caller]
@@ -525,20 +509,14 @@ mod tests {
         close(m.ss_pos_mean_m.unwrap(), 0.5, 1e-12);
         close(m.ss_pos_max_m.unwrap(), 0.5, 1e-12);
         assert_eq!(m.settling_time_s, None, "0.5 m never enters the 0.02 m band");
-        assert_eq!(
-            (m.heading_rms_rad, m.heading_max_rad, m.torque_effort_N2m2_s, m.saturated_frac),
-            (0.0, 0.0, 0.0, 0.0)
-        );
+        assert_eq!((m.heading_rms_rad, m.heading_max_rad, m.torque_effort_N2m2_s, m.saturated_frac), (0.0, 0.0, 0.0, 0.0));
     }
 
     #[test]
     fn linear_ramp_matches_left_rectangle_sums() {
         // e_p = a t (e_x = 0.6 a t, e_y = 0.8 a t), t_k = k h, k = 0..n.
         let (a, h, n) = (0.3, 0.05, 200usize);
-        let m = Metrics::from_rows(
-            MetricsSettings::new(h, n as f64 * h),
-            &rows(n, h, |_, t| err(0.6 * a * t, 0.8 * a * t)),
-        );
+        let m = Metrics::from_rows(MetricsSettings::new(h, n as f64 * h), &rows(n, h, |_, t| err(0.6 * a * t, 0.8 * a * t)));
         let nf = n as f64;
         let sum_k = nf * (nf - 1.0) / 2.0; // Σ k
         let sum_k2 = (nf - 1.0) * nf * (2.0 * nf - 1.0) / 6.0; // Σ k²
@@ -549,11 +527,7 @@ mod tests {
         close(m.pos_max_m, a * (nf - 1.0) * h, 1e-12);
         // After the transient (k ≥ 40): RMS² = a² h² Σ_{40}^{n−1} k² / (n − 40).
         let k2_after: f64 = (40..n).map(|k| (k * k) as f64).sum();
-        close(
-            m.pos_rms_after_transient_m.unwrap(),
-            (a * a * h * h * k2_after / (nf - 40.0)).sqrt(),
-            1e-12,
-        );
+        close(m.pos_rms_after_transient_m.unwrap(), (a * a * h * h * k2_after / (nf - 40.0)).sqrt(), 1e-12);
         // Steady-state window: the last 20 ticks (k = 180..199), mean a h (180 + 199)/2.
         close(m.ss_pos_mean_m.unwrap(), a * h * (180.0 + 199.0) / 2.0, 1e-12);
         close(m.ss_pos_max_m.unwrap(), a * h * 199.0, 1e-12);
@@ -566,12 +540,7 @@ mod tests {
         let ep = [1.0, 2.0, 3.0, 4.0];
         let mut acc = MetricsAccumulator::new(MetricsSettings::new(0.1, 0.7));
         for k in 0..4 {
-            acc.push(&LogRow {
-                t: times[k],
-                error: [ep[k], 0.0, 0.0],
-                saturated: k == 2,
-                ..Default::default()
-            });
+            acc.push(&LogRow { t: times[k], error: [ep[k], 0.0, 0.0], saturated: k == 2, ..Default::default() });
         }
         let m = acc.finish();
         close(m.logged_time_s, 0.7, 1e-12);
@@ -636,10 +605,7 @@ mod tests {
         // Raw e_θ: 0.5, 2π − 0.3 (→ −0.3), π + 0.1 (→ −π + 0.1), −2π + 0.5 (→ 0.5).
         let raw = [0.5, 2.0 * PI - 0.3, PI + 0.1, -2.0 * PI + 0.5];
         let h = 0.1;
-        let r = rows(40, h, |k, _| LogRow {
-            error: [0.0, 0.0, raw[k % 4]],
-            ..Default::default()
-        });
+        let r = rows(40, h, |k, _| LogRow { error: [0.0, 0.0, raw[k % 4]], ..Default::default() });
         let m = Metrics::from_rows(MetricsSettings::new(h, 4.0), &r);
         close(m.heading_max_rad, PI - 0.1, 1e-12);
         close(m.heading_rms_rad, ((0.25 + 0.09 + (PI - 0.1).powi(2) + 0.25) / 4.0).sqrt(), 1e-12);
@@ -649,10 +615,7 @@ mod tests {
     fn torque_effort_peak_and_limit() {
         // 50 ticks at τ = (3, −4) N·m, then 50 at (1, 2), h = 0.02 s.
         let h = 0.02;
-        let r = rows(100, h, |k, _| LogRow {
-            torque: if k < 50 { [3.0, -4.0] } else { [1.0, 2.0] },
-            ..Default::default()
-        });
+        let r = rows(100, h, |k, _| LogRow { torque: if k < 50 { [3.0, -4.0] } else { [1.0, 2.0] }, ..Default::default() });
         let mut s = MetricsSettings::new(h, 2.0);
         let m = Metrics::from_rows(s, &r);
         close(m.torque_effort_N2m2_s, 50.0 * 25.0 * h + 50.0 * 5.0 * h, 1e-12); // 30
@@ -667,28 +630,16 @@ mod tests {
     #[test]
     fn saturation_fraction_is_time_weighted() {
         let h = 0.01;
-        let r = rows(100, h, |k, _| LogRow {
-            saturated: k % 4 == 1,
-            ..Default::default()
-        });
+        let r = rows(100, h, |k, _| LogRow { saturated: k % 4 == 1, ..Default::default() });
         close(Metrics::from_rows(MetricsSettings::new(h, 1.0), &r).saturated_frac, 0.25, 1e-12);
     }
 
     #[test]
     fn nn_norm_maxima() {
-        let d = |w: f64, v: f64| {
-            Some(NnDiagnostics {
-                w_norm: w,
-                v_norm: v,
-                ..Default::default()
-            })
-        };
+        let d = |w: f64, v: f64| Some(NnDiagnostics { w_norm: w, v_norm: v, ..Default::default() });
         let diags = [d(3.0, 4.0), None, d(4.5, 0.0), d(0.0, 4.8), d(1.0, 1.0)];
         let h = 0.01;
-        let r = rows(5, h, |k, _| LogRow {
-            nn: diags[k],
-            ..Default::default()
-        });
+        let r = rows(5, h, |k, _| LogRow { nn: diags[k], ..Default::default() });
         let m = Metrics::from_rows(MetricsSettings::new(h, 0.05), &r);
         close(m.nn_w_norm_max.unwrap(), 4.5, 1e-15);
         close(m.nn_v_norm_max.unwrap(), 4.8, 1e-15);
@@ -701,34 +652,16 @@ mod tests {
     fn nan_velocity_error_is_ignored_or_none() {
         let h = 0.01;
         let s = MetricsSettings::new(h, 1.0);
-        let m = Metrics::from_rows(
-            s,
-            &rows(100, h, |_, _| LogRow {
-                e_c: [f64::NAN; 2],
-                ..Default::default()
-            }),
-        );
+        let m = Metrics::from_rows(s, &rows(100, h, |_, _| LogRow { e_c: [f64::NAN; 2], ..Default::default() }));
         assert_eq!((m.ec_v_rms_mps, m.ec_omega_rms_radps), (None, None));
         // NaN on the first half, (0.1, −0.2) then: RMS over the finite rows only.
-        let r = rows(100, h, |k, _| LogRow {
-            e_c: if k < 50 { [f64::NAN; 2] } else { [0.1, -0.2] },
-            ..Default::default()
-        });
+        let r = rows(100, h, |k, _| LogRow { e_c: if k < 50 { [f64::NAN; 2] } else { [0.1, -0.2] }, ..Default::default() });
         let m = Metrics::from_rows(s, &r);
         close(m.ec_v_rms_mps.unwrap(), 0.1, 1e-12);
         close(m.ec_omega_rms_radps.unwrap(), 0.2, 1e-12);
         // Components are independent.
-        let m = Metrics::from_rows(
-            s,
-            &rows(10, h, |_, _| LogRow {
-                e_c: [0.3, f64::NAN],
-                ..Default::default()
-            }),
-        );
-        assert_eq!(
-            (m.ec_v_rms_mps.map(|x| (x - 0.3).abs() < 1e-12), m.ec_omega_rms_radps),
-            (Some(true), None)
-        );
+        let m = Metrics::from_rows(s, &rows(10, h, |_, _| LogRow { e_c: [0.3, f64::NAN], ..Default::default() }));
+        assert_eq!((m.ec_v_rms_mps.map(|x| (x - 0.3).abs() < 1e-12), m.ec_omega_rms_radps), (Some(true), None));
     }
 
     #[test]
@@ -750,11 +683,7 @@ mod tests {
         let m = Metrics::from_rows(MetricsSettings::new(h, 1.0), &r);
         close(m.ss_pos_mean_m.unwrap(), 0.2, 1e-12);
         close(m.ss_pos_max_m.unwrap(), 0.2, 1e-12);
-        close(
-            m.pos_rms_after_transient_m.unwrap(),
-            ((70.0 * 0.25 + 10.0 * 0.04) / 80.0f64).sqrt(),
-            1e-12,
-        );
+        close(m.pos_rms_after_transient_m.unwrap(), ((70.0 * 0.25 + 10.0 * 0.04) / 80.0f64).sqrt(), 1e-12);
         // A run that stops before its window: no steady-state error.
         let m = Metrics::from_rows(MetricsSettings::new(h, 1.0), &r[..50]);
         assert_eq!((m.ss_pos_mean_m, m.ss_pos_max_m), (None, None));
@@ -762,11 +691,7 @@ mod tests {
         let m = Metrics::from_rows(MetricsSettings::new(h, 1.0), &r[..15]);
         assert_eq!(m.pos_rms_after_transient_m, None);
         // Windows shorter than a tick still hold the last tick (regression: a 1-row run had none).
-        let s = MetricsSettings {
-            steady_state_window: 0.001,
-            transient: 0.999,
-            ..MetricsSettings::new(h, 1.0)
-        };
+        let s = MetricsSettings { steady_state_window: 0.001, transient: 0.999, ..MetricsSettings::new(h, 1.0) };
         let m = Metrics::from_rows(s, &r);
         close(m.ss_pos_mean_m.unwrap(), 0.2, 1e-12);
         close(m.pos_rms_after_transient_m.unwrap(), 0.2, 1e-12);
@@ -787,10 +712,7 @@ mod tests {
         let m = acc.finish();
         assert_eq!(m.logged_time_s, 0.0);
         assert!(m.pos_rms_m.is_nan() && m.pos_max_m.is_nan() && m.torque_peak_Nm.is_nan() && m.saturated_frac.is_nan());
-        assert_eq!(
-            (m.settling_time_s, m.ss_pos_mean_m, m.pos_rms_after_transient_m, m.nn_z_norm_max),
-            (None, None, None, None)
-        );
+        assert_eq!((m.settling_time_s, m.ss_pos_mean_m, m.pos_rms_after_transient_m, m.nn_z_norm_max), (None, None, None, None));
     }
 
     #[test]
@@ -830,9 +752,7 @@ mod tests {
         let json = serde_json::to_string(&m).unwrap();
         let mut at = 0;
         for name in Metrics::NAMES {
-            let pos = json[at..]
-                .find(&format!("\"{name}\":"))
-                .unwrap_or_else(|| panic!("{name} missing or out of order in {json}"));
+            let pos = json[at..].find(&format!("\"{name}\":")).unwrap_or_else(|| panic!("{name} missing or out of order in {json}"));
             at += pos + 1;
         }
         assert_eq!(json.matches("\":").count(), METRICS_COUNT);
@@ -841,20 +761,11 @@ mod tests {
     #[test]
     fn settings_defaults_and_validation() {
         let s = MetricsSettings::new(0.01, 50.0);
-        assert_eq!(
-            (s.settling_tolerance, s.steady_state_window, s.transient, s.torque_limit),
-            (0.02, 5.0, 10.0, None)
-        );
+        assert_eq!((s.settling_tolerance, s.steady_state_window, s.transient, s.torque_limit), (0.02, 5.0, 10.0, None));
         let mut bad = Vec::new();
         s.validate(&mut |v| bad.push(v.key));
         assert!(bad.is_empty());
-        let s = MetricsSettings {
-            control_period: 0.0,
-            steady_state_window: 60.0,
-            transient: 50.0,
-            torque_limit: Some(-1.0),
-            ..s
-        };
+        let s = MetricsSettings { control_period: 0.0, steady_state_window: 60.0, transient: 50.0, torque_limit: Some(-1.0), ..s };
         s.validate(&mut |v| bad.push(v.key));
         assert_eq!(bad, ["control_period", "steady_state_window", "transient", "torque_limit"]);
     }

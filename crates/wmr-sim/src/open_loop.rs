@@ -31,7 +31,10 @@ impl OpenLoop {
     /// Reads `t,left,right` rows; `name` names the source in messages.
     pub fn from_reader(name: &str, reader: impl BufRead, kind: CommandKind) -> Result<Self, InputError> {
         let err = |line: usize, col: usize, key: &str, value: &str, expected: &str| {
-            InputError::one(name, InputIssue { key: key.into(), value: Some(format!("\"{value}\"")), expected: expected.into(), line: Some((line, col)) })
+            InputError::one(
+                name,
+                InputIssue { key: key.into(), value: Some(format!("\"{value}\"")), expected: expected.into(), line: Some((line, col)) },
+            )
         };
         let mut times = Vec::new();
         let mut values = Vec::new();
@@ -71,10 +74,21 @@ impl OpenLoop {
             values.push(Vector2::new(v[2], v[1]));
         }
         if !header_seen {
-            return Err(InputError::one(name, InputIssue { key: "header".into(), value: None, expected: "the header `t,left,right` (the file is empty)".into(), line: None }));
+            return Err(InputError::one(
+                name,
+                InputIssue {
+                    key: "header".into(),
+                    value: None,
+                    expected: "the header `t,left,right` (the file is empty)".into(),
+                    line: None,
+                },
+            ));
         }
         if times.is_empty() {
-            return Err(InputError::one(name, InputIssue { key: "row".into(), value: None, expected: "at least one data row after the header".into(), line: None }));
+            return Err(InputError::one(
+                name,
+                InputIssue { key: "row".into(), value: None, expected: "at least one data row after the header".into(), line: None },
+            ));
         }
         Ok(Self { times, values, kind, cursor: 0 })
     }
@@ -100,7 +114,11 @@ impl Controller for OpenLoop {
         let value = self.value_at(input.t);
         let nan = Vector2::new(f64::NAN, f64::NAN);
         let error = wmr_core::control::TrackingError::between(&input.pose, &input.reference.pose);
-        ControlOutput { command: Command { kind: self.kind, value }, kinematic: KinematicOutput { error, v_c: nan, v_c_dot: nan, v1: f64::NAN }, nn: None }
+        ControlOutput {
+            command: Command { kind: self.kind, value },
+            kinematic: KinematicOutput { error, v_c: nan, v_c_dot: nan, v1: f64::NAN },
+            nn: None,
+        }
     }
 
     fn reset(&mut self) {

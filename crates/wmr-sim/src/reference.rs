@@ -13,8 +13,10 @@ pub enum AnyReference {
     Circle(Circle),
     /// Figure-eight.
     FigureEight(FigureEight),
-    /// Waypoints or sampled CSV poses through a C² spline.
+    /// Waypoints through a C² spline.
     Spline(crate::spline::WaypointSpline),
+    /// Sampled CSV poses through a C² spline.
+    Sampled(crate::sampled::SampledReference),
 }
 
 impl Reference for AnyReference {
@@ -25,6 +27,7 @@ impl Reference for AnyReference {
             AnyReference::Circle(r) => r.eval(t),
             AnyReference::FigureEight(r) => r.eval(t),
             AnyReference::Spline(r) => r.eval(t),
+            AnyReference::Sampled(r) => r.eval(t),
         }
     }
 }
@@ -41,9 +44,13 @@ pub fn waypoint_spline(points: &[[f64; 3]]) -> Result<crate::spline::WaypointSpl
 pub fn build(s: &LoadedScenario) -> Result<AnyReference, InputError> {
     Ok(match &s.scenario.reference {
         ReferenceSpec::Line { start, heading, speed } => AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }),
-        ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => {
-            AnyReference::Circle(Circle { centre: *centre, radius: *radius, speed: *speed, start_angle: *start_angle, clockwise: *clockwise })
-        }
+        ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => AnyReference::Circle(Circle {
+            centre: *centre,
+            radius: *radius,
+            speed: *speed,
+            start_angle: *start_angle,
+            clockwise: *clockwise,
+        }),
         ReferenceSpec::FigureEight { centre, amplitude, frequency } => {
             AnyReference::FigureEight(FigureEight { centre: *centre, amplitude: *amplitude, frequency: *frequency })
         }
@@ -52,7 +59,7 @@ pub fn build(s: &LoadedScenario) -> Result<AnyReference, InputError> {
         })?),
         ReferenceSpec::Csv { path } => {
             let full = s.resolve(path);
-            AnyReference::Spline(crate::sampled::SampledReference::from_csv_path(&full).map_err(|e| crate::sampled::to_input_error(&full, e))?.into_spline())
+            AnyReference::Sampled(crate::sampled::SampledReference::from_csv_path(&full).map_err(|e| InputError::Data(e.to_string()))?)
         }
     })
 }

@@ -68,7 +68,10 @@ impl Setup {
         let sc = &s.scenario;
         let sim = &sc.simulation;
         let substeps = sim.substeps().ok_or_else(|| {
-            InputError::one(&s.origin, InputIssue::new("simulation.control_period", sim.control_period, "a whole multiple of simulation.plant_step"))
+            InputError::one(
+                &s.origin,
+                InputIssue::new("simulation.control_period", sim.control_period, "a whole multiple of simulation.plant_step"),
+            )
         })?;
         let actuator = match sc.motors {
             Some(m) => Actuator::Motor(m),
@@ -133,7 +136,9 @@ impl std::fmt::Display for RunStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             RunStatus::Completed => write!(f, "completed"),
-            RunStatus::Diverged { t, cause, state } => write!(f, "diverged at t = {t} s: {cause}; state [x, y, theta, v, omega, i_R, i_L] = {state:?}"),
+            RunStatus::Diverged { t, cause, state } => {
+                write!(f, "diverged at t = {t} s: {cause}; state [x, y, theta, v, omega, i_R, i_L] = {state:?}")
+            }
         }
     }
 }
@@ -320,7 +325,11 @@ pub fn build_controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<Any
                     if w.hidden != network.hidden {
                         return Err(InputError::one(
                             path.display().to_string(),
-                            InputIssue::new("hidden", w.hidden, format!("the width the scenario asks for (network.hidden = {})", network.hidden)),
+                            InputIssue::new(
+                                "hidden",
+                                w.hidden,
+                                format!("the width the scenario asks for (network.hidden = {})", network.hidden),
+                            ),
                         ));
                     }
                     w

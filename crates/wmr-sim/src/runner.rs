@@ -77,7 +77,8 @@ impl Prepared {
 
     /// The metrics settings of this scenario's runs.
     pub fn metrics_settings(&self) -> MetricsSettings {
-        let mut m = MetricsSettings::new(self.setup.control_period() * self.setup.log_every as f64, self.loaded.scenario.simulation.duration);
+        let mut m =
+            MetricsSettings::new(self.setup.control_period() * self.setup.log_every as f64, self.loaded.scenario.simulation.duration);
         m.torque_limit = self.setup.torque_limit;
         m
     }

@@ -266,10 +266,7 @@ impl SampledReference {
     /// Reads the CSV file at `path` (streamed). Errors name the path as given.
     pub fn from_csv_path(path: &Path) -> Result<Self, SampledError> {
         let file = path.display().to_string();
-        let reader = File::open(path).map_err(|source| SampledError::Open {
-            file: file.clone(),
-            source,
-        })?;
+        let reader = File::open(path).map_err(|source| SampledError::Open { file: file.clone(), source })?;
         Self::from_reader(&file, BufReader::new(reader))
     }
 
@@ -281,10 +278,7 @@ impl SampledReference {
         if let Some(thetas) = &samples.theta {
             check_theta(file, &spline, &samples, thetas)?;
         }
-        Ok(Self {
-            spline,
-            has_theta: samples.theta.is_some(),
-        })
+        Ok(Self { spline, has_theta: samples.theta.is_some() })
     }
 
     /// The spline through the samples.
@@ -316,34 +310,17 @@ struct Samples {
 }
 
 fn read_samples(file: &str, mut reader: impl BufRead) -> Result<Samples, SampledError> {
-    let mut s = Samples {
-        t: Vec::new(),
-        x: Vec::new(),
-        y: Vec::new(),
-        theta: None,
-        lines: Vec::new(),
-        last_line: 0,
-    };
+    let mut s = Samples { t: Vec::new(), x: Vec::new(), y: Vec::new(), theta: None, lines: Vec::new(), last_line: 0 };
     let mut columns = None; // set by the header
     let mut buf = String::new();
     loop {
         buf.clear();
         let line = s.last_line + 1;
-        if reader.read_line(&mut buf).map_err(|source| SampledError::Read {
-            file: file.to_owned(),
-            line,
-            source,
-        })? == 0
-        {
+        if reader.read_line(&mut buf).map_err(|source| SampledError::Read { file: file.to_owned(), line, source })? == 0 {
             break;
         }
         s.last_line = line;
-        let text = if line == 1 {
-            buf.trim_start_matches('\u{feff}')
-        } else {
-            buf.as_str()
-        }
-        .trim();
+        let text = if line == 1 { buf.trim_start_matches('\u{feff}') } else { buf.as_str() }.trim();
         if text.is_empty() || text.starts_with('#') {
             continue;
         }
@@ -361,22 +338,14 @@ fn read_samples(file: &str, mut reader: impl BufRead) -> Result<Samples, Sampled
         s.y.push(row[2]);
         if let Some(theta) = &mut s.theta {
             if !row[3].is_finite() {
-                return Err(SampledError::NonFinite {
-                    file: file.to_owned(),
-                    line,
-                    column: "theta",
-                    value: row[3],
-                });
+                return Err(SampledError::NonFinite { file: file.to_owned(), line, column: "theta", value: row[3] });
             }
             theta.push(row[3]);
         }
         s.lines.push(line);
     }
     if columns.is_none() {
-        return Err(SampledError::NoHeader {
-            file: file.to_owned(),
-            line: s.last_line.max(1),
-        });
+        return Err(SampledError::NoHeader { file: file.to_owned(), line: s.last_line.max(1) });
     }
     Ok(s)
 }
@@ -385,42 +354,21 @@ fn read_samples(file: &str, mut reader: impl BufRead) -> Result<Samples, Sampled
 fn parse_header(file: &str, line: usize, text: &str) -> Result<usize, SampledError> {
     let fields: Vec<&str> = text.split(',').map(str::trim).collect();
     if fields[0].parse::<f64>().is_ok() {
-        return Err(SampledError::MissingHeader {
-            file: file.to_owned(),
-            line,
-            found: text.to_owned(),
-        });
+        return Err(SampledError::MissingHeader { file: file.to_owned(), line, found: text.to_owned() });
     }
     for (k, &expected) in COLUMNS.iter().enumerate() {
         match fields.get(k) {
-            None if k < 3 => {
-                return Err(SampledError::MissingColumn {
-                    file: file.to_owned(),
-                    line,
-                    column: expected,
-                })
-            }
+            None if k < 3 => return Err(SampledError::MissingColumn { file: file.to_owned(), line, column: expected }),
             None => break,
             Some(&found) if found != expected => {
                 let found = found.to_owned();
-                return Err(SampledError::WrongColumn {
-                    file: file.to_owned(),
-                    line,
-                    position: k + 1,
-                    found,
-                    expected,
-                });
+                return Err(SampledError::WrongColumn { file: file.to_owned(), line, position: k + 1, found, expected });
             }
             Some(_) => {}
         }
     }
     if let Some(&found) = fields.get(COLUMNS.len()) {
-        return Err(SampledError::ExtraColumn {
-            file: file.to_owned(),
-            line,
-            position: COLUMNS.len() + 1,
-            found: found.to_owned(),
-        });
+        return Err(SampledError::ExtraColumn { file: file.to_owned(), line, position: COLUMNS.len() + 1, found: found.to_owned() });
     }
     Ok(fields.len())
 }
@@ -431,29 +379,12 @@ fn parse_row(file: &str, line: usize, text: &str, n: usize) -> Result<[f64; 4], 
     let mut fields = text.split(',').map(str::trim);
     for (k, &column) in COLUMNS[..n].iter().enumerate() {
         let Some(field) = fields.next() else {
-            return Err(SampledError::MissingField {
-                file: file.to_owned(),
-                line,
-                column,
-                found: k,
-                expected: n,
-            });
+            return Err(SampledError::MissingField { file: file.to_owned(), line, column, found: k, expected: n });
         };
-        row[k] = field.parse().map_err(|_| SampledError::NotANumber {
-            file: file.to_owned(),
-            line,
-            column,
-            text: field.to_owned(),
-        })?;
+        row[k] = field.parse().map_err(|_| SampledError::NotANumber { file: file.to_owned(), line, column, text: field.to_owned() })?;
     }
     if let Some(extra) = fields.next() {
-        return Err(SampledError::ExtraField {
-            file: file.to_owned(),
-            line,
-            position: n + 1,
-            text: extra.to_owned(),
-            expected: n,
-        });
+        return Err(SampledError::ExtraField { file: file.to_owned(), line, position: n + 1, text: extra.to_owned(), expected: n });
     }
     Ok(row)
 }
@@ -462,24 +393,11 @@ fn parse_row(file: &str, line: usize, text: &str, n: usize) -> Result<[f64; 4], 
 fn located(file: &str, s: &Samples, e: SplineError) -> SampledError {
     let file = file.to_owned();
     match e {
-        SplineError::TooFewWaypoints { got } => SampledError::TooFewRows {
-            file,
-            line: s.last_line,
-            rows: got,
-        },
-        SplineError::NonFinite { index, name, value } => SampledError::NonFinite {
-            file,
-            line: s.lines[index],
-            column: name,
-            value,
-        },
-        SplineError::NotIncreasing { index, prev, t } => SampledError::NotIncreasing {
-            file,
-            line: s.lines[index],
-            t,
-            prev,
-            prev_line: s.lines[index - 1],
-        },
+        SplineError::TooFewWaypoints { got } => SampledError::TooFewRows { file, line: s.last_line, rows: got },
+        SplineError::NonFinite { index, name, value } => SampledError::NonFinite { file, line: s.lines[index], column: name, value },
+        SplineError::NotIncreasing { index, prev, t } => {
+            SampledError::NotIncreasing { file, line: s.lines[index], t, prev, prev_line: s.lines[index - 1] }
+        }
         source @ (SplineError::LengthMismatch { .. } | SplineError::NonFiniteVelocity { .. }) => SampledError::Spline { file, source },
     }
 }
@@ -493,13 +411,7 @@ fn check_theta(file: &str, spline: &WaypointSpline, s: &Samples, thetas: &[f64])
         let heading = yd.atan2(xd);
         let diff = wrap_angle(theta - heading);
         if diff.abs() > THETA_TOLERANCE {
-            return Err(SampledError::ThetaMismatch {
-                file: file.to_owned(),
-                line,
-                theta,
-                heading,
-                diff,
-            });
+            return Err(SampledError::ThetaMismatch { file: file.to_owned(), line, theta, heading, diff });
         }
     }
     Ok(())
@@ -546,13 +458,7 @@ mod tests {
     /// interior: pose within 1e-6, v_r and ω_r within 1e-4 (between samples too).
     #[test]
     fn circle_sampled_at_100_hz_is_reproduced() {
-        let circle = Circle {
-            centre: [0.5, -1.0],
-            radius: 2.0,
-            speed: 0.8,
-            start_angle: 0.3,
-            clockwise: false,
-        };
+        let circle = Circle { centre: [0.5, -1.0], radius: 2.0, speed: 0.8, start_angle: 0.3, clockwise: false };
         let file = TempFile::new("circle.csv", |out| {
             writeln!(out, "# circle R = 2 m, 0.8 m/s, 100 Hz\nt,x,y,theta").unwrap();
             for k in 0..=2000 {
@@ -566,15 +472,9 @@ mod tests {
         let mut t = 0.5;
         while t < 19.5 {
             let (got, want) = (r.eval(t), circle.eval(t));
-            assert!(
-                (got.pose.x - want.pose.x).abs() < 1e-6 && (got.pose.y - want.pose.y).abs() < 1e-6,
-                "pose at {t}"
-            );
+            assert!((got.pose.x - want.pose.x).abs() < 1e-6 && (got.pose.y - want.pose.y).abs() < 1e-6, "pose at {t}");
             assert!(wrap_angle(got.pose.theta - want.pose.theta).abs() < 1e-6, "θ at {t}");
-            assert!(
-                (got.v - want.v).abs() < 1e-4 && (got.omega - want.omega).abs() < 1e-4,
-                "v, ω at {t}: {got:?} vs {want:?}"
-            );
+            assert!((got.v - want.v).abs() < 1e-4 && (got.omega - want.omega).abs() < 1e-4, "v, ω at {t}: {got:?} vs {want:?}");
             t += 0.0137;
         }
     }
@@ -594,16 +494,8 @@ mod tests {
         assert!(msg.starts_with(&format!("{}: cannot open", path.display())), "{msg}");
         let file = TempFile::new("bad.csv", |out| write!(out, "t,x,y\n0,0,0\n1,1,0\n2,2\n").unwrap());
         let msg = SampledReference::from_csv_path(&file.0).unwrap_err().to_string();
-        assert_eq!(
-            msg,
-            format!(
-                "{}:4: column \"y\" is missing (the line has 2 fields, the header 3)",
-                file.0.display()
-            )
-        );
-        let msg = SampledReference::from_reader("bin.csv", &b"t,x,y\n0,0,\xff\n"[..])
-            .unwrap_err()
-            .to_string();
+        assert_eq!(msg, format!("{}:4: column \"y\" is missing (the line has 2 fields, the header 3)", file.0.display()));
+        let msg = SampledReference::from_reader("bin.csv", &b"t,x,y\n0,0,\xff\n"[..]).unwrap_err().to_string();
         assert!(msg.starts_with("bin.csv:2: cannot read"), "{msg}");
     }
 
@@ -611,17 +503,11 @@ mod tests {
     fn header_errors_name_the_line_and_column() {
         assert_error("", &["ref.csv:1: end of file before the header"]);
         assert_error("# only\n\n# comments\n", &["ref.csv:3: end of file before the header"]);
-        assert_error(
-            "# data first\n0,0,0\n1,1,1\n",
-            &["ref.csv:2: expected the header", "found data \"0,0,0\""],
-        );
+        assert_error("# data first\n0,0,0\n1,1,1\n", &["ref.csv:2: expected the header", "found data \"0,0,0\""]);
         assert_error("t,x\n0,0\n", &["ref.csv:1: header lacks column \"y\""]);
         assert_error("t,y,x\n", &["ref.csv:1: header column 2 is \"y\", expected \"x\""]);
         assert_error("T,x,y\n", &["ref.csv:1: header column 1 is \"T\", expected \"t\""]);
-        assert_error(
-            "t,x,y,heading\n",
-            &["ref.csv:1: header column 4 is \"heading\", expected \"theta\""],
-        );
+        assert_error("t,x,y,heading\n", &["ref.csv:1: header column 4 is \"heading\", expected \"theta\""]);
         assert_error("t,x,y,theta,v\n", &["ref.csv:1: header column 5 \"v\" is one too many"]);
     }
 
@@ -630,32 +516,17 @@ mod tests {
         let head = "# header next\nt,x,y\n0,0,0\n";
         assert_error(&format!("{head}abc,1,0\n"), &["ref.csv:4: column \"t\": \"abc\" is not a number"]);
         assert_error(&format!("{head}1,,0\n"), &["ref.csv:4: column \"x\": \"\" is not a number"]);
-        assert_error(
-            &format!("{head}1,1\n"),
-            &["ref.csv:4: column \"y\" is missing (the line has 2 fields, the header 3)"],
-        );
-        assert_error(
-            &format!("{head}1,1,0,0.5\n"),
-            &["ref.csv:4: column 4: unexpected field \"0.5\" (the header has 3 columns)"],
-        );
+        assert_error(&format!("{head}1,1\n"), &["ref.csv:4: column \"y\" is missing (the line has 2 fields, the header 3)"]);
+        assert_error(&format!("{head}1,1,0,0.5\n"), &["ref.csv:4: column 4: unexpected field \"0.5\" (the header has 3 columns)"]);
         assert_error(&format!("{head}1,inf,0\n"), &["ref.csv:4: column \"x\": inf is not finite"]);
         assert_error(&format!("{head}1,1,NaN\n"), &["ref.csv:4: column \"y\": NaN is not finite"]);
-        assert_error(
-            "t,x,y,theta\n0,0,0,0\n1,1,0,nan\n",
-            &["ref.csv:3: column \"theta\": NaN is not finite"],
-        );
+        assert_error("t,x,y,theta\n0,0,0,0\n1,1,0,nan\n", &["ref.csv:3: column \"theta\": NaN is not finite"]);
         assert_error(
             &format!("{head}1.2,1,0\n# comment\n1.0,2,0\n"),
             &["ref.csv:6: column \"t\": t = 1 is not greater than the previous t = 1.2 (line 4)"],
         );
-        assert_error(
-            &format!("{head}0,1,0\n"),
-            &["ref.csv:4: column \"t\": t = 0 is not greater than the previous t = 0 (line 3)"],
-        );
-        assert_error(
-            &format!("{head}\n# end\n"),
-            &["ref.csv:5: end of file after 1 data row(s), at least 2 are needed"],
-        );
+        assert_error(&format!("{head}0,1,0\n"), &["ref.csv:4: column \"t\": t = 0 is not greater than the previous t = 0 (line 3)"]);
+        assert_error(&format!("{head}\n# end\n"), &["ref.csv:5: end of file after 1 data row(s), at least 2 are needed"]);
         assert_error("t,x,y\n", &["ref.csv:1: end of file after 0 data row(s)"]);
     }
 
@@ -666,14 +537,8 @@ mod tests {
         // Along +y: heading π/2.
         let good = "t,x,y,theta\n0,0,0,1.5708\n1,0,1,1.5\n2,0,2,1.7\n";
         assert!(parse(good).unwrap().has_theta());
-        assert_error(
-            "t,x,y,theta\n0,0,0,1.5708\n1,0,1,90\n2,0,2,1.5708\n",
-            &["ref.csv:3: column \"theta\": 90 rad differs", "in degrees"],
-        );
-        assert_error(
-            "t,x,y,theta\n0,0,0,-1.5708\n1,0,1,-1.5708\n2,0,2,-1.5708\n",
-            &["ref.csv:2: column \"theta\": -1.5708 rad"],
-        );
+        assert_error("t,x,y,theta\n0,0,0,1.5708\n1,0,1,90\n2,0,2,1.5708\n", &["ref.csv:3: column \"theta\": 90 rad differs", "in degrees"]);
+        assert_error("t,x,y,theta\n0,0,0,-1.5708\n1,0,1,-1.5708\n2,0,2,-1.5708\n", &["ref.csv:2: column \"theta\": -1.5708 rad"]);
         // Continuous (unwrapped) theta is fine: π/2 + 2π.
         assert!(parse("t,x,y,theta\n0,0,0,7.854\n1,0,1,7.854\n").is_ok());
         // A line that comes back: the spline stops at t = 1 (x = 1, ẋ = 0), where theta is free.

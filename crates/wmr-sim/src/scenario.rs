@@ -77,7 +77,16 @@ pub struct SimulationSpec {
 
 impl Default for SimulationSpec {
     fn default() -> Self {
-        Self { duration: 20.0, plant_step: 1e-3, control_period: 1e-3, log_every: 1, torque_limit: None, max_speed: 50.0, max_yaw_rate: 500.0, seed: 1 }
+        Self {
+            duration: 20.0,
+            plant_step: 1e-3,
+            control_period: 1e-3,
+            log_every: 1,
+            torque_limit: None,
+            max_speed: 50.0,
+            max_yaw_rate: 500.0,
+            seed: 1,
+        }
     }
 }
 
@@ -337,7 +346,9 @@ impl ControllerSpec {
     /// The kinematic law, for closed-loop controllers.
     pub fn kinematic(&self) -> Option<&KinematicLaw> {
         match self {
-            ControllerSpec::KinematicPd { kinematic, .. } | ControllerSpec::ComputedTorque { kinematic, .. } | ControllerSpec::Nn { kinematic, .. } => Some(kinematic),
+            ControllerSpec::KinematicPd { kinematic, .. }
+            | ControllerSpec::ComputedTorque { kinematic, .. }
+            | ControllerSpec::Nn { kinematic, .. } => Some(kinematic),
             ControllerSpec::OpenLoop { .. } => None,
         }
     }
@@ -416,7 +427,8 @@ fn toml_issue(text: &str, e: &toml::de::Error) -> InputIssue {
         Some((found, exp)) => (Some(found.trim().to_string()), exp.trim().to_string()),
         None => (None, msg.clone()),
     };
-    let expected = if expected.starts_with("one of") || expected.starts_with('`') { format!("{expected} (as a key or value here)") } else { expected };
+    let expected =
+        if expected.starts_with("one of") || expected.starts_with('`') { format!("{expected} (as a key or value here)") } else { expected };
     InputIssue { key, value, expected, line }
 }
 
@@ -506,7 +518,8 @@ fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<Inp
     let motors = match motors_over {
         None => s.motors,
         Some(toml::Value::Table(t)) => {
-            let mut base = toml::Table::try_from(s.motors.unwrap_or_default()).map_err(|e| vec![InputIssue::new("model.motors", "", e.to_string())])?;
+            let mut base = toml::Table::try_from(s.motors.unwrap_or_default())
+                .map_err(|e| vec![InputIssue::new("model.motors", "", e.to_string())])?;
             merge(&mut base, t);
             Some(DcMotor::deserialize(toml::Value::Table(base)).map_err(|e| vec![value_issue("model.motors", &e)])?)
         }
@@ -517,7 +530,8 @@ fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<Inp
 
 fn value_issue(section: &str, e: &toml::de::Error) -> InputIssue {
     let msg = e.message();
-    let key = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map_or(section.to_string(), |f| format!("{section}.{f}"));
+    let key =
+        msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map_or(section.to_string(), |f| format!("{section}.{f}"));
     match msg.split_once(", expected ") {
         Some((found, exp)) => InputIssue { key, value: Some(found.to_string()), expected: exp.to_string(), line: None },
         None => InputIssue { key, value: None, expected: msg.to_string(), line: None },
@@ -577,7 +591,11 @@ impl LoadedScenario {
             ));
         }
         if sim.duration.is_finite() && sim.control_period > 0.0 && sim.duration < sim.control_period {
-            issues.push(InputIssue::new("simulation.duration", sim.duration, format!("at least one control period ({} s)", sim.control_period)));
+            issues.push(InputIssue::new(
+                "simulation.duration",
+                sim.duration,
+                format!("at least one control period ({} s)", sim.control_period),
+            ));
         }
         if sim.log_every == 0 {
             issues.push(InputIssue::new("simulation.log_every", 0, "an integer >= 1"));
@@ -605,7 +623,11 @@ impl LoadedScenario {
         for (i, c) in controllers.iter().enumerate() {
             let p = format!("controller[{i}].");
             if !names.insert(c.name().to_string()) {
-                issues.push(InputIssue::new(format!("{p}name"), format!("\"{}\"", c.name()), "a name not used by another controller of this scenario"));
+                issues.push(InputIssue::new(
+                    format!("{p}name"),
+                    format!("\"{}\"", c.name()),
+                    "a name not used by another controller of this scenario",
+                ));
             }
             if let Some(k) = c.kinematic() {
                 k.validate(&mut collect(&format!("{p}kinematic."), &mut issues));
@@ -624,23 +646,39 @@ impl LoadedScenario {
                 ControllerSpec::Nn { gains, network, .. } => {
                     gains.validate(&mut collect(&format!("{p}gains."), &mut issues));
                     if !(1..=wmr_core::control::nn::MAX_HIDDEN).contains(&network.hidden) {
-                        issues.push(InputIssue::new(format!("{p}network.hidden"), network.hidden, format!("an integer in 1..={}", wmr_core::control::nn::MAX_HIDDEN)));
+                        issues.push(InputIssue::new(
+                            format!("{p}network.hidden"),
+                            network.hidden,
+                            format!("an integer in 1..={}", wmr_core::control::nn::MAX_HIDDEN),
+                        ));
                     }
                     check_pos(format!("{p}network.init_scale"), network.init_scale, &mut issues);
                     if let Some(w) = &network.weights {
                         let path = self.resolve(w);
                         if !path.is_file() {
-                            issues.push(InputIssue::new(format!("{p}network.weights"), format!("\"{}\"", w.display()), format!("an existing weight file (looked for {})", path.display())));
+                            issues.push(InputIssue::new(
+                                format!("{p}network.weights"),
+                                format!("\"{}\"", w.display()),
+                                format!("an existing weight file (looked for {})", path.display()),
+                            ));
                         }
                     }
                 }
                 ControllerSpec::OpenLoop { path, input, .. } => {
                     let full = self.resolve(path);
                     if !full.is_file() {
-                        issues.push(InputIssue::new(format!("{p}path"), format!("\"{}\"", path.display()), format!("an existing CSV file (looked for {})", full.display())));
+                        issues.push(InputIssue::new(
+                            format!("{p}path"),
+                            format!("\"{}\"", path.display()),
+                            format!("an existing CSV file (looked for {})", full.display()),
+                        ));
                     }
                     if *input == OpenLoopInput::Voltage && s.motors.is_none() {
-                        issues.push(InputIssue::new(format!("{p}input"), "\"voltage\"", "\"torque\", or a [motors] section (voltages need DC motors)"));
+                        issues.push(InputIssue::new(
+                            format!("{p}input"),
+                            "\"voltage\"",
+                            "\"torque\", or a [motors] section (voltages need DC motors)",
+                        ));
                     }
                 }
             }
@@ -677,7 +715,11 @@ impl LoadedScenario {
             ReferenceSpec::Csv { path } => {
                 let full = self.resolve(path);
                 if !full.is_file() {
-                    issues.push(InputIssue::new("reference.path", format!("\"{}\"", path.display()), format!("an existing CSV file (looked for {})", full.display())));
+                    issues.push(InputIssue::new(
+                        "reference.path",
+                        format!("\"{}\"", path.display()),
+                        format!("an existing CSV file (looked for {})", full.display()),
+                    ));
                 }
             }
         }
@@ -712,6 +754,14 @@ pub fn load_any(arg: &str) -> Result<LoadedScenario, InputError> {
     }
     builtin(arg).unwrap_or_else(|| {
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-        Err(InputError::one(arg, InputIssue { key: String::new(), value: None, expected: format!("a scenario file or a built-in scenario name ({})", names.join(", ")), line: None }))
+        Err(InputError::one(
+            arg,
+            InputIssue {
+                key: String::new(),
+                value: None,
+                expected: format!("a scenario file or a built-in scenario name ({})", names.join(", ")),
+                line: None,
+            },
+        ))
     })
 }

@@ -243,25 +243,12 @@ impl WaypointSpline {
             .map(|i| {
                 [0, 1].map(|k| {
                     let (m0, m1) = (m[i][k], m[i + 1][k]);
-                    [
-                        pts[i][k],
-                        delta[i][k] - h[i] * (2.0 * m0 + m1) / 6.0,
-                        0.5 * m0,
-                        (m1 - m0) / (6.0 * h[i]),
-                    ]
+                    [pts[i][k], delta[i][k] - h[i] * (2.0 * m0 + m1) / 6.0, 0.5 * m0, (m1 - m0) / (6.0 * h[i])]
                 })
             })
             .collect();
-        let mut spline = Self {
-            knots: times.to_vec(),
-            coeffs,
-            ends: [pts[0], pts[n]],
-            end_headings: [0.0; 2],
-        };
-        spline.end_headings = [
-            heading(&spline.piece_flat(0, times[0]), 1.0),
-            heading(&spline.piece_flat(n - 1, times[n]), -1.0),
-        ];
+        let mut spline = Self { knots: times.to_vec(), coeffs, ends: [pts[0], pts[n]], end_headings: [0.0; 2] };
+        spline.end_headings = [heading(&spline.piece_flat(0, times[0]), 1.0), heading(&spline.piece_flat(n - 1, times[n]), -1.0)];
         Ok(spline)
     }
 
@@ -285,12 +272,7 @@ impl WaypointSpline {
     /// derivatives zero (the reference stands still).
     pub fn flat(&self, t: f64) -> FlatOutput {
         match self.outside(t) {
-            Some(end) => FlatOutput {
-                p: self.ends[end],
-                d1: [0.0; 2],
-                d2: [0.0; 2],
-                d3: [0.0; 2],
-            },
+            Some(end) => FlatOutput { p: self.ends[end], d1: [0.0; 2], d2: [0.0; 2], d3: [0.0; 2] },
             None => self.piece_flat(self.piece(t), t),
         }
     }
@@ -315,12 +297,7 @@ impl WaypointSpline {
     /// Piece `i` evaluated at `t` (extrapolated if `t` lies outside it).
     fn piece_flat(&self, i: usize, t: f64) -> FlatOutput {
         let tau = t - self.knots[i];
-        let mut f = FlatOutput {
-            p: [0.0; 2],
-            d1: [0.0; 2],
-            d2: [0.0; 2],
-            d3: [0.0; 2],
-        };
+        let mut f = FlatOutput { p: [0.0; 2], d1: [0.0; 2], d2: [0.0; 2], d3: [0.0; 2] };
         for (k, &[c0, c1, c2, c3]) in self.coeffs[i].iter().enumerate() {
             f.p[k] = c0 + tau * (c1 + tau * (c2 + tau * c3));
             f.d1[k] = c1 + tau * (2.0 * c2 + 3.0 * tau * c3);
@@ -335,10 +312,7 @@ impl Reference for WaypointSpline {
     fn eval(&self, t: f64) -> RefPoint {
         if let Some(end) = self.outside(t) {
             let [x, y] = self.ends[end];
-            return RefPoint {
-                pose: Pose::new(x, y, self.end_headings[end]),
-                ..RefPoint::default()
-            };
+            return RefPoint { pose: Pose::new(x, y, self.end_headings[end]), ..RefPoint::default() };
         }
         let f = self.piece_flat(self.piece(t), t);
         let mut r = f.to_reference();
@@ -354,10 +328,7 @@ impl Reference for WaypointSpline {
 /// (`side = +1` after the point, `−1` before it): of `side·(ẍ, ÿ)`, else of `(x⃛, y⃛)`, else 0.
 fn heading(f: &FlatOutput, side: f64) -> f64 {
     let nonzero = |v: [f64; 2]| v != [0.0, 0.0];
-    let [x, y] = [f.d1, f.d2.map(|a| side * a), f.d3]
-        .into_iter()
-        .find(|&v| nonzero(v))
-        .unwrap_or([0.0; 2]);
+    let [x, y] = [f.d1, f.d2.map(|a| side * a), f.d3].into_iter().find(|&v| nonzero(v)).unwrap_or([0.0; 2]);
     y.atan2(x)
 }
 
@@ -367,11 +338,7 @@ fn sub(p: [f64; 2], q: [f64; 2]) -> [f64; 2] {
 
 fn validate(times: &[f64], xs: &[f64], ys: &[f64], start: EndCondition, end: EndCondition) -> Result<(), SplineError> {
     if times.len() != xs.len() || times.len() != ys.len() {
-        return Err(SplineError::LengthMismatch {
-            times: times.len(),
-            xs: xs.len(),
-            ys: ys.len(),
-        });
+        return Err(SplineError::LengthMismatch { times: times.len(), xs: xs.len(), ys: ys.len() });
     }
     if times.len() < MIN_WAYPOINTS {
         return Err(SplineError::TooFewWaypoints { got: times.len() });
@@ -381,21 +348,13 @@ fn validate(times: &[f64], xs: &[f64], ys: &[f64], start: EndCondition, end: End
             return Err(SplineError::NonFinite { index, name, value });
         }
         if index > 0 && t <= times[index - 1] {
-            return Err(SplineError::NotIncreasing {
-                index,
-                prev: times[index - 1],
-                t,
-            });
+            return Err(SplineError::NotIncreasing { index, prev: times[index - 1], t });
         }
     }
     for (which, cond) in [("start", start), ("end", end)] {
         if let EndCondition::Clamped(v) = cond {
             if let Some((component, value)) = [("ẋ", v[0]), ("ẏ", v[1])].into_iter().find(|(_, v)| !v.is_finite()) {
-                return Err(SplineError::NonFiniteVelocity {
-                    end: which,
-                    component,
-                    value,
-                });
+                return Err(SplineError::NonFiniteVelocity { end: which, component, value });
             }
         }
     }
@@ -448,12 +407,8 @@ mod tests {
         (t, x, y)
     }
 
-    const CONDITIONS: [EndCondition; 4] = [
-        EndCondition::NotAKnot,
-        EndCondition::Natural,
-        EndCondition::Clamped([0.5, -0.2]),
-        EndCondition::Clamped([0.0, 0.0]),
-    ];
+    const CONDITIONS: [EndCondition; 4] =
+        [EndCondition::NotAKnot, EndCondition::Natural, EndCondition::Clamped([0.5, -0.2]), EndCondition::Clamped([0.0, 0.0])];
 
     #[test]
     fn passes_through_every_waypoint() {
@@ -463,10 +418,7 @@ mod tests {
                 let s = WaypointSpline::with_end_conditions(&t, &x, &y, start, end).unwrap();
                 for i in 0..t.len() {
                     let r = s.eval(t[i]);
-                    assert!(
-                        (r.pose.x - x[i]).abs() < 1e-12 && (r.pose.y - y[i]).abs() < 1e-12,
-                        "{start:?}/{end:?} waypoint {i}"
-                    );
+                    assert!((r.pose.x - x[i]).abs() < 1e-12 && (r.pose.y - y[i]).abs() < 1e-12, "{start:?}/{end:?} waypoint {i}");
                 }
             }
         }
@@ -498,12 +450,7 @@ mod tests {
         let (t, x, y) = uneven();
         let n = t.len() - 1;
         let s = WaypointSpline::with_end_conditions(&t, &x, &y, EndCondition::Natural, EndCondition::Natural).unwrap();
-        assert!(s
-            .piece_flat(0, t[0])
-            .d2
-            .iter()
-            .chain(&s.piece_flat(n - 1, t[n]).d2)
-            .all(|a| a.abs() < 1e-12));
+        assert!(s.piece_flat(0, t[0]).d2.iter().chain(&s.piece_flat(n - 1, t[n]).d2).all(|a| a.abs() < 1e-12));
         let (v0, vn) = ([0.5, -0.2], [-1.0, 2.0]);
         let s = WaypointSpline::with_end_conditions(&t, &x, &y, EndCondition::Clamped(v0), EndCondition::Clamped(vn)).unwrap();
         let (f0, fnn) = (s.piece_flat(0, t[0]), s.piece_flat(n - 1, t[n]));
@@ -526,10 +473,7 @@ mod tests {
     #[test]
     fn eval_rates_match_central_differences() {
         let (t, x, y) = uneven();
-        for (start, end) in [
-            (EndCondition::NotAKnot, EndCondition::NotAKnot),
-            (EndCondition::Natural, EndCondition::Clamped([1.0, 0.5])),
-        ] {
+        for (start, end) in [(EndCondition::NotAKnot, EndCondition::NotAKnot), (EndCondition::Natural, EndCondition::Clamped([1.0, 0.5]))] {
             let s = WaypointSpline::with_end_conditions(&t, &x, &y, start, end).unwrap();
             let h = 1e-6;
             for w in t.windows(2) {
@@ -551,37 +495,19 @@ mod tests {
     #[test]
     fn not_a_knot_reproduces_a_cubic() {
         let px = |t: f64| [1.0 + 2.0 * t - 0.5 * t * t + 0.1 * t * t * t, 2.0 - t + 0.3 * t * t, 6.0 * 0.1];
-        let py = |t: f64| {
-            [
-                -1.0 + 0.3 * t + 0.2 * t * t - 0.05 * t * t * t,
-                0.3 + 0.4 * t - 0.15 * t * t,
-                -6.0 * 0.05,
-            ]
-        };
+        let py = |t: f64| [-1.0 + 0.3 * t + 0.2 * t * t - 0.05 * t * t * t, 0.3 + 0.4 * t - 0.15 * t * t, -6.0 * 0.05];
         let t = [0.0, 0.4, 1.5, 2.0, 3.7, 4.1, 6.0];
         let (x, y): (Vec<f64>, Vec<f64>) = t.iter().map(|&t| (px(t)[0], py(t)[0])).unzip();
-        let exact_ends = (
-            EndCondition::Clamped([px(0.0)[1], py(0.0)[1]]),
-            EndCondition::Clamped([px(6.0)[1], py(6.0)[1]]),
-        );
+        let exact_ends = (EndCondition::Clamped([px(0.0)[1], py(0.0)[1]]), EndCondition::Clamped([px(6.0)[1], py(6.0)[1]]));
         for (start, end) in [(EndCondition::NotAKnot, EndCondition::NotAKnot), exact_ends] {
             let s = WaypointSpline::with_end_conditions(&t, &x, &y, start, end).unwrap();
             for k in 0..=600 {
                 let tt = k as f64 * 0.01;
                 let f = s.flat(tt);
                 let (ex, ey) = (px(tt), py(tt));
-                assert!(
-                    (f.p[0] - ex[0]).abs() < 1e-12 && (f.p[1] - ey[0]).abs() < 1e-12,
-                    "{start:?}: p at {tt}"
-                );
-                assert!(
-                    (f.d1[0] - ex[1]).abs() < 1e-10 && (f.d1[1] - ey[1]).abs() < 1e-10,
-                    "{start:?}: d1 at {tt}"
-                );
-                assert!(
-                    (f.d3[0] - ex[2]).abs() < 1e-9 && (f.d3[1] - ey[2]).abs() < 1e-9,
-                    "{start:?}: d3 at {tt}"
-                );
+                assert!((f.p[0] - ex[0]).abs() < 1e-12 && (f.p[1] - ey[0]).abs() < 1e-12, "{start:?}: p at {tt}");
+                assert!((f.d1[0] - ex[1]).abs() < 1e-10 && (f.d1[1] - ey[1]).abs() < 1e-10, "{start:?}: d1 at {tt}");
+                assert!((f.d3[0] - ex[2]).abs() < 1e-9 && (f.d3[1] - ey[2]).abs() < 1e-9, "{start:?}: d3 at {tt}");
             }
         }
     }
@@ -615,10 +541,7 @@ mod tests {
                 for k in 0..=40 {
                     let r = s.eval(k as f64 * 0.1 * t[t.len() - 1] / 4.0);
                     assert!((r.v - speed).abs() < 1e-12, "{cond:?}: v = {}", r.v);
-                    assert!(
-                        r.omega.abs() < 1e-12 && r.v_dot.abs() < 1e-12 && r.omega_dot.abs() < 1e-12,
-                        "{cond:?}: {r:?}"
-                    );
+                    assert!(r.omega.abs() < 1e-12 && r.v_dot.abs() < 1e-12 && r.omega_dot.abs() < 1e-12, "{cond:?}: {r:?}");
                     assert!((r.pose.theta - heading).abs() < 1e-12);
                 }
             }
@@ -694,46 +617,21 @@ mod tests {
         assert!(e.to_string().contains("waypoint 2: x = NaN"), "{e}");
         let e = msg(WaypointSpline::new(&[0.0, f64::INFINITY], &[0.0, 1.0], &[0.0, 1.0]));
         assert!(e.contains("waypoint 1: t = inf is not finite"), "{e}");
-        let e = msg(WaypointSpline::new(
-            &[0.0, 1.0, 2.0],
-            &[0.0, 1.0, 2.0],
-            &[0.0, f64::NEG_INFINITY, 2.0],
-        ));
+        let e = msg(WaypointSpline::new(&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0], &[0.0, f64::NEG_INFINITY, 2.0]));
         assert!(e.contains("waypoint 1: y = -inf"), "{e}");
         let e = WaypointSpline::new(&[0.0, 1.2, 1.0, 3.0], &[0.0; 4], &[0.0, 1.0, 2.0, 3.0]).unwrap_err();
-        assert_eq!(
-            e,
-            SplineError::NotIncreasing {
-                index: 2,
-                prev: 1.2,
-                t: 1.0
-            }
-        );
-        assert!(
-            e.to_string()
-                .contains("waypoint 2: t = 1 is not greater than the previous t = 1.2 (waypoint 1)"),
-            "{e}"
-        );
+        assert_eq!(e, SplineError::NotIncreasing { index: 2, prev: 1.2, t: 1.0 });
+        assert!(e.to_string().contains("waypoint 2: t = 1 is not greater than the previous t = 1.2 (waypoint 1)"), "{e}");
         let e = msg(WaypointSpline::new(&[0.0, 1.0, 1.0], &[0.0; 3], &[0.0, 1.0, 2.0]));
         assert!(e.contains("waypoint 2: t = 1 is not greater"), "{e}");
         let (t, x, y) = uneven();
-        let e = msg(WaypointSpline::with_end_conditions(
-            &t,
-            &x,
-            &y,
-            EndCondition::Natural,
-            EndCondition::Clamped([0.0, f64::NAN]),
-        ));
+        let e = msg(WaypointSpline::with_end_conditions(&t, &x, &y, EndCondition::Natural, EndCondition::Clamped([0.0, f64::NAN])));
         assert!(e.contains("end velocity: ẏ = NaN"), "{e}");
     }
 
     fn waypoints() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
         (2usize..12).prop_flat_map(|n| {
-            (
-                prop::collection::vec(0.05f64..3.0, n - 1),
-                prop::collection::vec(-10.0f64..10.0, n),
-                prop::collection::vec(-10.0f64..10.0, n),
-            )
+            (prop::collection::vec(0.05f64..3.0, n - 1), prop::collection::vec(-10.0f64..10.0, n), prop::collection::vec(-10.0f64..10.0, n))
                 .prop_map(|(steps, x, y)| {
                     let t = std::iter::once(-1.0).chain(steps.iter().scan(-1.0, |t, h| {
                         *t += h;

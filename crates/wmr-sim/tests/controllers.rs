@@ -171,7 +171,9 @@ fn nn_beats_computed_torque_under_model_error_with_bounded_weights() {
     assert!(z_max.is_finite() && z_max < 50.0, "weights unbounded: max ‖Z‖ = {z_max}");
     // No growth trend: the second half's largest norm is not above the first half's by more
     // than the disturbance step at 60 s can explain (e-modification bounds the weights).
-    let max_in = |a: f64, b: f64| nn.rows.iter().filter(|r| r.t >= a && r.t < b).map(|r| r.nn.unwrap().w_norm.hypot(r.nn.unwrap().v_norm)).fold(0.0, f64::max);
+    let max_in = |a: f64, b: f64| {
+        nn.rows.iter().filter(|r| r.t >= a && r.t < b).map(|r| r.nn.unwrap().w_norm.hypot(r.nn.unwrap().v_norm)).fold(0.0, f64::max)
+    };
     let (first, second) = (max_in(0.0, 60.0), max_in(60.0, 120.1));
     assert!(second < 1.5 * first, "weights grow: max ‖Z‖ {first} in [0, 60) s, {second} in [60, 120] s");
     eprintln!("RMS after 24 s: NN {rms_nn:.5} m, computed torque {rms_ct:.5} m; max ‖Z‖ = {z_max:.3}");

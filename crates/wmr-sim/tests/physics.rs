@@ -183,7 +183,13 @@ fn dc_motor_closed_forms() {
     assert!((m.stall_torque(u) - stall).abs() < 1e-12 * stall);
     // Current time constant L_a/R_a with the rotor held (φ̇ = 0): i(t) = (U/R_a)(1 − e^{−t R_a/L_a}).
     let tau_e = m.inductance / m.resistance;
-    let i = rk4(|_t, i: &nalgebra::Vector1<f64>| nalgebra::Vector1::new(m.current_rate(u, i[0], 0.0)), 0.0, nalgebra::Vector1::zeros(), tau_e, 1000);
+    let i = rk4(
+        |_t, i: &nalgebra::Vector1<f64>| nalgebra::Vector1::new(m.current_rate(u, i[0], 0.0)),
+        0.0,
+        nalgebra::Vector1::zeros(),
+        tau_e,
+        1000,
+    );
     let expect = (u / m.resistance) * (1.0 - (-1.0f64).exp());
     assert!(((i[0] - expect) / expect).abs() < 1e-6, "i(τ_e) {} vs {expect}", i[0]);
 }

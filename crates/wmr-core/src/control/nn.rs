@@ -242,9 +242,9 @@ impl Controller for NnController {
         }
         let gv = g.g * dt;
         let leak_v = 1.0 - g.kappa * g.g * ec_norm * dt;
-        for j in 0..n {
-            for i in 0..NN_INPUTS {
-                nw.v[j][i] = leak_v * nw.v[j][i] + gv * x[i] * b[j];
+        for (row, bj) in nw.v.iter_mut().zip(&b).take(n) {
+            for (vji, xi) in row.iter_mut().zip(&x) {
+                *vji = leak_v * *vji + gv * xi * bj;
             }
         }
         ControlOutput { command: Command::torque(tau), kinematic: k, nn: Some(diag) }
