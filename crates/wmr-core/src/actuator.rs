@@ -97,17 +97,17 @@ impl DcMotor {
 
     /// Reports every out-of-range parameter.
     pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
-        check_positive("motor.resistance", self.resistance, report);
+        check_positive("resistance", self.resistance, report);
         if !(self.inductance.is_finite() && self.inductance >= 0.0) {
-            report(Violation { key: "motor.inductance", value: self.inductance, expected: "a finite number >= 0" });
+            report(Violation { key: "inductance", value: self.inductance, expected: "a finite number >= 0" });
         }
-        check_positive("motor.torque_constant", self.torque_constant, report);
-        check_positive("motor.back_emf_constant", self.back_emf_constant, report);
-        check_positive("motor.gear_ratio", self.gear_ratio, report);
+        check_positive("torque_constant", self.torque_constant, report);
+        check_positive("back_emf_constant", self.back_emf_constant, report);
+        check_positive("gear_ratio", self.gear_ratio, report);
         if !(self.efficiency > 0.0 && self.efficiency <= 1.0) {
-            report(Violation { key: "motor.efficiency", value: self.efficiency, expected: "a number in (0, 1]" });
+            report(Violation { key: "efficiency", value: self.efficiency, expected: "a number in (0, 1]" });
         }
-        check_positive("motor.voltage_limit", self.voltage_limit, report);
+        check_positive("voltage_limit", self.voltage_limit, report);
     }
 }
 

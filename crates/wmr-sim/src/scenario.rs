@@ -400,7 +400,8 @@ pub fn load(path: &Path) -> Result<LoadedScenario, InputError> {
 /// relative paths.
 pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenario, InputError> {
     let scenario: Scenario = toml::from_str(text).map_err(|e| InputError::one(origin, toml_issue(text, &e)))?;
-    let (model, model_motors) = resolve_model(&scenario).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+    let (model, model_motors) =
+        resolve_model(&scenario).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) })?;
     let loaded = LoadedScenario { scenario, model, model_motors, origin: origin.to_string(), base_dir };
     let issues = loaded.validate();
     if issues.is_empty() {
@@ -412,24 +413,42 @@ pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenar
 
 /// Turns a TOML/serde error into an issue with line, column and the dotted key path.
 fn toml_issue(text: &str, e: &toml::de::Error) -> InputIssue {
-    let msg = e.message().to_string();
-    let (line, col, key) = match e.span() {
-        Some(span) => {
-            let (l, c) = line_col(text, span.start);
-            (Some((l, c)), c, key_path_at(text, span.start, &msg))
+    let msg = e.message().trim().to_string();
+    let mut offset = e.span().map(|s| s.start);
+    // Inside `[[controller]]`/`[[disturbance]]` entries serde reports the entry's header: find
+    // the unknown key's own line after it.
+    if let (Some(start), Some(field)) = (offset, quoted_after(&msg, "unknown field `")) {
+        let mut pos = start;
+        for l in text[start.min(text.len())..].split_inclusive('\n') {
+            let t = l.trim_start();
+            if t.starts_with(&field) && t[field.len()..].trim_start().starts_with('=') {
+                offset = Some(pos + (l.len() - t.len()));
+                break;
+            }
+            pos += l.len();
         }
-        None => (None, 0, String::new()),
+    }
+    let line = offset.map(|o| line_col(text, o));
+    let key = offset.map(|o| key_path_at(text, o, &msg)).unwrap_or_default();
+    let (value, expected) = if let Some(rest) = msg.strip_prefix("unknown field ") {
+        let expected = rest.split_once(", expected ").map_or("no such key here".to_string(), |(_, e)| format!("a known key: {e}"));
+        (None, expected)
+    } else if let Some(rest) = msg.strip_prefix("unknown variant ") {
+        let (found, exp) = rest.split_once(", expected ").unwrap_or((rest, "a known kind"));
+        (Some(found.replace('`', "\"")), exp.to_string())
+    } else {
+        // serde's "invalid type: string \"x\", expected f64" and similar.
+        match msg.split_once(", expected ") {
+            Some((found, exp)) => (Some(found.trim().to_string()), exp.trim().to_string()),
+            None => (None, msg.clone()),
+        }
     };
-    let _ = col;
-    // serde's messages are "invalid type: string \"x\", expected f64" and similar: split them
-    // into what was found and what was expected.
-    let (value, expected) = match msg.split_once(", expected ") {
-        Some((found, exp)) => (Some(found.trim().to_string()), exp.trim().to_string()),
-        None => (None, msg.clone()),
-    };
-    let expected =
-        if expected.starts_with("one of") || expected.starts_with('`') { format!("{expected} (as a key or value here)") } else { expected };
     InputIssue { key, value, expected, line }
+}
+
+/// The text between `prefix` and the next backtick, if `msg` starts with `prefix`.
+fn quoted_after(msg: &str, prefix: &str) -> Option<String> {
+    msg.strip_prefix(prefix).and_then(|r| r.split('`').next()).map(str::to_string)
 }
 
 /// 1-based (line, column) of a byte offset.
@@ -465,14 +484,12 @@ fn key_path_at(text: &str, offset: usize, msg: &str) -> String {
             };
         }
     }
-    let field = if let Some(rest) = msg.strip_prefix("unknown field `") {
-        rest.split('`').next().map(str::to_string)
+    let field = if let Some(f) = quoted_after(msg, "unknown field `") {
+        Some(f)
     } else if !line.starts_with('[') {
         line.split('=').next().map(|k| k.trim().trim_matches('"').to_string()).filter(|k| !k.is_empty())
-    } else if let Some(rest) = msg.strip_prefix("missing field `") {
-        rest.split('`').next().map(str::to_string)
     } else {
-        None
+        quoted_after(msg, "missing field `")
     };
     match (header.is_empty(), field) {
         (true, Some(f)) => f,
@@ -530,11 +547,13 @@ fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<Inp
 
 fn value_issue(section: &str, e: &toml::de::Error) -> InputIssue {
     let msg = e.message();
-    let key =
-        msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map_or(section.to_string(), |f| format!("{section}.{f}"));
+    if let Some(f) = quoted_after(msg, "unknown field `") {
+        let expected = msg.split_once(", expected ").map_or("no such key here".to_string(), |(_, e)| format!("a known key: {e}"));
+        return InputIssue { key: format!("{section}.{f}"), value: None, expected, line: None };
+    }
     match msg.split_once(", expected ") {
-        Some((found, exp)) => InputIssue { key, value: Some(found.to_string()), expected: exp.to_string(), line: None },
-        None => InputIssue { key, value: None, expected: msg.to_string(), line: None },
+        Some((found, exp)) => InputIssue { key: section.to_string(), value: Some(found.to_string()), expected: exp.to_string(), line: None },
+        None => InputIssue { key: section.to_string(), value: None, expected: msg.to_string(), line: None },
     }
 }
 
@@ -607,12 +626,12 @@ impl LoadedScenario {
         check_pos("simulation.max_yaw_rate".into(), sim.max_yaw_rate, &mut issues);
         s.robot.validate(&mut collect("robot.", &mut issues));
         if let Some(m) = &s.motors {
-            m.validate(&mut collect("", &mut issues));
+            m.validate(&mut collect("motors.", &mut issues));
         }
         if s.model.is_some() {
             self.model.validate(&mut collect("model.", &mut issues));
             if let Some(m) = &self.model_motors {
-                m.validate(&mut collect("model.", &mut issues));
+                m.validate(&mut collect("model.motors.", &mut issues));
             }
         }
         check_finite_all("initial.pose", &s.initial.pose, &mut issues);

@@ -1,0 +1,149 @@
+//! The `wmr` binary end to end: bad input is a clear error with exit code 2 and no output.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn wmr(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wmr-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `(case name, scenario text, substrings the message must contain)`. Each is one fault.
+const BAD: &[(&str, &str, &[&str])] = &[
+    ("unknown key", "name='a'\n[robot]\nplatform_mas = 17.0\n", &["bad.toml:3:1", "robot.platform_mas", "platform_mass"]),
+    ("unknown section", "name='a'\n[robott]\n", &["robott", "expected"]),
+    ("wrong type", "name='a'\n[robot]\nplatform_mass = 'heavy'\n", &["bad.toml:3", "robot.platform_mass", "\"heavy\"", "f64"]),
+    ("negative mass", "name='a'\n[robot]\nplatform_mass = -1.0\n", &["robot.platform_mass", "-1", "> 0"]),
+    ("zero radius", "name='a'\n[robot]\nwheel_radius = 0.0\n", &["robot.wheel_radius", "= 0", "> 0"]),
+    ("NaN mass", "name='a'\n[robot]\nwheel_mass = nan\n", &["robot.wheel_mass", "NaN", "finite"]),
+    ("infinite inertia", "name='a'\n[robot]\nplatform_inertia = inf\n", &["robot.platform_inertia", "inf", "finite"]),
+    ("wheel inertia not rigid", "name='a'\n[robot]\nwheel_yaw_inertia = 0.01\n", &["robot.wheel_yaw_inertia", "0.01", "wheel_spin_inertia"]),
+    ("negative friction", "name='a'\n[robot.friction]\nviscous = -0.1\n", &["robot.friction.viscous", "-0.1", ">= 0"]),
+    ("zero smoothing", "name='a'\n[robot.friction]\nsmoothing = 0.0\n", &["robot.friction.smoothing", "> 0"]),
+    ("period not multiple", "name='a'\n[simulation]\nplant_step = 0.001\ncontrol_period = 0.0025\n", &["simulation.control_period", "0.0025", "multiple"]),
+    ("zero duration", "name='a'\n[simulation]\nduration = 0.0\n", &["simulation.duration", "> 0"]),
+    ("negative step", "name='a'\n[simulation]\nplant_step = -0.001\n", &["simulation.plant_step", "-0.001"]),
+    ("log_every zero", "name='a'\n[simulation]\nlog_every = 0\n", &["simulation.log_every", ">= 1"]),
+    ("empty name", "name=''\n", &["name", "non-empty"]),
+    ("missing name", "[robot]\n", &["name"]),
+    ("bad motor efficiency", "name='a'\n[motors]\nefficiency = 1.5\n", &["motors.efficiency", "1.5", "(0, 1]"]),
+    ("model negative radius", "name='a'\n[model]\nwheel_radius = -0.1\n", &["model.wheel_radius", "-0.1"]),
+    ("model unknown key", "name='a'\n[model]\nmass = 3.0\n", &["model.mass", "platform_mass"]),
+    ("initial pose NaN", "name='a'\n[initial]\npose = [0.0, nan, 0.0]\n", &["initial.pose[1]", "finite"]),
+    ("initial pose too short", "name='a'\n[initial]\npose = [0.0, 1.0]\n", &["initial.pose", "3"]),
+    ("line zero speed", "name='a'\n[reference]\nkind='line'\nspeed=0.0\n", &["reference.speed", "> 0"]),
+    ("circle negative radius", "name='a'\n[reference]\nkind='circle'\nradius=-2.0\n", &["reference.radius", "-2"]),
+    ("unknown reference kind", "name='a'\n[reference]\nkind='spiral'\n", &["reference.kind", "\"spiral\"", "circle"]),
+    ("waypoint times not increasing", "name='a'\n[reference]\nkind='waypoints'\npoints=[[0.0,0.0,0.0],[2.0,1.0,0.0],[1.0,2.0,0.0]]\n", &["reference.points", "increasing"]),
+    ("too few waypoints", "name='a'\n[reference]\nkind='waypoints'\npoints=[[0.0,0.0,0.0]]\n", &["reference.points", "2"]),
+    ("missing reference csv", "name='a'\n[reference]\nkind='csv'\npath='nope.csv'\n", &["reference.path", "nope.csv", "existing"]),
+    ("unknown controller kind", "name='a'\n[[controller]]\nkind='pid'\n", &["controller[0].kind", "\"pid\"", "computed_torque"]),
+    ("unknown gain", "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk5 = 1.0\n", &["controller[0].gains.k5", "k4"]),
+    ("negative gain", "name='a'\n[[controller]]\nkind='kinematic_pd'\n[controller.kinematic]\nky = -4.0\n", &["controller[0].kinematic.ky", "-4"]),
+    ("zero k4", "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk4 = [0.0, 10.0]\n", &["controller[0].gains.k4[0]", "> 0"]),
+    ("nn hidden too large", "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nhidden = 500\n", &["controller[0].network.hidden", "500", "1..=64"]),
+    ("nn negative learning rate", "name='a'\n[[controller]]\nkind='nn'\n[controller.gains]\nf = -1.0\n", &["controller[0].gains.f", "-1"]),
+    ("missing weight file", "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nweights='w.json'\n", &["controller[0].network.weights", "w.json"]),
+    ("duplicate controller names", "name='a'\n[[controller]]\nkind='nn'\n[[controller]]\nkind='nn'\n", &["controller[1].name", "\"nn\""]),
+    ("open loop missing csv", "name='a'\n[[controller]]\nkind='open_loop'\npath='u.csv'\n", &["controller[0].path", "u.csv"]),
+    ("voltage without motors", "name='a'\n[[controller]]\nkind='open_loop'\npath='bad.toml'\ninput='voltage'\n", &["controller[0].input", "motors"]),
+    ("disturbance window outside run", "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=30.0\n", &["disturbance[0].start", "30", "inside the run"]),
+    ("disturbance end before start", "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=5.0\nend=2.0\n", &["disturbance[0].end", "2"]),
+    ("event time outside run", "name='a'\n[[disturbance]]\nkind='velocity_jump'\ntime=-1.0\ndelta=[0.1,0.0]\n", &["disturbance[0].time", "-1"]),
+    ("payload negative mass", "name='a'\n[[disturbance]]\nkind='payload'\nmass=-3.0\n", &["disturbance[0].mass", "-3"]),
+    ("pulse width over period", "name='a'\n[[disturbance]]\nkind='torque_pulse'\namplitude=[1.0,1.0]\nperiod=1.0\nwidth=2.0\n", &["disturbance[0].width", "2"]),
+    ("negative noise", "name='a'\n[[disturbance]]\nkind='sensor_noise'\npose_std=[0.01,-0.01,0.0]\n", &["disturbance[0].pose_std[1]", "-0.01"]),
+    ("zero delay", "name='a'\n[[disturbance]]\nkind='delay'\nticks=0\n", &["disturbance[0].ticks", "0"]),
+    ("malformed toml", "name='a'\n[robot\n", &["bad.toml:2"]),
+];
+
+#[test]
+fn bad_scenarios_fail_with_exit_code_2_naming_the_key_and_write_nothing() {
+    let dir = tmpdir("bad");
+    assert!(BAD.len() >= 30);
+    for (case, text, needles) in BAD {
+        std::fs::write(dir.join("bad.toml"), text).unwrap();
+        let out = dir.join("out");
+        let o = wmr(&["run", "bad.toml", "--out", "out"], &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{case}: exit code {:?}, stderr {err}", o.status.code());
+        assert!(err.contains("bad.toml"), "{case}: message does not name the file: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "{case}: message lacks {n:?}: {err}");
+        }
+        assert!(!out.exists(), "{case}: output folder was created");
+        assert!(!err.contains("panicked"), "{case}: panic: {err}");
+    }
+}
+
+#[test]
+fn all_problems_are_reported_together() {
+    let dir = tmpdir("many");
+    std::fs::write(dir.join("bad.toml"), "name='a'\n[robot]\nplatform_mass = -1.0\nwheel_radius = 0.0\n[simulation]\nduration = -5.0\n").unwrap();
+    let o = wmr(&["run", "bad.toml", "--out", "out"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    for k in ["robot.platform_mass", "robot.wheel_radius", "simulation.duration"] {
+        assert!(err.contains(k), "missing {k}: {err}");
+    }
+}
+
+#[test]
+fn missing_file_and_bad_usage_exit_2() {
+    let dir = tmpdir("missing");
+    let o = wmr(&["run", "nope.toml", "--out", "out"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.toml"));
+    assert!(!dir.join("out").exists());
+    assert_eq!(wmr(&["run"], &dir).status.code(), Some(2));
+    assert_eq!(wmr(&["frobnicate"], &dir).status.code(), Some(2));
+    let o = wmr(&["scenario", "show", "nope"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn existing_output_folder_is_not_overwritten_without_force() {
+    let dir = tmpdir("force");
+    std::fs::create_dir_all(dir.join("out")).unwrap();
+    std::fs::write(dir.join("out/keep.txt"), "earlier results").unwrap();
+    let o = wmr(&["run", "line", "--out", "out", "--quiet"], &dir);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(std::fs::read_dir(dir.join("out")).unwrap().count(), 1);
+    let o = wmr(&["run", "line", "--out", "out", "--quiet", "--force"], &dir);
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(std::fs::read_to_string(dir.join("out/keep.txt")).unwrap(), "earlier results");
+}
+
+#[test]
+fn builtin_scenarios_list_show_and_run() {
+    let dir = tmpdir("builtin");
+    let o = wmr(&["scenario", "list"], &dir);
+    let list = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success());
+    for name in ["line", "circle", "figure_eight", "motors", "waypoints"] {
+        assert!(list.lines().any(|l| l.starts_with(name)), "{name} not listed: {list}");
+        // `show` prints a file that runs as it is once saved.
+        let shown = wmr(&["scenario", "show", name], &dir);
+        assert!(shown.status.success());
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, &shown.stdout).unwrap();
+        let short = String::from_utf8_lossy(&shown.stdout).replace("duration = ", "duration = 0.5 # ");
+        std::fs::write(&file, short).unwrap();
+        let out = format!("out_{name}");
+        let o = wmr(&["run", file.to_str().unwrap(), "--out", &out, "--quiet"], &dir);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let n = std::fs::read_dir(dir.join(&out)).unwrap().count();
+        assert_eq!(n, 3, "{name}: one CSV per controller");
+    }
+    // The motor scenario's CSV has the motor columns.
+    let csv = std::fs::read_to_string(dir.join("out_motors/motors_computed_torque.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.contains("u_r_V") && header.contains("i_l_A"), "{header}");
+}
