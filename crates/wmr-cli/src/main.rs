@@ -6,7 +6,12 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod cmd_bench;
+mod cmd_compare;
 mod cmd_run;
+mod cmd_sweep;
+mod cmd_train;
+mod cmd_tune;
 
 /// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
 #[derive(Parser, Debug)]
@@ -32,6 +37,17 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Reproduce the seed study (built-in scenarios, or the given ones): all controllers, metrics,
+    /// figures and an HTML report.
+    Compare(cmd_compare::Args),
+    /// Train the NN inverse model offline from excitation runs or logged CSVs.
+    Train(cmd_train::Args),
+    /// Closed-loop steps per second of each controller on one core.
+    Bench(cmd_bench::Args),
+    /// Monte-Carlo and grid sweeps over scenario keys.
+    Sweep(cmd_sweep::Args),
+    /// Search controller gains that minimise a metric over scenarios.
+    Tune(cmd_tune::Args),
     /// Built-in scenarios.
     Scenario {
         #[command(subcommand)]
@@ -65,6 +81,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { scenario, out, force, quiet } => cmd_run::run(&scenario, &out, force, quiet),
+        Command::Compare(a) => cmd_compare::main(a),
+        Command::Train(a) => cmd_train::main(a),
+        Command::Bench(a) => cmd_bench::main(a),
+        Command::Sweep(a) => cmd_sweep::main(a),
+        Command::Tune(a) => cmd_tune::main(a),
         Command::Scenario { action: ScenarioAction::List } => {
             for (name, text) in wmr_sim::scenario::BUILTIN {
                 let desc = wmr_sim::scenario::parse(text, name, PathBuf::from(".")).map(|s| s.scenario.description).unwrap_or_default();

@@ -23,10 +23,18 @@ const BAD: &[(&str, &str, &[&str])] = &[
     ("zero radius", "name='a'\n[robot]\nwheel_radius = 0.0\n", &["robot.wheel_radius", "= 0", "> 0"]),
     ("NaN mass", "name='a'\n[robot]\nwheel_mass = nan\n", &["robot.wheel_mass", "NaN", "finite"]),
     ("infinite inertia", "name='a'\n[robot]\nplatform_inertia = inf\n", &["robot.platform_inertia", "inf", "finite"]),
-    ("wheel inertia not rigid", "name='a'\n[robot]\nwheel_yaw_inertia = 0.01\n", &["robot.wheel_yaw_inertia", "0.01", "wheel_spin_inertia"]),
+    (
+        "wheel inertia not rigid",
+        "name='a'\n[robot]\nwheel_yaw_inertia = 0.01\n",
+        &["robot.wheel_yaw_inertia", "0.01", "wheel_spin_inertia"],
+    ),
     ("negative friction", "name='a'\n[robot.friction]\nviscous = -0.1\n", &["robot.friction.viscous", "-0.1", ">= 0"]),
     ("zero smoothing", "name='a'\n[robot.friction]\nsmoothing = 0.0\n", &["robot.friction.smoothing", "> 0"]),
-    ("period not multiple", "name='a'\n[simulation]\nplant_step = 0.001\ncontrol_period = 0.0025\n", &["simulation.control_period", "0.0025", "multiple"]),
+    (
+        "period not multiple",
+        "name='a'\n[simulation]\nplant_step = 0.001\ncontrol_period = 0.0025\n",
+        &["simulation.control_period", "0.0025", "multiple"],
+    ),
     ("zero duration", "name='a'\n[simulation]\nduration = 0.0\n", &["simulation.duration", "> 0"]),
     ("negative step", "name='a'\n[simulation]\nplant_step = -0.001\n", &["simulation.plant_step", "-0.001"]),
     ("log_every zero", "name='a'\n[simulation]\nlog_every = 0\n", &["simulation.log_every", ">= 1"]),
@@ -40,25 +48,69 @@ const BAD: &[(&str, &str, &[&str])] = &[
     ("line zero speed", "name='a'\n[reference]\nkind='line'\nspeed=0.0\n", &["reference.speed", "> 0"]),
     ("circle negative radius", "name='a'\n[reference]\nkind='circle'\nradius=-2.0\n", &["reference.radius", "-2"]),
     ("unknown reference kind", "name='a'\n[reference]\nkind='spiral'\n", &["reference.kind", "\"spiral\"", "circle"]),
-    ("waypoint times not increasing", "name='a'\n[reference]\nkind='waypoints'\npoints=[[0.0,0.0,0.0],[2.0,1.0,0.0],[1.0,2.0,0.0]]\n", &["reference.points", "increasing"]),
+    (
+        "waypoint times not increasing",
+        "name='a'\n[reference]\nkind='waypoints'\npoints=[[0.0,0.0,0.0],[2.0,1.0,0.0],[1.0,2.0,0.0]]\n",
+        &["reference.points", "increasing"],
+    ),
     ("too few waypoints", "name='a'\n[reference]\nkind='waypoints'\npoints=[[0.0,0.0,0.0]]\n", &["reference.points", "2"]),
     ("missing reference csv", "name='a'\n[reference]\nkind='csv'\npath='nope.csv'\n", &["reference.path", "nope.csv", "existing"]),
     ("unknown controller kind", "name='a'\n[[controller]]\nkind='pid'\n", &["controller[0].kind", "\"pid\"", "computed_torque"]),
     ("unknown gain", "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk5 = 1.0\n", &["controller[0].gains.k5", "k4"]),
-    ("negative gain", "name='a'\n[[controller]]\nkind='kinematic_pd'\n[controller.kinematic]\nky = -4.0\n", &["controller[0].kinematic.ky", "-4"]),
-    ("zero k4", "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk4 = [0.0, 10.0]\n", &["controller[0].gains.k4[0]", "> 0"]),
-    ("nn hidden too large", "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nhidden = 500\n", &["controller[0].network.hidden", "500", "1..=64"]),
+    (
+        "negative gain",
+        "name='a'\n[[controller]]\nkind='kinematic_pd'\n[controller.kinematic]\nky = -4.0\n",
+        &["controller[0].kinematic.ky", "-4"],
+    ),
+    (
+        "zero k4",
+        "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk4 = [0.0, 10.0]\n",
+        &["controller[0].gains.k4[0]", "> 0"],
+    ),
+    (
+        "nn hidden too large",
+        "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nhidden = 500\n",
+        &["controller[0].network.hidden", "500", "1..=64"],
+    ),
     ("nn negative learning rate", "name='a'\n[[controller]]\nkind='nn'\n[controller.gains]\nf = -1.0\n", &["controller[0].gains.f", "-1"]),
-    ("missing weight file", "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nweights='w.json'\n", &["controller[0].network.weights", "w.json"]),
+    (
+        "missing weight file",
+        "name='a'\n[[controller]]\nkind='nn'\n[controller.network]\nweights='w.json'\n",
+        &["controller[0].network.weights", "w.json"],
+    ),
     ("duplicate controller names", "name='a'\n[[controller]]\nkind='nn'\n[[controller]]\nkind='nn'\n", &["controller[1].name", "\"nn\""]),
     ("open loop missing csv", "name='a'\n[[controller]]\nkind='open_loop'\npath='u.csv'\n", &["controller[0].path", "u.csv"]),
-    ("voltage without motors", "name='a'\n[[controller]]\nkind='open_loop'\npath='bad.toml'\ninput='voltage'\n", &["controller[0].input", "motors"]),
-    ("disturbance window outside run", "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=30.0\n", &["disturbance[0].start", "30", "inside the run"]),
-    ("disturbance end before start", "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=5.0\nend=2.0\n", &["disturbance[0].end", "2"]),
-    ("event time outside run", "name='a'\n[[disturbance]]\nkind='velocity_jump'\ntime=-1.0\ndelta=[0.1,0.0]\n", &["disturbance[0].time", "-1"]),
+    (
+        "voltage without motors",
+        "name='a'\n[[controller]]\nkind='open_loop'\npath='bad.toml'\ninput='voltage'\n",
+        &["controller[0].input", "motors"],
+    ),
+    (
+        "disturbance window outside run",
+        "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=30.0\n",
+        &["disturbance[0].start", "30", "inside the run"],
+    ),
+    (
+        "disturbance end before start",
+        "name='a'\n[[disturbance]]\nkind='torque_step'\namplitude=[1.0,1.0]\nstart=5.0\nend=2.0\n",
+        &["disturbance[0].end", "2"],
+    ),
+    (
+        "event time outside run",
+        "name='a'\n[[disturbance]]\nkind='velocity_jump'\ntime=-1.0\ndelta=[0.1,0.0]\n",
+        &["disturbance[0].time", "-1"],
+    ),
     ("payload negative mass", "name='a'\n[[disturbance]]\nkind='payload'\nmass=-3.0\n", &["disturbance[0].mass", "-3"]),
-    ("pulse width over period", "name='a'\n[[disturbance]]\nkind='torque_pulse'\namplitude=[1.0,1.0]\nperiod=1.0\nwidth=2.0\n", &["disturbance[0].width", "2"]),
-    ("negative noise", "name='a'\n[[disturbance]]\nkind='sensor_noise'\npose_std=[0.01,-0.01,0.0]\n", &["disturbance[0].pose_std[1]", "-0.01"]),
+    (
+        "pulse width over period",
+        "name='a'\n[[disturbance]]\nkind='torque_pulse'\namplitude=[1.0,1.0]\nperiod=1.0\nwidth=2.0\n",
+        &["disturbance[0].width", "2"],
+    ),
+    (
+        "negative noise",
+        "name='a'\n[[disturbance]]\nkind='sensor_noise'\npose_std=[0.01,-0.01,0.0]\n",
+        &["disturbance[0].pose_std[1]", "-0.01"],
+    ),
     ("zero delay", "name='a'\n[[disturbance]]\nkind='delay'\nticks=0\n", &["disturbance[0].ticks", "0"]),
     ("malformed toml", "name='a'\n[robot\n", &["bad.toml:2"]),
 ];
@@ -85,7 +137,8 @@ fn bad_scenarios_fail_with_exit_code_2_naming_the_key_and_write_nothing() {
 #[test]
 fn all_problems_are_reported_together() {
     let dir = tmpdir("many");
-    std::fs::write(dir.join("bad.toml"), "name='a'\n[robot]\nplatform_mass = -1.0\nwheel_radius = 0.0\n[simulation]\nduration = -5.0\n").unwrap();
+    std::fs::write(dir.join("bad.toml"), "name='a'\n[robot]\nplatform_mass = -1.0\nwheel_radius = 0.0\n[simulation]\nduration = -5.0\n")
+        .unwrap();
     let o = wmr(&["run", "bad.toml", "--out", "out"], &dir);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2));

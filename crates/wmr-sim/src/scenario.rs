@@ -552,7 +552,9 @@ fn value_issue(section: &str, e: &toml::de::Error) -> InputIssue {
         return InputIssue { key: format!("{section}.{f}"), value: None, expected, line: None };
     }
     match msg.split_once(", expected ") {
-        Some((found, exp)) => InputIssue { key: section.to_string(), value: Some(found.to_string()), expected: exp.to_string(), line: None },
+        Some((found, exp)) => {
+            InputIssue { key: section.to_string(), value: Some(found.to_string()), expected: exp.to_string(), line: None }
+        }
         None => InputIssue { key: section.to_string(), value: None, expected: msg.to_string(), line: None },
     }
 }
