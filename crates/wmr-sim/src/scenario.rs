@@ -760,7 +760,13 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("figure_eight", include_str!("../scenarios/figure_eight.toml")),
     ("motors", include_str!("../scenarios/motors.toml")),
     ("waypoints", include_str!("../scenarios/waypoints.toml")),
+    ("study_line", include_str!("../scenarios/study_line.toml")),
+    ("study_eight", include_str!("../scenarios/study_eight.toml")),
+    ("study_disturbed", include_str!("../scenarios/study_disturbed.toml")),
 ];
+
+/// The built-in scenarios of the seed study (`wmr compare` with no arguments).
+pub const STUDY: [&str; 3] = ["study_line", "study_eight", "study_disturbed"];
 
 /// Loads a built-in scenario by name.
 pub fn builtin(name: &str) -> Option<Result<LoadedScenario, InputError>> {
