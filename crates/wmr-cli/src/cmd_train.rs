@@ -1,11 +1,91 @@
-//! `wmr train` (in progress).
+//! `wmr train`: offline training of the NN inverse model.
 
 use crate::{CliError, Outcome};
+use std::path::PathBuf;
+use wmr_sim::scenario;
+use wmr_sim::study;
+use wmr_sim::train::{self, Sample, TrainSettings};
 
 /// Arguments of `wmr train`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Train for this scenario's true robot, on the built-in excitation runs (default: the
+    /// study's robot, `study_line`). Ignored when --csv is given.
+    #[arg(long, default_value = "study_line")]
+    robot: String,
+    /// Train on logged runs instead (CSV with columns t_s, v_mps, omega_radps, tau_r_Nm,
+    /// tau_l_Nm, as written by `wmr run`); the last file is the validation set. Give at least two.
+    #[arg(long, num_args = 1..)]
+    csv: Vec<PathBuf>,
+    /// Training settings (TOML with the keys of docs/training.md); flags below override it.
+    #[arg(long)]
+    settings: Option<PathBuf>,
+    /// Hidden units N_h (default 10, the NN controller's default).
+    #[arg(long)]
+    hidden: Option<usize>,
+    /// Most epochs.
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Seed of the initial weights, split and batch order.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output weight file (JSON, docs/weights.md). Refused if it exists, unless --force.
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    force: bool,
+}
 
-pub fn main(_args: Args) -> Result<Outcome, CliError> {
-    Err("`wmr train` is not implemented yet".into())
+pub fn main(a: Args) -> Result<Outcome, CliError> {
+    let mut settings = match &a.settings {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+            toml::from_str::<TrainSettings>(&text).map_err(|e| format!("{}: {e}", p.display()))?
+        }
+        None => study::study_train_settings(),
+    };
+    settings.hidden = a.hidden.unwrap_or(settings.hidden);
+    settings.epochs = a.epochs.unwrap_or(settings.epochs);
+    settings.seed = a.seed.unwrap_or(settings.seed);
+    settings.validate()?;
+    if a.out.exists() && !a.force {
+        return Err(format!("{}: exists; use --force to overwrite it", a.out.display()).into());
+    }
+    let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
+        let target = scenario::load_any(&a.robot)?;
+        let runs = study::excitation_for(&target)?;
+        let mut sets = Vec::new();
+        for r in &runs {
+            sets.push(study::record_samples(r)?);
+        }
+        let validation = sets.pop().unwrap_or_default();
+        (sets.into_iter().flatten().collect(), validation, format!("built-in excitation runs on the robot of {}", target.origin))
+    } else {
+        if a.csv.len() < 2 {
+            return Err("--csv needs at least two files: training run(s), then the validation run".into());
+        }
+        let geometry = scenario::load_any(&a.robot)?.model;
+        let mut sets = Vec::new();
+        for p in &a.csv {
+            let rows = wmr_sim::log::read_training_columns(p)?;
+            sets.push(train::samples_from_log(&rows, &geometry).into_iter().step_by(study::SAMPLE_EVERY).collect::<Vec<_>>());
+        }
+        let validation = sets.pop().unwrap_or_default();
+        (sets.into_iter().flatten().collect(), validation, format!("{} logged run(s)", a.csv.len()))
+    };
+    let report = train::train_split(&training, &validation, &settings)?;
+    let mut meta = report.meta(&settings);
+    meta.insert("trained_on".into(), serde_json::Value::from(source.clone()));
+    wmr_sim::weights::save(&a.out, &report.weights, &meta)?;
+    let [uf, ut] = report.untrained_validation_rmse;
+    let [vf, vt] = report.validation_rmse;
+    let [tf, tt] = report.train_rmse;
+    println!("trained on {source}: {} training, {} validation samples, {} epochs (best {})", report.n_train, report.n_validation, report.epochs_run, report.best_epoch);
+    println!("{:<28} {:>12} {:>14}", "RMSE", "force [N]", "yaw torque [N m]");
+    println!("{:<28} {uf:>12.4} {ut:>14.4}", "untrained (validation)");
+    println!("{:<28} {tf:>12.4} {tt:>14.4}", "trained (training)");
+    println!("{:<28} {vf:>12.4} {vt:>14.4}", "trained (validation)");
+    println!("wrote {}", a.out.display());
+    Ok(Outcome::Ok)
 }

@@ -23,5 +23,6 @@ pub mod runner;
 pub mod sampled;
 pub mod scenario;
 pub mod spline;
+pub mod study;
 pub mod train;
 pub mod weights;

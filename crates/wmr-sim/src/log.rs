@@ -141,3 +141,47 @@ mod tests {
         assert!((f[3] - wrap_angle(7.0)).abs() < 1e-15 && (f[8] - wrap_angle(-7.0)).abs() < 1e-15);
     }
 }
+
+/// Reads the columns a training set needs (`t_s`, `v_mps`, `omega_radps`, `tau_r_Nm`,
+/// `tau_l_Nm`) from a run CSV written by `wmr run` (or any CSV with those columns), line by
+/// line. Other columns are ignored; `#` lines (e.g. a divergence note) are skipped. The rows
+/// returned carry only those fields.
+pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crate::error::InputError> {
+    use crate::error::{InputError, InputIssue};
+    use std::io::BufRead;
+    let name = path.display().to_string();
+    let f = std::fs::File::open(path).map_err(|e| InputError::io(path, e))?;
+    let mut rows = Vec::new();
+    let mut idx: Option<[usize; 5]> = None;
+    const NEED: [&str; 5] = ["t_s", "v_mps", "omega_radps", "tau_r_Nm", "tau_l_Nm"];
+    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line = line.map_err(|e| InputError::io(path, e))?;
+        let l = line.trim();
+        if l.is_empty() || l.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+        let Some(ix) = idx else {
+            let mut found = [0; 5];
+            for (k, col) in NEED.iter().enumerate() {
+                found[k] = fields.iter().position(|f| f == col).ok_or_else(|| {
+                    InputError::one(&name, InputIssue { key: "header".into(), value: Some(format!("\"{l}\"")), expected: format!("a header with column `{col}`"), line: Some((i + 1, 1)) })
+                })?;
+            }
+            idx = Some(found);
+            continue;
+        };
+        let mut v = [0.0; 5];
+        for (k, &j) in ix.iter().enumerate() {
+            let text = fields.get(j).copied().unwrap_or("");
+            v[k] = text.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                InputError::one(&name, InputIssue { key: NEED[k].into(), value: Some(format!("\"{text}\"")), expected: "a finite number".into(), line: Some((i + 1, j + 1)) })
+            })?;
+        }
+        rows.push(LogRow { t: v[0], nu: [v[1], v[2]], torque: [v[3], v[4]], ..LogRow::default() });
+    }
+    if idx.is_none() {
+        return Err(InputError::one(&name, InputIssue { key: "header".into(), value: None, expected: "a CSV header line (the file is empty)".into(), line: None }));
+    }
+    Ok(rows)
+}

@@ -321,7 +321,7 @@ pub fn build_controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<Any
             let w = match &network.weights {
                 Some(p) => {
                     let path = s.resolve(p);
-                    let w = crate::weights::load(&path)?;
+                    let w = crate::weights::load(&path).map_err(|e| InputError::Data(e.to_string()))?;
                     if w.hidden != network.hidden {
                         return Err(InputError::one(
                             path.display().to_string(),

@@ -1,0 +1,262 @@
+//! The seed study: offline training of the NN on excitation runs, then every scenario run with
+//! every controller, and the verdicts on the seed's two conclusions computed from the metrics.
+//!
+//! **Training data are kept apart from the test scenarios**: the excitation runs
+//! ([`EXCITATION`]) use other references (a tight clockwise circle, a slalom with speed changes,
+//! a tight counter-clockwise circle, a wide fast figure-eight), driven by the model-free kinematic + PD controller, on the *true*
+//! robot of the scenario being trained for — as one would log a real robot before deploying the
+//! NN. The last (the figure-eight) is the validation set, the others the training set (whole
+//! runs are held out). Trained weights are cached under a key that hashes everything they depend on.
+
+use crate::error::{InputError, InputIssue};
+use crate::runner::{Prepared, RunError, RunOptions, RunRecord};
+use crate::scenario::{self, ControllerSpec, LoadedScenario};
+use crate::train::{self, Sample, TrainReport, TrainSettings};
+use std::path::{Path, PathBuf};
+use wmr_core::control::nn::NnWeights;
+
+/// Built-in excitation scenarios `(name, TOML)`; their robot sections are replaced by the
+/// target scenario's.
+pub const EXCITATION: &[(&str, &str)] = &[
+    ("excite_circle", include_str!("../scenarios/training/excite_circles.toml")),
+    ("excite_slalom", include_str!("../scenarios/training/excite_slalom.toml")),
+    ("excite_tight", include_str!("../scenarios/training/excite_tight.toml")),
+    ("excite_eight", include_str!("../scenarios/training/excite_eight.toml")),
+];
+
+/// Samples are taken every this many control ticks (neighbouring ticks carry almost the same
+/// information; this keeps training to seconds).
+pub const SAMPLE_EVERY: usize = 10;
+
+/// Training settings of the study: the defaults of [`TrainSettings`] with the NN controller's
+/// default width (10 hidden units).
+pub fn study_train_settings() -> TrainSettings {
+    TrainSettings { hidden: 10, ..TrainSettings::default() }
+}
+
+/// The excitation scenarios on the true robot (and motors) of `target`.
+pub fn excitation_for(target: &LoadedScenario) -> Result<Vec<LoadedScenario>, InputError> {
+    let mut out = Vec::new();
+    let to_table = |v: Result<toml::Table, toml::ser::Error>| v.map_err(|e| InputError::Data(format!("{}: {e}", target.origin)));
+    let robot = to_table(toml::Table::try_from(target.scenario.robot))?;
+    let motors = target.scenario.motors.map(|m| to_table(toml::Table::try_from(m))).transpose()?;
+    for (name, text) in EXCITATION {
+        let mut t: toml::Table = toml::from_str(text).map_err(|e| InputError::Data(format!("builtin:{name}: {e}")))?;
+        t.insert("robot".into(), toml::Value::Table(robot.clone()));
+        if let Some(m) = &motors {
+            t.insert("motors".into(), toml::Value::Table(m.clone()));
+        }
+        let text = toml::to_string(&t).map_err(|e| InputError::Data(format!("builtin:{name}: {e}")))?;
+        out.push(scenario::parse(&text, &format!("builtin:{name} (robot of {})", target.origin), PathBuf::from("."))?);
+    }
+    Ok(out)
+}
+
+/// Runs a scenario's first controller and turns its log into training samples (one every
+/// [`SAMPLE_EVERY`] ticks; the model's geometry gives B̄).
+pub fn record_samples(s: &LoadedScenario) -> Result<Vec<Sample>, RunError> {
+    let p = Prepared::new(s.clone())?;
+    let rec = p.run(0, &RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) })?;
+    let samples = train::samples_from_log(&rec.rows, &s.model);
+    Ok(samples.into_iter().step_by(SAMPLE_EVERY).collect())
+}
+
+/// 64-bit FNV-1a, for cache keys.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// Weights and where they came from.
+#[derive(Clone, Debug)]
+pub struct Trained {
+    /// The weights.
+    pub weights: NnWeights,
+    /// Their file (in the cache).
+    pub path: PathBuf,
+    /// The training report, when they were trained now (None: loaded from the cache).
+    pub report: Option<TrainReport>,
+}
+
+/// Errors of the study pipeline.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// Bad input or a failed run.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// Training could not run.
+    #[error("training: {0}")]
+    Train(#[from] train::TrainError),
+    /// The weight file could not be written or read.
+    #[error(transparent)]
+    Weights(#[from] crate::weights::WeightsError),
+}
+
+impl From<InputError> for StudyError {
+    fn from(e: InputError) -> Self {
+        StudyError::Run(RunError::Input(e))
+    }
+}
+
+/// The cache key of the weights trained for `target`: a hash of its robot and motors, the
+/// excitation scenarios, the sampling and the training settings.
+pub fn cache_key(target: &LoadedScenario, settings: &TrainSettings) -> String {
+    let mut s = format!("{:?}|{:?}|{SAMPLE_EVERY}|{:?}|v1", target.scenario.robot, target.scenario.motors, settings);
+    for (_, text) in EXCITATION {
+        s.push_str(text);
+    }
+    format!("{:016x}", fnv1a(s.as_bytes()))
+}
+
+/// Offline-trained weights for `target`'s robot: from the cache in `cache_dir` if present
+/// (unless `retrain`), else trained on the excitation runs and saved there.
+pub fn trained_weights(target: &LoadedScenario, settings: &TrainSettings, cache_dir: &Path, retrain: bool) -> Result<Trained, StudyError> {
+    let path = cache_dir.join(format!("nn-{}.json", cache_key(target, settings)));
+    if !retrain {
+        if let Ok(w) = crate::weights::load(&path) {
+            return Ok(Trained { weights: w, path, report: None });
+        }
+    }
+    let runs = excitation_for(target)?;
+    let mut sets = Vec::with_capacity(runs.len());
+    for r in &runs {
+        sets.push(record_samples(r)?);
+    }
+    let validation = sets.pop().unwrap_or_default();
+    let training: Vec<Sample> = sets.into_iter().flatten().collect();
+    let report = train::train_split(&training, &validation, settings)?;
+    let mut meta = report.meta(settings);
+    meta.insert("trained_on".into(), serde_json::Value::from(EXCITATION.iter().map(|(n, _)| *n).collect::<Vec<_>>()));
+    meta.insert("robot_of".into(), serde_json::Value::from(target.origin.clone()));
+    std::fs::create_dir_all(cache_dir).map_err(|e| crate::weights::WeightsError::Write { file: cache_dir.display().to_string(), source: e })?;
+    crate::weights::save(&path, &report.weights, &meta)?;
+    Ok(Trained { weights: report.weights.clone(), path, report: Some(report) })
+}
+
+/// Points every NN controller of `s` that has no weight file at `weights` (and its width).
+pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
+    let mut specs = s.controllers();
+    for c in &mut specs {
+        if let ControllerSpec::Nn { network, .. } = c {
+            if network.weights.is_none() {
+                network.weights = Some(trained.path.clone());
+                network.hidden = trained.weights.hidden;
+            }
+        }
+    }
+    s.scenario.controllers = specs;
+}
+
+/// Whether a scenario has an NN controller without its own weight file (so it needs training).
+pub fn needs_training(s: &LoadedScenario) -> bool {
+    s.controllers().iter().any(|c| matches!(c, ControllerSpec::Nn { network, .. } if network.weights.is_none()))
+}
+
+/// The outcome of one scenario of the study.
+#[derive(Clone, Debug)]
+pub struct ScenarioResult {
+    /// The scenario as run (NN pointed at its trained weights).
+    pub scenario: LoadedScenario,
+    /// One record per controller, in the scenario's order.
+    pub runs: Vec<RunRecord>,
+}
+
+/// A verdict on one of the seed's conclusions, computed from the metrics.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Verdict {
+    /// The seed's claim, in its words (abridged).
+    pub claim: String,
+    /// Whether the runs reproduce it (None: the runs cannot decide, e.g. a controller is missing
+    /// or diverged).
+    pub reproduced: Option<bool>,
+    /// The numbers behind the verdict.
+    pub evidence: String,
+}
+
+fn find<'a>(runs: &'a [RunRecord], kind: &str) -> Option<&'a RunRecord> {
+    runs.iter().find(|r| r.kind == kind && r.status == crate::run::RunStatus::Completed)
+}
+
+/// The RMS position error after the transient, the study's headline number.
+pub fn headline(r: &RunRecord) -> Option<f64> {
+    r.metrics.pos_rms_after_transient_m
+}
+
+/// The seed's two conclusions (Section IX), judged on the results:
+///
+/// 1. "This controller can deal with unmodeled bounded disturbances and unstructured
+///    unmodeled dynamics": reproduced if, on every scenario with disturbances or model error,
+///    the NN's RMS position error after the transient is below computed torque's.
+/// 2. "No knowledge of the system dynamics and parameters is needed": reproduced if the NN —
+///    which knows only the geometry — tracks at least as well as computed torque, which is
+///    given the nominal dynamic model, on every scenario (RMS after the transient), so the
+///    missing model knowledge costs nothing.
+pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
+    let mut c1 = Vec::new();
+    let mut c2 = Vec::new();
+    let mut undecided = false;
+    for res in results {
+        let name = &res.scenario.scenario.name;
+        let (Some(nn), Some(ct)) = (find(&res.runs, "nn"), find(&res.runs, "computed_torque")) else {
+            undecided = true;
+            continue;
+        };
+        let (Some(a), Some(b)) = (headline(nn), headline(ct)) else {
+            undecided = true;
+            continue;
+        };
+        let mismatch = res.scenario.scenario.robot != res.scenario.model
+            || res.scenario.scenario.motors != res.scenario.model_motors
+            || !res.scenario.scenario.disturbances.is_empty();
+        let pct = 100.0 * (b - a) / b;
+        let line = format!("{name}: NN {a:.4} m vs computed torque {b:.4} m ({pct:+.1} % for NN)");
+        if mismatch {
+            c1.push((a < b, line.clone()));
+        }
+        c2.push((a <= b, line));
+    }
+    let judge = |items: &[(bool, String)]| -> Option<bool> {
+        if items.is_empty() || undecided {
+            None
+        } else {
+            Some(items.iter().all(|(ok, _)| *ok))
+        }
+    };
+    let join = |items: &[(bool, String)]| {
+        if items.is_empty() {
+            "no scenario can decide (needs completed nn and computed_torque runs)".to_string()
+        } else {
+            items.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>().join("; ")
+        }
+    };
+    vec![
+        Verdict {
+            claim: "1. The NN controller deals with unmodelled bounded disturbances and unstructured unmodelled dynamics \
+                    (lower tracking error than computed torque where the robot differs from the model or is disturbed)"
+                .into(),
+            reproduced: judge(&c1),
+            evidence: format!("RMS position error after the transient — {}", join(&c1)),
+        },
+        Verdict {
+            claim: "2. No knowledge of the system dynamics and parameters is needed (the NN, knowing only the geometry, \
+                    tracks at least as well as computed torque with the nominal model)"
+                .into(),
+            reproduced: judge(&c2),
+            evidence: format!("RMS position error after the transient — {}", join(&c2)),
+        },
+    ]
+}
+
+/// Checks that a scenario list is non-empty and names are unique (they name output files).
+pub fn check_names(scenarios: &[LoadedScenario]) -> Result<(), InputError> {
+    let mut seen = std::collections::HashSet::new();
+    for s in scenarios {
+        let n = crate::output::sanitize(&s.scenario.name);
+        if !seen.insert(n.clone()) {
+            return Err(InputError::one(
+                &s.origin,
+                InputIssue::new("name", format!("\"{}\"", s.scenario.name), "a name (after sanitising) not used by another scenario of this comparison"),
+            ));
+        }
+    }
+    Ok(())
+}
