@@ -81,7 +81,10 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let [uf, ut] = report.untrained_validation_rmse;
     let [vf, vt] = report.validation_rmse;
     let [tf, tt] = report.train_rmse;
-    println!("trained on {source}: {} training, {} validation samples, {} epochs (best {})", report.n_train, report.n_validation, report.epochs_run, report.best_epoch);
+    println!(
+        "trained on {source}: {} training, {} validation samples, {} epochs (best {})",
+        report.n_train, report.n_validation, report.epochs_run, report.best_epoch
+    );
     println!("{:<28} {:>12} {:>14}", "RMSE", "force [N]", "yaw torque [N m]");
     println!("{:<28} {uf:>12.4} {ut:>14.4}", "untrained (validation)");
     println!("{:<28} {tf:>12.4} {tt:>14.4}", "trained (training)");

@@ -12,6 +12,7 @@ mod cmd_run;
 mod cmd_sweep;
 mod cmd_train;
 mod cmd_tune;
+mod progress;
 
 /// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
 #[derive(Parser, Debug)]

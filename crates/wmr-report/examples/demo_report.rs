@@ -20,9 +20,7 @@ fn rms(rows: &[LogRow], f: impl Fn(&LogRow) -> f64) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = std::env::args()
-        .nth(1)
-        .map_or_else(|| std::env::temp_dir().join("wmr-demo-report"), PathBuf::from);
+    let out = std::env::args().nth(1).map_or_else(|| std::env::temp_dir().join("wmr-demo-report"), PathBuf::from);
     let runs = common::study(120.0, 1000.0);
     let series: Vec<Series> = runs.iter().map(|(c, rows)| Series { controller: c, rows }).collect();
 
@@ -39,9 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let rms_ey: Vec<f64> = runs.iter().map(|(_, rows)| rms(rows, |r| r.error[1])).collect();
     let metrics = Table {
-        headers: ["controller", "RMS e_x [m]", "RMS e_y [m]", "RMS e_θ [rad]", "max |τ_R| [N·m]"]
-            .map(String::from)
-            .to_vec(),
+        headers: ["controller", "RMS e_x [m]", "RMS e_y [m]", "RMS e_θ [rad]", "max |τ_R| [N·m]"].map(String::from).to_vec(),
         rows: runs
             .iter()
             .map(|(c, rows)| {
@@ -83,11 +79,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = out.join("report.html");
     write_report(&path, &report)?;
     let size = std::fs::metadata(&path)?.len();
-    println!(
-        "{}: {:.0} ms, {:.1} MB",
-        path.display(),
-        start.elapsed().as_secs_f64() * 1e3,
-        size as f64 / 1e6
-    );
+    println!("{}: {:.0} ms, {:.1} MB", path.display(), start.elapsed().as_secs_f64() * 1e3, size as f64 / 1e6);
     Ok(())
 }

@@ -147,10 +147,7 @@ pub struct Figure {
 /// the velocity errors when every `e_c` is NaN (open-loop runs), anything when `series` is
 /// empty. Non-finite values are gaps in the lines. Files are written atomically.
 pub fn write_figures(dir: &Path, scenario: &str, series: &[Series]) -> Result<Vec<Figure>, ReportError> {
-    fs::create_dir_all(dir).map_err(|source| ReportError::CreateDir {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    fs::create_dir_all(dir).map_err(|source| ReportError::CreateDir { path: dir.to_path_buf(), source })?;
     let colours = style::colours(series.iter().map(|s| s.controller));
     let coloured: Vec<(Series, Rgb)> = series.iter().copied().zip(colours).collect();
     let mut out = Vec::new();
@@ -163,13 +160,7 @@ pub fn write_figures(dir: &Path, scenario: &str, series: &[Series]) -> Result<Ve
         let png_path = dir.join(format!("{stem}.png"));
         write_atomic(&svg_path, render_svg(&spec, &svg_path)?.as_bytes())?;
         write_atomic(&png_path, &render_png(&spec, &png_path)?)?;
-        out.push(Figure {
-            kind,
-            svg: svg_path,
-            png: png_path,
-            title: spec.title,
-            series: drawn,
-        });
+        out.push(Figure { kind, svg: svg_path, png: png_path, title: spec.title, series: drawn });
     }
     Ok(out)
 }
@@ -238,51 +229,33 @@ fn time_panel(y_desc: &str, series: &[(Series, Rgb)], y: Extract) -> Panel {
         })
         .filter(|l| !l.segments.is_empty())
         .collect();
-    Panel {
-        y_desc: y_desc.to_string(),
-        lines,
-        markers: Vec::new(),
-        y_scale: YScale::Linear,
-    }
+    Panel { y_desc: y_desc.to_string(), lines, markers: Vec::new(), y_scale: YScale::Linear }
 }
 
 /// The spec of a figure and the controllers it draws, or `None` when there is nothing to draw.
 fn build(kind: FigureKind, scenario: &str, series: &[(Series, Rgb)]) -> Option<(Spec, Vec<String>)> {
     let panels = match kind {
         FigureKind::Trajectory => vec![trajectory_panel(series)],
-        FigureKind::VelocityErrors => vec![
-            time_panel("e_v [m/s]", series, |r| r.e_c[0]),
-            time_panel("e_ω [rad/s]", series, |r| r.e_c[1]),
-        ],
+        FigureKind::VelocityErrors => vec![time_panel("e_v [m/s]", series, |r| r.e_c[0]), time_panel("e_ω [rad/s]", series, |r| r.e_c[1])],
         FigureKind::PostureErrors => vec![
             time_panel("e_x [m]", series, |r| r.error[0]),
             time_panel("e_y [m]", series, |r| r.error[1]),
             time_panel("e_θ [rad]", series, |r| r.error[2]),
         ],
         FigureKind::NnWeights => {
-            let nn: Vec<(Series, Rgb)> = series
-                .iter()
-                .copied()
-                .filter(|(s, _)| s.rows.iter().any(|r| r.nn.is_some()))
-                .collect();
+            let nn: Vec<(Series, Rgb)> = series.iter().copied().filter(|(s, _)| s.rows.iter().any(|r| r.nn.is_some())).collect();
             vec![
                 time_panel("Ŵ[1][0] (unit 1 → force)", &nn, |r| nn_field(r, |d| d.w_sel[0])),
                 time_panel("Ŵ[2][1] (unit 2 → torque)", &nn, |r| nn_field(r, |d| d.w_sel[1])),
                 norm_panel(&nn),
             ]
         }
-        FigureKind::Torques => vec![
-            time_panel("τ_R [N·m]", series, |r| r.torque[0]),
-            time_panel("τ_L [N·m]", series, |r| r.torque[1]),
-        ],
+        FigureKind::Torques => vec![time_panel("τ_R [N·m]", series, |r| r.torque[0]), time_panel("τ_L [N·m]", series, |r| r.torque[1])],
         FigureKind::Lyapunov => {
             let mut p = time_panel("V₁ [m²]", series, |r| r.v1);
             p.y_scale = log_scale_for(&p.lines);
             if let YScale::Log { floor } = p.y_scale {
-                p.lines
-                    .iter_mut()
-                    .flat_map(|l| l.segments.iter_mut().flatten())
-                    .for_each(|pt| pt.1 = pt.1.max(floor));
+                p.lines.iter_mut().flat_map(|l| l.segments.iter_mut().flatten()).for_each(|pt| pt.1 = pt.1.max(floor));
             }
             vec![p]
         }
@@ -305,16 +278,7 @@ fn build(kind: FigureKind, scenario: &str, series: &[(Series, Rgb)]) -> Option<(
         _ => ((WIDTH, TITLE_HEIGHT + PANEL_HEIGHT * panels.len().max(2) as u32), TIME_DESC),
     };
     let title = format!("{} — {}", printable(scenario, 80), kind.title());
-    Some((
-        Spec {
-            title,
-            size,
-            x_desc,
-            panels,
-            equal_aspect: kind == FigureKind::Trajectory,
-        },
-        drawn,
-    ))
+    Some((Spec { title, size, x_desc, panels, equal_aspect: kind == FigureKind::Trajectory }, drawn))
 }
 
 /// User text for drawing: at most `max` characters, control characters (not allowed in SVG's
@@ -331,13 +295,7 @@ fn trajectory_panel(series: &[(Series, Rgb)]) -> Panel {
         .map(|(s, _)| data::path(s.rows, MAX_POINTS_PER_SERIES, |r| (r.ref_pose[0], r.ref_pose[1])))
         .find(|segs| !segs.is_empty());
     if let Some(segments) = reference {
-        lines.push(Line {
-            controller: None,
-            label: Some("reference".into()),
-            colour: style::REFERENCE,
-            dash: Dash::Dashed,
-            segments,
-        });
+        lines.push(Line { controller: None, label: Some("reference".into()), colour: style::REFERENCE, dash: Dash::Dashed, segments });
     }
     let mut markers = Vec::new();
     for (s, c) in series {
@@ -345,21 +303,10 @@ fn trajectory_panel(series: &[(Series, Rgb)]) -> Panel {
         if let Some(first) = segments.first().and_then(|seg| seg.first()) {
             markers.push((*first, *c));
             let (controller, label) = (Some(s.controller.to_string()), Some(printable(style::label(s.controller), 60)));
-            lines.push(Line {
-                controller,
-                label,
-                colour: *c,
-                dash: Dash::Solid,
-                segments,
-            });
+            lines.push(Line { controller, label, colour: *c, dash: Dash::Solid, segments });
         }
     }
-    Panel {
-        y_desc: "y [m]".into(),
-        lines,
-        markers,
-        y_scale: YScale::Linear,
-    }
+    Panel { y_desc: "y [m]".into(), lines, markers, y_scale: YScale::Linear }
 }
 
 /// ‖Ŵ‖ (solid) and ‖V̂‖ (dashed) of each NN series; the legend lists the controllers once.
@@ -368,22 +315,11 @@ fn norm_panel(nn: &[(Series, Rgb)]) -> Panel {
     for (s, c) in nn {
         for (dash, f) in [(Dash::Solid, (|d| d.w_norm) as NnExtract), (Dash::Dashed, |d| d.v_norm)] {
             let segments = data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, |r| nn_field(r, f));
-            lines.push(Line {
-                controller: Some(s.controller.to_string()),
-                label: None,
-                colour: *c,
-                dash,
-                segments,
-            });
+            lines.push(Line { controller: Some(s.controller.to_string()), label: None, colour: *c, dash, segments });
         }
     }
     lines.retain(|l| !l.segments.is_empty());
-    Panel {
-        y_desc: "‖Ŵ‖ solid, ‖V‖ dashed".into(),
-        lines,
-        markers: Vec::new(),
-        y_scale: YScale::Linear,
-    }
+    Panel { y_desc: "‖Ŵ‖ solid, ‖V‖ dashed".into(), lines, markers: Vec::new(), y_scale: YScale::Linear }
 }
 
 /// Logarithmic when every value is ≥ 0, some > 0, and the positive ones span ≥ 2 decades.
@@ -427,10 +363,7 @@ fn render_svg(spec: &Spec, path: &Path) -> Result<String, ReportError> {
         let root = SVGBackend::with_string(&mut svg, spec.size).into_drawing_area();
         draw(&root, spec).and_then(|()| root.present().map_err(|e| e.to_string()))
     }
-    .map_err(|message| ReportError::Render {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    .map_err(|message| ReportError::Render { path: path.to_path_buf(), message })?;
     Ok(svg)
 }
 
@@ -441,17 +374,12 @@ fn render_png(spec: &Spec, path: &Path) -> Result<Vec<u8>, ReportError> {
     let (w, h) = spec.size;
     let mut pixels = vec![255u8; w as usize * h as usize * 3];
     {
-        let backend = BitMapBackend::with_buffer_and_format(&mut pixels, spec.size).map_err(|e| ReportError::Render {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let backend = BitMapBackend::with_buffer_and_format(&mut pixels, spec.size)
+            .map_err(|e| ReportError::Render { path: path.to_path_buf(), message: e.to_string() })?;
         let root: DrawingArea<BitMapBackend, Shift> = backend.into_drawing_area();
         draw(&root, spec).and_then(|()| root.present().map_err(|e| e.to_string()))
     }
-    .map_err(|message| ReportError::Render {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    .map_err(|message| ReportError::Render { path: path.to_path_buf(), message })?;
     let encode = |pixels: &[u8]| -> Result<Vec<u8>, png::EncodingError> {
         let mut out = Vec::new();
         let mut enc = png::Encoder::new(&mut out, w, h);
@@ -463,10 +391,7 @@ fn render_png(spec: &Spec, path: &Path) -> Result<Vec<u8>, ReportError> {
         writer.finish()?;
         Ok(out)
     };
-    encode(&pixels).map_err(|e| ReportError::Encode {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+    encode(&pixels).map_err(|e| ReportError::Encode { path: path.to_path_buf(), message: e.to_string() })
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, spec: &Spec) -> Result<(), String> {
@@ -475,13 +400,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, spec: &Spec) -> Resul
     let body = legend_strip(&body, spec)?;
     let areas = body.split_evenly((spec.panels.len().max(1), 1));
     let x_range = padded(
-        data::bounds(
-            spec.panels
-                .iter()
-                .flat_map(|p| p.lines.iter())
-                .flat_map(|l| l.segments.iter().flatten())
-                .map(|p| p.0),
-        ),
+        data::bounds(spec.panels.iter().flat_map(|p| p.lines.iter()).flat_map(|l| l.segments.iter().flatten()).map(|p| p.0)),
         spec.equal_aspect,
     );
     let last = spec.panels.len().saturating_sub(1);
@@ -492,14 +411,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, spec: &Spec) -> Resul
             YScale::Log { floor } => {
                 let (lo, hi) = y_bounds.unwrap_or((floor, floor * 10.0));
                 let (lo, hi) = (lo.max(floor) / 1.5, hi.max(lo * 10.0) * 1.5);
-                draw_panel(
-                    area,
-                    panel,
-                    x_range.clone(),
-                    (lo..hi).log_scale(),
-                    x_desc,
-                    tick_formatter(lo, hi, true),
-                )?;
+                draw_panel(area, panel, x_range.clone(), (lo..hi).log_scale(), x_desc, tick_formatter(lo, hi, true))?;
             }
             YScale::Linear => {
                 let mut x = x_range.clone();
@@ -584,9 +496,7 @@ fn chart_builder<'a, 'b, DB: DrawingBackend>(area: &'a DrawingArea<DB, Shift>) -
 
 /// Pixel size of the plotting area a chart on `area` gets.
 fn plot_size<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> Result<(u32, u32), String> {
-    let chart = chart_builder(area)
-        .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-        .map_err(|e| e.to_string())?;
+    let chart = chart_builder(area).build_cartesian_2d(0.0..1.0, 0.0..1.0).map_err(|e| e.to_string())?;
     Ok(chart.plotting_area().dim_in_pixel())
 }
 
@@ -698,14 +608,7 @@ where
             .map_err(err)?;
         }
     }
-    chart
-        .draw_series(
-            panel
-                .markers
-                .iter()
-                .map(|(p, c)| Circle::new(*p, 5, ShapeStyle::from(rgb(*c)).filled())),
-        )
-        .map_err(err)?;
+    chart.draw_series(panel.markers.iter().map(|(p, c)| Circle::new(*p, 5, ShapeStyle::from(rgb(*c)).filled()))).map_err(err)?;
     Ok(())
 }
 

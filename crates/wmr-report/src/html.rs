@@ -119,10 +119,7 @@ pub struct Verdict {
 /// folder if needed. See [`render_report`].
 pub fn write_report(path: &Path, report: &Report) -> Result<(), ReportError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        fs::create_dir_all(parent).map_err(|source| ReportError::CreateDir {
-            path: parent.to_path_buf(),
-            source,
-        })?;
+        fs::create_dir_all(parent).map_err(|source| ReportError::CreateDir { path: parent.to_path_buf(), source })?;
     }
     let html = render_report(report, path.parent())?;
     write_atomic(path, html.as_bytes())
@@ -227,12 +224,7 @@ fn verdicts(h: &mut String, verdicts: &[Verdict]) {
             Some(false) => ("no", "✗ no"),
             None => ("undecided", "– undecided"),
         };
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td class=\"verdict {class}\">{text}</td><td>{}</td></tr>",
-            esc(&v.claim),
-            esc(&v.evidence)
-        );
+        let _ = writeln!(h, "<tr><td>{}</td><td class=\"verdict {class}\">{text}</td><td>{}</td></tr>", esc(&v.claim), esc(&v.evidence));
     }
     h.push_str("</tbody>\n</table>\n</section>\n");
 }
@@ -285,11 +277,7 @@ fn table(h: &mut String, class: &str, headers: &[String], rows: &[Vec<String>]) 
 }
 
 fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&Path>) -> Result<(), ReportError> {
-    let _ = writeln!(
-        h,
-        "<section class=\"scenario\" id=\"scenario-{i}\">\n<h2>Scenario: {}</h2>",
-        esc(&sc.name)
-    );
+    let _ = writeln!(h, "<section class=\"scenario\" id=\"scenario-{i}\">\n<h2>Scenario: {}</h2>", esc(&sc.name));
     paragraphs(h, &sc.description);
 
     h.push_str("<h3>Runs</h3>\n");
@@ -327,11 +315,7 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
         h.push_str("<p class=\"muted\">The controllers' model is the simulated robot.</p>\n");
     } else {
         let headers = ["Parameter", "Robot", "Model"].map(String::from);
-        let rows: Vec<Vec<String>> = sc
-            .differences
-            .iter()
-            .map(|d| vec![d.key.clone(), d.robot.clone(), d.model.clone()])
-            .collect();
+        let rows: Vec<Vec<String>> = sc.differences.iter().map(|d| vec![d.key.clone(), d.robot.clone(), d.model.clone()]).collect();
         table(h, "differences", &headers, &rows);
     }
 
@@ -351,16 +335,9 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
 }
 
 fn figure(h: &mut String, i: usize, f: &Figure, report_dir: Option<&Path>) -> Result<(), ReportError> {
-    let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure {
-        path: f.svg.clone(),
-        source,
-    })?;
+    let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure { path: f.svg.clone(), source })?;
     let _ = writeln!(h, "<figure id=\"fig-{i}-{}\">", f.kind.slug());
-    let _ = write!(
-        h,
-        "<img loading=\"lazy\" alt=\"{}\" src=\"data:image/svg+xml;base64,",
-        esc(&f.title)
-    );
+    let _ = write!(h, "<img loading=\"lazy\" alt=\"{}\" src=\"data:image/svg+xml;base64,", esc(&f.title));
     base64(h, &svg);
     h.push_str("\">\n<figcaption>");
     let _ = write!(h, "<b>{}.</b> {}", esc(&f.title), esc(f.kind.description()));
@@ -407,11 +384,8 @@ fn colour_key(h: &mut String) {
             k.key
         );
     }
-    let _ = writeln!(
-        h,
-        "<li><span class=\"swatch dashed\" style=\"border-color:{}\"></span>reference (dashed)</li>",
-        style::REFERENCE.hex()
-    );
+    let _ =
+        writeln!(h, "<li><span class=\"swatch dashed\" style=\"border-color:{}\"></span>reference (dashed)</li>", style::REFERENCE.hex());
     h.push_str(
         "</ul>\n<p class=\"muted\">Other controllers take further colours in the order they appear in a scenario.</p>\n</section>\n",
     );
@@ -433,11 +407,7 @@ fn playback_json(h: &mut String, report: &Report) {
         h.push_str("{\"name\":");
         json_str(h, &sc.name);
         h.push_str(",\"ref\":");
-        match sc
-            .series
-            .iter()
-            .find(|s| s.rows.iter().any(|r| r.ref_pose[0].is_finite() && r.ref_pose[1].is_finite()))
-        {
+        match sc.series.iter().find(|s| s.rows.iter().any(|r| r.ref_pose[0].is_finite() && r.ref_pose[1].is_finite())) {
             Some(s) => {
                 h.push('{');
                 json_fields(h, s.rows, &REF_FIELDS);
@@ -472,12 +442,7 @@ fn robot_json(h: &mut String, s: &Series, colour: Rgb) {
 type Field = (&'static str, fn(&LogRow) -> f64, usize);
 
 const REF_FIELDS: [Field; 3] = [("t", |r| r.t, 3), ("x", |r| r.ref_pose[0], 4), ("y", |r| r.ref_pose[1], 4)];
-const ROBOT_FIELDS: [Field; 4] = [
-    ("t", |r| r.t, 3),
-    ("x", |r| r.pose[0], 4),
-    ("y", |r| r.pose[1], 4),
-    ("th", |r| r.pose[2], 3),
-];
+const ROBOT_FIELDS: [Field; 4] = [("t", |r| r.t, 3), ("x", |r| r.pose[0], 4), ("y", |r| r.pose[1], 4), ("th", |r| r.pose[2], 3)];
 
 /// `"key":[…]` for each field, over the playback samples of `rows`.
 fn json_fields(h: &mut String, rows: &[LogRow], fields: &[Field]) {
@@ -582,10 +547,7 @@ mod tests {
 
     #[test]
     fn escaping() {
-        assert_eq!(
-            esc("<script>alert('x')&\"</script>"),
-            "&lt;script&gt;alert(&#39;x&#39;)&amp;&quot;&lt;/script&gt;"
-        );
+        assert_eq!(esc("<script>alert('x')&\"</script>"), "&lt;script&gt;alert(&#39;x&#39;)&amp;&quot;&lt;/script&gt;");
         assert_eq!(esc("a\u{0}b\nc"), "a\u{fffd}b\nc");
         let mut s = String::new();
         json_str(&mut s, "</script><!--\"\\\n\u{2028}");
@@ -594,15 +556,9 @@ mod tests {
 
     #[test]
     fn base64_matches_rfc4648_vectors() {
-        for (input, want) in [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foob", "Zm9vYg=="),
-            ("fooba", "Zm9vYmE="),
-            ("foobar", "Zm9vYmFy"),
-        ] {
+        for (input, want) in
+            [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")]
+        {
             let mut s = String::new();
             base64(&mut s, input.as_bytes());
             assert_eq!(s, want, "{input}");
@@ -621,28 +577,14 @@ mod tests {
 
     #[test]
     fn playback_sampling_rate_and_last_row() {
-        let rows: Vec<LogRow> = (0..=10_000)
-            .map(|k| LogRow {
-                t: f64::from(k) * 1e-3,
-                ..Default::default()
-            })
-            .collect();
+        let rows: Vec<LogRow> = (0..=10_000).map(|k| LogRow { t: f64::from(k) * 1e-3, ..Default::default() }).collect();
         let idx = sample(&rows);
         assert_eq!(idx.first(), Some(&0));
         assert_eq!(idx.last(), Some(&10_000));
         assert!((250..=252).contains(&idx.len()), "{}", idx.len());
-        let long: Vec<LogRow> = (0..=2_000_000)
-            .map(|k| LogRow {
-                t: f64::from(k) * 1e-3,
-                ..Default::default()
-            })
-            .collect();
+        let long: Vec<LogRow> = (0..=2_000_000).map(|k| LogRow { t: f64::from(k) * 1e-3, ..Default::default() }).collect();
         assert!(sample(&long).len() <= MAX_PLAYBACK_SAMPLES + 2);
-        assert!(sample(&[LogRow {
-            t: f64::NAN,
-            ..Default::default()
-        }])
-        .is_empty());
+        assert!(sample(&[LogRow { t: f64::NAN, ..Default::default() }]).is_empty());
     }
 
     #[test]

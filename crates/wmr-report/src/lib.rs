@@ -141,17 +141,8 @@ pub fn file_stem(scenario: &str, kind: FigureKind) -> String {
 
 /// Sanitises a name to `[A-Za-z0-9_-]` (see [`file_stem`]).
 fn sanitize_name(name: &str) -> String {
-    let mut out: String = name
-        .chars()
-        .take(MAX_STEM_CHARS)
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let mut out: String =
+        name.chars().take(MAX_STEM_CHARS).map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
     if out.starts_with('-') {
         out.replace_range(0..1, "_");
     }
@@ -166,9 +157,7 @@ fn sanitize_name(name: &str) -> String {
 
 /// 32-bit FNV-1a: a stable hash (unlike `std`'s, which may change between releases).
 fn fnv1a32(bytes: &[u8]) -> u32 {
-    bytes
-        .iter()
-        .fold(0x811c_9dc5_u32, |h, &b| (h ^ u32::from(b)).wrapping_mul(0x0100_0193))
+    bytes.iter().fold(0x811c_9dc5_u32, |h, &b| (h ^ u32::from(b)).wrapping_mul(0x0100_0193))
 }
 
 /// Writes `bytes` to `path` atomically: to `path.tmp` first, then renamed over `path`, so a
@@ -184,10 +173,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     let result = result.and_then(|()| fs::rename(&tmp, path));
     result.map_err(|source| {
         let _ = fs::remove_file(&tmp);
-        ReportError::Write {
-            path: path.to_path_buf(),
-            source,
-        }
+        ReportError::Write { path: path.to_path_buf(), source }
     })
 }
 
@@ -207,20 +193,7 @@ mod tests {
 
     #[test]
     fn hostile_names_are_sanitised_and_distinct() {
-        let names = [
-            "../x",
-            "..\\x",
-            "a b",
-            "a/b",
-            "a_b-",
-            "",
-            "-rf",
-            ".",
-            "..",
-            "<script>alert(1)</script>",
-            "θ",
-            "a\0b",
-        ];
+        let names = ["../x", "..\\x", "a b", "a/b", "a_b-", "", "-rf", ".", "..", "<script>alert(1)</script>", "θ", "a\0b"];
         let stems: Vec<String> = names.iter().map(|n| sanitize_name(n)).collect();
         for s in &stems {
             assert!(safe(s), "{s:?}");

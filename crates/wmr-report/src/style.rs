@@ -36,21 +36,9 @@ pub struct KnownController {
 
 /// The study's controllers (kinematic law + PD, backstepping computed torque, NN inverse model).
 pub const KNOWN: [KnownController; 3] = [
-    KnownController {
-        key: "kinematic_pd",
-        label: "kinematic + PD",
-        colour: Rgb(0x00, 0x9e, 0x73),
-    },
-    KnownController {
-        key: "computed_torque",
-        label: "backstepping CT",
-        colour: Rgb(0xd5, 0x5e, 0x00),
-    },
-    KnownController {
-        key: "nn",
-        label: "NN inverse model",
-        colour: Rgb(0x00, 0x72, 0xb2),
-    },
+    KnownController { key: "kinematic_pd", label: "kinematic + PD", colour: Rgb(0x00, 0x9e, 0x73) },
+    KnownController { key: "computed_torque", label: "backstepping CT", colour: Rgb(0xd5, 0x5e, 0x00) },
+    KnownController { key: "nn", label: "NN inverse model", colour: Rgb(0x00, 0x72, 0xb2) },
 ];
 
 /// Colours for other controller names, handed out in order.

@@ -57,11 +57,8 @@ fn all_figures_are_written_with_sanitised_names() {
     let k = by_kind(&figs);
     assert_eq!(k[&FigureKind::NnWeights].series, vec!["nn"]);
     assert_eq!(k[&FigureKind::Trajectory].series, vec!["kinematic_pd", "computed_torque", "nn"]);
-    let leftovers: Vec<_> = std::fs::read_dir(&out)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x == "tmp"))
-        .collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&out).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().extension().is_some_and(|x| x == "tmp")).collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
 
@@ -80,10 +77,7 @@ fn pngs_decode_and_show_every_series_and_text() {
         assert!(inked > w * h / 50, "{name}: only {inked} non-white pixels");
         assert!(img.distinct_colours(0, 0, w, h) > 40, "{name}: too few colours");
         // The title was rendered with the embedded font: dark antialiased pixels at the top.
-        let title_ink = (0..32)
-            .flat_map(|y| (0..w).map(move |x| (x, y)))
-            .filter(|&(x, y)| img.at(x, y).iter().all(|&c| c < 120))
-            .count();
+        let title_ink = (0..32).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| img.at(x, y).iter().all(|&c| c < 120)).count();
         assert!(title_ink > 150, "{name}: title not drawn ({title_ink} dark pixels)");
         // Every drawn controller's colour appears (lines are drawn without antialiasing).
         for (c, colour) in f.series.iter().zip(style::colours(f.series.iter().map(String::as_str))) {
@@ -108,10 +102,7 @@ fn svgs_parse_with_one_line_per_series_and_panel_and_a_legend() {
         let (strokes, texts) = svg_summary(&f.svg);
         let name = f.svg.display();
         for c in &f.series {
-            assert!(
-                texts.iter().any(|t| t == style::label(c)),
-                "{name}: no legend label for {c}: {texts:?}"
-            );
+            assert!(texts.iter().any(|t| t == style::label(c)), "{name}: no legend label for {c}: {texts:?}");
         }
         let colours = style::colours(f.series.iter().map(String::as_str));
         for (c, colour) in f.series.iter().zip(colours) {
@@ -125,25 +116,16 @@ fn svgs_parse_with_one_line_per_series_and_panel_and_a_legend() {
         }
         for known in style::KNOWN {
             if !f.series.iter().any(|s| s == known.key) {
-                assert!(
-                    !strokes.contains_key(&known.colour.hex()),
-                    "{name}: {} drawn but not listed",
-                    known.key
-                );
+                assert!(!strokes.contains_key(&known.colour.hex()), "{name}: {} drawn but not listed", known.key);
             }
         }
-        let fonts_ok = std::fs::read_to_string(&f.svg)
-            .unwrap()
-            .contains("font-family=\"DejaVu Sans, Verdana, sans-serif\"");
+        let fonts_ok = std::fs::read_to_string(&f.svg).unwrap().contains("font-family=\"DejaVu Sans, Verdana, sans-serif\"");
         assert!(fonts_ok, "{name}: SVG text must name a generic fallback family");
     }
     let traj = by_kind(&figs)[&FigureKind::Trajectory];
     let (strokes, texts) = svg_summary(&traj.svg);
     assert!(texts.iter().any(|t| t == "reference"));
-    assert!(
-        strokes.get(&style::REFERENCE.hex()).copied().unwrap_or(0) > 10,
-        "reference is dashed"
-    );
+    assert!(strokes.get(&style::REFERENCE.hex()).copied().unwrap_or(0) > 10, "reference is dashed");
     assert!(texts.iter().any(|t| t == "x [m]") && texts.iter().any(|t| t == "y [m]"));
     let (_, texts) = svg_summary(&by_kind(&figs)[&FigureKind::PostureErrors].svg);
     for unit in ["t [s]", "e_x [m]", "e_y [m]", "e_θ [rad]"] {
@@ -226,15 +208,7 @@ fn gaps_open_loop_runs_and_missing_nn_data() {
     let dir = tempfile::tempdir().unwrap();
     let figs = write_figures(dir.path(), "open", &series(&runs)).unwrap();
     let kinds: Vec<FigureKind> = figs.iter().map(|f| f.kind).collect();
-    assert_eq!(
-        kinds,
-        vec![
-            FigureKind::Trajectory,
-            FigureKind::PostureErrors,
-            FigureKind::Torques,
-            FigureKind::Lyapunov
-        ]
-    );
+    assert_eq!(kinds, vec![FigureKind::Trajectory, FigureKind::PostureErrors, FigureKind::Torques, FigureKind::Lyapunov]);
     // The hole splits the robot's path (and each error panel) into two polylines.
     let k = by_kind(&figs);
     let unknown = style::EXTRA[0].hex();
@@ -247,39 +221,12 @@ fn degenerate_inputs_do_not_panic() {
     let dir = tempfile::tempdir().unwrap();
     assert!(write_figures(dir.path(), "empty", &[]).unwrap().is_empty());
     let none: Vec<LogRow> = Vec::new();
-    let one = vec![LogRow {
-        t: 0.0,
-        v1: 1.0,
-        ..Default::default()
-    }];
-    let flat: Vec<LogRow> = (0..100)
-        .map(|k| LogRow {
-            t: f64::from(k) * 0.01,
-            ..Default::default()
-        })
-        .collect();
-    let nan: Vec<LogRow> = (0..100)
-        .map(|_| LogRow {
-            t: f64::NAN,
-            pose: [f64::NAN; 3],
-            ..Default::default()
-        })
-        .collect();
-    let huge: Vec<LogRow> = (0..100)
-        .map(|k| LogRow {
-            t: f64::from(k),
-            pose: [1e300 * f64::from(k), -1e300, 0.0],
-            v1: 1e300,
-            ..Default::default()
-        })
-        .collect();
-    let tiny: Vec<LogRow> = (0..100)
-        .map(|k| LogRow {
-            t: f64::from(k),
-            v1: 1e-300 * f64::from(k + 1),
-            ..Default::default()
-        })
-        .collect();
+    let one = vec![LogRow { t: 0.0, v1: 1.0, ..Default::default() }];
+    let flat: Vec<LogRow> = (0..100).map(|k| LogRow { t: f64::from(k) * 0.01, ..Default::default() }).collect();
+    let nan: Vec<LogRow> = (0..100).map(|_| LogRow { t: f64::NAN, pose: [f64::NAN; 3], ..Default::default() }).collect();
+    let huge: Vec<LogRow> =
+        (0..100).map(|k| LogRow { t: f64::from(k), pose: [1e300 * f64::from(k), -1e300, 0.0], v1: 1e300, ..Default::default() }).collect();
+    let tiny: Vec<LogRow> = (0..100).map(|k| LogRow { t: f64::from(k), v1: 1e-300 * f64::from(k + 1), ..Default::default() }).collect();
     for rows in [&none, &one, &flat, &nan, &huge, &tiny] {
         let figs = write_figures(dir.path(), "odd", &[Series { controller: "x", rows }]).unwrap();
         for f in &figs {
@@ -293,15 +240,7 @@ fn hostile_scenario_names_stay_in_the_output_folder() {
     let runs = common::study(5.0, 50.0);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    for name in [
-        "../../escape",
-        "/etc/passwd",
-        "a/b\\c",
-        "<script>alert(1)</script>",
-        "",
-        "..",
-        "con\0",
-    ] {
+    for name in ["../../escape", "/etc/passwd", "a/b\\c", "<script>alert(1)</script>", "", "..", "con\0"] {
         let figs = write_figures(&out, name, &series(&runs)).unwrap();
         assert!(!figs.is_empty());
         for f in &figs {

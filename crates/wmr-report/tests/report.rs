@@ -17,40 +17,17 @@ fn scenario<'a>(name: &str, dir: &Path, runs: &'a [(&'static str, Vec<LogRow>)])
     let figures = write_figures(dir, name, &series).unwrap();
     ScenarioReport {
         name: name.to_string(),
-        description: format!(
-            "A circle of radius {} m at {} m/s.\n\nSecond paragraph.",
-            common::RADIUS,
-            common::V_REF
-        ),
+        description: format!("A circle of radius {} m at {} m/s.\n\nSecond paragraph.", common::RADIUS, common::V_REF),
         parameters: "[reference]\nkind = \"circle\"\nradius = 1.5\n".into(),
-        differences: vec![Difference {
-            key: "platform_mass [kg]".into(),
-            robot: "17.0".into(),
-            model: "15.3".into(),
-        }],
+        differences: vec![Difference { key: "platform_mass [kg]".into(), robot: "17.0".into(), model: "15.3".into() }],
         metrics: Table {
             headers: vec!["controller".into(), "RMS e_y [m]".into(), "max |τ| [N·m]".into()],
-            rows: runs
-                .iter()
-                .map(|(c, _)| vec![c.to_string(), "0.0123".into(), "2.5".into()])
-                .collect(),
+            rows: runs.iter().map(|(c, _)| vec![c.to_string(), "0.0123".into(), "2.5".into()]).collect(),
         },
         runs: vec![
-            RunStatus {
-                controller: "kinematic_pd".into(),
-                level: StatusLevel::Ok,
-                message: "completed".into(),
-            },
-            RunStatus {
-                controller: "computed_torque".into(),
-                level: StatusLevel::Warning,
-                message: "saturated 3 % of ticks".into(),
-            },
-            RunStatus {
-                controller: "nn".into(),
-                level: StatusLevel::Failed,
-                message: "diverged at t = 3 s".into(),
-            },
+            RunStatus { controller: "kinematic_pd".into(), level: StatusLevel::Ok, message: "completed".into() },
+            RunStatus { controller: "computed_torque".into(), level: StatusLevel::Warning, message: "saturated 3 % of ticks".into() },
+            RunStatus { controller: "nn".into(), level: StatusLevel::Failed, message: "diverged at t = 3 s".into() },
         ],
         figures,
         series,
@@ -59,21 +36,9 @@ fn scenario<'a>(name: &str, dir: &Path, runs: &'a [(&'static str, Vec<LogRow>)])
 
 fn verdicts() -> Vec<Verdict> {
     vec![
-        Verdict {
-            claim: "NN tracks better than backstepping".into(),
-            reproduced: Some(true),
-            evidence: "RMS e_y 0.01 vs 0.02 m".into(),
-        },
-        Verdict {
-            claim: "NN rejects disturbances".into(),
-            reproduced: Some(false),
-            evidence: "no".into(),
-        },
-        Verdict {
-            claim: "weights settle".into(),
-            reproduced: None,
-            evidence: "not run".into(),
-        },
+        Verdict { claim: "NN tracks better than backstepping".into(), reproduced: Some(true), evidence: "RMS e_y 0.01 vs 0.02 m".into() },
+        Verdict { claim: "NN rejects disturbances".into(), reproduced: Some(false), evidence: "no".into() },
+        Verdict { claim: "weights settle".into(), reproduced: None, evidence: "not run".into() },
     ]
 }
 
@@ -128,14 +93,7 @@ fn report_has_every_section_and_is_self_contained() {
         assert!(html.contains(&format!("\"color\":\"{}\"", k.colour.hex())), "{}", k.key);
     }
     // Nothing is fetched: no external URLs, scripts or stylesheets.
-    for bad in [
-        "src=\"http",
-        "href=\"http",
-        "<script src",
-        "<link rel=\"stylesheet\"",
-        "@import",
-        "url(http",
-    ] {
+    for bad in ["src=\"http", "href=\"http", "<script src", "<link rel=\"stylesheet\"", "@import", "url(http"] {
         assert!(!html.contains(bad), "found {bad:?}");
     }
     assert!(html.contains("Content-Security-Policy"));
@@ -148,28 +106,17 @@ fn text_from_scenarios_is_escaped() {
     let mut sc = scenario(HOSTILE, dir.path(), &runs);
     sc.description = format!("desc {HOSTILE}");
     sc.parameters = format!("name = \"{HOSTILE}\"\n</pre><script>alert(2)</script>");
-    sc.differences.push(Difference {
-        key: HOSTILE.into(),
-        robot: "<b>r</b>".into(),
-        model: "\"'&".into(),
-    });
+    sc.differences.push(Difference { key: HOSTILE.into(), robot: "<b>r</b>".into(), model: "\"'&".into() });
     sc.metrics.headers.push(HOSTILE.into());
     sc.metrics.rows[0].push(HOSTILE.into());
     sc.runs[0].message = HOSTILE.into();
     sc.runs[1].controller = HOSTILE.into();
     let hostile_rows = runs[0].1.clone();
-    sc.series.push(Series {
-        controller: "</script><script>alert(3)</script>",
-        rows: &hostile_rows,
-    });
+    sc.series.push(Series { controller: "</script><script>alert(3)</script>", rows: &hostile_rows });
     let report = Report {
         title: HOSTILE.into(),
         summary: HOSTILE.into(),
-        verdicts: vec![Verdict {
-            claim: HOSTILE.into(),
-            reproduced: None,
-            evidence: "<img src=x onerror=alert(4)>".into(),
-        }],
+        verdicts: vec![Verdict { claim: HOSTILE.into(), reproduced: None, evidence: "<img src=x onerror=alert(4)>".into() }],
         scenarios: vec![sc],
     };
     let html = render_report(&report, Some(dir.path())).unwrap();
@@ -190,10 +137,7 @@ fn missing_figure_file_is_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let mut sc = scenario("circle", dir.path(), &runs);
     sc.figures[0].svg = dir.path().join("gone.svg");
-    let report = Report {
-        scenarios: vec![sc],
-        ..Default::default()
-    };
+    let report = Report { scenarios: vec![sc], ..Default::default() };
     let err = write_report(&dir.path().join("r.html"), &report).unwrap_err();
     assert!(err.to_string().contains("gone.svg"), "{err}");
     assert!(!dir.path().join("r.html").exists() && !dir.path().join("r.html.tmp").exists());
@@ -315,10 +259,7 @@ fn chromium_plays_the_report_without_errors() {
     let profile = tempfile::tempdir().unwrap();
     let (dom, stderr) = run_chromium(&chromium, profile.path(), &["--dump-dom"], &url);
     let result = selftest_result(&dom);
-    assert!(
-        result.starts_with("PASS"),
-        "self-test failed:\n{result}\n--- chromium stderr ---\n{stderr}"
-    );
+    assert!(result.starts_with("PASS"), "self-test failed:\n{result}\n--- chromium stderr ---\n{stderr}");
     let console = console_lines(&stderr);
     assert!(console.is_empty(), "console messages: {console:#?}");
 
@@ -332,10 +273,7 @@ fn chromium_plays_the_report_without_errors() {
     let img = common::decode_png(&shot);
     assert_eq!((img.width, img.height), (1200, 1400));
     let inked = img.count_not([255, 255, 255], 0, 0, img.width, img.height);
-    assert!(
-        inked > img.width * img.height / 100,
-        "screenshot nearly blank: {inked} non-white pixels"
-    );
+    assert!(inked > img.width * img.height / 100, "screenshot nearly blank: {inked} non-white pixels");
     assert!(img.distinct_colours(0, 0, img.width, img.height) > 50);
     // The canvas shows the robots' trails in their colours (canvas lines are antialiased).
     for k in style::KNOWN {
@@ -352,22 +290,12 @@ fn chromium_self_test_catches_script_errors() {
     let runs = common::study(5.0, 50.0);
     let dir = tempfile::tempdir().unwrap();
     let path = write_study_report(dir.path(), &runs);
-    let html = std::fs::read_to_string(&path)
-        .unwrap()
-        .replace("</body>", "<script>null.boom;</script></body>");
+    let html = std::fs::read_to_string(&path).unwrap().replace("</body>", "<script>null.boom;</script></body>");
     std::fs::write(&path, html).unwrap();
     let profile = tempfile::tempdir().unwrap();
-    let (dom, stderr) = run_chromium(
-        &chromium,
-        profile.path(),
-        &["--dump-dom"],
-        &format!("file://{}#autotest", path.display()),
-    );
+    let (dom, stderr) = run_chromium(&chromium, profile.path(), &["--dump-dom"], &format!("file://{}#autotest", path.display()));
     let result = selftest_result(&dom);
     assert!(result.starts_with("FAIL") && result.contains("boom"), "{result}");
     // ... and Chromium's own log shows it, so the console check above is not vacuous.
-    assert!(
-        console_lines(&stderr).iter().any(|l| l.contains("boom")),
-        "chromium did not log the error:\n{stderr}"
-    );
+    assert!(console_lines(&stderr).iter().any(|l| l.contains("boom")), "chromium did not log the error:\n{stderr}");
 }

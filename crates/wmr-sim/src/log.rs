@@ -165,7 +165,15 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
             let mut found = [0; 5];
             for (k, col) in NEED.iter().enumerate() {
                 found[k] = fields.iter().position(|f| f == col).ok_or_else(|| {
-                    InputError::one(&name, InputIssue { key: "header".into(), value: Some(format!("\"{l}\"")), expected: format!("a header with column `{col}`"), line: Some((i + 1, 1)) })
+                    InputError::one(
+                        &name,
+                        InputIssue {
+                            key: "header".into(),
+                            value: Some(format!("\"{l}\"")),
+                            expected: format!("a header with column `{col}`"),
+                            line: Some((i + 1, 1)),
+                        },
+                    )
                 })?;
             }
             idx = Some(found);
@@ -175,13 +183,24 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
         for (k, &j) in ix.iter().enumerate() {
             let text = fields.get(j).copied().unwrap_or("");
             v[k] = text.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                InputError::one(&name, InputIssue { key: NEED[k].into(), value: Some(format!("\"{text}\"")), expected: "a finite number".into(), line: Some((i + 1, j + 1)) })
+                InputError::one(
+                    &name,
+                    InputIssue {
+                        key: NEED[k].into(),
+                        value: Some(format!("\"{text}\"")),
+                        expected: "a finite number".into(),
+                        line: Some((i + 1, j + 1)),
+                    },
+                )
             })?;
         }
         rows.push(LogRow { t: v[0], nu: [v[1], v[2]], torque: [v[3], v[4]], ..LogRow::default() });
     }
     if idx.is_none() {
-        return Err(InputError::one(&name, InputIssue { key: "header".into(), value: None, expected: "a CSV header line (the file is empty)".into(), line: None }));
+        return Err(InputError::one(
+            &name,
+            InputIssue { key: "header".into(), value: None, expected: "a CSV header line (the file is empty)".into(), line: None },
+        ));
     }
     Ok(rows)
 }

@@ -127,7 +127,8 @@ pub fn trained_weights(target: &LoadedScenario, settings: &TrainSettings, cache_
     let mut meta = report.meta(settings);
     meta.insert("trained_on".into(), serde_json::Value::from(EXCITATION.iter().map(|(n, _)| *n).collect::<Vec<_>>()));
     meta.insert("robot_of".into(), serde_json::Value::from(target.origin.clone()));
-    std::fs::create_dir_all(cache_dir).map_err(|e| crate::weights::WeightsError::Write { file: cache_dir.display().to_string(), source: e })?;
+    std::fs::create_dir_all(cache_dir)
+        .map_err(|e| crate::weights::WeightsError::Write { file: cache_dir.display().to_string(), source: e })?;
     crate::weights::save(&path, &report.weights, &meta)?;
     Ok(Trained { weights: report.weights.clone(), path, report: Some(report) })
 }
@@ -254,7 +255,11 @@ pub fn check_names(scenarios: &[LoadedScenario]) -> Result<(), InputError> {
         if !seen.insert(n.clone()) {
             return Err(InputError::one(
                 &s.origin,
-                InputIssue::new("name", format!("\"{}\"", s.scenario.name), "a name (after sanitising) not used by another scenario of this comparison"),
+                InputIssue::new(
+                    "name",
+                    format!("\"{}\"", s.scenario.name),
+                    "a name (after sanitising) not used by another scenario of this comparison",
+                ),
             ));
         }
     }

@@ -152,10 +152,7 @@ pub fn samples_from_log_with(rows: &[LogRow], geometry: &RobotParams, scheme: Di
             Difference::Forward => (nu(r), (nu(next) - nu(r)) / (next.t - r.t)),
             Difference::Midpoint => ((nu(r) + nu(next)) * 0.5, (nu(next) - nu(r)) / (next.t - r.t)),
         };
-        let s = Sample {
-            x: input_vector(at, nu_dot, at),
-            y: [y[0], y[1]],
-        };
+        let s = Sample { x: input_vector(at, nu_dot, at), y: [y[0], y[1]] };
         if s.x.iter().chain(&s.y).all(|v| v.is_finite()) {
             out.push(s);
         }
@@ -308,17 +305,10 @@ impl TrainSettings {
     /// `validation_fraction` in (0, 1).
     pub fn validate(&self) -> Result<(), TrainError> {
         if !(1..=MAX_HIDDEN).contains(&self.hidden) {
-            return Err(TrainError::Hidden {
-                found: self.hidden,
-                max: MAX_HIDDEN,
-            });
+            return Err(TrainError::Hidden { found: self.hidden, max: MAX_HIDDEN });
         }
         let bad = |key, value, expected| Err(TrainError::Setting { key, value, expected });
-        for (key, v) in [
-            ("epochs", self.epochs),
-            ("batch_size", self.batch_size),
-            ("validation_block", self.validation_block),
-        ] {
+        for (key, v) in [("epochs", self.epochs), ("batch_size", self.batch_size), ("validation_block", self.validation_block)] {
             if v == 0 {
                 return bad(key, 0.0, "an integer >= 1");
             }
@@ -405,10 +395,7 @@ impl TrainReport {
         m.insert("untrained_validation_rmse".into(), pair(self.untrained_validation_rmse));
         m.insert("epochs_run".into(), Value::from(self.epochs_run));
         m.insert("best_epoch".into(), Value::from(self.best_epoch));
-        m.insert(
-            "samples".into(),
-            serde_json::json!({"train": self.n_train, "validation": self.n_validation}),
-        );
+        m.insert("samples".into(), serde_json::json!({"train": self.n_train, "validation": self.n_validation}));
         if let Ok(s) = serde_json::to_value(settings) {
             m.insert("settings".into(), s);
         }
@@ -421,12 +408,7 @@ fn check_finite(which: &'static str, samples: &[Sample]) -> Result<(), TrainErro
         let bad = (s.x.iter().position(|v| !v.is_finite()).map(|i| (format!("x[{i}]"), s.x[i])))
             .or_else(|| s.y.iter().position(|v| !v.is_finite()).map(|o| (format!("y[{o}]"), s.y[o])));
         if let Some((field, value)) = bad {
-            return Err(TrainError::NonFinite {
-                which,
-                index,
-                field,
-                value,
-            });
+            return Err(TrainError::NonFinite { which, index, field, value });
         }
     }
     Ok(())
@@ -468,11 +450,7 @@ pub fn train(samples: &[Sample], settings: &TrainSettings) -> Result<TrainReport
     check_finite("all", samples)?;
     let needed = settings.validation_block + 1;
     if samples.len() < needed {
-        return Err(TrainError::TooFewSamples {
-            which: "all",
-            found: samples.len(),
-            needed,
-        });
+        return Err(TrainError::TooFewSamples { which: "all", found: samples.len(), needed });
     }
     let (ti, vi) = split_indices(samples.len(), settings);
     let pick = |ix: &[usize]| ix.iter().map(|&i| samples[i]).collect::<Vec<_>>();
@@ -487,18 +465,10 @@ pub fn train_split(train: &[Sample], validation: &[Sample], settings: &TrainSett
     check_finite("validation", validation)?;
     let h = settings.hidden;
     if train.len() < h + 1 {
-        return Err(TrainError::TooFewSamples {
-            which: "training",
-            found: train.len(),
-            needed: h + 1,
-        });
+        return Err(TrainError::TooFewSamples { which: "training", found: train.len(), needed: h + 1 });
     }
     if validation.is_empty() {
-        return Err(TrainError::TooFewSamples {
-            which: "validation",
-            found: 0,
-            needed: 1,
-        });
+        return Err(TrainError::TooFewSamples { which: "validation", found: 0, needed: 1 });
     }
     let lambda = output_weights(train, settings.output_weighting);
 
@@ -680,12 +650,7 @@ struct Adam {
 
 impl Adam {
     fn new(hidden: usize) -> Self {
-        Self {
-            m: NnWeights::zeros(hidden),
-            s: NnWeights::zeros(hidden),
-            b1t: 1.0,
-            b2t: 1.0,
-        }
+        Self { m: NnWeights::zeros(hidden), s: NnWeights::zeros(hidden), b1t: 1.0, b2t: 1.0 }
     }
 
     /// `θ ← θ − α m̂/(√ŝ + ε)` with `g = ∇L + weight_decay·θ`, `m ← β₁m + (1−β₁)g`,
@@ -695,11 +660,8 @@ impl Adam {
         self.b2t *= ADAM_BETA2;
         let (c1, c2) = (1.0 / (1.0 - self.b1t), 1.0 / (1.0 - self.b2t));
         let nv = net.hidden * NN_INPUTS;
-        for (k, (((p, &g), m), s)) in params_mut(net)
-            .zip(params(grad))
-            .zip(params_mut(&mut self.m))
-            .zip(params_mut(&mut self.s))
-            .enumerate()
+        for (k, (((p, &g), m), s)) in
+            params_mut(net).zip(params(grad)).zip(params_mut(&mut self.m)).zip(params_mut(&mut self.s)).enumerate()
         {
             let g = g + weight_decay * *p;
             *m = ADAM_BETA1 * *m + (1.0 - ADAM_BETA1) * g;
@@ -752,14 +714,7 @@ mod tests_support {
     use wmr_core::params::Friction;
 
     pub fn robot() -> RobotParams {
-        RobotParams {
-            friction: Friction {
-                viscous: 0.02,
-                coulomb: 0.1,
-                smoothing: 1.0,
-            },
-            ..Default::default()
-        }
+        RobotParams { friction: Friction { viscous: 0.02, coulomb: 0.1, smoothing: 1.0 }, ..Default::default() }
     }
 
     /// Samples of the true inverse model at random (ν, ν̇) in the realistic box.
@@ -771,10 +726,7 @@ mod tests_support {
                 let nu = Vector2::new(g.uniform_in(-1.0, 1.0), g.uniform_in(-2.0, 2.0));
                 let nu_dot = Vector2::new(g.uniform_in(-2.0, 2.0), g.uniform_in(-4.0, 4.0));
                 let y = dynamics::generalised_force(&p, nu, nu, nu_dot);
-                Sample {
-                    x: input_vector(nu, nu_dot, nu),
-                    y: [y[0], y[1]],
-                }
+                Sample { x: input_vector(nu, nu_dot, nu), y: [y[0], y[1]] }
             })
             .collect()
     }
@@ -811,20 +763,14 @@ mod tests {
                 batch_gradient(&pn, &data, &batch, lambda, &mut scratch)
             };
             let gn = (at(eps) - at(-eps)) / (2.0 * eps);
-            assert!(
-                (ga - gn).abs() <= 1e-6 * (1.0 + gn.abs()),
-                "parameter {k}: backprop {ga}, central difference {gn}"
-            );
+            assert!((ga - gn).abs() <= 1e-6 * (1.0 + gn.abs()), "parameter {k}: backprop {ga}, central difference {gn}");
         }
     }
 
     #[test]
     fn learns_the_true_inverse_model() {
         let data = synthetic(3000, 21);
-        let settings = TrainSettings {
-            epochs: 200,
-            ..Default::default()
-        };
+        let settings = TrainSettings { epochs: 200, ..Default::default() };
         let t0 = std::time::Instant::now();
         let r = train(&data, &settings).unwrap();
         let dt = t0.elapsed().as_secs_f64();
@@ -854,12 +800,7 @@ mod tests {
     #[test]
     fn training_is_deterministic() {
         let data = synthetic(600, 4);
-        let s = TrainSettings {
-            hidden: 8,
-            epochs: 20,
-            validation_block: 50,
-            ..Default::default()
-        };
+        let s = TrainSettings { hidden: 8, epochs: 20, validation_block: 50, ..Default::default() };
         let a = train(&data, &s).unwrap();
         let b = train(&data, &s).unwrap();
         let bits = |r: &TrainReport| params(&r.weights).map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -871,12 +812,7 @@ mod tests {
 
     #[test]
     fn split_holds_out_whole_blocks() {
-        let s = TrainSettings {
-            validation_block: 10,
-            validation_fraction: 0.25,
-            seed: 5,
-            ..Default::default()
-        };
+        let s = TrainSettings { validation_block: 10, validation_fraction: 0.25, seed: 5, ..Default::default() };
         let (t, v) = split_indices(195, &s);
         assert_eq!(t.len() + v.len(), 195);
         let mut all: Vec<usize> = t.iter().chain(&v).copied().collect();
@@ -895,88 +831,45 @@ mod tests {
     #[test]
     fn refuses_bad_input() {
         let data = synthetic(300, 1);
-        let s = TrainSettings {
-            hidden: 4,
-            epochs: 2,
-            validation_block: 20,
-            ..Default::default()
-        };
+        let s = TrainSettings { hidden: 4, epochs: 2, validation_block: 20, ..Default::default() };
         assert!(train(&data, &s).is_ok());
         for h in [0, MAX_HIDDEN + 1] {
-            assert_eq!(
-                train(&data, &TrainSettings { hidden: h, ..s }).unwrap_err(),
-                TrainError::Hidden { found: h, max: MAX_HIDDEN }
-            );
+            assert_eq!(train(&data, &TrainSettings { hidden: h, ..s }).unwrap_err(), TrainError::Hidden { found: h, max: MAX_HIDDEN });
         }
-        assert!(matches!(
-            train(&data[..20], &s),
-            Err(TrainError::TooFewSamples {
-                which: "all",
-                found: 20,
-                needed: 21
-            })
-        ));
+        assert!(matches!(train(&data[..20], &s), Err(TrainError::TooFewSamples { which: "all", found: 20, needed: 21 })));
         assert!(matches!(
             train_split(&data[..4], &data[4..], &s),
-            Err(TrainError::TooFewSamples {
-                which: "training",
-                found: 4,
-                needed: 5
-            })
+            Err(TrainError::TooFewSamples { which: "training", found: 4, needed: 5 })
         ));
-        assert!(matches!(
-            train_split(&data, &[], &s),
-            Err(TrainError::TooFewSamples { which: "validation", .. })
-        ));
+        assert!(matches!(train_split(&data, &[], &s), Err(TrainError::TooFewSamples { which: "validation", .. })));
         let mut bad = data.clone();
         bad[17].x[4] = f64::NAN;
         let e = train(&bad, &s).unwrap_err();
-        assert!(
-            matches!(&e, TrainError::NonFinite { which: "all", index: 17, field, .. } if field == "x[4]"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, TrainError::NonFinite { which: "all", index: 17, field, .. } if field == "x[4]"), "{e:?}");
         bad[17].x[4] = 0.0;
         bad[3].y[1] = f64::INFINITY;
         let e = train_split(&data, &bad, &s).unwrap_err();
         assert_eq!(e.to_string(), "validation sample 3: `y[1]` is inf; expected a finite number");
         for (key, t) in [
             ("learning_rate", TrainSettings { learning_rate: 0.0, ..s }),
-            (
-                "validation_fraction",
-                TrainSettings {
-                    validation_fraction: 1.0,
-                    ..s
-                },
-            ),
+            ("validation_fraction", TrainSettings { validation_fraction: 1.0, ..s }),
             ("epochs", TrainSettings { epochs: 0, ..s }),
             ("batch_size", TrainSettings { batch_size: 0, ..s }),
             ("init_scale", TrainSettings { init_scale: f64::NAN, ..s }),
             ("weight_decay", TrainSettings { weight_decay: -1.0, ..s }),
         ] {
-            assert!(
-                matches!(train(&data, &t), Err(TrainError::Setting { key: k, .. }) if k == key),
-                "{key}"
-            );
+            assert!(matches!(train(&data, &t), Err(TrainError::Setting { key: k, .. }) if k == key), "{key}");
         }
     }
 
     #[test]
     fn divergence_is_an_outcome_not_an_error() {
         let data = synthetic(400, 2);
-        let s = TrainSettings {
-            hidden: 6,
-            epochs: 30,
-            learning_rate: 1e300,
-            validation_block: 40,
-            ..Default::default()
-        };
+        let s = TrainSettings { hidden: 6, epochs: 30, learning_rate: 1e300, validation_block: 40, ..Default::default() };
         let r = train(&data, &s).unwrap();
         assert!(r.weights.is_finite());
         assert!(r.validation_rmse.iter().all(|x| x.is_finite()));
-        assert!(
-            r.validation_rmse[0] <= r.initial_validation_rmse[0] + 1e-9,
-            "the best (here: initial) weights are kept"
-        );
+        assert!(r.validation_rmse[0] <= r.initial_validation_rmse[0] + 1e-9, "the best (here: initial) weights are kept");
         assert_eq!((r.stop, r.best_epoch, r.epochs_run), (StopReason::Diverged, 0, 1));
         assert_eq!(r.validation_rmse, r.initial_validation_rmse);
     }
@@ -992,12 +885,7 @@ mod tests {
         for k in 0..=ticks {
             let t = k as f64 * tc;
             let u = tau(k, t, nu);
-            rows.push(LogRow {
-                t,
-                nu: [nu[0], nu[1]],
-                torque: [u[0], u[1]],
-                ..Default::default()
-            });
+            rows.push(LogRow { t, nu: [nu[0], nu[1]], torque: [u[0], u[1]], ..Default::default() });
             for _ in 0..sub {
                 nu += dynamics::acceleration(&p, nu, u, Vector2::zeros()) * h;
             }
@@ -1032,9 +920,7 @@ mod tests {
         let p = robot();
         let schemes = [Difference::Central, Difference::Forward, Difference::Midpoint];
         let mut noise = SplitMix64::new(8);
-        let jitter: Vec<Vector2<f64>> = (0..=400)
-            .map(|_| Vector2::new(noise.uniform_in(-0.3, 0.3), noise.uniform_in(-0.3, 0.3)))
-            .collect();
+        let jitter: Vec<Vector2<f64>> = (0..=400).map(|_| Vector2::new(noise.uniform_in(-0.3, 0.3), noise.uniform_in(-0.3, 0.3))).collect();
         let mut res = [[[0.0; 2]; 3]; 2]; // [period][scheme][smooth, jumpy] (force, N)
         for (pi, tc) in [0.01, 0.005].into_iter().enumerate() {
             let ticks = (2.0 / tc) as usize;
@@ -1048,10 +934,7 @@ mod tests {
                 res[pi][si] = [residual(&a)[0], residual(&b)[0]];
             }
         }
-        eprintln!(
-            "max |force residual| N [[smooth, jumpy]; central, forward, midpoint]: T=10ms {:?}; T=5ms {:?}",
-            res[0], res[1]
-        );
+        eprintln!("max |force residual| N [[smooth, jumpy]; central, forward, midpoint]: T=10ms {:?}; T=5ms {:?}", res[0], res[1]);
         let [c, f, m] = [0, 1, 2];
         for r in &res {
             // Smooth torque: both one-tick-accuracy schemes are first order and alike; the
@@ -1061,18 +944,8 @@ mod tests {
             assert!(r[c][1] > 100.0 * r[m][1], "{r:?}");
         }
         let ratio = |s: usize, k: usize| res[0][s][k] / res[1][s][k];
-        assert!(
-            (1.6..2.5).contains(&ratio(f, 0)) && (1.6..2.5).contains(&ratio(c, 0)),
-            "first order: {} {}",
-            ratio(f, 0),
-            ratio(c, 0)
-        );
-        assert!(
-            ratio(m, 0) > 3.2 && ratio(m, 1) > 3.2,
-            "midpoint second order: {} {}",
-            ratio(m, 0),
-            ratio(m, 1)
-        );
+        assert!((1.6..2.5).contains(&ratio(f, 0)) && (1.6..2.5).contains(&ratio(c, 0)), "first order: {} {}", ratio(f, 0), ratio(c, 0));
+        assert!(ratio(m, 0) > 3.2 && ratio(m, 1) > 3.2, "midpoint second order: {} {}", ratio(m, 0), ratio(m, 1));
         assert!(ratio(c, 1) < 1.3, "central does not converge under jumps: {}", ratio(c, 1));
     }
 
@@ -1088,10 +961,7 @@ mod tests {
         // Midpoint rule: O(T²) residual, measured 9e-4 N and 1.4e-4 N·m at T_c = 10 ms against
         // targets of up to 14 N (a forward difference at ν_k leaves ~0.1 N).
         assert!(r[0] < 2e-3 && r[1] < 3e-4, "residual {r:?} (N, N·m); targets up to {y_max} N");
-        assert_eq!(
-            s[7].y,
-            [p.b_bar(Vector2::from(rows[7].torque))[0], p.b_bar(Vector2::from(rows[7].torque))[1]]
-        );
+        assert_eq!(s[7].y, [p.b_bar(Vector2::from(rows[7].torque))[0], p.b_bar(Vector2::from(rows[7].torque))[1]]);
         // Concatenated logs: the seam (time going back) and a NaN torque give no sample.
         let mut two = rows.clone();
         two.extend(rows.iter().take(50));
@@ -1118,11 +988,7 @@ mod tests {
         };
         let train_set = samples_from_log(&run(1), &p);
         let val_set = samples_from_log(&run(2), &p);
-        let s = TrainSettings {
-            hidden: 12,
-            epochs: 60,
-            ..Default::default()
-        };
+        let s = TrainSettings { hidden: 12, epochs: 60, ..Default::default() };
         let r = train_split(&train_set, &val_set, &s).unwrap();
         eprintln!(
             "log: train {:?} val {:?} untrained {:?} epochs {}",

@@ -175,10 +175,7 @@ pub fn save(path: impl AsRef<Path>, weights: &NnWeights, meta: &Meta) -> Result<
     let path = path.as_ref();
     let file = path.display().to_string();
     let text = to_json_named(&file, weights, meta)?;
-    let write_err = |source| WeightsError::Write {
-        file: file.clone(),
-        source,
-    };
+    let write_err = |source| WeightsError::Write { file: file.clone(), source };
     let tmp = tmp_path(path).ok_or_else(|| write_err(io::Error::new(io::ErrorKind::InvalidInput, "the path names no file")))?;
     let written = (|| {
         let mut f = fs::File::create(&tmp)?;
@@ -209,10 +206,7 @@ pub fn load(path: impl AsRef<Path>) -> Result<NnWeights, WeightsError> {
 pub fn load_with_meta(path: impl AsRef<Path>) -> Result<(NnWeights, Meta), WeightsError> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let text = fs::read_to_string(path).map_err(|source| WeightsError::Read {
-        file: file.clone(),
-        source,
-    })?;
+    let text = fs::read_to_string(path).map_err(|source| WeightsError::Read { file: file.clone(), source })?;
     from_json_str_with_meta(&file, &text)
 }
 
@@ -232,16 +226,8 @@ pub fn from_json_str_with_meta(name: &str, text: &str) -> Result<(NnWeights, Met
         let (line, column) = (e.line(), e.column());
         // serde_json's message ends with its position, which the error's display puts first.
         let full = e.to_string();
-        let message = full
-            .strip_suffix(&format!(" at line {line} column {column}"))
-            .unwrap_or(&full)
-            .to_string();
-        WeightsError::Json {
-            file: name.to_string(),
-            line,
-            column,
-            message,
-        }
+        let message = full.strip_suffix(&format!(" at line {line} column {column}")).unwrap_or(&full).to_string();
+        WeightsError::Json { file: name.to_string(), line, column, message }
     })?;
     check(name, raw)
 }
@@ -250,11 +236,7 @@ pub fn from_json_str_with_meta(name: &str, text: &str) -> Result<(NnWeights, Met
 fn number(file: &str, key: impl FnOnce() -> String, x: f64) -> Result<String, WeightsError> {
     match serde_json::Number::from_f64(x) {
         Some(n) if x.is_finite() => Ok(n.to_string()),
-        _ => Err(WeightsError::NonFinite {
-            file: file.to_string(),
-            key: key(),
-            found: format!("{x}"),
-        }),
+        _ => Err(WeightsError::NonFinite { file: file.to_string(), key: key(), found: format!("{x}") }),
     }
 }
 
@@ -273,17 +255,12 @@ fn to_json_named(file: &str, n: &NnWeights, meta: &Meta) -> Result<String, Weigh
     s.push_str("{\n");
     s.push_str(&format!("  \"format\": \"{FORMAT}\",\n  \"version\": {VERSION},\n"));
     s.push_str(&format!("  \"inputs\": [{}],\n", inputs.join(", ")));
-    s.push_str(&format!(
-        "  \"hidden\": {h},\n  \"activation\": \"{ACTIVATION}\",\n  \"bias_unit\": \"{BIAS_UNIT}\",\n"
-    ));
+    s.push_str(&format!("  \"hidden\": {h},\n  \"activation\": \"{ACTIVATION}\",\n  \"bias_unit\": \"{BIAS_UNIT}\",\n"));
     let rows = |name: &str, rows: &[&[f64]]| -> Result<String, WeightsError> {
         let mut lines = Vec::with_capacity(rows.len());
         for (r, row) in rows.iter().enumerate() {
-            let nums = row
-                .iter()
-                .enumerate()
-                .map(|(c, &x)| number(file, || format!("{name}[{r}][{c}]"), x))
-                .collect::<Result<Vec<_>, _>>()?;
+            let nums =
+                row.iter().enumerate().map(|(c, &x)| number(file, || format!("{name}[{r}][{c}]"), x)).collect::<Result<Vec<_>, _>>()?;
             lines.push(format!("    [{}]", nums.join(", ")));
         }
         Ok(format!("  \"{name}\": [\n{}\n  ]", lines.join(",\n")))
@@ -305,22 +282,14 @@ fn to_json_named(file: &str, n: &NnWeights, meta: &Meta) -> Result<String, Weigh
 
 /// Checks the parsed file against the format and builds the weights.
 fn check(file: &str, raw: RawFile) -> Result<(NnWeights, Meta), WeightsError> {
-    let value_err = |key: &str, found: String, expected: String| WeightsError::Value {
-        file: file.to_string(),
-        key: key.to_string(),
-        found,
-        expected,
-    };
+    let value_err =
+        |key: &str, found: String, expected: String| WeightsError::Value { file: file.to_string(), key: key.to_string(), found, expected };
     let quoted = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| s.to_string());
     if raw.format != FORMAT {
         return Err(value_err("format", quoted(&raw.format), format!("\"{FORMAT}\"")));
     }
     if raw.version.as_u64() != Some(VERSION) {
-        return Err(value_err(
-            "version",
-            raw.version.to_string(),
-            format!("{VERSION} (the only version this program reads)"),
-        ));
+        return Err(value_err("version", raw.version.to_string(), format!("{VERSION} (the only version this program reads)")));
     }
     if raw.inputs.len() != NN_INPUTS || raw.inputs.iter().zip(INPUT_NAMES).any(|(a, b)| a != b) {
         let found = serde_json::to_string(&raw.inputs).unwrap_or_default();
@@ -328,28 +297,14 @@ fn check(file: &str, raw: RawFile) -> Result<(NnWeights, Meta), WeightsError> {
         return Err(value_err("inputs", found, format!("{expected} (the controller's input order)")));
     }
     if raw.activation != ACTIVATION {
-        return Err(value_err(
-            "activation",
-            quoted(&raw.activation),
-            format!("\"{ACTIVATION}\" (σ(z) = 1/(1 + e^(−z)))"),
-        ));
+        return Err(value_err("activation", quoted(&raw.activation), format!("\"{ACTIVATION}\" (σ(z) = 1/(1 + e^(−z)))")));
     }
     if raw.bias_unit != BIAS_UNIT {
-        return Err(value_err(
-            "bias_unit",
-            quoted(&raw.bias_unit),
-            format!("\"{BIAS_UNIT}\" (row 0 of `w` is the bias unit)"),
-        ));
+        return Err(value_err("bias_unit", quoted(&raw.bias_unit), format!("\"{BIAS_UNIT}\" (row 0 of `w` is the bias unit)")));
     }
     let h = match raw.hidden.as_u64() {
         Some(h) if (1..=MAX_HIDDEN as u64).contains(&h) => h as usize,
-        _ => {
-            return Err(value_err(
-                "hidden",
-                raw.hidden.to_string(),
-                format!("an integer in 1..={MAX_HIDDEN}"),
-            ))
-        }
+        _ => return Err(value_err("hidden", raw.hidden.to_string(), format!("an integer in 1..={MAX_HIDDEN}"))),
     };
     let shape = |key: String, found: usize, expected: usize, unit: &'static str, why: String| WeightsError::Shape {
         file: file.to_string(),
@@ -363,62 +318,30 @@ fn check(file: &str, raw: RawFile) -> Result<(NnWeights, Meta), WeightsError> {
         match x {
             Value::Number(n) => match n.as_f64() {
                 Some(f) if f.is_finite() => Ok(f),
-                _ => Err(WeightsError::NonFinite {
-                    file: file.to_string(),
-                    key,
-                    found: n.to_string(),
-                }),
+                _ => Err(WeightsError::NonFinite { file: file.to_string(), key, found: n.to_string() }),
             },
-            Value::Null => Err(WeightsError::NonFinite {
-                file: file.to_string(),
-                key,
-                found: "null".into(),
-            }),
+            Value::Null => Err(WeightsError::NonFinite { file: file.to_string(), key, found: "null".into() }),
             other => Err(value_err(&key, other.to_string(), "a finite number".into())),
         }
     };
     let mut n = NnWeights::zeros(h);
     if raw.v.len() != h {
-        return Err(shape(
-            "v".into(),
-            raw.v.len(),
-            h,
-            "rows",
-            format!("one per hidden unit; `hidden` is {h}"),
-        ));
+        return Err(shape("v".into(), raw.v.len(), h, "rows", format!("one per hidden unit; `hidden` is {h}")));
     }
     for (j, row) in raw.v.iter().enumerate() {
         if row.len() != NN_INPUTS {
-            return Err(shape(
-                format!("v[{j}]"),
-                row.len(),
-                NN_INPUTS,
-                "numbers",
-                format!("one per input {}", INPUT_NAMES.join(", ")),
-            ));
+            return Err(shape(format!("v[{j}]"), row.len(), NN_INPUTS, "numbers", format!("one per input {}", INPUT_NAMES.join(", "))));
         }
         for (i, x) in row.iter().enumerate() {
             n.v[j][i] = num(format!("v[{j}][{i}]"), x)?;
         }
     }
     if raw.w.len() != h + 1 {
-        return Err(shape(
-            "w".into(),
-            raw.w.len(),
-            h + 1,
-            "rows",
-            format!("the bias unit and one per hidden unit; `hidden` is {h}"),
-        ));
+        return Err(shape("w".into(), raw.w.len(), h + 1, "rows", format!("the bias unit and one per hidden unit; `hidden` is {h}")));
     }
     for (k, row) in raw.w.iter().enumerate() {
         if row.len() != 2 {
-            return Err(shape(
-                format!("w[{k}]"),
-                row.len(),
-                2,
-                "numbers",
-                "force (N) and yaw torque (N·m)".into(),
-            ));
+            return Err(shape(format!("w[{k}]"), row.len(), 2, "numbers", "force (N) and yaw torque (N·m)".into()));
         }
         for (o, x) in row.iter().enumerate() {
             n.w[k][o] = num(format!("w[{k}][{o}]"), x)?;
@@ -435,19 +358,7 @@ mod tests {
     /// Random weights over many magnitudes, with the awkward values mixed in.
     fn awkward(hidden: usize, seed: u64) -> NnWeights {
         let mut g = SplitMix64::new(seed);
-        let special = [
-            -0.0,
-            0.0,
-            f64::MIN_POSITIVE,
-            5e-324,
-            -f64::MAX,
-            f64::MAX,
-            0.1,
-            1.0 / 3.0,
-            2.0f64.sqrt(),
-            1e-300,
-            -7e300,
-        ];
+        let special = [-0.0, 0.0, f64::MIN_POSITIVE, 5e-324, -f64::MAX, f64::MAX, 0.1, 1.0 / 3.0, 2.0f64.sqrt(), 1e-300, -7e300];
         let mut n = NnWeights::zeros(hidden);
         let draw = |g: &mut SplitMix64| {
             if g.uniform() < 0.2 {
@@ -522,15 +433,9 @@ mod tests {
         // Writing into a missing directory fails cleanly and names the file.
         let missing = dir.join("no-such-dir").join("net.json");
         let e = save(&missing, &b, &Meta::new()).unwrap_err();
-        assert!(
-            matches!(e, WeightsError::Write { .. }) && e.to_string().contains("no-such-dir"),
-            "{e}"
-        );
+        assert!(matches!(e, WeightsError::Write { .. }) && e.to_string().contains("no-such-dir"), "{e}");
         let e = load(dir.join("absent.json")).unwrap_err();
-        assert!(
-            matches!(e, WeightsError::Read { .. }) && e.to_string().contains("absent.json"),
-            "{e}"
-        );
+        assert!(matches!(e, WeightsError::Read { .. }) && e.to_string().contains("absent.json"), "{e}");
         fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -571,10 +476,7 @@ mod tests {
         let e = err(&edited(|o| {
             o.insert("hiden".into(), Value::from(3));
         }));
-        assert!(
-            matches!(e, WeightsError::Json { .. }) && e.to_string().contains("unknown field `hiden`"),
-            "{e}"
-        );
+        assert!(matches!(e, WeightsError::Json { .. }) && e.to_string().contains("unknown field `hiden`"), "{e}");
         let e = err(&edited(|o| {
             o.remove("activation");
         }));
@@ -586,10 +488,7 @@ mod tests {
         let cases: [(&str, Value); 6] = [
             ("format", Value::from("wmr-scenario")),
             ("version", Value::from(2)),
-            (
-                "inputs",
-                serde_json::json!(["1", "v", "omega", "v_c_dot", "omega_c_dot", "v_c", "omega_c"]),
-            ),
+            ("inputs", serde_json::json!(["1", "v", "omega", "v_c_dot", "omega_c_dot", "v_c", "omega_c"])),
             ("activation", Value::from("tanh")),
             ("bias_unit", Value::from("last")),
             ("hidden", Value::from(2.5)),
@@ -597,12 +496,7 @@ mod tests {
         for (key, value) in cases {
             let shown = value.to_string();
             match err(&edited(|o| o[key] = value)) {
-                WeightsError::Value {
-                    file,
-                    key: k,
-                    found,
-                    expected,
-                } => {
+                WeightsError::Value { file, key: k, found, expected } => {
                     assert_eq!((file.as_str(), k.as_str(), found.as_str()), ("bad.json", key, shown.as_str()));
                     assert!(!expected.is_empty());
                 }
@@ -610,10 +504,7 @@ mod tests {
             }
         }
         let e = err(&edited(|o| o["version"] = Value::from(2)));
-        assert_eq!(
-            e.to_string(),
-            "bad.json: `version` is 2; expected 1 (the only version this program reads)"
-        );
+        assert_eq!(e.to_string(), "bad.json: `version` is 2; expected 1 (the only version this program reads)");
     }
 
     #[test]
@@ -634,18 +525,12 @@ mod tests {
         let e = err(&edited(|o| {
             o["v"].as_array_mut().unwrap().pop();
         }));
-        assert!(
-            matches!(&e, WeightsError::Shape { key, found: 1, expected: 2, unit: "rows", .. } if key == "v"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, WeightsError::Shape { key, found: 1, expected: 2, unit: "rows", .. } if key == "v"), "{e:?}");
         // Row 1 of `v` with 6 numbers.
         let e = err(&edited(|o| {
             o["v"][1].as_array_mut().unwrap().pop();
         }));
-        assert!(
-            matches!(&e, WeightsError::Shape { key, found: 6, expected: 7, .. } if key == "v[1]"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, WeightsError::Shape { key, found: 6, expected: 7, .. } if key == "v[1]"), "{e:?}");
         assert_eq!(
             e.to_string(),
             "bad.json: `v[1]` has 6 numbers; expected 7 (one per input 1, v_c, omega_c, v_c_dot, omega_c_dot, v, omega)"
@@ -654,25 +539,16 @@ mod tests {
         let e = err(&edited(|o| {
             o["w"].as_array_mut().unwrap().remove(0);
         }));
-        assert!(
-            matches!(&e, WeightsError::Shape { key, found: 2, expected: 3, .. } if key == "w"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, WeightsError::Shape { key, found: 2, expected: 3, .. } if key == "w"), "{e:?}");
         // Row 2 of `w` with three numbers.
         let e = err(&edited(|o| o["w"][2].as_array_mut().unwrap().push(Value::from(1.0))));
-        assert!(
-            matches!(&e, WeightsError::Shape { key, found: 3, expected: 2, .. } if key == "w[2]"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, WeightsError::Shape { key, found: 3, expected: 2, .. } if key == "w[2]"), "{e:?}");
     }
 
     #[test]
     fn non_numbers_and_nulls() {
         let e = err(&edited(|o| o["w"][1][0] = Value::Null));
-        assert!(
-            matches!(&e, WeightsError::NonFinite { key, found, .. } if key == "w[1][0]" && found == "null"),
-            "{e:?}"
-        );
+        assert!(matches!(&e, WeightsError::NonFinite { key, found, .. } if key == "w[1][0]" && found == "null"), "{e:?}");
         let e = err(&edited(|o| o["v"][0][3] = Value::from("0.5")));
         assert!(matches!(&e, WeightsError::Value { key, .. } if key == "v[0][3]"), "{e:?}");
         let mut n = NnWeights::zeros(2);

@@ -23,21 +23,14 @@ pub fn circle_run(duration: f64, hz: f64, rate: f64, nn: bool) -> Vec<LogRow> {
             let decay = (-rate * t).exp();
             // Initial offset (−0.4 m, −0.3 m, 0.6 rad), decaying with a slight oscillation.
             let wobble = (3.0 * t).cos();
-            let pose = [
-                ref_pose[0] - 0.4 * decay * wobble,
-                ref_pose[1] - 0.3 * decay,
-                ref_pose[2] + 0.6 * decay * wobble,
-            ];
+            let pose = [ref_pose[0] - 0.4 * decay * wobble, ref_pose[1] - 0.3 * decay, ref_pose[2] + 0.6 * decay * wobble];
             let (dx, dy) = (ref_pose[0] - pose[0], ref_pose[1] - pose[1]);
             let (s, c) = pose[2].sin_cos();
             let e_th = (ref_pose[2] - pose[2] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
             let error = [c * dx + s * dy, -s * dx + c * dy, e_th];
             let e_c = [0.2 * decay * (5.0 * t).sin(), 0.5 * decay * (4.0 * t).cos()];
             let nu = [V_REF * (1.0 - 0.5 * decay), w_ref + 0.3 * decay * wobble];
-            let torque = [
-                0.4 + 2.0 * decay * (2.0 * t).sin() + 0.05 * (40.0 * t).sin(),
-                0.3 - 1.5 * decay * (2.0 * t).cos(),
-            ];
+            let torque = [0.4 + 2.0 * decay * (2.0 * t).sin() + 0.05 * (40.0 * t).sin(), 0.3 - 1.5 * decay * (2.0 * t).cos()];
             let v1 = 0.5 * (error[0] * error[0] + error[1] * error[1]) + (1.0 - e_th.cos()) / 10.0;
             let nn = nn.then(|| NnDiagnostics {
                 w_norm: 2.0 - decay,
@@ -111,10 +104,7 @@ impl Image {
 
     /// Pixels within `tol` (per channel) of `c`.
     pub fn count_near(&self, c: [u8; 3], tol: u8) -> usize {
-        self.rgb
-            .iter()
-            .filter(|p| p.iter().zip(c).all(|(a, b)| a.abs_diff(b) <= tol))
-            .count()
+        self.rgb.iter().filter(|p| p.iter().zip(c).all(|(a, b)| a.abs_diff(b) <= tol)).count()
     }
 }
 
@@ -132,13 +122,7 @@ pub fn decode_png(path: &std::path::Path) -> Image {
         png::ColorType::GrayscaleAlpha => 2,
         other => panic!("{}: unexpected colour type {other:?}", path.display()),
     };
-    let rgb = buf[..info.buffer_size()]
-        .chunks(channels)
-        .map(|p| if channels >= 3 { [p[0], p[1], p[2]] } else { [p[0], p[0], p[0]] })
-        .collect();
-    Image {
-        width: info.width as usize,
-        height: info.height as usize,
-        rgb,
-    }
+    let rgb =
+        buf[..info.buffer_size()].chunks(channels).map(|p| if channels >= 3 { [p[0], p[1], p[2]] } else { [p[0], p[0], p[0]] }).collect();
+    Image { width: info.width as usize, height: info.height as usize, rgb }
 }
