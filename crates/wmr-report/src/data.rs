@@ -52,10 +52,10 @@ pub(crate) fn time_series<R>(rows: &[R], budget: usize, t: impl Fn(&R) -> f64, y
             if !(tv.is_finite() && yv.is_finite()) {
                 continue;
             }
-            if lo.map_or(true, |l| yv < l.1) {
+            if lo.is_none_or(|l| yv < l.1) {
                 lo = Some((tv, yv, i));
             }
-            if hi.map_or(true, |h| yv > h.1) {
+            if hi.is_none_or(|h| yv > h.1) {
                 hi = Some((tv, yv, i));
             }
         }

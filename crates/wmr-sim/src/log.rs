@@ -112,36 +112,6 @@ pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Res
     out.write_all(b"\n")
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn row_has_as_many_fields_as_header() {
-        for cols in [
-            Columns::default(),
-            Columns { motors: true, nn: false },
-            Columns { motors: true, nn: true },
-            Columns { motors: false, nn: true },
-        ] {
-            let mut buf = Vec::new();
-            write_csv_row(&mut buf, cols, &LogRow::default()).unwrap();
-            let line = String::from_utf8(buf).unwrap();
-            assert_eq!(line.trim_end().split(',').count(), csv_header(cols).split(',').count());
-        }
-    }
-
-    #[test]
-    fn angles_are_wrapped_when_written() {
-        let r = LogRow { pose: [0.0, 0.0, 7.0], ref_pose: [0.0, 0.0, -7.0], ..Default::default() };
-        let mut buf = Vec::new();
-        write_csv_row(&mut buf, Columns::default(), &r).unwrap();
-        let s = String::from_utf8(buf).unwrap();
-        let f: Vec<f64> = s.trim_end().split(',').map(|x| x.parse().unwrap()).collect();
-        assert!((f[3] - wrap_angle(7.0)).abs() < 1e-15 && (f[8] - wrap_angle(-7.0)).abs() < 1e-15);
-    }
-}
-
 /// Reads the columns a training set needs (`t_s`, `v_mps`, `omega_radps`, `tau_r_Nm`,
 /// `tau_l_Nm`) from a run CSV written by `wmr run` (or any CSV with those columns), line by
 /// line. Other columns are ignored; `#` lines (e.g. a divergence note) are skipped. The rows
@@ -203,4 +173,34 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
         ));
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_has_as_many_fields_as_header() {
+        for cols in [
+            Columns::default(),
+            Columns { motors: true, nn: false },
+            Columns { motors: true, nn: true },
+            Columns { motors: false, nn: true },
+        ] {
+            let mut buf = Vec::new();
+            write_csv_row(&mut buf, cols, &LogRow::default()).unwrap();
+            let line = String::from_utf8(buf).unwrap();
+            assert_eq!(line.trim_end().split(',').count(), csv_header(cols).split(',').count());
+        }
+    }
+
+    #[test]
+    fn angles_are_wrapped_when_written() {
+        let r = LogRow { pose: [0.0, 0.0, 7.0], ref_pose: [0.0, 0.0, -7.0], ..Default::default() };
+        let mut buf = Vec::new();
+        write_csv_row(&mut buf, Columns::default(), &r).unwrap();
+        let s = String::from_utf8(buf).unwrap();
+        let f: Vec<f64> = s.trim_end().split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((f[3] - wrap_angle(7.0)).abs() < 1e-15 && (f[8] - wrap_angle(-7.0)).abs() < 1e-15);
+    }
 }
