@@ -317,31 +317,33 @@ const NOISE_COMPONENTS: usize = 64;
 
 impl TorqueTerm {
     #[inline]
-    fn eval(&self, t: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+    /// The term at time `t`; its window (and pulse) is tested at `gate` (see
+    /// [`Disturbances::torque`]).
+    fn eval(&self, t: f64, gate: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
         match self {
             TorqueTerm::Step { a, start, end } => {
-                if in_window(t, *start, *end) {
+                if in_window(gate, *start, *end) {
                     *a
                 } else {
                     Vector2::zeros()
                 }
             }
             TorqueTerm::Pulse { a, period, width, start, end } => {
-                if in_window(t, *start, *end) && (t - start).rem_euclid(*period) < *width {
+                if in_window(gate, *start, *end) && (gate - start).rem_euclid(*period) < *width {
                     *a
                 } else {
                     Vector2::zeros()
                 }
             }
             TorqueTerm::Sine { a, w, phase, start, end } => {
-                if in_window(t, *start, *end) {
+                if in_window(gate, *start, *end) {
                     a * (w * (t - start) + phase).sin()
                 } else {
                     Vector2::zeros()
                 }
             }
             TorqueTerm::Noise { std, comps, start, end } => {
-                if !in_window(t, *start, *end) {
+                if !in_window(gate, *start, *end) {
                     return Vector2::zeros();
                 }
                 // Each wheel: Σ √(2/K) sin(ω_k t + φ_k) has unit variance (random phases).
@@ -354,7 +356,7 @@ impl TorqueTerm {
                 Vector2::new(std[0] * k * s[0], std[1] * k * s[1])
             }
             TorqueTerm::Friction { f, start, end } => {
-                if in_window(t, *start, *end) {
+                if in_window(gate, *start, *end) {
                     let phi = kinematics::wheel_speeds(robot, nu);
                     -Vector2::new(f.torque(phi[0]), f.torque(phi[1]))
                 } else {
@@ -464,12 +466,18 @@ impl Disturbances {
         !self.torques.is_empty()
     }
 
-    /// Total disturbance torque at the wheels at time `t` (any RK4 stage time), N·m.
+    /// Total disturbance torque at the wheels at RK4 stage time `t` of the step `[t0, t1]`, N·m.
+    ///
+    /// Smooth parts (sine, noise, friction) are evaluated at `t`; the on/off gating of windows
+    /// and pulses is evaluated at `t` clamped to `[t0, t1)`, so a window that opens or closes on a
+    /// step boundary acts on exactly the steps inside it (the last stage of a step sees the
+    /// left limit). Without this a window opening at `t1` would leak into the step before it.
     #[inline]
-    pub fn torque(&self, t: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+    pub fn torque(&self, t: f64, t0: f64, t1: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+        let gate = if t >= t1 { t0 + (t1 - t0) * (1.0 - 1e-9) } else { t.max(t0) };
         let mut s = Vector2::zeros();
         for term in &self.torques {
-            s += term.eval(t, robot, nu);
+            s += term.eval(t, gate, robot, nu);
         }
         s
     }
@@ -556,7 +564,8 @@ mod tests {
         let n = 200_000;
         let (mut s0, mut s1) = (0.0, 0.0);
         for k in 0..n {
-            let v = d.torque(k as f64 * 0.01, &r, Vector2::zeros());
+            let t = k as f64 * 0.01;
+            let v = d.torque(t, t, t + 0.01, &r, Vector2::zeros());
             s0 += v[0] * v[0];
             s1 += v[1] * v[1];
         }

@@ -231,12 +231,13 @@ where
             break;
         }
         let p = &plant;
-        let mut f = |ts: f64, s: &PlantState| {
-            let td = if has_torques { dist.torque(ts, &p.robot, plant::nu(s)) } else { Vector2::zeros() };
-            p.derivative(s, input, td)
-        };
         for j in 0..setup.substeps {
-            x = rk4_step(&mut f, t + j as f64 * h, &x, h);
+            let t0 = t + j as f64 * h;
+            let mut f = |ts: f64, s: &PlantState| {
+                let td = if has_torques { dist.torque(ts, t0, t0 + h, &p.robot, plant::nu(s)) } else { Vector2::zeros() };
+                p.derivative(s, input, td)
+            };
+            x = rk4_step(&mut f, t0, &x, h);
         }
         k += 1;
     }
