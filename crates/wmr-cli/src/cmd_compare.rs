@@ -52,7 +52,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     }
     study::check_names(&loaded)?;
     for s in &loaded {
-        Prepared::new(s.clone())?;
+        Prepared::new(s.clone())?.check_log_size(a.force)?;
     }
     check_out_dir(&a.out, a.force)?;
 

@@ -10,6 +10,7 @@ use wmr_sim::scenario;
 pub fn run(scenario_arg: &str, out: &Path, force: bool, quiet: bool) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
     let prepared = Prepared::new(scenario::load_any(scenario_arg)?)?;
+    prepared.check_log_size(force)?;
     check_out_dir(out, force)?;
     create_out_dir(out)?;
     let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: None };

@@ -10,6 +10,9 @@ use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Largest total CSV output of one scenario accepted without `--force`, bytes (2 GB).
+pub const MAX_LOG_BYTES: u64 = 2_000_000_000;
+
 /// What to keep from each run.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
@@ -81,6 +84,40 @@ impl Prepared {
             MetricsSettings::new(self.setup.control_period() * self.setup.log_every as f64, self.loaded.scenario.simulation.duration);
         m.torque_limit = self.setup.torque_limit;
         m
+    }
+
+    /// Rows each run's CSV will have, and an estimate of its size in bytes (about 18 bytes a
+    /// number).
+    pub fn log_estimate(&self) -> (u64, u64) {
+        let rows = self.setup.ticks / self.setup.log_every + 1;
+        let cols = crate::log::csv_header(self.setup.columns(true)).split(',').count() as u64;
+        (rows, rows.saturating_mul(cols).saturating_mul(18))
+    }
+
+    /// Refuses (with the estimate) a run whose CSV logs would exceed [`MAX_LOG_BYTES`] in total,
+    /// unless `force`: a typo such as `duration = 1e9` must not fill the disk.
+    pub fn check_log_size(&self, force: bool) -> Result<(), InputError> {
+        let (rows, bytes) = self.log_estimate();
+        let total = bytes.saturating_mul(self.controllers.len() as u64);
+        if total > MAX_LOG_BYTES && !force {
+            let sim = &self.loaded.scenario.simulation;
+            return Err(InputError::one(
+                &self.loaded.origin,
+                crate::error::InputIssue::new(
+                    "simulation.duration",
+                    sim.duration,
+                    format!(
+                        "a run whose logs fit in {} GB: this one would write about {:.1} GB ({rows} rows per controller, {} controllers); \
+                         raise simulation.log_every (now {}), shorten the run, or pass --force",
+                        MAX_LOG_BYTES / 1_000_000_000,
+                        total as f64 / 1e9,
+                        self.controllers.len(),
+                        sim.log_every
+                    ),
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Runs controller `i` (see [`run_one`]).

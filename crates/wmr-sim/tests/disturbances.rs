@@ -48,7 +48,12 @@ fn m11() -> f64 {
 #[test]
 fn torque_step_acts_only_inside_its_window() {
     let tau = 0.7;
-    let r = rows(&open_loop(), &format!("[[disturbance]]\nkind = 'torque_step'\namplitude = [{tau}, {tau}]\nstart = 1.0\nend = 2.0\n"), [0.0, 0.0], 3.0);
+    let r = rows(
+        &open_loop(),
+        &format!("[[disturbance]]\nkind = 'torque_step'\namplitude = [{tau}, {tau}]\nstart = 1.0\nend = 2.0\n"),
+        [0.0, 0.0],
+        3.0,
+    );
     assert!(r.iter().filter(|r| r.t <= 1.0).all(|r| r.nu == [0.0, 0.0]), "moved before the window");
     let dv = 2.0 * tau * 1.0 / m11();
     for row in r.iter().filter(|r| r.t >= 2.0) {
@@ -60,7 +65,14 @@ fn torque_step_acts_only_inside_its_window() {
 #[test]
 fn torque_pulse_acts_during_pulses_only() {
     let tau = 0.5;
-    let r = rows(&open_loop(), &format!("[[disturbance]]\nkind = 'torque_pulse'\namplitude = [{tau}, {tau}]\nperiod = 1.0\nwidth = 0.25\nstart = 1.0\nend = 3.0\n"), [0.0, 0.0], 4.0);
+    let r = rows(
+        &open_loop(),
+        &format!(
+            "[[disturbance]]\nkind = 'torque_pulse'\namplitude = [{tau}, {tau}]\nperiod = 1.0\nwidth = 0.25\nstart = 1.0\nend = 3.0\n"
+        ),
+        [0.0, 0.0],
+        4.0,
+    );
     let dv = 2.0 * tau * 0.25 / m11();
     assert_eq!(at(&r, 1.0).nu[0], 0.0);
     assert!((at(&r, 1.25).nu[0] - dv).abs() < 1e-9 && (at(&r, 1.9).nu[0] - dv).abs() < 1e-9, "flat between pulses");
@@ -69,7 +81,12 @@ fn torque_pulse_acts_during_pulses_only() {
 
 #[test]
 fn torque_sine_of_one_period_returns_the_yaw_rate_to_zero() {
-    let r = rows(&open_loop(), "[[disturbance]]\nkind = 'torque_sine'\namplitude = [0.4, -0.4]\nfrequency = 1.0\nstart = 1.0\nend = 2.0\n", [0.0, 0.0], 3.0);
+    let r = rows(
+        &open_loop(),
+        "[[disturbance]]\nkind = 'torque_sine'\namplitude = [0.4, -0.4]\nfrequency = 1.0\nstart = 1.0\nend = 2.0\n",
+        [0.0, 0.0],
+        3.0,
+    );
     assert!(r.iter().filter(|r| r.t <= 1.0).all(|r| r.nu == [0.0, 0.0]));
     assert!(at(&r, 1.5).nu[1] > 1e-3, "no yaw during the window");
     for row in r.iter().filter(|r| r.t >= 2.0) {
@@ -79,7 +96,12 @@ fn torque_sine_of_one_period_returns_the_yaw_rate_to_zero() {
 
 #[test]
 fn torque_noise_is_zero_outside_its_window() {
-    let r = rows(&open_loop(), "[[disturbance]]\nkind = 'torque_noise'\nstd = [0.3, 0.3]\nbandwidth = 5.0\nseed = 9\nstart = 1.0\nend = 2.0\n", [0.0, 0.0], 3.0);
+    let r = rows(
+        &open_loop(),
+        "[[disturbance]]\nkind = 'torque_noise'\nstd = [0.3, 0.3]\nbandwidth = 5.0\nseed = 9\nstart = 1.0\nend = 2.0\n",
+        [0.0, 0.0],
+        3.0,
+    );
     assert!(r.iter().filter(|r| r.t <= 1.0).all(|r| r.nu == [0.0, 0.0]));
     let after = at(&r, 2.0).nu;
     assert!(after[0] != 0.0 && after[1] != 0.0);
@@ -88,7 +110,8 @@ fn torque_noise_is_zero_outside_its_window() {
 
 #[test]
 fn unmodelled_friction_brakes_only_inside_its_window() {
-    let r = rows(&open_loop(), "[[disturbance]]\nkind = 'friction'\nviscous = 0.05\ncoulomb = 0.1\nstart = 1.0\nend = 2.0\n", [1.0, 0.0], 3.0);
+    let r =
+        rows(&open_loop(), "[[disturbance]]\nkind = 'friction'\nviscous = 0.05\ncoulomb = 0.1\nstart = 1.0\nend = 2.0\n", [1.0, 0.0], 3.0);
     assert!(r.iter().filter(|r| r.t <= 1.0).all(|r| r.nu == [1.0, 0.0]));
     let after = at(&r, 2.0).nu;
     assert!(after[0] < 0.98 && after[0] > 0.0, "v after braking {}", after[0]);

@@ -1,0 +1,158 @@
+//! `wmr compare` end to end, divergence as a result, safe output under hostile names, kills.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn wmr(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wmr-study-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(files_under(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The main job: the built-in study writes the report, every figure (SVG and PNG), per-run
+/// CSVs and the metrics as CSV and JSON, and prints the table and the verdicts.
+#[test]
+fn compare_on_builtin_defaults_writes_everything() {
+    let dir = tmpdir("compare");
+    let o = wmr(&["compare", "--out", "out", "--cache", "cache"], &dir);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("out");
+    assert!(out.join("report.html").is_file());
+    for s in ["study_line", "study_eight", "study_disturbed"] {
+        for c in ["kinematic_pd", "computed_torque", "nn"] {
+            assert!(out.join(format!("runs/{s}_{c}.csv")).is_file(), "{s}_{c}.csv");
+            assert!(stdout.lines().any(|l| l.starts_with(s) && l.contains(c) && l.contains("completed")), "table lacks {s} {c}:\n{stdout}");
+        }
+        for f in ["trajectory", "velocity_errors", "posture_errors", "nn_weights", "torques", "lyapunov"] {
+            for ext in ["svg", "png"] {
+                assert!(out.join(format!("figures/{s}_{f}.{ext}")).is_file(), "{s}_{f}.{ext}");
+            }
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 10, "{csv}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(json.as_array().map(Vec::len), Some(9));
+    assert!(json[0]["metrics"]["pos_rms_m"].is_number());
+    assert_eq!(stdout.matches("REPRODUCED").count(), 2, "{stdout}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("study_disturbed") && !html.contains("http://") && !html.contains("https://"), "report must be self-contained");
+}
+
+/// Absurd gains make a run diverge: the status says when and why, the exit code is 1, the
+/// partial CSV is kept and marked, and the other controller of the same comparison finishes.
+#[test]
+fn divergence_is_a_result_not_a_crash() {
+    let dir = tmpdir("diverge");
+    std::fs::write(
+        dir.join("absurd.toml"),
+        "name = 'absurd'\n[simulation]\nduration = 5.0\n[initial]\npose = [0.0, -0.5, 0.0]\n\
+         [[controller]]\nkind = 'computed_torque'\nname = 'wild'\n[controller.gains]\nk4 = [1e7, 1e7]\n\
+         [[controller]]\nkind = 'kinematic_pd'\n",
+    )
+    .unwrap();
+    let o = wmr(&["compare", "absurd.toml", "--out", "out", "--no-figures"], &dir);
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(stderr.contains("wild") && stderr.contains("diverged at t ="), "{stderr}");
+    assert!(stdout.contains("diverged at t ="), "table must show the status: {stdout}");
+    let csv = std::fs::read_to_string(dir.join("out/runs/absurd_wild.csv")).unwrap();
+    let last = csv.lines().last().unwrap();
+    assert!(last.starts_with("# status: diverged at t = "), "{last}");
+    assert!(csv.lines().count() > 2, "partial log kept");
+    let other = std::fs::read_to_string(dir.join("out/runs/absurd_kinematic_pd.csv")).unwrap();
+    assert!(other.lines().last().unwrap().starts_with("5.0,"), "the other controller did not finish");
+    // `wmr run` reports the same with exit code 1.
+    let o = wmr(&["run", "absurd.toml", "--out", "out_run", "--quiet"], &dir);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+/// Names from scenario files cannot escape the output folder, and text from them is escaped
+/// in the report.
+#[test]
+fn hostile_names_are_sanitised_and_escaped() {
+    let dir = tmpdir("hostile");
+    std::fs::create_dir_all(dir.join("work")).unwrap();
+    std::fs::write(
+        dir.join("work/evil.toml"),
+        "name = '<script>alert(1)</script>'\ndescription = '<img src=x onerror=alert(2)>'\n[simulation]\nduration = 1.0\n\
+         [[controller]]\nkind = 'kinematic_pd'\nname = '../../x'\n[[controller]]\nkind = 'computed_torque'\nname = '/etc/passwd'\n",
+    )
+    .unwrap();
+    let o = wmr(&["compare", "evil.toml", "--out", "out"], &dir.join("work"));
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    // Nothing was written outside work/out (dir holds only work/).
+    let outside: Vec<PathBuf> =
+        files_under(&dir).into_iter().filter(|p| !p.starts_with(dir.join("work/out")) && !p.ends_with("work/evil.toml")).collect();
+    assert!(outside.is_empty(), "written outside the output folder: {outside:?}");
+    let html = std::fs::read_to_string(dir.join("work/out/report.html")).unwrap();
+    assert!(!html.contains("<script>alert(1)</script>") && html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+    assert!(!html.contains("<img src=x"));
+    for p in files_under(&dir.join("work/out")) {
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        assert!(name.chars().all(|c| c.is_ascii_alphanumeric() || "._-".contains(c)), "odd file name {name}");
+    }
+}
+
+/// Killing `wmr run` mid-write leaves no file under a final name.
+#[test]
+fn killed_run_leaves_no_file_under_the_final_name() {
+    let dir = tmpdir("kill");
+    std::fs::write(dir.join("long.toml"), "name = 'long'\n[simulation]\nduration = 2000.0\n[[controller]]\nkind = 'computed_torque'\n")
+        .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wmr"))
+        .args(["run", "long.toml", "--out", "out", "--quiet"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until it is writing (its temporary file has grown), then kill it.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    loop {
+        let size: u64 =
+            std::fs::read_dir(dir.join("out")).map(|d| d.flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum()).unwrap_or(0);
+        if size > 100_000 || std::time::Instant::now() > deadline {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!dir.join("out/long_computed_torque.csv").exists(), "a half-written file is under the final name");
+    let names: Vec<String> =
+        std::fs::read_dir(dir.join("out")).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| n.starts_with('.') && n.ends_with(".tmp")), "{names:?}");
+    assert!(!names.is_empty(), "the run was not writing when killed");
+}
+
+#[test]
+fn oversized_log_is_refused_with_an_estimate() {
+    let dir = tmpdir("size");
+    std::fs::write(dir.join("big.toml"), "name = 'big'\n[simulation]\nduration = 1e9\n").unwrap();
+    let o = wmr(&["run", "big.toml", "--out", "out"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("simulation.duration") && err.contains("GB") && err.contains("log_every"), "{err}");
+    assert!(!dir.join("out").exists());
+}
