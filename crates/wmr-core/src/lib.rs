@@ -13,7 +13,7 @@
 //!      └──────────────────────────────── measurement (q, ν) ◄────────────────────────────────────┘
 //! ```
 //!
-//! Module map (one block of the diagram each): [`reference`], [`control::kinematic`],
+//! Module map (one block of the diagram each): [`reference`](mod@reference), [`control::kinematic`],
 //! [`control::pd`], [`control::computed_torque`], [`control::nn`], [`actuator`], [`dynamics`],
 //! [`kinematics`]. Equation numbers `(S-n)` refer to the seed paper; `§n` to the project's
 //! `docs/model.md`, which restates every equation with its source.

@@ -3,7 +3,7 @@
 //!
 //! Every key, its unit and its default is documented in `docs/scenarios.md`. Parsing uses
 //! `deny_unknown_fields` everywhere so a typo is an error, not a silently ignored key; defaults
-//! are filled in; then [`Scenario::validate`] checks every value and reports all problems at
+//! are filled in; then [`LoadedScenario::validate`] checks every value and reports all problems at
 //! once, each with file, key, value and expectation.
 
 use crate::error::{InputError, InputIssue};

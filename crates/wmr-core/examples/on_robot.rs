@@ -1,0 +1,41 @@
+//! What runs on the robot: one control tick of the NN controller, with no allocation and no OS
+//! services — the same code compiles for `thumbv7em-none-eabihf`. On a micro-controller the
+//! measurement would come from encoders and the command would go to the motor drivers; here a
+//! crude Euler model of the robot stands in, so the example runs on a desktop.
+//!
+//! `cargo run -p wmr-core --example on_robot`
+
+use wmr_core::control::nn::{NnController, NnGains, NnWeights};
+use wmr_core::control::{ControlInput, Controller, KinematicLaw};
+use wmr_core::nalgebra::Vector2;
+use wmr_core::params::RobotParams;
+use wmr_core::reference::{Circle, Reference};
+use wmr_core::{dynamics, kinematics, Pose};
+
+fn main() {
+    let robot = RobotParams::default();
+    let reference = Circle { centre: [0.0, 0.0], radius: 1.5, speed: 0.4, start_angle: -core::f64::consts::FRAC_PI_2, clockwise: false };
+    // Fixed-size controller state: everything lives on the stack (or in a static on the robot).
+    let mut ctrl = NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
+    let dt = 1e-3;
+    let (mut pose, mut nu) = (Pose::new(0.0, -1.7, 0.0), Vector2::zeros());
+    for k in 0..20_000 {
+        let t = k as f64 * dt;
+        let out = ctrl.step(&ControlInput { t, dt, pose, nu, reference: reference.eval(t) });
+        // Stand-in for the motors and the robot (explicit Euler, for the example only).
+        let a = dynamics::acceleration(&robot, nu, out.command.value, Vector2::zeros());
+        let q = kinematics::pose_rate(pose.theta, nu);
+        pose = Pose::new(pose.x + q[0] * dt, pose.y + q[1] * dt, pose.theta + q[2] * dt);
+        nu += a * dt;
+        if k % 5000 == 0 {
+            println!(
+                "t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}",
+                out.kinematic.error.x,
+                out.kinematic.error.y,
+                out.kinematic.error.theta,
+                out.nn.map_or(0.0, |d| d.w_norm)
+            );
+        }
+    }
+    println!("controller state: {} bytes, no heap", core::mem::size_of::<NnController>());
+}
