@@ -63,7 +63,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
             let t = study::trained_weights(s, &settings, &a.cache, a.retrain)?;
             let note = match &t.report {
                 Some(r) => format!(
-                    "NN for {} trained offline on {} samples: validation RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m) -> {}",
+                    "NN trained offline for the robot of {} on {} samples of excitation runs: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m) -> {}",
                     s.scenario.name,
                     r.n_train,
                     r.validation_rmse[0],
@@ -72,12 +72,14 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
                     r.untrained_validation_rmse[1],
                     t.path.display()
                 ),
-                None => format!("NN for {}: cached offline-trained weights {}", s.scenario.name, t.path.display()),
+                None => format!("NN: cached offline-trained weights {} (for the robot of {})", t.path.display(), s.scenario.name),
             };
-            if !a.quiet {
-                eprintln!("{note}");
+            if !trained_notes.contains(&note) {
+                if !a.quiet {
+                    eprintln!("{note}");
+                }
+                trained_notes.push(note);
             }
-            trained_notes.push(note);
             study::use_trained(s, &t);
         }
     }

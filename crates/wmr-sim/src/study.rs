@@ -173,6 +173,15 @@ pub struct Verdict {
     pub evidence: String,
 }
 
+/// A length with 3 significant digits (scientific below 1 mm, so small errors do not read as 0).
+pub fn sig(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
 fn find<'a>(runs: &'a [RunRecord], kind: &str) -> Option<&'a RunRecord> {
     runs.iter().find(|r| r.kind == kind && r.status == crate::run::RunStatus::Completed)
 }
@@ -208,8 +217,9 @@ pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
         let mismatch = res.scenario.scenario.robot != res.scenario.model
             || res.scenario.scenario.motors != res.scenario.model_motors
             || !res.scenario.scenario.disturbances.is_empty();
-        let pct = 100.0 * (b - a) / b;
-        let line = format!("{name}: NN {a:.4} m vs computed torque {b:.4} m ({pct:+.1} % for NN)");
+        let pct = 100.0 * (a - b) / b;
+        let rel = if pct <= 0.0 { format!("NN {:.1} % lower", -pct) } else { format!("NN {pct:.1} % higher") };
+        let line = format!("{name}: NN {} m vs computed torque {} m ({rel})", sig(a), sig(b));
         if mismatch {
             c1.push((a < b, line.clone()));
         }

@@ -87,7 +87,11 @@ fn verdicts_follow_the_metrics() {
     assert_eq!(v.len(), 2);
     assert_eq!(v[0].reproduced, Some(true));
     assert_eq!(v[1].reproduced, Some(true));
-    assert!(v[0].evidence.contains("0.0100") && v[0].evidence.contains("0.0200"), "{}", v[0].evidence);
+    assert!(
+        v[0].evidence.contains("0.0100") && v[0].evidence.contains("0.0200") && v[0].evidence.contains("50.0 % lower"),
+        "{}",
+        v[0].evidence
+    );
     let v = study::verdicts(&result(0.03, 0.02));
     assert_eq!(v[0].reproduced, Some(false));
     assert_eq!(v[1].reproduced, Some(false));
