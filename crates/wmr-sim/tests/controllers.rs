@@ -204,3 +204,48 @@ fn heading_crossing_pi_produces_no_spin() {
         assert!((turned - expected).abs() < 0.1, "{}: turned {turned} rad, reference {expected} rad", rec.name);
     }
 }
+
+/// Why computed torque loses under model error, in closed form. On a straight line at constant
+/// v_r, in steady state (v̇ = 0, ω = 0) the velocity loop balances the unmodelled friction force
+/// `F_f = (2/r) τ_f(v_r/r)` with its feedback `M̂₁₁ K₄ e_c`, so `e_c = F_f/(M̂₁₁ K₄)`; the kinematic
+/// law then settles where `K_x e_x = e_c` (with e_y = e_θ = 0): `e_x = F_f/(M̂₁₁ K₄ K_x)`. The
+/// true mass does not enter. The NN, which learns F_f, has no such offset.
+#[test]
+fn computed_torque_steady_state_error_matches_closed_form() {
+    let recs = run_all(
+        r#"
+        name = "ss"
+        [simulation]
+        duration = 30.0
+        [robot]
+        platform_mass = 25.0
+        [robot.friction]
+        viscous = 0.04
+        coulomb = 0.15
+        [model]
+        platform_mass = 17.0
+        [model.friction]
+        viscous = 0.0
+        coulomb = 0.0
+        [initial]
+        pose = [0.0, -0.2, 0.0]
+        [reference]
+        kind = "line"
+        speed = 0.5
+        [[controller]]
+        kind = "computed_torque"
+        [[controller]]
+        kind = "nn"
+        "#,
+    );
+    let model = wmr_core::params::RobotParams::default();
+    let f = wmr_core::params::Friction { viscous: 0.04, coulomb: 0.15, smoothing: 0.1 };
+    let phi = 0.5 / model.wheel_radius;
+    let force = 2.0 * f.torque(phi) / model.wheel_radius;
+    let expected = force / (model.m_bar()[0] * 10.0 * 2.0);
+    let last = recs[0].rows.last().unwrap();
+    assert!((last.error[0] - expected).abs() < 1e-3 * expected, "CT e_x = {} m, closed form {expected} m", last.error[0]);
+    assert!(last.error[1].abs() < 1e-6 && last.error[2].abs() < 1e-6);
+    let nn = recs[1].rows.last().unwrap();
+    assert!(nn.error[0].abs() < 0.1 * expected, "NN keeps an offset: {} m", nn.error[0]);
+}
