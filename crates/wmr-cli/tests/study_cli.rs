@@ -156,3 +156,32 @@ fn oversized_log_is_refused_with_an_estimate() {
     assert!(err.contains("simulation.duration") && err.contains("GB") && err.contains("log_every"), "{err}");
     assert!(!dir.join("out").exists());
 }
+
+/// Same scenarios and seeds give the same bytes whatever the thread count.
+#[test]
+fn compare_output_is_identical_on_1_and_2_threads() {
+    let dir = tmpdir("threads");
+    std::fs::write(
+        dir.join("noisy.toml"),
+        "name = 'noisy'\n[simulation]\nduration = 3.0\n[[disturbance]]\nkind = 'sensor_noise'\npose_std = [0.01, 0.01, 0.01]\n\
+         [[disturbance]]\nkind = 'torque_noise'\nstd = [0.2, 0.2]\nbandwidth = 3.0\n",
+    )
+    .unwrap();
+    let run = |threads: &str, out: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_wmr"))
+            .args(["compare", "noisy.toml", "circle", "--out", out, "--no-figures", "--quiet", "--cache", "cache"])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run("1", "one");
+    run("2", "two");
+    let (a, b) = (files_under(&dir.join("one")), files_under(&dir.join("two")));
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() >= 8);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{} differs from {}", x.display(), y.display());
+    }
+}
