@@ -112,6 +112,7 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["disturbance[0].pose_std[1]", "-0.01"],
     ),
     ("zero delay", "name='a'\n[[disturbance]]\nkind='delay'\nticks=0\n", &["disturbance[0].ticks", "0"]),
+    ("metrics transient too long", "name='a'\n[metrics]\ntransient = 50.0\n", &["metrics.transient", "50", "[0, duration)"]),
     ("malformed toml", "name='a'\n[robot\n", &["bad.toml:2"]),
 ];
 

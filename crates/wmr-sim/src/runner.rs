@@ -80,10 +80,8 @@ impl Prepared {
 
     /// The metrics settings of this scenario's runs.
     pub fn metrics_settings(&self) -> MetricsSettings {
-        let mut m =
-            MetricsSettings::new(self.setup.control_period() * self.setup.log_every as f64, self.loaded.scenario.simulation.duration);
-        m.torque_limit = self.setup.torque_limit;
-        m
+        let s = &self.loaded.scenario;
+        s.metrics.settings(self.setup.control_period() * self.setup.log_every as f64, s.simulation.duration, self.setup.torque_limit)
     }
 
     /// Rows each run's CSV will have, and an estimate of its size in bytes (about 18 bytes a

@@ -50,6 +50,36 @@ pub struct Scenario {
     /// Disturbances and model changes during the run.
     #[serde(default, rename = "disturbance", skip_serializing_if = "Vec::is_empty")]
     pub disturbances: Vec<crate::disturbance::DisturbanceSpec>,
+    /// How the runs are scored (`docs/metrics.md`).
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+/// `[metrics]`: how runs are scored. Absent keys take the defaults of `docs/metrics.md`.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsSpec {
+    /// Settling band on the position error, m. Default 0.02.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_tolerance: Option<f64>,
+    /// Learning transient excluded from `pos_rms_after_transient_m`, s. Default 20 % of the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transient: Option<f64>,
+    /// Final window for the steady-state error, s. Default 10 % of the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steady_state_window: Option<f64>,
+}
+
+impl MetricsSpec {
+    /// The metrics settings of a run of this scenario (logged every `log_period` s).
+    pub fn settings(&self, log_period: f64, duration: f64, torque_limit: Option<f64>) -> crate::metrics::MetricsSettings {
+        let mut m = crate::metrics::MetricsSettings::new(log_period, duration);
+        m.settling_tolerance = self.settling_tolerance.unwrap_or(m.settling_tolerance);
+        m.transient = self.transient.unwrap_or(m.transient);
+        m.steady_state_window = self.steady_state_window.unwrap_or(m.steady_state_window);
+        m.torque_limit = torque_limit;
+        m
+    }
 }
 
 /// `[simulation]`: what a run means (§8 of the model page).
@@ -706,6 +736,10 @@ impl LoadedScenario {
         }
         for (i, d) in s.disturbances.iter().enumerate() {
             d.validate(&format!("disturbance[{i}]."), sim.duration, &mut issues);
+        }
+        if sim.duration.is_finite() && sim.duration > 0.0 && sim.control_period > 0.0 {
+            let m = s.metrics.settings(sim.control_period * sim.log_every.max(1) as f64, sim.duration, sim.torque_limit);
+            m.validate(&mut collect("metrics.", &mut issues));
         }
         issues
     }
