@@ -67,10 +67,14 @@ impl Setup {
     pub fn new(s: &LoadedScenario) -> Result<Self, InputError> {
         let sc = &s.scenario;
         let sim = &sc.simulation;
-        let substeps = sim.substeps().ok_or_else(|| {
+        let substeps = sim.substeps().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
             InputError::one(
                 &s.origin,
-                InputIssue::new("simulation.control_period", sim.control_period, "a whole multiple of simulation.plant_step"),
+                InputIssue::new(
+                    "simulation.control_period",
+                    sim.control_period,
+                    format!("a whole multiple of simulation.plant_step (at most {} of them)", crate::scenario::MAX_SUBSTEPS),
+                ),
             )
         })?;
         let actuator = match sc.motors {
@@ -83,7 +87,7 @@ impl Setup {
             model_motors: s.model_motors.or(sc.motors),
             reference: crate::reference::build(s)?,
             plant_step: sim.plant_step,
-            substeps: substeps as u32,
+            substeps,
             ticks: sim.ticks(),
             log_every: sim.log_every,
             torque_limit: sim.torque_limit,

@@ -118,7 +118,7 @@ pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opt
         None => None,
     };
     let mut acc = MetricsAccumulator::new(p.metrics_settings());
-    let logged = setup.ticks / setup.log_every + 1;
+    let logged = (setup.ticks / setup.log_every).saturating_add(1);
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;

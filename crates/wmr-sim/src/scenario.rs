@@ -111,6 +111,14 @@ impl SimulationSpec {
     }
 }
 
+/// Most plant steps per control period (`control_period / plant_step`): a run counts them in a
+/// `u32`.
+pub const MAX_SUBSTEPS: u32 = u32::MAX;
+
+/// Most control ticks in a run (`duration / control_period`): 2⁵³, beyond which the tick times
+/// `t_k = k·T_c` are no longer exact (nor distinct) in f64.
+pub const MAX_TICKS: u64 = 1 << 53;
+
 /// `[initial]`: initial state of the robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -507,16 +515,18 @@ fn locate(text: &str, mut issues: Vec<InputIssue>) -> Vec<InputIssue> {
         let leaf = it.key.rsplit('.').next().unwrap_or(&it.key);
         let leaf = leaf.split('[').next().unwrap_or(leaf);
         // The last occurrence of `leaf =` whose header path matches the issue's key.
-        for (i, l) in text.lines().enumerate() {
+        let mut offset = 0; // of the line, in bytes: a `\r\n` ending counts two
+        for (i, line) in text.split_inclusive('\n').enumerate() {
+            let l = line.trim_end_matches(['\n', '\r']);
             let t = l.trim_start();
             if t.starts_with(leaf) && t[leaf.len()..].trim_start().starts_with('=') {
-                let offset: usize = text.lines().take(i).map(|l| l.len() + 1).sum();
                 let path = key_path_at(text, offset + (l.len() - t.len()), "");
                 let norm = |s: &str| s.replace("[0]", "");
                 if path == it.key || norm(&path) == norm(&it.key) || path.ends_with(&it.key) || it.key.ends_with(&path) {
                     it.line = Some((i + 1, l.len() - t.len() + 1));
                 }
             }
+            offset += line.len();
         }
     }
     issues
@@ -616,6 +626,23 @@ impl LoadedScenario {
                 "simulation.duration",
                 sim.duration,
                 format!("at least one control period ({} s)", sim.control_period),
+            ));
+        }
+        if sim.substeps().is_some_and(|n| n > u64::from(MAX_SUBSTEPS)) {
+            issues.push(InputIssue::new(
+                "simulation.plant_step",
+                sim.plant_step,
+                format!(
+                    "at most {MAX_SUBSTEPS} plant steps per control period (control_period / plant_step = {:e})",
+                    sim.control_period / sim.plant_step
+                ),
+            ));
+        }
+        if sim.duration.is_finite() && sim.ticks() > MAX_TICKS {
+            issues.push(InputIssue::new(
+                "simulation.duration",
+                sim.duration,
+                format!("at most {MAX_TICKS} control periods (duration / control_period = {:e})", sim.duration / sim.control_period),
             ));
         }
         if sim.log_every == 0 {
