@@ -398,7 +398,9 @@ fn located(file: &str, s: &Samples, e: SplineError) -> SampledError {
         SplineError::NotIncreasing { index, prev, t } => {
             SampledError::NotIncreasing { file, line: s.lines[index], t, prev, prev_line: s.lines[index - 1] }
         }
-        source @ (SplineError::LengthMismatch { .. } | SplineError::NonFiniteVelocity { .. }) => SampledError::Spline { file, source },
+        source @ (SplineError::LengthMismatch { .. } | SplineError::NonFiniteVelocity { .. } | SplineError::Singular { .. }) => {
+            SampledError::Spline { file, source }
+        }
     }
 }
 

@@ -152,6 +152,17 @@ pub enum SplineError {
         /// The offending value, m/s.
         value: f64,
     },
+    /// The waypoints are finite but so close in time (or so far apart in space) that the
+    /// spline's coefficients overflow.
+    #[error("waypoints {index} and {}: the spline through them is not finite (times {t0} and {t1} s are too close for the distance between the points)", .index + 1)]
+    Singular {
+        /// Index of the first waypoint of the piece.
+        index: usize,
+        /// Its time, s.
+        t0: f64,
+        /// The next waypoint's time, s.
+        t1: f64,
+    },
 }
 
 /// A C² cubic spline through time-stamped waypoints, as a [`Reference`] (module docs).
@@ -246,7 +257,10 @@ impl WaypointSpline {
                     [pts[i][k], delta[i][k] - h[i] * (2.0 * m0 + m1) / 6.0, 0.5 * m0, (m1 - m0) / (6.0 * h[i])]
                 })
             })
-            .collect();
+            .collect::<Vec<[[f64; 4]; 2]>>();
+        if let Some(index) = coeffs.iter().position(|c| c.iter().flatten().any(|v| !v.is_finite())) {
+            return Err(SplineError::Singular { index, t0: times[index], t1: times[index + 1] });
+        }
         let mut spline = Self { knots: times.to_vec(), coeffs, ends: [pts[0], pts[n]], end_headings: [0.0; 2] };
         spline.end_headings = [heading(&spline.piece_flat(0, times[0]), 1.0), heading(&spline.piece_flat(n - 1, times[n]), -1.0)];
         Ok(spline)

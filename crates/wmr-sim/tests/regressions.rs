@@ -93,3 +93,12 @@ fn issue_huge_duration_overflows_tick_count() {
     assert!(parse("name = \"x\"\n[simulation]\nduration = 1e9\n").is_ok());
     assert!(parse("name = \"x\"\n[simulation]\nduration = 1e13\n").is_err());
 }
+
+/// Finite waypoint times a subnormal apart (`[0, 5e-324, 1]`) made every spline coefficient
+/// overflow: the reference was NaN and the run "diverged" blaming the state. Now the spline
+/// refuses them, naming the waypoints.
+#[test]
+fn issue_subnormal_waypoint_spacing_gives_nan_reference() {
+    let e = wmr_sim::spline::WaypointSpline::new(&[0.0, 5e-324, 1.0], &[0.0, 1.0, 2.0], &[0.0, 0.0, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("waypoints 0 and 1"), "{e}");
+}
