@@ -1,11 +1,112 @@
-//! `wmr bench` (in progress).
+//! `wmr bench`: closed-loop steps per second of each controller on one core.
+//!
+//! Each controller of the scenario runs the whole scenario (default: the built-in `line`, 20 s
+//! at 1 kHz) on the calling thread, repeated until `--min-time` has passed. Without `--metrics`
+//! nothing consumes the log rows, so none are built ([`wmr_sim::run::simulate_unlogged`]); with
+//! it every row goes through the streaming metrics, as in a sweep. One line per controller:
+//!
+//! `bench NAME steps_per_s=… best_steps_per_s=… ticks=… runs=… wall_s=… scenario=… actuators=… metrics=…`
+//!
+//! `steps_per_s` is the mean over the runs (control ticks; at 1 kHz with h = T_c one tick is one
+//! RK4 plant step), `best_steps_per_s` that of the fastest run.
 
 use crate::{CliError, Outcome};
+use std::hint::black_box;
+use std::time::Instant;
+use wmr_sim::core::actuator::Actuator;
+use wmr_sim::metrics::MetricsAccumulator;
+use wmr_sim::run::{simulate, simulate_unlogged};
+use wmr_sim::runner::Prepared;
+use wmr_sim::sweep::{parse_table, scenario_table, set_value, KeyPath};
 
 /// Arguments of `wmr bench`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Scenario file or built-in name whose controllers are timed.
+    #[arg(default_value = "line")]
+    pub scenario: String,
+    /// Simulated duration of each run, s (overrides the scenario's).
+    #[arg(long, default_value_t = 20.0)]
+    pub duration: f64,
+    /// Only these controllers (names, comma-separated; default all of the scenario's).
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Vec<String>,
+    /// Also compute each run's metrics from its log rows (what a sweep does per run).
+    #[arg(long)]
+    pub metrics: bool,
+    /// Repeat each controller's run until at least this much wall time has passed, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub min_time: f64,
+}
 
-pub fn main(_args: Args) -> Result<Outcome, CliError> {
-    Err("`wmr bench` is not implemented yet".into())
+pub fn main(args: Args) -> Result<Outcome, CliError> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        return Err(format!("--duration {}: expected a finite number of seconds > 0", args.duration).into());
+    }
+    if !(args.min_time.is_finite() && args.min_time >= 0.0) {
+        return Err(format!("--min-time {}: expected a finite number of seconds >= 0", args.min_time).into());
+    }
+    let loaded = wmr_sim::scenario::load_any(&args.scenario)?;
+    let mut table = scenario_table(&loaded)?;
+    set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
+    let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone())?;
+    let name = loaded.scenario.name.clone();
+    let p = Prepared::new(loaded)?;
+    let names: Vec<&str> = p.controllers.iter().map(|(s, _)| s.name()).collect();
+    for c in &args.controllers {
+        if !names.contains(&c.as_str()) {
+            return Err(format!("--controllers: `{c}` is not a controller of {} (it has {})", args.scenario, names.join(", ")).into());
+        }
+    }
+    let actuators = match p.setup.plant.actuator {
+        Actuator::Ideal => "ideal",
+        Actuator::Motor(_) => "dc_motor",
+    };
+    for (spec, ctrl) in &p.controllers {
+        if !args.controllers.is_empty() && !args.controllers.iter().any(|c| c == spec.name()) {
+            continue;
+        }
+        let ky = spec.kinematic().map(|k| k.ky);
+        let settings = p.metrics_settings();
+        let mut runs = 0u64;
+        let mut ticks_total = 0u64;
+        let mut best = 0.0f64;
+        let start = Instant::now();
+        loop {
+            let mut c = ctrl.clone();
+            let t0 = Instant::now();
+            let summary = if args.metrics {
+                let mut acc = MetricsAccumulator::new(settings);
+                let s = simulate(&p.setup, &mut c, ky, |row| {
+                    acc.push(row);
+                    Ok::<(), std::convert::Infallible>(())
+                });
+                black_box(acc.finish());
+                s.unwrap_or_else(|e| match e {})
+            } else {
+                simulate_unlogged(&p.setup, &mut c)
+            };
+            let dt = t0.elapsed().as_secs_f64();
+            black_box(&summary);
+            best = best.max(summary.ticks as f64 / dt);
+            runs += 1;
+            ticks_total += summary.ticks;
+            if start.elapsed().as_secs_f64() >= args.min_time {
+                break;
+            }
+        }
+        let wall = start.elapsed().as_secs_f64();
+        println!(
+            "bench {} steps_per_s={:.0} best_steps_per_s={best:.0} ticks={} runs={runs} wall_s={wall:.4} scenario={name} actuators={actuators} metrics={}",
+            spec.name(),
+            ticks_total as f64 / wall,
+            p.setup.ticks,
+            if args.metrics { "on" } else { "off" }
+        );
+    }
+    Ok(Outcome::Ok)
+}
+
+fn toml_float(x: f64) -> wmr_sim::sweep::TomlValue {
+    wmr_sim::sweep::TomlValue::Float(x)
 }

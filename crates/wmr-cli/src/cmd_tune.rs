@@ -1,11 +1,74 @@
-//! `wmr tune` (in progress).
+//! `wmr tune TUNE.toml --out BEST.toml`: Nelder–Mead search of a controller's gains that
+//! minimise a metric (or a weighted sum) over scenarios; writes the best controller entry as a
+//! scenario snippet. Format and method: `docs/sweeps.md`, `wmr_sim::tune`.
 
 use crate::{CliError, Outcome};
+use std::path::PathBuf;
+use wmr_sim::output::write_atomic;
+use wmr_sim::tune::Tuning;
 
 /// Arguments of `wmr tune`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Tune file (TOML; docs/sweeps.md).
+    pub file: PathBuf,
+    /// Where to write the best gains (a `[[controller]]` scenario snippet).
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads for the scenarios of one evaluation (default: RAYON_NUM_THREADS, else all
+    /// cores). The result does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print only the final result (no line per evaluation).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
 
-pub fn main(_args: Args) -> Result<Outcome, CliError> {
-    Err("`wmr tune` is not implemented yet".into())
+pub fn main(args: Args) -> Result<Outcome, CliError> {
+    let tuning = Tuning::load(&args.file)?;
+    if args.out.exists() && !args.force {
+        return Err(format!("{}: exists; use --force to overwrite it", args.out.display()).into());
+    }
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let names: Vec<String> = tuning.gains.iter().map(|g| g.name().to_string()).collect();
+    let max = tuning.search.max_evals;
+    let quiet = args.quiet;
+    let result = pool.install(|| {
+        tuning.run(&mut |e, best| {
+            if !quiet {
+                let gains: Vec<String> = names.iter().zip(&e.gains).map(|(n, v)| format!("{n}={v:.6}")).collect();
+                eprintln!("eval {:>4}/{max} value={:<14.8e} best={:<14.8e} {}", e.number, e.value, best.value, gains.join(" "));
+            }
+        })
+    });
+    let snippet = tuning.snippet(&result);
+    write_atomic(&args.out, snippet.as_bytes()).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let improvement = if result.start.value.is_finite() && result.start.value != 0.0 {
+        format!("{:.2}%", 100.0 * (result.start.value - result.best.value) / result.start.value)
+    } else {
+        "n/a".into()
+    };
+    let best: Vec<String> = names.iter().zip(&result.best.gains).map(|(n, v)| format!("{n}={v}")).collect();
+    println!(
+        "tune start_value={} best_value={} improvement={improvement} evals={} converged={} {} out={}",
+        result.start.value,
+        result.best.value,
+        result.evals,
+        result.converged,
+        best.join(" "),
+        args.out.display()
+    );
+    if !result.best.value.is_finite() {
+        eprintln!("every evaluation diverged or was invalid: no usable gains found");
+        return Ok(Outcome::RunFailed);
+    }
+    Ok(Outcome::Ok)
 }

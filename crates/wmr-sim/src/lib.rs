@@ -23,5 +23,7 @@ pub mod runner;
 pub mod sampled;
 pub mod scenario;
 pub mod spline;
+pub mod sweep;
 pub mod train;
+pub mod tune;
 pub mod weights;

@@ -154,6 +154,14 @@ pub struct RunSummary {
     pub final_state: PlantState,
 }
 
+/// Branch-free fast check that [`check_state`] has nothing to report: every entry finite
+/// (`x·0 = 0` exactly for finite `x`, NaN otherwise) and both speeds within their bounds.
+#[inline(always)]
+fn state_ok(s: &PlantState, setup: &Setup) -> bool {
+    let zero = s.iter().fold(0.0, |a, x| a + x * 0.0);
+    zero == 0.0 && s[plant::ix::V].abs() <= setup.max_speed && s[plant::ix::OMEGA].abs() <= setup.max_yaw_rate
+}
+
 fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
     const NAMES: [&str; plant::STATE_DIM] = ["x", "y", "theta", "v", "omega", "i_R", "i_L"];
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
@@ -172,7 +180,30 @@ fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
 /// Runs one controller on a setup, handing each logged row to `sink` (which may stop the run
 /// with an I/O error). `ky` is the controller's `K_y`, for the logged V₁ of the true error
 /// (`None`: V₁ and V₂ are NaN).
-pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, ky: Option<f64>, mut sink: S) -> Result<RunSummary, E>
+pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, ky: Option<f64>, sink: S) -> Result<RunSummary, E>
+where
+    C: Controller + ?Sized,
+    S: FnMut(&LogRow) -> Result<(), E>,
+{
+    simulate_impl::<C, S, E, true>(setup, controller, ky, sink)
+}
+
+/// Runs one controller on a setup without building log rows: exactly the same trajectory,
+/// status and final state as [`simulate`] (the rows are only outputs, never fed back), for
+/// callers that need neither a log nor metrics (benchmarks, final-state studies).
+pub fn simulate_unlogged<C>(setup: &Setup, controller: &mut C) -> RunSummary
+where
+    C: Controller + ?Sized,
+{
+    match simulate_impl::<C, _, std::convert::Infallible, false>(setup, controller, None, |_| Ok(())) {
+        Ok(s) => s,
+        Err(e) => match e {},
+    }
+}
+
+/// The run loop; `LOG = false` skips building the rows (and never calls `sink`).
+#[inline(always)]
+fn simulate_impl<C, S, E, const LOG: bool>(setup: &Setup, controller: &mut C, ky: Option<f64>, mut sink: S) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
@@ -183,26 +214,36 @@ where
     let mut m_bar = plant.robot.m_bar();
     let mut dist = Disturbances::new(&setup.disturbances, setup.seed);
     let has_torques = dist.has_torques();
+    // Which per-tick disturbance steps can do anything: without events `apply_events` and
+    // without sensor noise or delay `measure` are the identity, so they are skipped.
+    use crate::disturbance::DisturbanceSpec as D;
+    let has_events = setup.disturbances.iter().any(|d| matches!(d, D::VelocityJump { .. } | D::PoseJump { .. } | D::Payload { .. }));
+    let has_measurement = setup.disturbances.iter().any(|d| matches!(d, D::SensorNoise { .. } | D::Delay { .. }));
+    // Friction is the only disturbance torque that depends on the state.
+    let torques_time_only = !setup.disturbances.iter().any(|d| matches!(d, D::Friction { .. }));
+    let mut torque_cache = (f64::NAN, Vector2::zeros());
     let mut x = setup.initial;
     let ky = ky.unwrap_or(f64::NAN);
     let mut status = RunStatus::Completed;
     let mut k = 0u64;
     loop {
         let t = k as f64 * dt;
-        if dist.apply_events(t, 0.5 * dt, &mut x, &mut plant.robot) {
+        if has_events && dist.apply_events(t, 0.5 * dt, &mut x, &mut plant.robot) {
             m_bar = plant.robot.m_bar();
         }
-        if let Some(cause) = check_state(&x, setup) {
-            status = RunStatus::Diverged { t, cause, state: x.into() };
-            break;
+        if !state_ok(&x, setup) {
+            if let Some(cause) = check_state(&x, setup) {
+                status = RunStatus::Diverged { t, cause, state: x.into() };
+                break;
+            }
         }
         let true_pose = plant::pose(&x);
         let true_nu = plant::nu(&x);
-        let (pose, nu) = dist.measure(t, true_pose, true_nu);
+        let (pose, nu) = if has_measurement { dist.measure(t, true_pose, true_nu) } else { (true_pose, true_nu) };
         let reference = setup.reference.eval(t);
         let out: ControlOutput = controller.step(&ControlInput { t, dt, pose, nu, reference });
         let (input, torque_cmd, saturated) = actuator_input(setup, &plant, &out, nu);
-        if k % setup.log_every == 0 {
+        if LOG && k % setup.log_every == 0 {
             let act = plant.actuate(&x, input);
             let error = TrackingError::between(&true_pose, &reference.pose);
             let v1 = KinematicLaw { kx: 1.0, ky, ktheta: 1.0 }.lyapunov(&error);
@@ -231,16 +272,65 @@ where
             break;
         }
         let p = &plant;
-        let mut f = |ts: f64, s: &PlantState| {
-            let td = if has_torques { dist.torque(ts, &p.robot, plant::nu(s)) } else { Vector2::zeros() };
-            p.derivative(s, input, td)
-        };
-        for j in 0..setup.substeps {
-            x = rk4_step(&mut f, t + j as f64 * h, &x, h);
+        // Two closures rather than a branch per stage: the common one (no disturbance torques)
+        // is small enough to be inlined into the RK4 step.
+        if has_torques && torques_time_only {
+            // Disturbance torques that depend on time alone: RK4's stages 2 and 3 share their
+            // time (and stage 4 often equals the next step's stage 1), so a one-entry cache keyed
+            // on the exact time bits returns the very value a fresh evaluation would.
+            let d = &dist;
+            let mut f = |ts: f64, s: &PlantState| {
+                if ts.to_bits() != torque_cache.0.to_bits() {
+                    torque_cache = (ts, d.torque(ts, &p.robot, plant::nu(s)));
+                }
+                derivative(p, m_bar, s, input, torque_cache.1)
+            };
+            for j in 0..setup.substeps {
+                x = rk4_step(&mut f, t + j as f64 * h, &x, h);
+            }
+        } else if has_torques {
+            let mut f = |ts: f64, s: &PlantState| derivative(p, m_bar, s, input, dist.torque(ts, &p.robot, plant::nu(s)));
+            for j in 0..setup.substeps {
+                x = rk4_step(&mut f, t + j as f64 * h, &x, h);
+            }
+        } else {
+            let mut f = |_: f64, s: &PlantState| derivative(p, m_bar, s, input, Vector2::zeros());
+            for j in 0..setup.substeps {
+                x = rk4_step(&mut f, t + j as f64 * h, &x, h);
+            }
         }
         k += 1;
     }
     Ok(RunSummary { status, ticks: k, final_state: x })
+}
+
+/// The plant's right-hand side [`Plant::derivative`], with the reduced inertia `M̄` of the true
+/// robot passed in (computed once per run, and again after a payload event) instead of being
+/// recomputed at every RK4 stage. For ideal actuators the arithmetic is that of
+/// `Plant::derivative` and `dynamics::acceleration` operation for operation, so the result is
+/// bitwise identical (checked by the tests below); DC motors use `Plant::derivative` itself.
+#[inline(always)]
+fn derivative(p: &Plant, m_bar: Vector2<f64>, s: &PlantState, input: Vector2<f64>, tau_d: Vector2<f64>) -> PlantState {
+    match p.actuator {
+        Actuator::Ideal => {
+            let r = &p.robot;
+            let n = plant::nu(s);
+            let q = kinematics::pose_rate(s[plant::ix::THETA], n);
+            let mut f = r.b_bar(input + tau_d) - r.coriolis(n[1], n);
+            // `friction_force` is exactly zero without friction, and `x − 0 = x` for every x.
+            if !r.friction.is_zero() {
+                f -= r.friction_force(n);
+            }
+            let mut d = PlantState::zeros();
+            d[plant::ix::X] = q[0];
+            d[plant::ix::Y] = q[1];
+            d[plant::ix::THETA] = q[2];
+            d[plant::ix::V] = f[0] / m_bar[0];
+            d[plant::ix::OMEGA] = f[1] / m_bar[1];
+            d
+        }
+        Actuator::Motor(_) => p.derivative(s, input, tau_d),
+    }
 }
 
 /// Turns the controller's command into the plant input: `(input, commanded torque, saturated)`.
@@ -346,4 +436,75 @@ pub fn build_controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<Any
             AnyController::OpenLoop(crate::open_loop::OpenLoop::from_csv_path(&s.resolve(path), kind)?)
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wmr_core::params::{Friction, RobotParams};
+
+    fn final_state(text: &str) -> (RunSummary, u64) {
+        let s = crate::scenario::parse(text, "t", std::path::PathBuf::from(".")).unwrap();
+        let setup = Setup::new(&s).unwrap();
+        let spec = s.controllers()[1].clone();
+        let mut c = build_controller(&s, &spec).unwrap();
+        let mut rows = 0;
+        let logged = simulate(&setup, &mut c.clone(), Some(16.0), |_| {
+            rows += 1;
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        let unlogged = simulate_unlogged(&setup, &mut c);
+        assert_eq!(logged, unlogged, "simulate_unlogged differs from simulate");
+        (logged, rows)
+    }
+
+    /// The cached time-only disturbance torques give the trajectory of fresh evaluations (a
+    /// zero friction entry, appended so the noise seeds keep their entry index, forces the
+    /// uncached path), and the unlogged run equals the logged one.
+    #[test]
+    fn torque_cache_and_unlogged_runs_are_exact() {
+        let base = "name='c'\n[simulation]\nduration=1.0\nplant_step=0.0005\ncontrol_period=0.001\n\
+                    [[disturbance]]\nkind='torque_noise'\nstd=[0.3,0.2]\nbandwidth=8.0\n\
+                    [[disturbance]]\nkind='torque_sine'\namplitude=[0.2,0.1]\nfrequency=1.5\n\
+                    [[disturbance]]\nkind='payload'\ntime=0.3\nmass=4.0\n";
+        let (cached, rows) = final_state(base);
+        assert_eq!(rows, 1001);
+        let uncached = final_state(&format!("{base}[[disturbance]]\nkind='friction'\nviscous=0.0\ncoulomb=0.0\n")).0;
+        assert_eq!(cached.status, RunStatus::Completed);
+        for i in 0..plant::STATE_DIM {
+            assert_eq!(cached.final_state[i].to_bits(), uncached.final_state[i].to_bits(), "state {i}");
+        }
+        assert!(cached.final_state.iter().all(|x| x.is_finite()));
+    }
+
+    /// The hoisted right-hand side is `Plant::derivative` to the bit, for ideal actuators with
+    /// and without friction, any centre-of-mass offset and disturbance torques, and for motors.
+    #[test]
+    fn hoisted_derivative_is_bitwise_plant_derivative() {
+        let mut g = wmr_core::rng::SplitMix64::new(11);
+        let robots = [
+            RobotParams::default(),
+            RobotParams { friction: Friction { viscous: 0.03, coulomb: 0.2, smoothing: 0.1 }, com_offset: -0.07, ..Default::default() },
+            crate::disturbance::add_payload(&RobotParams::default(), 7.5, 0.12, 0.03),
+        ];
+        for robot in robots {
+            for actuator in [Actuator::Ideal, Actuator::Motor(DcMotor::default())] {
+                let p = Plant { robot, actuator };
+                for _ in 0..2000 {
+                    let mut s = PlantState::zeros();
+                    for x in s.iter_mut() {
+                        *x = g.uniform_in(-3.0, 3.0);
+                    }
+                    let input = Vector2::new(g.uniform_in(-5.0, 5.0), g.uniform_in(-5.0, 5.0));
+                    let td = Vector2::new(g.uniform_in(-1.0, 1.0), g.uniform_in(-1.0, 1.0));
+                    let a = p.derivative(&s, input, td);
+                    let b = derivative(&p, robot.m_bar(), &s, input, td);
+                    for i in 0..plant::STATE_DIM {
+                        assert_eq!(a[i].to_bits(), b[i].to_bits(), "state {i}: {} vs {}", a[i], b[i]);
+                    }
+                }
+            }
+        }
+    }
 }

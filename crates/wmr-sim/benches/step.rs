@@ -1,0 +1,78 @@
+//! Micro-benchmarks: one plant RK4 step (ideal actuators, DC motors) and one `step` of each
+//! controller. `cargo bench -p wmr-sim --bench step`; throughput is reported in steps/s.
+//! (`docs/performance.md` lists the figures and the machine they came from.)
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::Vector2;
+use std::hint::black_box;
+use std::time::Duration;
+use wmr_sim::core::actuator::{Actuator, DcMotor};
+use wmr_sim::core::control::{ControlInput, Controller};
+use wmr_sim::core::plant::{self, Plant, PlantState};
+use wmr_sim::core::reference::Reference;
+use wmr_sim::core::Pose;
+use wmr_sim::integrate::rk4_step;
+use wmr_sim::run::build_controller;
+
+fn plant_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plant_rk4_step");
+    g.throughput(Throughput::Elements(1)).measurement_time(Duration::from_secs(3));
+    for (name, actuator, input) in
+        [("ideal", Actuator::Ideal, Vector2::new(0.8, 0.6)), ("dc_motor", Actuator::Motor(DcMotor::default()), Vector2::new(6.0, 4.0))]
+    {
+        let p = Plant { robot: Default::default(), actuator };
+        let x0: PlantState = plant::state(Pose::new(0.1, -0.2, 0.4), Vector2::new(0.3, 0.1));
+        g.bench_function(name, |b| {
+            let mut x = x0;
+            let mut t = 0.0;
+            b.iter(|| {
+                let mut f = |_: f64, s: &PlantState| p.derivative(s, black_box(input), Vector2::zeros());
+                x = rk4_step(&mut f, t, &x, 1e-3);
+                t += 1e-3;
+                // Keep the state bounded over millions of iterations.
+                if t > 10.0 {
+                    x = x0;
+                    t = 0.0;
+                }
+                black_box(&x);
+            })
+        });
+    }
+    g.finish();
+}
+
+fn controller_step(c: &mut Criterion) {
+    let text = "name = 'b'\n[[controller]]\nkind = 'kinematic_pd'\n[[controller]]\nkind = 'computed_torque'\n\
+                [[controller]]\nkind = 'nn'\nname = 'nn10'\n[[controller]]\nkind = 'nn'\nname = 'nn40'\n[controller.network]\nhidden = 40\n";
+    let s = wmr_sim::scenario::parse(text, "bench", ".".into()).unwrap();
+    let reference = wmr_sim::reference::build(&s).unwrap();
+    let mut g = c.benchmark_group("controller_step");
+    g.throughput(Throughput::Elements(1)).measurement_time(Duration::from_secs(3));
+    for spec in s.controllers() {
+        let ctrl = build_controller(&s, &spec).unwrap();
+        g.bench_function(spec.name(), |b| {
+            let mut ctrl = ctrl.clone();
+            let mut k = 0u64;
+            b.iter(|| {
+                let t = (k % 20_000) as f64 * 1e-3;
+                if k % 20_000 == 0 {
+                    ctrl.reset();
+                }
+                k += 1;
+                let r = reference.eval(t);
+                let input = ControlInput {
+                    t,
+                    dt: 1e-3,
+                    pose: Pose::new(r.pose.x - 0.05, r.pose.y + 0.1, r.pose.theta + 0.05),
+                    nu: Vector2::new(0.45, 0.02),
+                    reference: r,
+                };
+                black_box(ctrl.step(black_box(&input)))
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plant_step, controller_step);
+criterion_main!(benches);
