@@ -19,8 +19,11 @@ pub struct Args {
     #[arg(required = true)]
     pub sweep: Option<String>,
     /// Output folder (created if absent): runs.csv (or runs.shard-I-of-N.csv), summary.csv, summary.json.
-    #[arg(long, short, required = true)]
+    #[arg(long, short, required_unless_present = "check")]
     pub out: Option<PathBuf>,
+    /// Only check the sweep file and print its size (points, runs) and hash; write nothing.
+    #[arg(long)]
+    pub check: bool,
     /// Run only shard I of N (0-based: points with index % N == I), e.g. --shard $SLURM_ARRAY_TASK_ID/8.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
@@ -61,7 +64,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     if let Some(Action::Merge { out, files, force, quiet }) = args.action {
         return merge(&out, &files, force, quiet);
     }
-    let (Some(file), Some(out)) = (args.sweep, args.out) else {
+    let Some(file) = args.sweep else {
         return Err("usage: wmr sweep SWEEP.toml --out DIR (see --help)".into());
     };
     let shard = match &args.shard {
@@ -73,13 +76,24 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     }
     // Every input check happens here, before anything is created.
     let sw = Sweep::load_any(&file)?;
+    let Some(out) = args.out.filter(|_| !args.check) else {
+        println!(
+            "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}",
+            sw.points(),
+            sw.rows_per_point(),
+            sw.points().saturating_mul(sw.rows_per_point()),
+            shard.len(sw.points()),
+            sw.hash()
+        );
+        return Ok(Outcome::Ok);
+    };
     wmr_sim::output::create_out_dir(&out)?;
     let path = out.join(shard.file_name());
     let total = shard.len(sw.points());
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} points ({per_sec}, ETA {eta})")
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} points, ETA {eta}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b

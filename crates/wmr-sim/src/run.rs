@@ -13,6 +13,14 @@
 //! 5. log row k (true state at `t_k`, the command of step 3), then integrate the plant n steps
 //!    of classic RK4 with the held command and the disturbance torques evaluated at each RK4
 //!    stage time (not after the last tick `k = N`).
+//!
+//! **Implementation notes** (speed only; none of them changes a bit of the trajectory, which the
+//! tests below check): [`simulate_unlogged`] runs the same loop without building log rows (they
+//! are outputs, never fed back); the true robot's `M̄` is computed once per run (and again after
+//! a payload event) instead of at every RK4 stage; the event, measurement and torque steps of
+//! the disturbances are skipped when the scenario has none; and disturbance torques that depend
+//! on time alone (everything but `friction`) are cached by the exact stage time, since RK4's
+//! stages 2 and 3 share it. Nothing in the loop allocates (`tests/no_alloc.rs`).
 
 use crate::disturbance::Disturbances;
 use crate::error::{InputError, InputIssue};

@@ -1237,7 +1237,8 @@ fn first_line(path: &Path) -> io::Result<Option<String>> {
 /// - A partial file of this sweep: its complete points are kept (a trailing partial point or
 ///   line is discarded) and the run continues from the first missing point.
 ///
-/// `progress(done, total)` is called after every chunk with the shard's points done so far.
+/// `progress(done, total)` is called (from the worker threads) after every point with the
+/// number of the shard's points computed so far.
 pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn Fn(u64, u64) + Sync)) -> Result<RunReport, SweepError> {
     let shard = cfg.shard;
     let total = shard.len(sweep.points());
@@ -1283,17 +1284,25 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
         .map_err(|e| SweepError::Io { path: partial.clone(), source: io::Error::other(e) })?;
     let chunk = cfg.chunk.max(1) as u64;
     progress(done, total);
+    let finished = std::sync::atomic::AtomicU64::new(done);
     let mut k = done;
     while k < total {
         let end = (k + chunk).min(total);
-        let texts: Vec<String> =
-            pool.install(|| (k..end).into_par_iter().map(|j| sweep.format_point(&sweep.run_point(shard.point(j)))).collect());
+        let texts: Vec<String> = pool.install(|| {
+            (k..end)
+                .into_par_iter()
+                .map(|j| {
+                    let text = sweep.format_point(&sweep.run_point(shard.point(j)));
+                    progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                    text
+                })
+                .collect()
+        });
         for t in &texts {
             w.write_all(t.as_bytes()).map_err(io_err(&partial))?;
         }
         w.flush().map_err(io_err(&partial))?;
         k = end;
-        progress(k, total);
     }
     let f = w.into_inner().map_err(|e| io_err(&partial)(e.into_error()))?;
     f.sync_all().map_err(io_err(&partial))?;
