@@ -24,5 +24,7 @@ pub mod sampled;
 pub mod scenario;
 pub mod spline;
 pub mod study;
+pub mod sweep;
 pub mod train;
+pub mod tune;
 pub mod weights;
