@@ -540,7 +540,7 @@ impl Tuning {
             let gains = to_gains(x);
             let (value, per_scenario) = self.evaluate(&gains);
             let e = Evaluation { number: history.len() + 1, gains, value, per_scenario };
-            if best.as_ref().map_or(true, |b| e.value < b.value) {
+            if best.as_ref().is_none_or(|b| e.value < b.value) {
                 best = Some(e.clone());
             }
             on_eval(&e, best.as_ref().expect("set"));
