@@ -68,6 +68,8 @@ pub struct Setup {
     pub disturbances: Vec<crate::disturbance::DisturbanceSpec>,
     /// Seed of the run's random elements.
     pub seed: u64,
+    /// Adaptive integrator settings, when the scenario asks for Dormand–Prince instead of RK4.
+    pub dormand_prince: Option<crate::integrate::DormandPrince>,
 }
 
 impl Setup {
@@ -104,6 +106,16 @@ impl Setup {
             initial: plant::state(wmr_core::Pose::new(p[0], p[1], p[2]), Vector2::from(sc.initial.velocity)),
             disturbances: sc.disturbances.clone(),
             seed: sim.seed,
+            dormand_prince: match sim.integrator {
+                crate::scenario::IntegratorKind::Rk4 => None,
+                crate::scenario::IntegratorKind::DormandPrince => Some(crate::integrate::DormandPrince {
+                    rtol: sim.rtol,
+                    atol: sim.atol,
+                    h_min: 1e-14 * sim.control_period.max(1.0),
+                    h_max: sim.control_period,
+                    max_steps: 100_000,
+                }),
+            },
         })
     }
 
@@ -284,6 +296,25 @@ where
             break;
         }
         let p = &plant;
+        if let Some(dp) = &setup.dormand_prince {
+            // The accuracy reference: adaptive steps over the whole control period, with the
+            // disturbance windows gated on the period's bounds. A collapsing step is a result.
+            let t1 = t + dt;
+            let f = |ts: f64, s: &PlantState| {
+                let td = if has_torques { dist.torque(ts, t, t1, &p.robot, plant::nu(s)) } else { Vector2::zeros() };
+                p.derivative(s, input, td)
+            };
+            match dp.integrate(f, t, x, t1) {
+                Ok((xn, _)) => x = xn,
+                Err(e) => {
+                    status = RunStatus::Diverged { t, cause: format!("Dormand-Prince integration failed: {e}"), state: x.into() };
+                    k += 1;
+                    break;
+                }
+            }
+            k += 1;
+            continue;
+        }
         // Two closures rather than a branch per stage: the common one (no disturbance torques)
         // is small enough to be inlined into the RK4 step. Disturbance windows are gated with
         // the step's bounds `[t0, t0 + h)` (see `Disturbances::torque`).

@@ -103,6 +103,25 @@ pub struct SimulationSpec {
     pub max_yaw_rate: f64,
     /// Seed of every random element (noise, random NN weights unless given per controller).
     pub seed: u64,
+    /// Plant integrator: `"rk4"` (classic RK4 with step `plant_step`, the default, §8) or
+    /// `"dormand_prince"` (adaptive 5(4) with tolerances `rtol`/`atol` over each control
+    /// period: the accuracy reference; `plant_step` is then its initial step only).
+    pub integrator: IntegratorKind,
+    /// Relative tolerance of `dormand_prince`. Default 1e-9.
+    pub rtol: f64,
+    /// Absolute tolerance of `dormand_prince`. Default 1e-12.
+    pub atol: f64,
+}
+
+/// The plant integrator of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// Classic fixed-step RK4.
+    #[default]
+    Rk4,
+    /// Adaptive Dormand–Prince 5(4).
+    DormandPrince,
 }
 
 impl Default for SimulationSpec {
@@ -116,6 +135,9 @@ impl Default for SimulationSpec {
             max_speed: 50.0,
             max_yaw_rate: 500.0,
             seed: 1,
+            integrator: IntegratorKind::Rk4,
+            rtol: 1e-9,
+            atol: 1e-12,
         }
     }
 }
@@ -683,6 +705,8 @@ impl LoadedScenario {
         }
         check_pos("simulation.max_speed".into(), sim.max_speed, &mut issues);
         check_pos("simulation.max_yaw_rate".into(), sim.max_yaw_rate, &mut issues);
+        check_pos("simulation.rtol".into(), sim.rtol, &mut issues);
+        check_pos("simulation.atol".into(), sim.atol, &mut issues);
         s.robot.validate(&mut collect("robot.", &mut issues));
         if let Some(m) = &s.motors {
             m.validate(&mut collect("motors.", &mut issues));

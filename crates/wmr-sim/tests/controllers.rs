@@ -249,3 +249,33 @@ fn computed_torque_steady_state_error_matches_closed_form() {
     let nn = recs[1].rows.last().unwrap();
     assert!(nn.error[0].abs() < 0.1 * expected, "NN keeps an offset: {} m", nn.error[0]);
 }
+
+/// The adaptive Dormand–Prince integrator as the accuracy reference of a whole closed-loop run
+/// (ZOH commands, disturbance torques): RK4 at h = 1 ms agrees with it to 1e-8 in the final
+/// pose. A plant too stiff for it (armature time constant 1e-15 s) ends the run with a
+/// `diverged` status naming the integrator, not a hang or garbage.
+#[test]
+fn dormand_prince_runs_are_the_reference_and_report_collapse() {
+    let text = |extra: &str| {
+        format!(
+            "name = 'dp'\n[simulation]\nduration = 5.0\n{extra}\n[robot.friction]\nviscous = 0.02\ncoulomb = 0.05\n\
+             [initial]\npose = [0.0, -0.3, 0.2]\n[reference]\nkind = 'figure_eight'\n\
+             [[disturbance]]\nkind = 'torque_sine'\namplitude = [0.3, -0.2]\nfrequency = 0.7\n[[controller]]\nkind = 'computed_torque'\n"
+        )
+    };
+    let rk = run_all(&text("")).remove(0);
+    let dp = run_all(&text("integrator = 'dormand_prince'\nrtol = 1e-11\natol = 1e-12")).remove(0);
+    let (a, b) = (rk.rows.last().unwrap(), dp.rows.last().unwrap());
+    let diff = (0..3).map(|i| (a.pose[i] - b.pose[i]).abs()).fold(0.0, f64::max);
+    assert!(diff < 1e-8, "RK4 vs Dormand-Prince final pose differ by {diff:e}");
+    assert!(diff > 0.0, "the two integrators cannot agree to the bit");
+
+    let stiff = run_all(&text("integrator = 'dormand_prince'\n[motors]\ninductance = 1e-15")).remove(0);
+    match &stiff.status {
+        wmr_sim::run::RunStatus::Diverged { cause, t, .. } => {
+            assert!(cause.contains("Dormand-Prince"), "{cause}");
+            assert!(*t < 0.01, "collapse detected late: t = {t}");
+        }
+        s => panic!("stiff plant not reported: {s:?}"),
+    }
+}
