@@ -21,21 +21,12 @@ fn plant_step(c: &mut Criterion) {
         [("ideal", Actuator::Ideal, Vector2::new(0.8, 0.6)), ("dc_motor", Actuator::Motor(DcMotor::default()), Vector2::new(6.0, 4.0))]
     {
         let p = Plant { robot: Default::default(), actuator };
-        let x0: PlantState = plant::state(Pose::new(0.1, -0.2, 0.4), Vector2::new(0.3, 0.1));
+        let x0: PlantState = plant::state(Pose::new(0.1, -0.2, 0.4), Vector2::new(0.5, 0.1));
+        // One step from a typical state (θ = 0.4 rad, v = 0.5 m/s): integrating open loop for
+        // millions of iterations would drift to speeds and angles no closed-loop run sees.
         g.bench_function(name, |b| {
-            let mut x = x0;
-            let mut t = 0.0;
-            b.iter(|| {
-                let mut f = |_: f64, s: &PlantState| p.derivative(s, black_box(input), Vector2::zeros());
-                x = rk4_step(&mut f, t, &x, 1e-3);
-                t += 1e-3;
-                // Keep the state bounded over millions of iterations.
-                if t > 10.0 {
-                    x = x0;
-                    t = 0.0;
-                }
-                black_box(&x);
-            })
+            let mut f = |_: f64, s: &PlantState| p.derivative(s, input, Vector2::zeros());
+            b.iter(|| black_box(rk4_step(&mut f, black_box(1.0), black_box(&x0), 1e-3)))
         });
     }
     g.finish();
@@ -60,11 +51,12 @@ fn controller_step(c: &mut Criterion) {
                 }
                 k += 1;
                 let r = reference.eval(t);
+                // A robot close to its reference, as in a run after the transient.
                 let input = ControlInput {
                     t,
                     dt: 1e-3,
-                    pose: Pose::new(r.pose.x - 0.05, r.pose.y + 0.1, r.pose.theta + 0.05),
-                    nu: Vector2::new(0.45, 0.02),
+                    pose: Pose::new(r.pose.x - 0.01, r.pose.y + 0.02, r.pose.theta + 0.01),
+                    nu: Vector2::new(0.98 * r.v, r.omega + 0.01),
                     reference: r,
                 };
                 black_box(ctrl.step(black_box(&input)))

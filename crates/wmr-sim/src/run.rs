@@ -188,6 +188,7 @@ fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
 /// Runs one controller on a setup, handing each logged row to `sink` (which may stop the run
 /// with an I/O error). `ky` is the controller's `K_y`, for the logged V₁ of the true error
 /// (`None`: V₁ and V₂ are NaN).
+#[inline(never)] // one self-contained loop per instantiation: its speed does not depend on the caller
 pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, ky: Option<f64>, sink: S) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
@@ -199,6 +200,7 @@ where
 /// Runs one controller on a setup without building log rows: exactly the same trajectory,
 /// status and final state as [`simulate`] (the rows are only outputs, never fed back), for
 /// callers that need neither a log nor metrics (benchmarks, final-state studies).
+#[inline(never)]
 pub fn simulate_unlogged<C>(setup: &Setup, controller: &mut C) -> RunSummary
 where
     C: Controller + ?Sized,
