@@ -81,7 +81,7 @@ fn sweep_is_identical_with_1_and_2_threads_and_as_3_merged_shards() {
     // Merging an incomplete set, or over an existing file, is refused.
     let o = wmr(&["sweep", "merge", "m2", "shards/runs.shard-0-of-3.csv"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("missing"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give every shard file"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!d.join("m2/runs.csv").exists());
     let o = wmr(
         &["sweep", "merge", "merged", "shards/runs.shard-0-of-3.csv", "shards/runs.shard-1-of-3.csv", "shards/runs.shard-2-of-3.csv"],

@@ -782,7 +782,6 @@ impl Sweep {
         let mut s = String::new();
         let _ = writeln!(s, "wmr-sweep v{FORMAT_VERSION} wmr {}", env!("CARGO_PKG_VERSION"));
         let _ = writeln!(s, "{}", toml::to_string(&self.base_table).unwrap_or_default());
-        let _ = writeln!(s, "base_dir={}", self.base.base_dir.display());
         for a in &self.axes {
             let _ =
                 writeln!(s, "axis {:?} {:?} {:?} {}", a.keys.iter().map(|k| k.as_str()).collect::<Vec<_>>(), a.column, a.draw, a.integer);
@@ -1437,6 +1436,17 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
             .ok_or_else(|| conflict(p, format!("first line {:?} is not a wmr sweep runs-file line", l1.trim_end())))?;
         match &first {
             None => {
+                if prov.shard.count > shards.len() as u64 {
+                    return Err(conflict(
+                        p,
+                        format!(
+                            "is shard {} of {}, but only {} shard files were given (give every shard file)",
+                            prov.shard.index,
+                            prov.shard.count,
+                            shards.len()
+                        ),
+                    ));
+                }
                 readers = (0..prov.shard.count).map(|_| None).collect();
                 first = Some((prov.clone(), l2.clone()));
             }
@@ -1618,10 +1628,12 @@ pub fn summarize(path: &Path) -> Result<Summary, SweepError> {
                 break;
             }
             let f = split_csv_line(line.trim_end_matches('\n'));
-            if f[c_status] != "completed" {
+            if f.get(c_status).map(String::as_str) != Some("completed") {
                 continue;
             }
-            let k = order.iter().position(|o| *o == f[c_ctrl]).expect("seen in pass 0");
+            let Some(k) = f.get(c_ctrl).and_then(|c| order.iter().position(|o| o == c)) else {
+                return Err(bad("changed while it was being summarised".into()));
+            };
             for (j, m) in cols.clone().enumerate() {
                 if let Some(x) = f.get(c_metrics[m]).and_then(|s| s.parse::<f64>().ok()).filter(|x| x.is_finite()) {
                     values[k][j].push(x);
