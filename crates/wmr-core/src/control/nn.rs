@@ -180,12 +180,23 @@ pub struct NnController {
     pub geometry: RobotParams,
     initial: NnWeights,
     weights: NnWeights,
+    /// Per-tick work space (σ̂, V̂ᵀx, σ̂′ᵀŴe_c), kept here so a step does not zero-fill
+    /// 1.5 kB of stack; only the first N_h (+1) entries are read, each after it is written.
+    scratch: Scratch,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Scratch {
+    sig: [f64; MAX_HIDDEN + 1],
+    z: [f64; MAX_HIDDEN],
+    b: [f64; MAX_HIDDEN],
 }
 
 impl NnController {
     /// A controller starting from `initial` weights (random or offline-trained).
     pub fn new(law: KinematicLaw, gains: NnGains, geometry: RobotParams, initial: NnWeights) -> Self {
-        Self { law, gains, geometry, weights: initial.clone(), initial }
+        let scratch = Scratch { sig: [0.0; MAX_HIDDEN + 1], z: [0.0; MAX_HIDDEN], b: [0.0; MAX_HIDDEN] };
+        Self { law, gains, geometry, weights: initial.clone(), initial, scratch }
     }
 
     /// The current weights.
@@ -199,10 +210,9 @@ impl Controller for NnController {
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let e_c = k.v_c - input.nu;
         let x = input_vector(k.v_c, k.v_c_dot, input.nu);
-        let mut sig = [0.0; MAX_HIDDEN + 1];
-        let mut z = [0.0; MAX_HIDDEN];
+        let Scratch { sig, z, b } = &mut self.scratch;
         let nw = &mut self.weights;
-        let f_hat = nw.forward(&x, &mut sig, &mut z);
+        let f_hat = nw.forward(&x, sig, z);
         let (w2, v2) = (nw.w_norm2(), nw.v_norm2());
         let z_norm = libm::sqrt(w2 + v2);
         let g = &self.gains;
@@ -222,7 +232,6 @@ impl Controller for NnController {
         let ec_norm = e_c.norm();
         let n = nw.hidden;
         // b_j = σ̂′_j (Ŵ e_c)_j for hidden unit j — uses Ŵ before its update.
-        let mut b = [0.0; MAX_HIDDEN];
         for j in 0..n {
             let s = sig[j + 1];
             b[j] = s * (1.0 - s) * (nw.w[j + 1][0] * e_c[0] + nw.w[j + 1][1] * e_c[1]);
@@ -242,7 +251,7 @@ impl Controller for NnController {
         }
         let gv = g.g * dt;
         let leak_v = 1.0 - g.kappa * g.g * ec_norm * dt;
-        for (row, bj) in nw.v.iter_mut().zip(&b).take(n) {
+        for (row, bj) in nw.v.iter_mut().zip(b.iter()).take(n) {
             for (vji, xi) in row.iter_mut().zip(&x) {
                 *vji = leak_v * *vji + gv * xi * bj;
             }
