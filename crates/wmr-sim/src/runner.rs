@@ -152,13 +152,19 @@ pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opt
         }
         None => None,
     };
-    let mut acc = MetricsAccumulator::new(p.metrics_settings());
+    let settings = p.metrics_settings();
+    let mut acc = MetricsAccumulator::new(settings);
+    // Row k stands for [t_k, t_k + period) (zero-order hold); the final row, at t = duration,
+    // would stand for time after the run, so the metrics cover exactly [0, duration).
+    let metrics_end = settings.duration - 0.5 * settings.control_period;
     let logged = (setup.ticks / setup.log_every).saturating_add(1);
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;
     let summary = simulate(setup, &mut ctrl, spec.kinematic().map(|k| k.ky), |row: &LogRow| {
-        acc.push(row);
+        if row.t <= metrics_end {
+            acc.push(row);
+        }
         if let Some(k) = keep_every {
             if index % k == 0 {
                 rows.push(*row);
