@@ -285,7 +285,10 @@ fn dormand_prince_runs_are_the_reference_and_report_collapse() {
 #[test]
 fn metrics_cover_exactly_the_run() {
     for (dur, every) in [(3.0, 1), (3.0, 10)] {
-        let rec = run_all(&format!("name = 'm'\n[simulation]\nduration = {dur}\nlog_every = {every}\n[[controller]]\nkind = 'computed_torque'\n")).remove(0);
+        let rec = run_all(&format!(
+            "name = 'm'\n[simulation]\nduration = {dur}\nlog_every = {every}\n[[controller]]\nkind = 'computed_torque'\n"
+        ))
+        .remove(0);
         assert!((rec.metrics.logged_time_s - dur).abs() < 1e-9, "logged_time_s = {} for a {dur} s run", rec.metrics.logged_time_s);
         assert_eq!(rec.rows.last().unwrap().t, dur, "the final state is still logged");
     }

@@ -183,6 +183,9 @@ pub struct NnController {
     /// Per-tick work space (σ̂, V̂ᵀx, σ̂′ᵀŴe_c), kept here so a step does not zero-fill
     /// 1.5 kB of stack; only the first N_h (+1) entries are read, each after it is written.
     scratch: Scratch,
+    /// `(‖Ŵ‖², ‖V̂‖²)` of the current weights, accumulated while the tuning laws write them (so
+    /// a step does not read every weight a second time).
+    norms2: [f64; 2],
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -196,7 +199,8 @@ impl NnController {
     /// A controller starting from `initial` weights (random or offline-trained).
     pub fn new(law: KinematicLaw, gains: NnGains, geometry: RobotParams, initial: NnWeights) -> Self {
         let scratch = Scratch { sig: [0.0; MAX_HIDDEN + 1], z: [0.0; MAX_HIDDEN], b: [0.0; MAX_HIDDEN] };
-        Self { law, gains, geometry, weights: initial.clone(), initial, scratch }
+        let norms2 = [initial.w_norm2(), initial.v_norm2()];
+        Self { law, gains, geometry, weights: initial.clone(), initial, scratch, norms2 }
     }
 
     /// The current weights.
@@ -213,7 +217,7 @@ impl Controller for NnController {
         let Scratch { sig, z, b } = &mut self.scratch;
         let nw = &mut self.weights;
         let f_hat = nw.forward(&x, sig, z);
-        let (w2, v2) = (nw.w_norm2(), nw.v_norm2());
+        let [w2, v2] = self.norms2;
         let z_norm = libm::sqrt(w2 + v2);
         let g = &self.gains;
         let robust = g.kz * (z_norm + g.zb);
@@ -231,36 +235,43 @@ impl Controller for NnController {
         let dt = input.dt;
         let ec_norm = e_c.norm();
         let n = nw.hidden;
-        // b_j = σ̂′_j (Ŵ e_c)_j for hidden unit j — uses Ŵ before its update.
-        for j in 0..n {
-            let s = sig[j + 1];
-            b[j] = s * (1.0 - s) * (nw.w[j + 1][0] * e_c[0] + nw.w[j + 1][1] * e_c[1]);
-        }
         let fw = g.f * dt;
         let leak_w = 1.0 - g.kappa * g.f * ec_norm * dt;
+        let (mut w2_new, mut v2_new) = (0.0, 0.0);
         // Bias row: σ̂₀ = 1, σ̂′₀ = 0.
         for o in 0..2 {
-            nw.w[0][o] = leak_w * nw.w[0][o] + fw * e_c[o];
+            let w = leak_w * nw.w[0][o] + fw * e_c[o];
+            nw.w[0][o] = w;
+            w2_new += w * w;
         }
         for j in 0..n {
             let s = sig[j + 1];
-            let a = s - s * (1.0 - s) * z[j]; // σ̂ − σ̂′ V̂ᵀx
+            let sp = s * (1.0 - s); // σ̂′_j
+                                    // b_j = σ̂′_j (Ŵ e_c)_j for V̂'s law — from Ŵ before its update, so first.
+            b[j] = sp * (nw.w[j + 1][0] * e_c[0] + nw.w[j + 1][1] * e_c[1]);
+            let a = s - sp * z[j]; // σ̂ − σ̂′ V̂ᵀx
             for o in 0..2 {
-                nw.w[j + 1][o] = leak_w * nw.w[j + 1][o] + fw * a * e_c[o];
+                let w = leak_w * nw.w[j + 1][o] + fw * a * e_c[o];
+                nw.w[j + 1][o] = w;
+                w2_new += w * w;
             }
         }
         let gv = g.g * dt;
         let leak_v = 1.0 - g.kappa * g.g * ec_norm * dt;
         for (row, bj) in nw.v.iter_mut().zip(b.iter()).take(n) {
             for (vji, xi) in row.iter_mut().zip(&x) {
-                *vji = leak_v * *vji + gv * xi * bj;
+                let v = leak_v * *vji + gv * xi * bj;
+                *vji = v;
+                v2_new += v * v;
             }
         }
+        self.norms2 = [w2_new, v2_new];
         ControlOutput { command: Command::torque(tau), kinematic: k, nn: Some(diag) }
     }
 
     fn reset(&mut self) {
         self.weights = self.initial.clone();
+        self.norms2 = [self.initial.w_norm2(), self.initial.v_norm2()];
     }
 }
 
@@ -297,5 +308,23 @@ mod tests {
             assert_eq!(w.w[k], w.w[1]);
             assert_eq!(w.v[k - 1], w.v[0]);
         }
+    }
+
+    /// The norms the controller accumulates while updating equal the norms recomputed from the
+    /// weights (they feed the robust term K_Z(‖Ẑ‖ + Z_B) and the logs).
+    #[test]
+    fn accumulated_norms_match_recomputed_ones() {
+        let mut c = NnController::new(KinematicLaw::default(), NnGains::default(), RobotParams::default(), NnWeights::random(12, 1.0, 5));
+        let r = RefPoint { pose: Pose::new(1.0, 0.5, 0.3), v: 0.5, omega: 0.2, ..Default::default() };
+        for k in 0..500 {
+            let input =
+                ControlInput { t: k as f64 * 1e-3, dt: 1e-3, pose: Pose::new(0.0, 0.1, 0.0), nu: Vector2::new(0.2, 0.1), reference: r };
+            c.step(&input);
+            let w = c.weights();
+            assert!((c.norms2[0] - w.w_norm2()).abs() <= 1e-12 * (1.0 + w.w_norm2()));
+            assert!((c.norms2[1] - w.v_norm2()).abs() <= 1e-12 * (1.0 + w.v_norm2()));
+        }
+        c.reset();
+        assert_eq!(c.norms2, [c.weights().w_norm2(), c.weights().v_norm2()]);
     }
 }
