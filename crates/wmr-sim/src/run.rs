@@ -204,32 +204,49 @@ fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
 /// Runs one controller on a setup, handing each logged row to `sink` (which may stop the run
 /// with an I/O error). `ky` is the controller's `K_y`, for the logged V₁ of the true error
 /// (`None`: V₁ and V₂ are NaN).
-#[inline(never)] // one self-contained loop per instantiation: its speed does not depend on the caller
 pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, ky: Option<f64>, sink: S) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
 {
-    simulate_impl::<C, S, E, true>(setup, controller, ky, sink)
+    if setup.dormand_prince.is_some() {
+        simulate_impl::<C, S, E, true, true>(setup, controller, ky, sink)
+    } else {
+        simulate_impl::<C, S, E, true, false>(setup, controller, ky, sink)
+    }
 }
 
 /// Runs one controller on a setup without building log rows: exactly the same trajectory,
 /// status and final state as [`simulate`] (the rows are only outputs, never fed back), for
 /// callers that need neither a log nor metrics (benchmarks, final-state studies).
-#[inline(never)]
 pub fn simulate_unlogged<C>(setup: &Setup, controller: &mut C) -> RunSummary
 where
     C: Controller + ?Sized,
 {
-    match simulate_impl::<C, _, std::convert::Infallible, false>(setup, controller, None, |_| Ok(())) {
+    let sink = |_: &LogRow| Ok::<(), std::convert::Infallible>(());
+    let r = if setup.dormand_prince.is_some() {
+        simulate_impl::<C, _, std::convert::Infallible, false, true>(setup, controller, None, sink)
+    } else {
+        simulate_impl::<C, _, std::convert::Infallible, false, false>(setup, controller, None, sink)
+    };
+    match r {
         Ok(s) => s,
         Err(e) => match e {},
     }
 }
 
-/// The run loop; `LOG = false` skips building the rows (and never calls `sink`).
-#[inline(always)]
-fn simulate_impl<C, S, E, const LOG: bool>(setup: &Setup, controller: &mut C, ky: Option<f64>, mut sink: S) -> Result<RunSummary, E>
+/// The run loop; `LOG = false` skips building the rows (and never calls `sink`); `DP = true`
+/// integrates with Dormand–Prince instead of RK4. Each instantiation is one self-contained
+/// function (not inlined into its caller): its speed does not depend on the caller, and the
+/// RK4 loop carries no trace of the adaptive path (which cost it 20 % when it was a run-time
+/// branch inside the loop).
+#[inline(never)]
+fn simulate_impl<C, S, E, const LOG: bool, const DP: bool>(
+    setup: &Setup,
+    controller: &mut C,
+    ky: Option<f64>,
+    mut sink: S,
+) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
@@ -298,7 +315,7 @@ where
             break;
         }
         let p = &plant;
-        if let Some(dp) = &setup.dormand_prince {
+        if let (true, Some(dp)) = (DP, &setup.dormand_prince) {
             // The accuracy reference: adaptive steps over the whole control period, with the
             // disturbance windows gated on the period's bounds. A collapsing step is a result.
             let t1 = t + dt;
