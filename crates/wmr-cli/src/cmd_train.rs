@@ -54,13 +54,8 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     }
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
         let target = scenario::load_any(&a.robot)?;
-        let runs = study::excitation_for(&target)?;
-        let mut sets = Vec::new();
-        for r in &runs {
-            sets.push(study::record_samples(r)?);
-        }
-        let validation = sets.pop().unwrap_or_default();
-        (sets.into_iter().flatten().collect(), validation, format!("built-in excitation runs on the robot of {}", target.origin))
+        let (training, validation) = study::excitation_samples(&target)?;
+        (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))
     } else {
         if a.csv.len() < 2 {
             return Err("--csv needs at least two files: training run(s), then the validation run".into());
@@ -68,11 +63,10 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         let geometry = scenario::load_any(&a.robot)?.model;
         let mut sets = Vec::new();
         for p in &a.csv {
-            let rows = wmr_sim::log::read_training_columns(p)?;
-            sets.push(train::samples_from_log(&rows, &geometry).into_iter().step_by(study::SAMPLE_EVERY).collect::<Vec<_>>());
+            sets.push(study::samples_from_rows(&wmr_sim::log::read_training_columns(p)?, &geometry));
         }
-        let validation = sets.pop().unwrap_or_default();
-        (sets.into_iter().flatten().collect(), validation, format!("{} logged run(s)", a.csv.len()))
+        let (training, validation) = study::hold_out_last(sets);
+        (training, validation, format!("{} logged run(s)", a.csv.len()))
     };
     let report = train::train_split(&training, &validation, &settings)?;
     let mut meta = report.meta(&settings);

@@ -57,8 +57,24 @@ pub fn excitation_for(target: &LoadedScenario) -> Result<Vec<LoadedScenario>, In
 pub fn record_samples(s: &LoadedScenario) -> Result<Vec<Sample>, RunError> {
     let p = Prepared::new(s.clone())?;
     let rec = p.run(0, &RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) })?;
-    let samples = train::samples_from_log(&rec.rows, &s.model);
-    Ok(samples.into_iter().step_by(SAMPLE_EVERY).collect())
+    Ok(samples_from_rows(&rec.rows, &s.model))
+}
+
+/// Training samples of one logged run, one every [`SAMPLE_EVERY`] ticks (`geometry` gives B̄).
+pub fn samples_from_rows(rows: &[crate::log::LogRow], geometry: &wmr_core::params::RobotParams) -> Vec<Sample> {
+    train::samples_from_log(rows, geometry).into_iter().step_by(SAMPLE_EVERY).collect()
+}
+
+/// Splits per-run sample sets into `(training, validation)`: the last run is held out whole.
+pub fn hold_out_last(mut sets: Vec<Vec<Sample>>) -> (Vec<Sample>, Vec<Sample>) {
+    let validation = sets.pop().unwrap_or_default();
+    (sets.into_iter().flatten().collect(), validation)
+}
+
+/// `(training, validation)` samples of the excitation runs on `target`'s robot.
+pub fn excitation_samples(target: &LoadedScenario) -> Result<(Vec<Sample>, Vec<Sample>), RunError> {
+    let sets = excitation_for(target)?.iter().map(record_samples).collect::<Result<Vec<_>, _>>()?;
+    Ok(hold_out_last(sets))
 }
 
 /// 64-bit FNV-1a, for cache keys.
@@ -116,13 +132,7 @@ pub fn trained_weights(target: &LoadedScenario, settings: &TrainSettings, cache_
             return Ok(Trained { weights: w, path, report: None });
         }
     }
-    let runs = excitation_for(target)?;
-    let mut sets = Vec::with_capacity(runs.len());
-    for r in &runs {
-        sets.push(record_samples(r)?);
-    }
-    let validation = sets.pop().unwrap_or_default();
-    let training: Vec<Sample> = sets.into_iter().flatten().collect();
+    let (training, validation) = excitation_samples(target)?;
     let report = train::train_split(&training, &validation, settings)?;
     let mut meta = report.meta(settings);
     meta.insert("trained_on".into(), serde_json::Value::from(EXCITATION.iter().map(|(n, _)| *n).collect::<Vec<_>>()));
