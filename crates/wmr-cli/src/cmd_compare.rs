@@ -6,8 +6,8 @@ use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use wmr_report as report;
+use wmr_sim::io::{check_out_dir, csv_field, write_atomic, OutDir};
 use wmr_sim::metrics::Metrics;
-use wmr_sim::output::{check_out_dir, create_out_dir, write_atomic};
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario::{self, LoadedScenario};
@@ -60,7 +60,13 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let mut trained_notes = Vec::new();
     for s in loaded.iter_mut() {
         if study::needs_training(s) {
-            let t = study::trained_weights(s, &settings, &a.cache, a.retrain)?;
+            let quiet = a.quiet;
+            let on_wait = |p: &Path| {
+                if !quiet {
+                    eprintln!("waiting for another wmr process that is training {} ...", p.display());
+                }
+            };
+            let t = study::trained_weights(s, &settings, &a.cache, a.retrain, &on_wait)?;
             let note = match &t.report {
                 Some(r) => format!(
                     "NN trained offline for the robot of {} on {} samples of excitation runs: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m) -> {}",
@@ -85,9 +91,8 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     }
     let prepared: Vec<Prepared> = loaded.into_iter().map(Prepared::new).collect::<Result<_, _>>()?;
 
-    create_out_dir(&a.out)?;
-    let runs_dir = a.out.join("runs");
-    create_out_dir(&runs_dir)?;
+    let mut out_dir = OutDir::prepare(&a.out, a.force)?;
+    let runs_dir = out_dir.subdir("runs")?;
     let jobs: Vec<(usize, usize)> = prepared.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
     let bar = progress::bar(jobs.len() as u64, "runs", a.quiet);
     let opts = RunOptions { csv_dir: Some(runs_dir.clone()), keep_rows: Some(KEEP_ROWS) };
@@ -121,8 +126,10 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         }
     }
     if !a.no_figures {
-        write_report(&a.out, &results, &verdicts, &trained_notes)?;
+        let fig_dir = out_dir.subdir("figures")?;
+        write_report(&a.out, &fig_dir, &results, &verdicts, &trained_notes)?;
     }
+    out_dir.keep();
     if !a.quiet {
         println!("\nwrote {}", a.out.display());
     }
@@ -222,15 +229,6 @@ fn write_metrics(out: &Path, results: &[ScenarioResult]) -> Result<(), CliError>
     Ok(())
 }
 
-/// Quotes a CSV field when it needs it (RFC 4180).
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// `key = robot value / model value` for every parameter where they differ.
 fn differences(s: &LoadedScenario) -> Vec<report::Difference> {
     let flat = |v: toml::Table| -> Vec<(String, String)> {
@@ -268,13 +266,17 @@ fn differences(s: &LoadedScenario) -> Vec<report::Difference> {
     d
 }
 
-fn write_report(out: &Path, results: &[ScenarioResult], verdicts: &[study::Verdict], notes: &[String]) -> Result<(), CliError> {
-    let fig_dir = out.join("figures");
-    create_out_dir(&fig_dir)?;
+fn write_report(
+    out: &Path,
+    fig_dir: &Path,
+    results: &[ScenarioResult],
+    verdicts: &[study::Verdict],
+    notes: &[String],
+) -> Result<(), CliError> {
     let mut scenarios = Vec::new();
     for res in results {
         let series: Vec<report::Series> = res.runs.iter().map(|r| report::Series { controller: &r.name, rows: &r.rows }).collect();
-        let figures = report::write_figures(&fig_dir, &res.scenario.scenario.name, &series)?;
+        let figures = report::write_figures(fig_dir, &res.scenario.scenario.name, &series)?;
         let mut headers = vec!["controller".to_string(), "status".into()];
         headers.extend(HEADERS.iter().map(|s| s.to_string()));
         let runs = res

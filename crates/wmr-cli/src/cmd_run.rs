@@ -2,7 +2,7 @@
 
 use crate::{CliError, Outcome};
 use std::path::Path;
-use wmr_sim::output::{check_out_dir, create_out_dir};
+use wmr_sim::io::{OutDir, OutputNames};
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions};
 use wmr_sim::scenario;
@@ -11,8 +11,8 @@ pub fn run(scenario_arg: &str, out: &Path, force: bool, quiet: bool) -> Result<O
     // Everything that can fail on bad input is checked before anything is written.
     let prepared = Prepared::new(scenario::load_any(scenario_arg)?)?;
     prepared.check_log_size(force)?;
-    check_out_dir(out, force)?;
-    create_out_dir(out)?;
+    wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;
+    let out_dir = OutDir::prepare(out, force)?;
     let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: None };
     let mut failed = false;
     for i in 0..prepared.controllers.len() {
@@ -26,5 +26,6 @@ pub fn run(scenario_arg: &str, out: &Path, force: bool, quiet: bool) -> Result<O
             failed = true;
         }
     }
+    out_dir.keep();
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
 }

@@ -6,7 +6,7 @@
 use crate::{CliError, Outcome};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use wmr_sim::output::write_atomic;
+use wmr_sim::io::{write_atomic, OutDir};
 use wmr_sim::sweep::{self, RunConfig, Shard, Sweep};
 
 /// Arguments of `wmr sweep`.
@@ -87,7 +87,9 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         );
         return Ok(Outcome::Ok);
     };
-    wmr_sim::output::create_out_dir(&out)?;
+    // Shards of one sweep may share the folder (a cluster job): the lock is on each shard's
+    // runs file (sweep::run_to_file), not on the folder.
+    let out_dir = OutDir::create_shared(&out)?;
     let path = out.join(shard.file_name());
     let total = shard.len(sw.points());
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
@@ -126,6 +128,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     } else if !args.quiet {
         eprintln!("shard {shard}: {} of {} points; merge all shards with `wmr sweep merge DIR FILES…`", report.points, sw.points());
     }
+    out_dir.keep();
     Ok(Outcome::Ok)
 }
 
@@ -139,12 +142,14 @@ fn merge(out: &Path, files: &[PathBuf], force: bool, quiet: bool) -> Result<Outc
     if path.exists() && !force {
         return Err(format!("{}: exists; use --force to overwrite it", path.display()).into());
     }
-    wmr_sim::output::create_out_dir(out)?;
+    // Locked for the merge; a refused merge removes the folder again if it created it.
+    let out_dir = OutDir::prepare(out, true)?;
     sweep::merge(&path, files)?;
     if !quiet {
         eprintln!("merged {} shard files -> {}", files.len(), path.display());
     }
     write_summary(&path, out, quiet)?;
+    out_dir.keep();
     Ok(Outcome::Ok)
 }
 

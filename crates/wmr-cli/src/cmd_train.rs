@@ -40,7 +40,7 @@ pub struct Args {
 pub fn main(a: Args) -> Result<Outcome, CliError> {
     let mut settings = match &a.settings {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+            let text = wmr_sim::io::read_text(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
             toml::from_str::<TrainSettings>(&text).map_err(|e| format!("{}: {e}", p.display()))?
         }
         None => study::study_train_settings(),
@@ -49,8 +49,14 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     settings.epochs = a.epochs.unwrap_or(settings.epochs);
     settings.seed = a.seed.unwrap_or(settings.seed);
     settings.validate()?;
+    // The output is checked before training (and written without replacing anything unless
+    // --force: a file that appears meanwhile, from another process, is not overwritten).
+    wmr_sim::io::check_destination(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
     if a.out.exists() && !a.force {
         return Err(format!("{}: exists; use --force to overwrite it", a.out.display()).into());
+    }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
+        return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
     }
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
         let target = scenario::load_any(&a.robot)?;
@@ -71,7 +77,11 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let report = train::train_split(&training, &validation, &settings)?;
     let mut meta = report.meta(&settings);
     meta.insert("trained_on".into(), serde_json::Value::from(source.clone()));
-    wmr_sim::weights::save(&a.out, &report.weights, &meta)?;
+    if a.force {
+        wmr_sim::weights::save(&a.out, &report.weights, &meta)?;
+    } else {
+        wmr_sim::weights::save_new(&a.out, &report.weights, &meta)?;
+    }
     let [uf, ut] = report.untrained_validation_rmse;
     let [vf, vt] = report.validation_rmse;
     let [tf, tt] = report.train_rmse;

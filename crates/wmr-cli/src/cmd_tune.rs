@@ -4,7 +4,7 @@
 
 use crate::{CliError, Outcome};
 use std::path::PathBuf;
-use wmr_sim::output::write_atomic;
+use wmr_sim::io::{write_atomic, write_new_atomic};
 use wmr_sim::tune::Tuning;
 
 /// Arguments of `wmr tune`.
@@ -29,6 +29,7 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<Outcome, CliError> {
     let tuning = Tuning::load(&args.file)?;
+    wmr_sim::io::check_destination(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     if args.out.exists() && !args.force {
         return Err(format!("{}: exists; use --force to overwrite it", args.out.display()).into());
     }
@@ -50,7 +51,9 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         })
     });
     let snippet = tuning.snippet(&result);
-    write_atomic(&args.out, snippet.as_bytes()).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    // Without --force nothing is replaced, not even a file another process wrote meanwhile.
+    let write = if args.force { write_atomic } else { write_new_atomic };
+    write(&args.out, snippet.as_bytes()).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let improvement = if result.start.value.is_finite() && result.start.value != 0.0 {
         format!("{:.2}%", 100.0 * (result.start.value - result.best.value) / result.start.value)
     } else {

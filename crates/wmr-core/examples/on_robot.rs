@@ -19,7 +19,7 @@ fn main() {
     let mut ctrl = NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
     let dt = 1e-3;
     let (mut pose, mut nu) = (Pose::new(0.0, -1.7, 0.0), Vector2::zeros());
-    for k in 0..20_000 {
+    for k in 0..20_000u32 {
         let t = k as f64 * dt;
         let out = ctrl.step(&ControlInput { t, dt, pose, nu, reference: reference.eval(t) });
         // Stand-in for the motors and the robot (explicit Euler, for the example only).
@@ -27,7 +27,7 @@ fn main() {
         let q = kinematics::pose_rate(pose.theta, nu);
         pose = Pose::new(pose.x + q[0] * dt, pose.y + q[1] * dt, pose.theta + q[2] * dt);
         nu += a * dt;
-        if k % 5000 == 0 {
+        if k.is_multiple_of(5000) {
             println!(
                 "t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}",
                 out.kinematic.error.x,

@@ -44,8 +44,9 @@ mod figures;
 mod html;
 pub mod style;
 
+#[cfg(test)]
 use std::fs;
-use std::io::{self, Write};
+use std::io;
 use std::path::{Path, PathBuf};
 
 pub use figures::{write_figures, Figure, FigureKind, MAX_POINTS_PER_SERIES};
@@ -118,16 +119,11 @@ pub enum ReportError {
     },
 }
 
-/// Longest sanitised scenario name kept in a file name (characters).
-const MAX_STEM_CHARS: usize = 64;
-
-/// The file-name stem for a scenario's figure: `"{scenario}_{kind}"`, made of `[A-Za-z0-9_-]`
-/// only, so a name read from a user's scenario file cannot leave the output folder.
-///
-/// Every other character becomes `_`, a leading `-` becomes `_`, an empty name becomes
-/// `scenario`, and names are cut at 64 characters. When any of that changed the name, an
-/// 8-digit hash of the original is appended (`-1a2b3c4d`), so two names that differ only in
-/// replaced characters (`"a b"`, `"a/b"`) still get different files.
+/// The file-name stem for a scenario's figure: `"{scenario}_{kind}"`, with the scenario's name
+/// made safe by [`wmr_sim::io::sanitize`] (`[A-Za-z0-9_-]` only, cut at 64 characters, an
+/// 8-digit hash of the original appended whenever a character was replaced or cut), so a name
+/// read from a user's scenario file cannot leave the output folder, and two names that differ
+/// only in replaced characters (`"a b"`, `"a/b"`) still get different files.
 ///
 /// ```
 /// use wmr_report::{file_stem, FigureKind};
@@ -136,79 +132,24 @@ const MAX_STEM_CHARS: usize = 64;
 /// assert!(s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'));
 /// ```
 pub fn file_stem(scenario: &str, kind: FigureKind) -> String {
-    format!("{}_{}", sanitize_name(scenario), kind.slug())
+    format!("{}_{}", wmr_sim::io::sanitize(scenario), kind.slug())
 }
 
-/// Sanitises a name to `[A-Za-z0-9_-]` (see [`file_stem`]).
-fn sanitize_name(name: &str) -> String {
-    let mut out: String =
-        name.chars().take(MAX_STEM_CHARS).map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
-    if out.starts_with('-') {
-        out.replace_range(0..1, "_");
-    }
-    if out.is_empty() {
-        out.push_str("scenario");
-    }
-    if out != name {
-        out.push_str(&format!("-{:08x}", fnv1a32(name.as_bytes())));
-    }
-    out
-}
-
-/// 32-bit FNV-1a: a stable hash (unlike `std`'s, which may change between releases).
-fn fnv1a32(bytes: &[u8]) -> u32 {
-    bytes.iter().fold(0x811c_9dc5_u32, |h, &b| (h ^ u32::from(b)).wrapping_mul(0x0100_0193))
-}
-
-/// Writes `bytes` to `path` atomically: to `path.tmp` first, then renamed over `path`, so a
-/// reader never sees a half-written file.
+/// Writes `bytes` to `path` atomically ([`wmr_sim::io::write_atomic`]: a fresh temporary file,
+/// synced, renamed into place; a symbolic link at `path` is refused), so a reader never sees a
+/// half-written file.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let result = fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.flush()
-    });
-    let result = result.and_then(|()| fs::rename(&tmp, path));
-    result.map_err(|source| {
-        let _ = fs::remove_file(&tmp);
-        ReportError::Write { path: path.to_path_buf(), source }
-    })
+    wmr_sim::io::write_atomic(path, bytes).map_err(|source| ReportError::Write { path: path.to_path_buf(), source })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn safe(s: &str) -> bool {
-        !s.is_empty() && !s.starts_with('-') && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-    }
-
     #[test]
     fn plain_names_are_kept() {
-        assert_eq!(sanitize_name("straight_line-2"), "straight_line-2");
+        assert_eq!(file_stem("straight_line-2", FigureKind::Torques), "straight_line-2_torques");
         assert_eq!(file_stem("circle", FigureKind::NnWeights), "circle_nn_weights");
-    }
-
-    #[test]
-    fn hostile_names_are_sanitised_and_distinct() {
-        let names = ["../x", "..\\x", "a b", "a/b", "a_b-", "", "-rf", ".", "..", "<script>alert(1)</script>", "θ", "a\0b"];
-        let stems: Vec<String> = names.iter().map(|n| sanitize_name(n)).collect();
-        for s in &stems {
-            assert!(safe(s), "{s:?}");
-        }
-        let mut sorted = stems.clone();
-        sorted.sort();
-        sorted.dedup();
-        assert_eq!(sorted.len(), stems.len(), "{stems:?}");
-    }
-
-    #[test]
-    fn long_names_are_cut() {
-        let long = "x".repeat(1000);
-        let s = sanitize_name(&long);
-        assert!(s.len() <= MAX_STEM_CHARS + 9 && safe(&s));
     }
 
     #[test]
@@ -218,7 +159,7 @@ mod tests {
         write_atomic(&p, b"one").unwrap();
         write_atomic(&p, b"two").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
-        assert!(!dir.path().join("a.txt.tmp").exists());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1, "a temporary file was left behind");
         let err = write_atomic(&dir.path().join("missing/a.txt"), b"x").unwrap_err();
         assert!(err.to_string().contains("missing"), "{err}");
     }

@@ -46,7 +46,7 @@ fn controller_step(c: &mut Criterion) {
             let mut k = 0u64;
             b.iter(|| {
                 let t = (k % 20_000) as f64 * 1e-3;
-                if k % 20_000 == 0 {
+                if k.is_multiple_of(20_000) {
                     ctrl.reset();
                 }
                 k += 1;

@@ -4,7 +4,7 @@
 //! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]), logs
 //! ([`log`]), metrics ([`metrics`]), reference trajectories that need storage ([`spline`],
 //! [`sampled`]), logged-command playback ([`open_loop`]), and offline training of the NN
-//! ([`train`], [`weights`]).
+//! ([`train`], [`weights`]). Every file it reads or writes goes through [`io`].
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -13,10 +13,10 @@ pub use wmr_core as core;
 pub mod disturbance;
 pub mod error;
 pub mod integrate;
+pub mod io;
 pub mod log;
 pub mod metrics;
 pub mod open_loop;
-pub mod output;
 pub mod reference;
 pub mod run;
 pub mod runner;

@@ -120,11 +120,11 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
     use crate::error::{InputError, InputIssue};
     use std::io::BufRead;
     let name = path.display().to_string();
-    let f = std::fs::File::open(path).map_err(|e| InputError::io(path, e))?;
+    let f = crate::io::open_csv(path).map_err(|e| InputError::io(path, e))?;
     let mut rows = Vec::new();
     let mut idx: Option<[usize; 5]> = None;
     const NEED: [&str; 5] = ["t_s", "v_mps", "omega_radps", "tau_r_Nm", "tau_l_Nm"];
-    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+    for (i, line) in f.lines().enumerate() {
         let line = line.map_err(|e| InputError::io(path, e))?;
         let l = line.trim();
         if l.is_empty() || l.starts_with('#') {

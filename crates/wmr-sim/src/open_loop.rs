@@ -24,8 +24,8 @@ pub struct OpenLoop {
 impl OpenLoop {
     /// Reads `t,left,right` rows from a CSV file.
     pub fn from_csv_path(path: &Path, kind: CommandKind) -> Result<Self, InputError> {
-        let f = std::fs::File::open(path).map_err(|e| InputError::io(path, e))?;
-        Self::from_reader(&path.display().to_string(), std::io::BufReader::new(f), kind)
+        let f = crate::io::open_csv(path).map_err(|e| InputError::io(path, e))?;
+        Self::from_reader(&path.display().to_string(), f, kind)
     }
 
     /// Reads `t,left,right` rows; `name` names the source in messages.

@@ -286,7 +286,7 @@ where
         let reference = setup.reference.eval(t);
         let out: ControlOutput = controller.step(&ControlInput { t, dt, pose, nu, reference });
         let (input, torque_cmd, saturated) = actuator_input(setup, &plant, &out, nu);
-        if LOG && k % setup.log_every == 0 {
+        if LOG && k.is_multiple_of(setup.log_every) {
             let act = plant.actuate(&x, input);
             let error = TrackingError::between(&true_pose, &reference.pose);
             let v1 = KinematicLaw { kx: 1.0, ky, ktheta: 1.0 }.lyapunov(&error);

@@ -2,9 +2,9 @@
 //! decimated copy of the log for figures (optional).
 
 use crate::error::InputError;
+use crate::io::{sanitize, AtomicFile, OutputNames};
 use crate::log::{csv_header, write_csv_row, LogRow};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
-use crate::output::{sanitize, AtomicFile};
 use crate::run::{build_controller, simulate, AnyController, RunStatus, Setup};
 use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
@@ -130,9 +130,36 @@ impl Prepared {
     }
 }
 
-/// The CSV file name of a run: `SCENARIO_CONTROLLER.csv`, both sanitised.
+/// The CSV file name of a run: `SCENARIO_CONTROLLER.csv`, both [`sanitize`]d.
 pub fn csv_name(scenario: &str, controller: &str) -> String {
     format!("{}_{}.csv", sanitize(scenario), sanitize(controller))
+}
+
+/// Claims the CSV file of every controller of `s` (as `{dir}{csv_name}`; `dir` is a prefix
+/// such as `"runs/"` or `""`) in `names`, before anything runs. Two runs of one invocation that
+/// would write the same file — names that differ only in characters [`sanitize`] replaces
+/// beyond its hash suffix, in letter case, or across scenarios (`a` + `b_c` and `a_b` + `c`) —
+/// are a bad-input error naming both entries.
+pub fn claim_csv_names(s: &LoadedScenario, dir: &str, names: &mut OutputNames) -> Result<(), InputError> {
+    for (i, c) in s.controllers().iter().enumerate() {
+        let file = format!("{dir}{}", csv_name(&s.scenario.name, c.name()));
+        let owner = format!("{} controller[{i}] \"{}\" of scenario \"{}\"", s.origin, c.name(), s.scenario.name);
+        names.claim(&file, owner).map_err(|e| {
+            InputError::one(
+                &s.origin,
+                crate::error::InputIssue::new(
+                    format!("controller[{i}].name"),
+                    format!("\"{}\"", c.name()),
+                    format!(
+                        "a name whose log file differs from every other run's: `{}` is also the file of {} \
+                         (names must still differ after sanitising to [A-Za-z0-9_-] and ignoring letter case)",
+                        e.file, e.first
+                    ),
+                ),
+            )
+        })?;
+    }
+    Ok(())
 }
 
 /// Runs one controller of a prepared scenario.
@@ -166,7 +193,7 @@ pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opt
             acc.push(row);
         }
         if let Some(k) = keep_every {
-            if index % k == 0 {
+            if index.is_multiple_of(k) {
                 rows.push(*row);
             }
         }

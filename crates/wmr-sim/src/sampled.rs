@@ -55,8 +55,7 @@
 //! # Ok::<(), wmr_sim::sampled::SampledError>(())
 //! ```
 
-use std::fs::File;
-use std::io::{self, BufRead, BufReader};
+use std::io::{self, BufRead};
 use std::path::Path;
 use thiserror::Error;
 use wmr_core::reference::{RefPoint, Reference};
@@ -266,8 +265,8 @@ impl SampledReference {
     /// Reads the CSV file at `path` (streamed). Errors name the path as given.
     pub fn from_csv_path(path: &Path) -> Result<Self, SampledError> {
         let file = path.display().to_string();
-        let reader = File::open(path).map_err(|source| SampledError::Open { file: file.clone(), source })?;
-        Self::from_reader(&file, BufReader::new(reader))
+        let reader = crate::io::open_csv(path).map_err(|source| SampledError::Open { file: file.clone(), source })?;
+        Self::from_reader(&file, reader)
     }
 
     /// Reads CSV text line by line from `reader`; errors call it `name_for_errors`.
@@ -443,7 +442,7 @@ mod tests {
     impl TempFile {
         fn new(name: &str, contents: impl FnOnce(&mut dyn Write)) -> Self {
             let path = std::env::temp_dir().join(format!("wmr-sampled-{}-{name}", std::process::id()));
-            let mut out = io::BufWriter::new(File::create(&path).unwrap());
+            let mut out = io::BufWriter::new(std::fs::File::create(&path).unwrap());
             contents(&mut out);
             out.flush().unwrap();
             Self(path)

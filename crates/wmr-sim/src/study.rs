@@ -77,11 +77,6 @@ pub fn excitation_samples(target: &LoadedScenario) -> Result<(Vec<Sample>, Vec<S
     Ok(hold_out_last(sets))
 }
 
-/// 64-bit FNV-1a, for cache keys.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
-}
-
 /// Weights and where they came from.
 #[derive(Clone, Debug)]
 pub struct Trained {
@@ -120,13 +115,29 @@ pub fn cache_key(target: &LoadedScenario, settings: &TrainSettings) -> String {
     for (_, text) in EXCITATION {
         s.push_str(text);
     }
-    format!("{:016x}", fnv1a(s.as_bytes()))
+    format!("{:016x}", crate::io::fnv1a64(s.as_bytes()))
 }
 
 /// Offline-trained weights for `target`'s robot: from the cache in `cache_dir` if present
 /// (unless `retrain`), else trained on the excitation runs and saved there.
-pub fn trained_weights(target: &LoadedScenario, settings: &TrainSettings, cache_dir: &Path, retrain: bool) -> Result<Trained, StudyError> {
-    let path = cache_dir.join(format!("nn-{}.json", cache_key(target, settings)));
+///
+/// Several processes may share a cache: the entry is filled under an exclusive lock on its lock
+/// file (`nn-KEY.lock` beside `nn-KEY.json`), so a second process that needs the same entry
+/// waits — `on_wait` is called once, before it waits — and then loads what the first trained.
+pub fn trained_weights(
+    target: &LoadedScenario,
+    settings: &TrainSettings,
+    cache_dir: &Path,
+    retrain: bool,
+    on_wait: &dyn Fn(&Path),
+) -> Result<Trained, StudyError> {
+    let key = cache_key(target, settings);
+    let path = cache_dir.join(format!("nn-{key}.json"));
+    let write_err = |e| crate::weights::WeightsError::Write { file: cache_dir.display().to_string(), source: e };
+    std::fs::create_dir_all(cache_dir).map_err(write_err)?;
+    let lock_path = cache_dir.join(format!("nn-{key}.lock"));
+    let _lock = crate::io::FileLock::acquire(&lock_path, || on_wait(&path))
+        .map_err(|e| crate::weights::WeightsError::Write { file: lock_path.display().to_string(), source: e })?;
     if !retrain {
         if let Ok(w) = crate::weights::load(&path) {
             return Ok(Trained { weights: w, path, report: None });
@@ -137,8 +148,6 @@ pub fn trained_weights(target: &LoadedScenario, settings: &TrainSettings, cache_
     let mut meta = report.meta(settings);
     meta.insert("trained_on".into(), serde_json::Value::from(EXCITATION.iter().map(|(n, _)| *n).collect::<Vec<_>>()));
     meta.insert("robot_of".into(), serde_json::Value::from(target.origin.clone()));
-    std::fs::create_dir_all(cache_dir)
-        .map_err(|e| crate::weights::WeightsError::Write { file: cache_dir.display().to_string(), source: e })?;
     crate::weights::save(&path, &report.weights, &meta)?;
     Ok(Trained { weights: report.weights.clone(), path, report: Some(report) })
 }
@@ -267,21 +276,31 @@ pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
     ]
 }
 
-/// Checks that a scenario list is non-empty and names are unique (they name output files).
+/// Checks, before anything runs, that every output file of a comparison of `scenarios` is
+/// distinct: each scenario's figure stem (its [`crate::io::sanitize`]d name, which prefixes its
+/// figure files) and each run's log `runs/SCENARIO_CONTROLLER.csv` (see
+/// [`crate::runner::claim_csv_names`]). A collision is a bad-input error naming both entries.
 pub fn check_names(scenarios: &[LoadedScenario]) -> Result<(), InputError> {
-    let mut seen = std::collections::HashSet::new();
+    let mut names = crate::io::OutputNames::default();
     for s in scenarios {
-        let n = crate::output::sanitize(&s.scenario.name);
-        if !seen.insert(n.clone()) {
-            return Err(InputError::one(
+        let stem = format!("figures/{}", crate::io::sanitize(&s.scenario.name));
+        names.claim(&stem, format!("{} (scenario \"{}\")", s.origin, s.scenario.name)).map_err(|e| {
+            InputError::one(
                 &s.origin,
                 InputIssue::new(
                     "name",
                     format!("\"{}\"", s.scenario.name),
-                    "a name (after sanitising) not used by another scenario of this comparison",
+                    format!(
+                        "a scenario name whose figure files differ from those of {} (names must still differ after sanitising \
+                         to [A-Za-z0-9_-] and ignoring letter case)",
+                        e.first
+                    ),
                 ),
-            ));
-        }
+            )
+        })?;
+    }
+    for s in scenarios {
+        crate::runner::claim_csv_names(s, "runs/", &mut names)?;
     }
     Ok(())
 }

@@ -34,8 +34,8 @@ use crate::runner::{Prepared, RunOptions};
 use crate::scenario::{self, ControllerSpec, LoadedScenario};
 use rayon::prelude::*;
 use std::fmt::Write as _;
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
+use std::fs::{self, File};
+use std::io::{self, BufRead, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use wmr_core::rng::SplitMix64;
 
@@ -440,7 +440,7 @@ pub(crate) fn locate(text: &str, mut issues: Vec<InputIssue>) -> Vec<InputIssue>
 impl Sweep {
     /// Reads and checks a sweep file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let text = fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+        let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::parse(&text, &path.display().to_string(), &dir)
     }
@@ -791,7 +791,7 @@ impl Sweep {
             "seed={} seeds={:?} samples={} crn={} controllers={:?}",
             self.seed, self.seeds, self.samples, self.common_random_numbers, self.controllers
         );
-        fnv1a(s.as_bytes())
+        crate::io::fnv1a64(s.as_bytes())
     }
 
     /// The first line of every runs file of this sweep (without newline), e.g.
@@ -970,15 +970,6 @@ impl Axis {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 fn one_line(s: &str) -> String {
     s.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join("; ")
 }
@@ -995,36 +986,7 @@ fn value_text(v: &toml::Value) -> String {
     }
 }
 
-/// A CSV field, quoted (RFC 4180) if it holds a comma, a quote or a line break.
-pub fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// Splits one CSV line (no line break) into fields, undoing [`csv_field`]'s quoting.
-pub fn split_csv_line(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (quoted, c) {
-            (true, '"') if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            (true, '"') => quoted = false,
-            (false, '"') if cur.is_empty() => quoted = true,
-            (false, ',') => out.push(std::mem::take(&mut cur)),
-            (_, c) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
+pub use crate::io::{csv_field, split_csv_line};
 
 /// How a run of a sweep ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -1219,9 +1181,15 @@ pub fn partial_path(path: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Opens a runs file for reading (a regular file; lines capped at [`crate::io::MAX_LINE_BYTES`],
+/// no cap on the total: runs files are streamed).
+fn open_runs(path: &Path) -> io::Result<crate::io::InputReader> {
+    crate::io::open_input(path, u64::MAX, crate::io::MAX_LINE_BYTES)
+}
+
 /// Reads the first line (without newline) of a file, if it has a complete one.
 fn first_line(path: &Path) -> io::Result<Option<String>> {
-    let mut r = BufReader::new(File::open(path)?);
+    let mut r = open_runs(path)?;
     let mut l = String::new();
     r.read_line(&mut l)?;
     Ok(l.strip_suffix('\n').map(str::to_string))
@@ -1253,27 +1221,59 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
             }
         }
     }
-    if path.exists() {
+    // Neither file is ever written through a symbolic link (a planted link would send rows
+    // outside the output folder, and leave `path` a link).
+    for p in [path, partial.as_path()] {
+        crate::io::check_destination(p).map_err(io_err(p))?;
+    }
+    let complete = || -> Result<Option<RunReport>, SweepError> {
+        if !path.exists() {
+            return Ok(None);
+        }
         let first = first_line(path).map_err(io_err(path))?;
         if first.as_deref() == Some(prov.as_str()) {
-            return Ok(RunReport { path: path.to_path_buf(), points: total, already_done: total, was_complete: true });
+            return Ok(Some(RunReport { path: path.to_path_buf(), points: total, already_done: total, was_complete: true }));
         }
-        return Err(SweepError::Conflict {
+        Err(SweepError::Conflict {
             path: path.to_path_buf(),
             reason: format!(
                 "exists and was not written by this sweep and shard (its first line is {:?}, this sweep's is {prov:?}); remove it or use --force to run again",
                 first.unwrap_or_default()
             ),
-        });
+        })
+    };
+    if let Some(done) = complete()? {
+        return Ok(done);
     }
     let rpp = sweep.rows_per_point();
-    let (file, done) = if partial.exists() { resume(&partial, &prov, &header, shard, rpp)? } else { (None, 0) };
-    let file = match file {
-        Some(f) => f,
+    // The partial file is opened without following links (or created exclusively), and locked
+    // for the whole run: a second process on the same shard and folder stops with a message.
+    let (mut file, created) = match crate::io::open_existing_rw(&partial) {
+        Ok(f) => (f, false),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => (crate::io::create_new(&partial).map_err(io_err(&partial))?, true),
+        Err(e) => return Err(io_err(&partial)(e)),
+    };
+    if !crate::io::FileLock::try_on(&file).map_err(io_err(&partial))? {
+        return Err(SweepError::Conflict {
+            path: partial.clone(),
+            reason: "is being written by another wmr process running this shard into this folder; wait for it to finish".into(),
+        });
+    }
+    // Another process may have finished the shard between the check above and the lock.
+    if let Some(done) = complete()? {
+        if created {
+            let _ = fs::remove_file(&partial);
+        }
+        return Ok(done);
+    }
+    let done = if created { None } else { resume(&mut file, &partial, &prov, &header, shard, rpp)? };
+    let done = match done {
+        Some(d) => d,
         None => {
-            let mut f = File::create(&partial).map_err(io_err(&partial))?;
-            writeln!(f, "{prov}\n{header}").map_err(io_err(&partial))?;
-            f
+            file.set_len(0).map_err(io_err(&partial))?;
+            file.seek(SeekFrom::Start(0)).map_err(io_err(&partial))?;
+            writeln!(file, "{prov}\n{header}").map_err(io_err(&partial))?;
+            0
         }
     };
     let mut w = BufWriter::with_capacity(1 << 16, file);
@@ -1305,18 +1305,20 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
     }
     let f = w.into_inner().map_err(|e| io_err(&partial)(e.into_error()))?;
     f.sync_all().map_err(io_err(&partial))?;
-    drop(f);
+    crate::io::check_destination(path).map_err(io_err(path))?;
     fs::rename(&partial, path).map_err(io_err(path))?;
+    drop(f); // releases the lock, after the rename
     Ok(RunReport { path: path.to_path_buf(), points: total, already_done: done, was_complete: false })
 }
 
-/// Opens a partial file for appending after its last complete point; `None` if it is too short
-/// to hold even the header (it is then rewritten).
-fn resume(partial: &Path, prov: &str, header: &str, shard: Shard, rpp: u64) -> Result<(Option<File>, u64), SweepError> {
-    let mut r = BufReader::new(File::open(partial).map_err(io_err(partial))?);
+/// Positions an open partial file for appending after its last complete point and returns the
+/// number of complete points; `None` if it is too short to hold even the header (it is then
+/// rewritten). A trailing partial point or line is cut off.
+fn resume(file: &mut File, partial: &Path, prov: &str, header: &str, shard: Shard, rpp: u64) -> Result<Option<u64>, SweepError> {
+    let mut r = crate::io::InputReader::new(&*file, u64::MAX, crate::io::MAX_LINE_BYTES);
     let mut line = String::new();
     let mut offset: u64 = 0;
-    let read = |r: &mut BufReader<File>, line: &mut String| -> Result<usize, SweepError> {
+    let read = |r: &mut crate::io::InputReader<&File>, line: &mut String| -> Result<usize, SweepError> {
         line.clear();
         r.read_line(line).map_err(io_err(partial))
     };
@@ -1324,7 +1326,7 @@ fn resume(partial: &Path, prov: &str, header: &str, shard: Shard, rpp: u64) -> R
     for expected in [prov, header] {
         let n = read(&mut r, &mut line)?;
         if !line.ends_with('\n') {
-            return Ok((None, 0)); // killed before the header was complete: start over
+            return Ok(None); // killed before the header was complete: start over
         }
         if line.trim_end_matches('\n') != expected {
             return Err(SweepError::Conflict {
@@ -1366,11 +1368,9 @@ fn resume(partial: &Path, prov: &str, header: &str, shard: Shard, rpp: u64) -> R
         }
     }
     drop(r);
-    let f = OpenOptions::new().write(true).open(partial).map_err(io_err(partial))?;
-    f.set_len(keep).map_err(io_err(partial))?;
-    let mut f = f;
-    f.seek(SeekFrom::Start(keep)).map_err(io_err(partial))?;
-    Ok((Some(f), done))
+    file.set_len(keep).map_err(io_err(partial))?;
+    file.seek(SeekFrom::Start(keep)).map_err(io_err(partial))?;
+    Ok(Some(done))
 }
 
 /// The parsed first line of a runs file.
@@ -1421,13 +1421,13 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
     if shards.is_empty() {
         return Err(conflict(out, "no shard files to merge".into()));
     }
-    let mut readers: Vec<Option<(PathBuf, BufReader<File>)>> = Vec::new();
+    let mut readers: Vec<Option<(PathBuf, crate::io::InputReader)>> = Vec::new();
     let mut first: Option<(Provenance, String)> = None;
     for p in shards {
         if p.as_os_str().to_string_lossy().ends_with(".partial") {
             return Err(conflict(p, "is an unfinished shard (.partial): run that shard again to complete it".into()));
         }
-        let mut r = BufReader::new(File::open(p).map_err(io_err(p))?);
+        let mut r = open_runs(p).map_err(io_err(p))?;
         let mut l1 = String::new();
         let mut l2 = String::new();
         r.read_line(&mut l1).map_err(io_err(p))?;
@@ -1476,8 +1476,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
     if let Some(missing) = readers.iter().position(Option::is_none) {
         return Err(conflict(out, format!("shard {missing}/{} is missing (give every shard file)", prov.shard.count)));
     }
-    let mut readers: Vec<(PathBuf, BufReader<File>)> = readers.into_iter().flatten().collect();
-    let mut f = crate::output::AtomicFile::create(out).map_err(io_err(out))?;
+    let mut readers: Vec<(PathBuf, crate::io::InputReader)> = readers.into_iter().flatten().collect();
+    let mut f = crate::io::AtomicFile::create(out).map_err(io_err(out))?;
     let whole = Provenance { shard: Shard::ALL, ..prov.clone() };
     write!(f, "{}\n{header}", whole.line()).map_err(io_err(out))?;
     let n = prov.shard.count;
@@ -1576,7 +1576,7 @@ const SUMMARY_BUDGET_BYTES: u64 = 64 << 20;
 /// Summarises a runs file (complete or merged). Exact percentiles need the values, so metric
 /// columns are read in as many passes over the file as keep them under 64 MiB at once.
 pub fn summarize(path: &Path) -> Result<Summary, SweepError> {
-    let open = || File::open(path).map(BufReader::new).map_err(io_err(path));
+    let open = || open_runs(path).map_err(io_err(path));
     let bad = |reason: String| SweepError::Conflict { path: path.to_path_buf(), reason };
     let mut r = open()?;
     let (mut l1, mut l2) = (String::new(), String::new());
@@ -1804,7 +1804,7 @@ mod tests {
     #[test]
     fn csv_fields_round_trip() {
         let fields = ["plain", "a,b", "say \"hi\"", "", "x\"", "[1, 2]"];
-        let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
+        let line: Vec<String> = fields.iter().map(|f| csv_field(f).into_owned()).collect();
         assert_eq!(split_csv_line(&line.join(",")), fields);
     }
 

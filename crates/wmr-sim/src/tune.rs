@@ -303,7 +303,7 @@ pub struct TuneResult {
 impl Tuning {
     /// Reads and checks a tune file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|e| InputError::io(path, e))?;
+        let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::parse(&text, &path.display().to_string(), &dir)
     }

@@ -31,8 +31,9 @@
 //!
 //! Numbers are written with serde_json's shortest round-trip representation and read with its
 //! exact (`float_roundtrip`) parser, so [`save`] then [`load`] gives bit-identical weights
-//! (negative zero and subnormals included). [`save`] writes `<path>.tmp` in the same directory
-//! and renames it over `<path>`, so a crash never leaves a half-written file under the final name.
+//! (negative zero and subnormals included). [`save`] writes a fresh temporary file in the same
+//! folder and renames it over `<path>`, so a crash never leaves a half-written file under the
+//! final name.
 //!
 //! ```
 //! use wmr_sim::weights::{from_json_str, to_json_string, Meta};
@@ -44,9 +45,8 @@
 
 use serde::Deserialize;
 use serde_json::Value;
-use std::fs;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::io;
+use std::path::Path;
 use wmr_core::control::nn::{NnWeights, MAX_HIDDEN, NN_INPUTS};
 
 /// Value of the `format` key.
@@ -79,7 +79,7 @@ pub enum WeightsError {
         /// The I/O error.
         source: io::Error,
     },
-    /// The file (or its temporary `<file>.tmp`) could not be written or renamed.
+    /// The file (or its temporary file) could not be written or renamed into place.
     #[error("{file}: cannot write the weight file: {source}")]
     Write {
         /// The file.
@@ -158,43 +158,28 @@ struct RawFile {
     meta: Meta,
 }
 
-/// The temporary file `save` writes first: `<path>.tmp`, next to `path`.
-fn tmp_path(path: &Path) -> Option<PathBuf> {
-    let mut name = path.file_name()?.to_os_string();
-    name.push(".tmp");
-    Some(path.with_file_name(name))
-}
-
-/// Writes `weights` and `meta` to `path` as a weight file, atomically: the text goes to
-/// `<path>.tmp` in the same directory, is flushed to disk, and is then renamed over `path`. On
+/// Writes `weights` and `meta` to `path` as a weight file, atomically ([`crate::io::AtomicFile`]):
+/// the text goes to a fresh temporary file in the same folder, is synced to disk, and is then
+/// renamed over `path` (a file there is replaced; a symbolic link there is refused). On
 /// failure the temporary file is removed and `path` is untouched.
 ///
 /// Errors: [`WeightsError::Value`] if `hidden` is outside `1..=MAX_HIDDEN`,
 /// [`WeightsError::NonFinite`] if a weight is NaN or ±∞, [`WeightsError::Write`] on I/O failure.
 pub fn save(path: impl AsRef<Path>, weights: &NnWeights, meta: &Meta) -> Result<(), WeightsError> {
-    let path = path.as_ref();
+    save_with(path.as_ref(), weights, meta, crate::io::write_atomic)
+}
+
+/// Like [`save`], but never replaces a file: fails (with an [`io::ErrorKind::AlreadyExists`]
+/// source) if `path` exists when the file is committed — e.g. written meanwhile by another
+/// process.
+pub fn save_new(path: impl AsRef<Path>, weights: &NnWeights, meta: &Meta) -> Result<(), WeightsError> {
+    save_with(path.as_ref(), weights, meta, crate::io::write_new_atomic)
+}
+
+fn save_with(path: &Path, weights: &NnWeights, meta: &Meta, write: fn(&Path, &[u8]) -> io::Result<()>) -> Result<(), WeightsError> {
     let file = path.display().to_string();
     let text = to_json_named(&file, weights, meta)?;
-    let write_err = |source| WeightsError::Write { file: file.clone(), source };
-    let tmp = tmp_path(path).ok_or_else(|| write_err(io::Error::new(io::ErrorKind::InvalidInput, "the path names no file")))?;
-    let written = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = written {
-        let _ = fs::remove_file(&tmp);
-        return Err(write_err(e));
-    }
-    // Make the rename itself durable where directories can be synced (best effort).
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Ok(d) = fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-    Ok(())
+    write(path, text.as_bytes()).map_err(|source| WeightsError::Write { file, source })
 }
 
 /// Reads a weight file (its `meta` is discarded; see [`load_with_meta`]).
@@ -206,7 +191,7 @@ pub fn load(path: impl AsRef<Path>) -> Result<NnWeights, WeightsError> {
 pub fn load_with_meta(path: impl AsRef<Path>) -> Result<(NnWeights, Meta), WeightsError> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let text = fs::read_to_string(path).map_err(|source| WeightsError::Read { file: file.clone(), source })?;
+    let text = crate::io::read_text(path).map_err(|source| WeightsError::Read { file: file.clone(), source })?;
     from_json_str_with_meta(&file, &text)
 }
 
@@ -353,6 +338,7 @@ fn check(file: &str, raw: RawFile) -> Result<(NnWeights, Meta), WeightsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
     use wmr_core::rng::SplitMix64;
 
     /// Random weights over many magnitudes, with the awkward values mixed in.
@@ -421,7 +407,12 @@ mod tests {
         assert_eq!(bits(&load(&path).unwrap()), bits(&a));
         save(&path, &b, &Meta::new()).unwrap();
         assert_eq!(load(&path).unwrap(), b);
-        assert!(!dir.join("net.json.tmp").exists(), "temporary file left behind");
+        let left: Vec<_> = fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(left, ["net.json"], "temporary file left behind");
+        // save_new refuses to replace; save does.
+        let e = save_new(&path, &a, &Meta::new()).unwrap_err();
+        assert!(matches!(&e, WeightsError::Write { source, .. } if source.kind() == io::ErrorKind::AlreadyExists), "{e}");
+        assert_eq!(load(&path).unwrap(), b);
         // A failed save (NaN weight) leaves the old file as it was.
         let mut bad = b.clone();
         bad.v[2][6] = f64::NAN;

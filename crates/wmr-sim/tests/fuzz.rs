@@ -683,7 +683,7 @@ static OUTCOMES: [AtomicU64; 3] = [AtomicU64::new(0), AtomicU64::new(0), AtomicU
 fn count(outcome: usize) {
     OUTCOMES[outcome].fetch_add(1, Ordering::Relaxed);
     let total: u64 = OUTCOMES[..2].iter().map(|c| c.load(Ordering::Relaxed)).sum();
-    if outcome < 2 && total % 1000 == 0 && std::env::var_os("WMR_FUZZ_STATS").is_some() {
+    if outcome < 2 && total.is_multiple_of(1000) && std::env::var_os("WMR_FUZZ_STATS").is_some() {
         let [r, a, s] = [0, 1, 2].map(|i| OUTCOMES[i].load(Ordering::Relaxed));
         eprintln!("scenarios: {total} checked, {r} refused, {a} accepted, {s} simulated");
     }
@@ -1456,6 +1456,67 @@ proptest! {
             let r = s.eval(tt);
             let v = [r.pose.x, r.pose.y, r.pose.theta, r.v, r.omega, r.v_dot, r.omega_dot];
             prop_assert!(v.iter().all(|x| x.is_finite()), "non-finite reference {r:?} at t = {tt}\n  input: {input:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output names (issue 9, item 1)
+// ---------------------------------------------------------------------------------------------
+
+/// Names from a small alphabet rich in collisions: case, characters `sanitize` replaces, and now
+/// and then a name longer than the 64 characters it keeps.
+fn clashing_name() -> impl Strategy<Value = String> {
+    let short =
+        proptest::collection::vec(select(&["a", "A", "b", "_", ".", " ", "/", "-", "é", "\u{1b}"][..]), 0..6).prop_map(|v| v.concat());
+    prop_oneof![4 => short.clone(), 1 => (short, 60..70usize).prop_map(|(s, n)| format!("{}{s}", "x".repeat(n)))]
+}
+
+proptest! {
+    #![proptest_config(config(0.5))]
+
+    /// `sanitize` gives safe stems, and different names never share one (its hash suffix keeps
+    /// replaced and cut characters apart).
+    #[test]
+    fn sanitized_names_are_safe_and_distinct(a in clashing_name(), b in clashing_name()) {
+        let (sa, sb) = (wmr_sim::io::sanitize(&a), wmr_sim::io::sanitize(&b));
+        for s in [&sa, &sb] {
+            prop_assert!(!s.is_empty() && !s.starts_with('-') && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'), "{s:?}");
+        }
+        prop_assert!(a == b || sa != sb, "{a:?} and {b:?} both sanitise to {sa:?}");
+    }
+
+    /// Every output path of a comparison is unique (ignoring letter case) or the comparison is
+    /// refused before anything runs, naming a file and the entry's key.
+    #[test]
+    fn comparison_output_names_are_unique_or_refused(
+        scenarios in proptest::collection::vec((clashing_name(), proptest::collection::vec(clashing_name(), 1..4)), 1..4),
+    ) {
+        let mut loaded = Vec::new();
+        for (i, (name, ctrls)) in scenarios.iter().enumerate() {
+            let mut text = format!("name = {}\n", toml::Value::String(name.clone()));
+            for c in ctrls {
+                text.push_str(&format!("[[controller]]\nkind = \"kinematic_pd\"\nname = {}\n", toml::Value::String(c.clone())));
+            }
+            // Empty or duplicate names are the scenario's own validation errors: not this property.
+            let Ok(s) = scenario::parse(&text, &format!("s{i}.toml"), PathBuf::from(".")) else { continue };
+            loaded.push(s);
+        }
+        let result = no_panic("study::check_names", &scenarios, || wmr_sim::study::check_names(&loaded))?;
+        let mut files: Vec<String> = loaded.iter().map(|s| format!("figures/{}", wmr_sim::io::sanitize(&s.scenario.name))).collect();
+        for s in &loaded {
+            files.extend(s.controllers().iter().map(|c| format!("runs/{}", wmr_sim::runner::csv_name(&s.scenario.name, c.name()))));
+        }
+        let mut lower: Vec<String> = files.iter().map(|f| f.to_ascii_lowercase()).collect();
+        lower.sort();
+        let unique = lower.windows(2).all(|w| w[0] != w[1]);
+        match result {
+            Ok(()) => prop_assert!(unique, "accepted colliding names: {files:?}"),
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assert!(!unique, "refused unique names: {msg}\n  files: {files:?}");
+                prop_assert!(msg.contains(".toml") && (msg.contains("controller[") || msg.contains("key `name`")), "{msg}");
+            }
         }
     }
 }

@@ -18,7 +18,7 @@ fn cache_dir(tag: &str) -> PathBuf {
 #[test]
 fn trained_start_has_smaller_peak_transient_error_than_random_start() {
     let target = scenario::builtin("study_eight").unwrap().unwrap();
-    let trained = study::trained_weights(&target, &study::study_train_settings(), &cache_dir("peak"), true).unwrap();
+    let trained = study::trained_weights(&target, &study::study_train_settings(), &cache_dir("peak"), true, &|_| {}).unwrap();
     let report = trained.report.as_ref().expect("trained now");
     // Held-out (a different excitation run) force error well below the untrained network's.
     assert!(
@@ -113,9 +113,9 @@ fn trained_weights_are_cached_by_robot() {
     let dir = cache_dir("cache");
     let a = scenario::builtin("study_line").unwrap().unwrap();
     let settings = wmr_sim::train::TrainSettings { epochs: 5, ..study::study_train_settings() };
-    let first = study::trained_weights(&a, &settings, &dir, false).unwrap();
+    let first = study::trained_weights(&a, &settings, &dir, false, &|_| {}).unwrap();
     assert!(first.report.is_some());
-    let again = study::trained_weights(&a, &settings, &dir, false).unwrap();
+    let again = study::trained_weights(&a, &settings, &dir, false, &|_| {}).unwrap();
     assert!(again.report.is_none(), "second call should hit the cache");
     assert_eq!(first.path, again.path);
     assert_eq!(first.weights, again.weights);

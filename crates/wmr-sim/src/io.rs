@@ -1,0 +1,853 @@
+//! Files in and out: the one module through which wmr reads user input and writes output.
+//!
+//! **Writing.** Every output file is written to a fresh temporary file in the destination
+//! folder — created exclusively (`O_EXCL`) under an unpredictable name (`.NAME.XXXXXXXX.tmp`),
+//! so a link planted at a predictable name is never followed — then flushed, synced to disk and
+//! renamed over the final name ([`AtomicFile`], [`write_atomic`], [`write_new_atomic`]). A file
+//! under its final name is therefore always whole; a failed write (disk full, a folder at the
+//! destination) removes its temporary file. A symbolic link *at* an output path is refused, not
+//! followed. An output folder is held under an advisory lock for the duration of a command
+//! ([`OutDir`]), so a second process gets a clear error instead of interleaving files, and a
+//! command that fails before writing anything leaves no folder behind.
+//!
+//! **Names.** Names from scenario files become file names through [`sanitize`]; every output
+//! path of one invocation is registered in an [`OutputNames`], which refuses two entries that
+//! would land on the same file (after sanitising, and ignoring letter case, so the outcome is
+//! the same on case-insensitive file systems).
+//!
+//! **Reading.** Inputs are opened with [`open_input`] / [`read_text`]: only regular files are
+//! read (a FIFO, a device such as `/dev/zero`, or a folder is refused at once, and opening never
+//! blocks), and every read is capped — [`MAX_TEXT_BYTES`] for TOML and JSON files,
+//! [`MAX_CSV_BYTES`] and [`MAX_LINE_BYTES`] per line for CSV files — so a hostile or mistaken
+//! input fails with a message instead of exhausting memory. Lengths found in the data are never
+//! trusted for allocation.
+//!
+//! **Locks.** [`FileLock`] is an exclusive advisory lock (`flock`) on a lock file, for cache
+//! entries that several processes may fill at once: the second waits, then finds the entry.
+//!
+//! Also here: the stable hash ([`fnv1a64`]) used for cache keys, sweep hashes and name suffixes,
+//! and CSV field quoting ([`csv_field`], [`split_csv_line`]).
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+// ---------------------------------------------------------------------------------------------
+// Limits
+// ---------------------------------------------------------------------------------------------
+
+/// Largest TOML or JSON input accepted (scenario, sweep, tune, training settings, weight files):
+/// 64 MiB.
+pub const MAX_TEXT_BYTES: u64 = 64 << 20;
+
+/// Largest CSV input accepted (reference poses, open-loop commands, training logs): 4 GiB —
+/// twice the largest log `wmr run` writes without `--allow-large-logs`.
+pub const MAX_CSV_BYTES: u64 = 4 << 30;
+
+/// Longest line accepted in a CSV input: 1 MiB.
+pub const MAX_LINE_BYTES: u64 = 1 << 20;
+
+/// Longest sanitised name kept in a file name, characters (a hash suffix is added when a name
+/// is cut or changed; see [`sanitize`]).
+pub const MAX_STEM_CHARS: usize = 64;
+
+// ---------------------------------------------------------------------------------------------
+// Hashing, names, CSV fields
+// ---------------------------------------------------------------------------------------------
+
+/// 64-bit FNV-1a: a stable hash (unlike `std`'s, which may change between releases), for cache
+/// keys, sweep hashes and file-name suffixes. Not cryptographic.
+///
+/// ```
+/// assert_eq!(wmr_sim::io::fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+/// assert_eq!(wmr_sim::io::fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+/// ```
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// Turns a user-given name into a safe file-name stem made of `[A-Za-z0-9_-]` only, so a name
+/// read from a scenario file can neither leave the output folder nor clash with another name:
+///
+/// - every other character (path separators, dots, spaces, markup, non-ASCII) becomes `_`, a
+///   leading `-` becomes `_` (no name reads as a command-line option), an empty name becomes
+///   `unnamed`, and names are cut at [`MAX_STEM_CHARS`] characters;
+/// - when any of that changed the name, `-` and 8 hex digits of the original's [`fnv1a64`] are
+///   appended, so names that differ only in replaced or cut characters (`"ctl.a"`, `"ctl_a"`)
+///   still get different stems.
+///
+/// ```
+/// use wmr_sim::io::sanitize;
+/// assert_eq!(sanitize("computed_torque"), "computed_torque");
+/// assert_ne!(sanitize("ctl.a"), sanitize("ctl_a"));
+/// let s = sanitize("../../etc/passwd");
+/// assert!(s.starts_with("______etc_passwd-") && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'));
+/// ```
+pub fn sanitize(name: &str) -> String {
+    let mut out: String =
+        name.chars().take(MAX_STEM_CHARS).map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
+    if out.starts_with('-') {
+        out.replace_range(0..1, "_");
+    }
+    if out.is_empty() {
+        out.push_str("unnamed");
+    }
+    if out != name {
+        let h = fnv1a64(name.as_bytes());
+        out.push_str(&format!("-{:08x}", (h ^ (h >> 32)) as u32));
+    }
+    out
+}
+
+/// A CSV field, quoted (RFC 4180) if it holds a comma, a quote or a line break.
+///
+/// ```
+/// use wmr_sim::io::csv_field;
+/// assert_eq!(csv_field("nn"), "nn");
+/// assert_eq!(csv_field("a,\"b\""), "\"a,\"\"b\"\"\"");
+/// ```
+pub fn csv_field(s: &str) -> Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        Cow::Owned(format!("\"{}\"", s.replace('"', "\"\"")))
+    } else {
+        Cow::Borrowed(s)
+    }
+}
+
+/// Splits one CSV line (no line break) into fields, undoing [`csv_field`]'s quoting.
+///
+/// ```
+/// use wmr_sim::io::{csv_field, split_csv_line};
+/// let line = format!("{},{}", csv_field("a,b"), csv_field("c"));
+/// assert_eq!(split_csv_line(&line), ["a,b", "c"]);
+/// ```
+pub fn split_csv_line(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            (true, '"') => quoted = false,
+            (false, '"') if cur.is_empty() => quoted = true,
+            (false, ',') => out.push(std::mem::take(&mut cur)),
+            (_, c) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// Two entries of one invocation whose output files would be the same file.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{file} would be written for both {first} and {second}")]
+pub struct NameCollision {
+    /// The file name (as the second entry would have written it).
+    pub file: String,
+    /// The entry that claimed it first.
+    pub first: String,
+    /// The entry that claimed it again.
+    pub second: String,
+}
+
+/// The output files of one invocation: every path is claimed before anything is written, and a
+/// second claim of the same path is refused. Paths compare without regard to ASCII letter case,
+/// so what is refused does not depend on the file system.
+///
+/// ```
+/// use wmr_sim::io::OutputNames;
+/// let mut names = OutputNames::default();
+/// names.claim("runs/a_b_c.csv", "scenario `a`, controller `b_c`").unwrap();
+/// let e = names.claim("runs/a_b_c.csv", "scenario `a_b`, controller `c`").unwrap_err();
+/// assert_eq!(e.first, "scenario `a`, controller `b_c`");
+/// assert!(names.claim("runs/A_B_C.csv", "scenario `A`, controller `B_C`").is_err());
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct OutputNames {
+    taken: HashMap<String, String>,
+}
+
+impl OutputNames {
+    /// Claims `file` (a path relative to the output folder) for `owner` (how messages name the
+    /// entry that writes it).
+    pub fn claim(&mut self, file: &str, owner: impl Into<String>) -> Result<(), NameCollision> {
+        let owner = owner.into();
+        match self.taken.entry(file.to_ascii_lowercase()) {
+            std::collections::hash_map::Entry::Occupied(e) => {
+                Err(NameCollision { file: file.to_string(), first: e.get().clone(), second: owner })
+            }
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(owner);
+                Ok(())
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+// ---------------------------------------------------------------------------------------------
+
+fn error(kind: io::ErrorKind, msg: impl Into<String>) -> io::Error {
+    io::Error::new(kind, msg.into())
+}
+
+/// Refuses an output path that is a symbolic link (dangling or not) or a folder; an absent
+/// path or a regular file passes.
+pub fn check_destination(dest: &Path) -> io::Result<()> {
+    match fs::symlink_metadata(dest) {
+        Ok(m) if m.file_type().is_symlink() => {
+            Err(error(io::ErrorKind::InvalidInput, "is a symbolic link; wmr does not write through links (remove it)"))
+        }
+        Ok(m) if m.is_dir() => Err(error(io::ErrorKind::InvalidInput, "is a folder, expected a file name")),
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Syncs a folder so that a rename inside it is durable (best effort: not every platform can).
+fn sync_dir(dir: &Path) {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// A file being written: lives under a fresh temporary name in its destination folder until
+/// [`AtomicFile::commit`] (or [`AtomicFile::commit_new`]) renames it into place. Dropped
+/// without a commit — an error, a panic — it removes its temporary file.
+pub struct AtomicFile {
+    dest: PathBuf,
+    writer: BufWriter<tempfile::NamedTempFile>,
+}
+
+impl AtomicFile {
+    /// Starts writing `dest`: refuses a `dest` that is a symbolic link or a folder, and creates
+    /// `.NAME.XXXXXXXX.tmp` exclusively in `dest`'s folder (which must exist).
+    pub fn create(dest: &Path) -> io::Result<Self> {
+        check_destination(dest)?;
+        let name = dest.file_name().ok_or_else(|| error(io::ErrorKind::InvalidInput, "names no file"))?;
+        let dir = match dest.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let tmp = tempfile::Builder::new().prefix(&format!(".{}.", name.to_string_lossy())).suffix(".tmp").tempfile_in(dir)?;
+        Ok(Self { dest: dest.to_path_buf(), writer: BufWriter::with_capacity(1 << 16, tmp) })
+    }
+
+    /// The writer (buffered).
+    pub fn writer(&mut self) -> &mut BufWriter<tempfile::NamedTempFile> {
+        &mut self.writer
+    }
+
+    /// The final path.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    fn finish(self) -> io::Result<(tempfile::NamedTempFile, PathBuf)> {
+        let tmp = self.writer.into_inner().map_err(io::IntoInnerError::into_error)?;
+        tmp.as_file().sync_all()?;
+        check_destination(&self.dest)?;
+        Ok((tmp, self.dest))
+    }
+
+    /// Flushes, syncs and renames the file into place, replacing a file already there.
+    pub fn commit(self) -> io::Result<PathBuf> {
+        let (tmp, dest) = self.finish()?;
+        tmp.persist(&dest).map_err(|e| e.error)?;
+        sync_dir(dest.parent().unwrap_or(Path::new(".")));
+        Ok(dest)
+    }
+
+    /// Like [`AtomicFile::commit`], but fails with [`io::ErrorKind::AlreadyExists`] if a file
+    /// appeared at the destination meanwhile (another process wrote it): nothing is replaced.
+    pub fn commit_new(self) -> io::Result<PathBuf> {
+        let (tmp, dest) = self.finish()?;
+        tmp.persist_noclobber(&dest).map_err(|e| {
+            if e.error.kind() == io::ErrorKind::AlreadyExists {
+                error(io::ErrorKind::AlreadyExists, "was created by another process while this one ran; nothing was replaced")
+            } else {
+                e.error
+            }
+        })?;
+        sync_dir(dest.parent().unwrap_or(Path::new(".")));
+        Ok(dest)
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.writer.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.writer.flush()
+    }
+}
+
+/// Writes a whole file atomically ([`AtomicFile::commit`]): replaces an existing file.
+pub fn write_atomic(dest: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = AtomicFile::create(dest)?;
+    f.write_all(bytes)?;
+    f.commit().map(|_| ())
+}
+
+/// Writes a whole file atomically, refusing to replace one ([`AtomicFile::commit_new`]): for
+/// outputs that exist only with `--force`.
+pub fn write_new_atomic(dest: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = AtomicFile::create(dest)?;
+    f.write_all(bytes)?;
+    f.commit_new().map(|_| ())
+}
+
+/// Why an output folder cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The folder exists and is not empty, and `--force` was not given.
+    #[error("{}: output folder exists and is not empty; use --force to write into it", .0.display())]
+    Exists(PathBuf),
+    /// Another process holds the folder's lock.
+    #[error("{}: output folder is in use by another wmr process; wait for it to finish or choose another folder", .0.display())]
+    Busy(PathBuf),
+    /// An I/O error.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// The error.
+        source: io::Error,
+    },
+}
+
+/// Checks that `dir` can receive output (absent, or an empty folder, or `force`); creates
+/// nothing.
+pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), OutputError> {
+    let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
+    match fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => return Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder"))),
+        Ok(_) => {}
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_err(e)),
+    }
+    let mut entries = fs::read_dir(dir).map_err(io_err)?;
+    if entries.next().is_some() && !force {
+        return Err(OutputError::Exists(dir.to_path_buf()));
+    }
+    Ok(())
+}
+
+/// An output folder held for the duration of a command: created (with its parents) if absent,
+/// locked (an exclusive advisory lock on the folder itself, released when this is dropped), and
+/// — if the command ends without [`OutDir::keep`] — the folders it created are removed again
+/// when they are still empty, so a command refused after this point leaves nothing behind.
+#[derive(Debug)]
+pub struct OutDir {
+    path: PathBuf,
+    created: Vec<PathBuf>,
+    keep: bool,
+    _lock: Option<File>,
+}
+
+impl OutDir {
+    /// Checks `dir` ([`check_out_dir`]), creates it and takes its lock;
+    /// [`OutputError::Busy`] if another process holds it.
+    pub fn prepare(dir: &Path, force: bool) -> Result<Self, OutputError> {
+        check_out_dir(dir, force)?;
+        let mut out = Self { path: dir.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
+        out.create_all(dir)?;
+        out._lock = lock_dir(dir)?;
+        Ok(out)
+    }
+
+    /// Creates `dir` (and its parents) if absent, without checking what it holds and without
+    /// locking it: for a folder that several processes write into at once (the shards of one
+    /// sweep), whose files are locked one by one. Removed again on drop unless kept, like
+    /// [`OutDir::prepare`]'s.
+    pub fn create_shared(dir: &Path) -> Result<Self, OutputError> {
+        let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
+        if fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+            return Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder")));
+        }
+        let mut out = Self { path: dir.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
+        out.create_all(dir)?;
+        Ok(out)
+    }
+
+    /// Creates `dir` and its missing parents, remembering which were created (outermost first).
+    fn create_all(&mut self, dir: &Path) -> Result<(), OutputError> {
+        let mut missing = Vec::new();
+        let mut p = Some(dir);
+        while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+            match fs::symlink_metadata(d) {
+                Ok(_) => break,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => missing.push(d.to_path_buf()),
+                Err(source) => return Err(OutputError::Io { path: d.to_path_buf(), source }),
+            }
+            p = d.parent();
+        }
+        for d in missing.into_iter().rev() {
+            match fs::create_dir(&d) {
+                Ok(()) => self.created.push(d),
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists && d.is_dir() => {}
+                Err(source) => return Err(OutputError::Io { path: d, source }),
+            }
+        }
+        Ok(())
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Creates (if absent) and returns the sub-folder `name`.
+    pub fn subdir(&mut self, name: &str) -> Result<PathBuf, OutputError> {
+        let d = self.path.join(name);
+        self.create_all(&d)?;
+        Ok(d)
+    }
+
+    /// Keeps the folders even if they are empty (the command succeeded).
+    pub fn keep(mut self) {
+        self.keep = true;
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        if !self.keep {
+            for d in self.created.iter().rev() {
+                let _ = fs::remove_dir(d); // only succeeds on an empty folder
+            }
+        }
+    }
+}
+
+#[cfg(unix)]
+fn lock_dir(dir: &Path) -> Result<Option<File>, OutputError> {
+    let f = File::open(dir).map_err(|source| OutputError::Io { path: dir.to_path_buf(), source })?;
+    match f.try_lock() {
+        Ok(()) => Ok(Some(f)),
+        Err(fs::TryLockError::WouldBlock) => Err(OutputError::Busy(dir.to_path_buf())),
+        Err(fs::TryLockError::Error(source)) if source.kind() == io::ErrorKind::Unsupported => Ok(None),
+        Err(fs::TryLockError::Error(source)) => Err(OutputError::Io { path: dir.to_path_buf(), source }),
+    }
+}
+
+/// Folders cannot be opened as files here: output folders are not locked on this platform.
+#[cfg(not(unix))]
+fn lock_dir(_dir: &Path) -> Result<Option<File>, OutputError> {
+    Ok(None)
+}
+
+/// Opens an existing file for reading and writing without following a symbolic link at `path`
+/// (a link is an error), for files that are appended to in place (a sweep's partial file).
+pub fn open_existing_rw(path: &Path) -> io::Result<File> {
+    check_destination(path)?;
+    let mut o = OpenOptions::new();
+    o.read(true).write(true);
+    no_follow(&mut o);
+    let f = o.open(path)?;
+    if !f.metadata()?.is_file() {
+        return Err(error(io::ErrorKind::InvalidInput, "is not a regular file"));
+    }
+    Ok(f)
+}
+
+/// Creates a new file for writing; fails if anything (a file or a link, dangling or not) is
+/// already at `path`.
+pub fn create_new(path: &Path) -> io::Result<File> {
+    OpenOptions::new().write(true).create_new(true).open(path)
+}
+
+#[cfg(unix)]
+fn no_follow(o: &mut OpenOptions) {
+    use std::os::unix::fs::OpenOptionsExt;
+    o.custom_flags(libc::O_NOFOLLOW);
+}
+
+#[cfg(not(unix))]
+fn no_follow(_o: &mut OpenOptions) {}
+
+// ---------------------------------------------------------------------------------------------
+// Locks
+// ---------------------------------------------------------------------------------------------
+
+/// An exclusive advisory lock on a lock file, held until dropped. The lock file is created if
+/// absent (never through a link) and left in place.
+#[derive(Debug)]
+pub struct FileLock {
+    _file: File,
+}
+
+impl FileLock {
+    /// Takes the lock on `path`, waiting for another holder to release it; `on_wait` is called
+    /// once, before waiting, when the lock is held elsewhere.
+    pub fn acquire(path: &Path, on_wait: impl FnOnce()) -> io::Result<Self> {
+        let mut o = OpenOptions::new();
+        o.read(true).write(true).create(true).truncate(false);
+        no_follow(&mut o);
+        let f = o.open(path)?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                on_wait();
+                f.lock()?;
+            }
+            Err(fs::TryLockError::Error(e)) if e.kind() == io::ErrorKind::Unsupported => {}
+            Err(fs::TryLockError::Error(e)) => return Err(e),
+        }
+        Ok(Self { _file: f })
+    }
+
+    /// Takes an exclusive lock on an open `file` itself, held until the file is closed: `false`
+    /// if another process (or another open of the same file) holds it.
+    pub fn try_on(file: &File) -> io::Result<bool> {
+        match file.try_lock() {
+            Ok(()) => Ok(true),
+            Err(fs::TryLockError::WouldBlock) => Ok(false),
+            Err(fs::TryLockError::Error(e)) if e.kind() == io::ErrorKind::Unsupported => Ok(true),
+            Err(fs::TryLockError::Error(e)) => Err(e),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading
+// ---------------------------------------------------------------------------------------------
+
+/// What kind of non-regular file `m` is, in words.
+fn describe(m: &fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = m.file_type();
+        if t.is_fifo() {
+            return "a named pipe (FIFO)";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if m.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Opens a regular file for reading without blocking on a FIFO, and checks what it opened.
+fn open_regular(path: &Path) -> io::Result<File> {
+    let mut o = OpenOptions::new();
+    o.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.custom_flags(libc::O_NONBLOCK);
+    }
+    let f = o.open(path)?;
+    let m = f.metadata()?;
+    if !m.is_file() {
+        return Err(error(io::ErrorKind::InvalidInput, format!("is {}, expected a regular file", describe(&m))));
+    }
+    Ok(f)
+}
+
+fn size_words(bytes: u64) -> String {
+    if bytes >= 1 << 30 {
+        format!("{} GiB", bytes >> 30)
+    } else {
+        format!("{} MiB", bytes >> 20)
+    }
+}
+
+/// A buffered reader of an input that fails (with [`io::ErrorKind::InvalidData`]) once more
+/// than its byte limit has been read, or once a line grows longer than its line limit — so no
+/// reader of wmr's grows a buffer without bound, whatever the input holds.
+pub struct InputReader<R: Read = File> {
+    inner: BufReader<R>,
+    read: u64,
+    limit: u64,
+    line: u64,
+    max_line: u64,
+}
+
+impl<R: Read> InputReader<R> {
+    /// Wraps `inner`: at most `limit` bytes, lines of at most `max_line` bytes.
+    pub fn new(inner: R, limit: u64, max_line: u64) -> Self {
+        Self { inner: BufReader::with_capacity(1 << 16, inner), read: 0, limit, line: 0, max_line }
+    }
+
+    fn check(&self) -> io::Result<()> {
+        if self.read > self.limit {
+            return Err(error(
+                io::ErrorKind::InvalidData,
+                format!("larger than {}, the most wmr reads from a file of this kind", size_words(self.limit)),
+            ));
+        }
+        if self.line > self.max_line {
+            return Err(error(
+                io::ErrorKind::InvalidData,
+                format!("has a line longer than {} (not a text file of this kind?)", size_words(self.max_line)),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl<R: Read> Read for InputReader<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let avail = self.fill_buf()?;
+        let n = avail.len().min(buf.len());
+        buf[..n].copy_from_slice(&avail[..n]);
+        self.consume(n);
+        Ok(n)
+    }
+}
+
+impl<R: Read> BufRead for InputReader<R> {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        self.check()?;
+        self.inner.fill_buf()
+    }
+
+    fn consume(&mut self, n: usize) {
+        let chunk = &self.inner.buffer()[..n.min(self.inner.buffer().len())];
+        match chunk.iter().rposition(|&b| b == b'\n') {
+            Some(i) => self.line = (chunk.len() - i - 1) as u64,
+            None => self.line += chunk.len() as u64,
+        }
+        self.read += chunk.len() as u64;
+        self.inner.consume(n);
+    }
+}
+
+/// Opens an input file for streaming: a regular file only (see the module docs), read through
+/// an [`InputReader`] that stops after `limit` bytes or at a line longer than `max_line` bytes.
+pub fn open_input(path: &Path, limit: u64, max_line: u64) -> io::Result<InputReader> {
+    Ok(InputReader::new(open_regular(path)?, limit, max_line))
+}
+
+/// Opens a CSV input ([`MAX_CSV_BYTES`], [`MAX_LINE_BYTES`] per line).
+pub fn open_csv(path: &Path) -> io::Result<InputReader> {
+    open_input(path, MAX_CSV_BYTES, MAX_LINE_BYTES)
+}
+
+/// Reads a whole TOML or JSON input as text ([`MAX_TEXT_BYTES`]; a regular file only).
+pub fn read_text(path: &Path) -> io::Result<String> {
+    let mut r = open_input(path, MAX_TEXT_BYTES, u64::MAX)?;
+    let mut s = String::new();
+    r.read_to_string(&mut s)?;
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn safe(s: &str) -> bool {
+        !s.is_empty() && !s.starts_with('-') && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    }
+
+    #[test]
+    fn hostile_names_are_sanitised_and_distinct() {
+        let long_a = format!("{}a", "x".repeat(200));
+        let long_b = format!("{}b", "x".repeat(200));
+        let names = [
+            "../x",
+            "..\\x",
+            "a b",
+            "a/b",
+            "a_b",
+            "a_b-",
+            "",
+            "-rf",
+            ".",
+            "..",
+            "<script>alert(1)</script>",
+            "θ",
+            "a\0b",
+            "ctl.a",
+            "ctl_a",
+            &long_a,
+            &long_b,
+        ];
+        let stems: Vec<String> = names.iter().map(|n| sanitize(n)).collect();
+        for s in &stems {
+            assert!(safe(s), "{s:?}");
+            assert!(s.chars().count() <= MAX_STEM_CHARS + 9, "{s:?}");
+        }
+        let mut sorted = stems.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), stems.len(), "{stems:?}");
+        assert_eq!(sanitize("straight_line-2"), "straight_line-2");
+    }
+
+    #[test]
+    fn uncommitted_file_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("a.csv");
+        {
+            let mut f = AtomicFile::create(&dest).unwrap();
+            f.write_all(b"half").unwrap();
+        }
+        assert!(!dest.exists());
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+        let mut f = AtomicFile::create(&dest).unwrap();
+        f.write_all(b"whole").unwrap();
+        f.commit().unwrap();
+        assert_eq!(fs::read(&dest).unwrap(), b"whole");
+        write_atomic(&dest, b"again").unwrap();
+        assert_eq!(fs::read(&dest).unwrap(), b"again");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn commit_onto_a_folder_fails_and_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("a.csv");
+        let mut f = AtomicFile::create(&dest).unwrap();
+        f.write_all(b"data").unwrap();
+        fs::create_dir(&dest).unwrap();
+        fs::write(dest.join("inside"), b"x").unwrap();
+        assert!(f.commit().is_err());
+        let names: Vec<_> = fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, ["a.csv"], "a temporary file was left behind");
+        assert!(AtomicFile::create(&dest).is_err(), "a folder as the destination is refused up front");
+    }
+
+    #[test]
+    fn new_file_commit_refuses_to_replace() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("w.json");
+        let mut f = AtomicFile::create(&dest).unwrap();
+        f.write_all(b"second").unwrap();
+        fs::write(&dest, b"first").unwrap(); // another process got there first
+        let e = f.commit_new().unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::AlreadyExists);
+        assert_eq!(fs::read(&dest).unwrap(), b"first");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn symlinks_at_output_and_temporary_names_are_not_followed() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim.txt");
+        fs::write(&victim, b"precious").unwrap();
+        let dest = dir.path().join("w.json");
+        // Every name an earlier version used for its temporary file.
+        for planted in ["w.json.tmp", ".w.json.tmp", &format!(".w.json.{}.tmp", std::process::id())] {
+            std::os::unix::fs::symlink(&victim, dir.path().join(planted)).unwrap();
+        }
+        write_atomic(&dest, b"weights").unwrap();
+        assert_eq!(fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(fs::read(&dest).unwrap(), b"weights");
+        // A link at the output path itself is refused, dangling or not.
+        let link = dir.path().join("out.csv");
+        std::os::unix::fs::symlink(&victim, &link).unwrap();
+        let e = write_atomic(&link, b"x").unwrap_err();
+        assert!(e.to_string().contains("symbolic link"), "{e}");
+        let dangling = dir.path().join("dangling.csv");
+        std::os::unix::fs::symlink(dir.path().join("nowhere"), &dangling).unwrap();
+        assert!(write_atomic(&dangling, b"x").is_err());
+        assert!(!dir.path().join("nowhere").exists());
+        assert!(create_new(&dangling).is_err(), "create_new must not follow a dangling link");
+        assert!(!dir.path().join("nowhere").exists());
+        assert!(open_existing_rw(&link).is_err());
+        assert_eq!(fs::read(&victim).unwrap(), b"precious");
+    }
+
+    #[test]
+    fn output_folder_is_locked_and_removed_when_unused() {
+        let base = tempfile::tempdir().unwrap();
+        let dir = base.path().join("a/b");
+        {
+            let _held = OutDir::prepare(&dir, false).unwrap();
+            assert!(dir.is_dir());
+            match OutDir::prepare(&dir, true) {
+                Err(OutputError::Busy(p)) => assert_eq!(p, dir),
+                other => panic!("expected Busy, got {other:?}"),
+            }
+        }
+        assert!(!base.path().join("a").exists(), "folders created for a command that wrote nothing are removed");
+        let mut out = OutDir::prepare(&dir, false).unwrap();
+        let runs = out.subdir("runs").unwrap();
+        fs::write(runs.join("x.csv"), b"1").unwrap();
+        drop(out);
+        assert!(runs.join("x.csv").is_file(), "folders with files are kept");
+        let out = OutDir::prepare(&base.path().join("c"), false).unwrap();
+        out.keep();
+        assert!(base.path().join("c").is_dir(), "kept on success even when empty");
+        assert!(matches!(OutDir::prepare(&dir, false), Err(OutputError::Exists(_))));
+        fs::write(base.path().join("file"), b"").unwrap();
+        assert!(OutDir::prepare(&base.path().join("file"), true).is_err());
+    }
+
+    #[test]
+    fn file_lock_is_exclusive_and_waits() {
+        use std::sync::mpsc::channel;
+        use std::time::Duration;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("entry.lock");
+        let first = FileLock::acquire(&p, || panic!("a free lock must not wait")).unwrap();
+        let (tx, rx) = channel();
+        let p2 = p.clone();
+        let waiter = std::thread::spawn(move || {
+            let tx2 = tx.clone();
+            let _l = FileLock::acquire(&p2, move || tx2.send("waiting").unwrap()).unwrap();
+            tx.send("acquired").unwrap();
+        });
+        // The second holder must find the lock taken (and say so) before it gets it.
+        assert_eq!(rx.recv_timeout(Duration::from_secs(60)).unwrap(), "waiting");
+        drop(first);
+        assert_eq!(rx.recv_timeout(Duration::from_secs(60)).unwrap(), "acquired");
+        waiter.join().unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn non_regular_inputs_are_refused_without_blocking() {
+        let e = read_text(Path::new("/dev/zero")).unwrap_err();
+        assert!(e.to_string().contains("character device"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let e = read_text(dir.path()).unwrap_err();
+        assert!(e.to_string().contains("folder"), "{e}");
+        let fifo = dir.path().join("pipe");
+        let status = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
+        assert!(status.success());
+        let e = read_text(&fifo).unwrap_err(); // would block forever if it opened the FIFO normally
+        assert!(e.to_string().contains("named pipe"), "{e}");
+    }
+
+    #[test]
+    fn reads_are_capped() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("big.csv");
+        fs::write(&p, vec![b'1'; 5000]).unwrap();
+        let mut s = String::new();
+        let e = open_input(&p, 1 << 20, 1000).unwrap().read_to_string(&mut s).unwrap_err();
+        assert!(e.to_string().contains("line longer"), "{e}");
+        let mut s = String::new();
+        let e = open_input(&p, 100, u64::MAX).unwrap().read_to_string(&mut s).unwrap_err();
+        assert!(e.to_string().contains("larger than"), "{e}");
+        fs::write(&p, "a,b\n".repeat(1000)).unwrap();
+        let lines = open_input(&p, 1 << 20, 10).unwrap().lines().count();
+        assert_eq!(lines, 1000, "short lines pass");
+        assert_eq!(read_text(&p).unwrap().len(), 4000);
+    }
+}
