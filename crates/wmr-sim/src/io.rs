@@ -238,7 +238,13 @@ impl AtomicFile {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
         };
-        let tmp = tempfile::Builder::new().prefix(&format!(".{}.", name.to_string_lossy())).suffix(".tmp").tempfile_in(dir)?;
+        let prefix = format!(".{}.", name.to_string_lossy());
+        let mut b = tempfile::Builder::new();
+        b.prefix(&prefix).suffix(".tmp");
+        // The permissions of an ordinary new file (0666 less the umask), not tempfile's 0600.
+        #[cfg(unix)]
+        b.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let tmp = b.tempfile_in(dir)?;
         Ok(Self { dest: dest.to_path_buf(), writer: BufWriter::with_capacity(1 << 16, tmp) })
     }
 
@@ -714,6 +720,19 @@ mod tests {
         write_atomic(&dest, b"again").unwrap();
         assert_eq!(fs::read(&dest).unwrap(), b"again");
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn written_files_get_ordinary_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain");
+        File::create(&plain).unwrap();
+        let dest = dir.path().join("atomic");
+        write_atomic(&dest, b"x").unwrap();
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&dest), mode(&plain), "as File::create would make it (umask applied)");
     }
 
     #[test]
