@@ -37,6 +37,13 @@ pub struct Args {
     /// Repeat each controller's run until at least this much wall time has passed, s.
     #[arg(long, default_value_t = 1.0)]
     pub min_time: f64,
+    /// Run even when one run of every controller is above the work limit (10^10 plant steps;
+    /// docs/sweeps.md).
+    #[arg(long)]
+    pub allow_long: bool,
+    /// No progress bar (the result lines are printed in any case).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 pub fn main(args: Args) -> Result<Outcome, CliError> {
@@ -58,6 +65,16 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
             return Err(format!("--controllers: `{c}` is not a controller of {} (it has {})", args.scenario, names.join(", ")).into());
         }
     }
+    let timed = p.controllers.iter().filter(|(s, _)| args.controllers.is_empty() || args.controllers.iter().any(|c| c == s.name())).count();
+    wmr_sim::work::check_plant_steps(
+        &format!("wmr bench {}", args.scenario),
+        p.plant_steps().saturating_mul(timed as u64),
+        &format!("at least one run of {timed} controllers × {} plant steps", p.plant_steps()),
+        "lower --duration",
+        args.allow_long,
+    )?;
+    // Between runs only: drawing never overlaps a timed run.
+    let bar = crate::progress::bar(timed as u64, "controllers", args.quiet);
     let actuators = match p.setup.plant.actuator {
         Actuator::Ideal => "ideal",
         Actuator::Motor(_) => "dc_motor",
@@ -96,14 +113,16 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
             }
         }
         let wall = start.elapsed().as_secs_f64();
-        println!(
+        bar.inc(1);
+        bar.suspend(|| println!(
             "bench {} steps_per_s={:.0} best_steps_per_s={best:.0} ticks={} runs={runs} wall_s={wall:.4} scenario={name} actuators={actuators} metrics={}",
             spec.name(),
             ticks_total as f64 / wall,
             p.setup.ticks,
             if args.metrics { "on" } else { "off" }
-        );
+        ));
     }
+    bar.finish_and_clear();
     Ok(Outcome::Ok)
 }
 

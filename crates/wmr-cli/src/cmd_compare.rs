@@ -25,6 +25,12 @@ pub struct Args {
     /// Write into an existing, non-empty output folder.
     #[arg(long)]
     force: bool,
+    /// Write logs even when a scenario's would exceed 2 GB in all (raise simulation.log_every instead).
+    #[arg(long)]
+    allow_large_logs: bool,
+    /// Run even when the estimated work is above the limit (10^10 plant steps; docs/sweeps.md).
+    #[arg(long)]
+    allow_long: bool,
     /// Print nothing but errors (no table, no progress bar).
     #[arg(long, short)]
     quiet: bool,
@@ -51,9 +57,21 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         loaded.push(scenario::load_any(n)?);
     }
     study::check_names(&loaded)?;
+    let mut steps = 0u64;
+    let mut runs = 0u64;
     for s in &loaded {
-        Prepared::new(s.clone())?.check_log_size(a.force)?;
+        let p = Prepared::new(s.clone())?;
+        p.check_log_size(a.allow_large_logs)?;
+        steps = steps.saturating_add(p.plant_steps().saturating_mul(p.controllers.len() as u64));
+        runs += p.controllers.len() as u64;
     }
+    wmr_sim::work::check_plant_steps(
+        "wmr compare",
+        steps,
+        &format!("{runs} runs of {} scenarios", loaded.len()),
+        "shorten the scenarios' simulation.duration",
+        a.allow_long,
+    )?;
     check_out_dir(&a.out, a.force)?;
 
     let settings = study::study_train_settings();
@@ -91,14 +109,17 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let jobs: Vec<(usize, usize)> = prepared.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
     let bar = progress::bar(jobs.len() as u64, "runs", a.quiet);
     let opts = RunOptions { csv_dir: Some(runs_dir.clone()), keep_rows: Some(KEEP_ROWS) };
-    let records: Vec<RunRecord> = jobs
-        .par_iter()
-        .map(|&(i, j)| {
-            let r = prepared[i].run(j, &opts);
-            bar.inc(1);
-            r
-        })
-        .collect::<Result<_, _>>()?;
+    // RAYON_NUM_THREADS (else every core), at most the runs there are and the documented cap.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(crate::threads::resolve(None, jobs.len() as u64, "runs", a.quiet)).build()?;
+    let records: Vec<RunRecord> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(i, j)| {
+                let r = prepared[i].run(j, &opts);
+                bar.inc(1);
+                r
+            })
+            .collect::<Result<_, _>>()
+    })?;
     bar.finish_and_clear();
     let mut it = records.into_iter();
     let results: Vec<ScenarioResult> = prepared

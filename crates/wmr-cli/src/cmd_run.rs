@@ -1,30 +1,46 @@
 //! `wmr run`: one scenario, one CSV per controller.
 
-use crate::{CliError, Outcome};
+use crate::{progress, CliError, Outcome};
 use std::path::Path;
 use wmr_sim::output::{check_out_dir, create_out_dir};
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions};
 use wmr_sim::scenario;
 
-pub fn run(scenario_arg: &str, out: &Path, force: bool, quiet: bool) -> Result<Outcome, CliError> {
+/// The guards a user lifts explicitly: `--allow-large-logs` (logs over 2 GB) and `--allow-long`
+/// (work over the limit of `wmr_sim::work`). `--force` lifts neither.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Limits {
+    /// Lift the log-size guard.
+    pub allow_large_logs: bool,
+    /// Lift the work-estimate guard.
+    pub allow_long: bool,
+}
+
+pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: bool) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
     let prepared = Prepared::new(scenario::load_any(scenario_arg)?)?;
-    prepared.check_log_size(force)?;
+    prepared.check_log_size(limits.allow_large_logs)?;
+    prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     check_out_dir(out, force)?;
     create_out_dir(out)?;
     let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: None };
+    let bar = progress::bar(prepared.rows_per_run().saturating_mul(prepared.controllers.len() as u64), "log rows", quiet);
     let mut failed = false;
     for i in 0..prepared.controllers.len() {
-        let rec = prepared.run(i, &opts)?;
+        let before = bar.position();
+        let rec = prepared.run_with_progress(i, &opts, &|n| bar.inc(n))?;
+        // A diverged run ends early: count its remaining rows as done.
+        bar.set_position(before + prepared.rows_per_run());
         let csv = rec.csv.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
         if !quiet {
-            println!("{:<20} {:<10} pos_rms_m={:<12.6} {}", rec.name, rec.status.label(), rec.metrics.pos_rms_m, csv);
+            bar.suspend(|| println!("{:<20} {:<10} pos_rms_m={:<12.6} {}", rec.name, rec.status.label(), rec.metrics.pos_rms_m, csv));
         }
         if let RunStatus::Diverged { .. } = &rec.status {
-            eprintln!("run `{}` {}", rec.name, rec.status);
+            bar.suspend(|| eprintln!("run `{}` {}", rec.name, rec.status));
             failed = true;
         }
     }
+    bar.finish_and_clear();
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
 }

@@ -27,9 +27,13 @@ pub struct Args {
     /// Run only shard I of N (0-based: points with index % N == I), e.g. --shard $SLURM_ARRAY_TASK_ID/8.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Worker threads (default: RAYON_NUM_THREADS, else all cores). The output does not depend on it.
+    /// Worker threads (default: RAYON_NUM_THREADS, else all cores; at most 256, or the CPUs when more, and at most the
+    /// points to run). The output does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run even when the estimated work is above the limit (10^10 plant steps; docs/sweeps.md).
+    #[arg(long)]
+    pub allow_long: bool,
     /// Points per chunk: rows of a chunk are held in memory, then written and flushed.
     #[arg(long, default_value_t = sweep::DEFAULT_CHUNK)]
     pub chunk: usize,
@@ -77,16 +81,20 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     // Every input check happens here, before anything is created.
     let sw = Sweep::load_any(&file)?;
     let Some(out) = args.out.filter(|_| !args.check) else {
+        let (runs, steps) = sw.work_estimate(shard);
         println!(
-            "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}",
+            "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}; about {:.2e} plant steps (limit {:.0e} without --allow-long)",
             sw.points(),
             sw.rows_per_point(),
             sw.points().saturating_mul(sw.rows_per_point()),
             shard.len(sw.points()),
-            sw.hash()
+            sw.hash(),
+            runs.saturating_mul(steps) as f64,
+            wmr_sim::work::MAX_PLANT_STEPS as f64
         );
         return Ok(Outcome::Ok);
     };
+    sw.check_work(shard, &format!("wmr sweep {file}"), args.allow_long)?;
     wmr_sim::output::create_out_dir(&out)?;
     let path = out.join(shard.file_name());
     let total = shard.len(sw.points());
@@ -98,7 +106,8 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         );
         b
     });
-    let cfg = RunConfig { shard, threads: args.threads.unwrap_or(0), chunk: args.chunk, restart: args.force };
+    let threads = crate::threads::resolve(args.threads, total, "points", args.quiet);
+    let cfg = RunConfig { shard, threads, chunk: args.chunk, restart: args.force };
     let progress = |done: u64, _total: u64| {
         if let Some(b) = &bar {
             b.set_position(done);

@@ -35,6 +35,12 @@ pub struct Args {
     /// Overwrite an existing output file.
     #[arg(long)]
     force: bool,
+    /// Train even when epochs × samples × hidden units is above the limit (10^11; docs/training.md).
+    #[arg(long)]
+    allow_long: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 pub fn main(a: Args) -> Result<Outcome, CliError> {
@@ -68,7 +74,16 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         let (training, validation) = study::hold_out_last(sets);
         (training, validation, format!("{} logged run(s)", a.csv.len()))
     };
-    let report = train::train_split(&training, &validation, &settings)?;
+    wmr_sim::work::check_training(
+        "wmr train",
+        settings.epochs as u64,
+        (training.len() + validation.len()) as u64,
+        settings.hidden as u64,
+        a.allow_long,
+    )?;
+    let bar = crate::progress::bar(settings.epochs as u64, "epochs", a.quiet);
+    let report = train::train_split_with_progress(&training, &validation, &settings, &mut |e, _| bar.set_position(e as u64))?;
+    bar.finish_and_clear();
     let mut meta = report.meta(&settings);
     meta.insert("trained_on".into(), serde_json::Value::from(source.clone()));
     wmr_sim::weights::save(&a.out, &report.weights, &meta)?;

@@ -19,9 +19,13 @@ pub struct Args {
     #[arg(long)]
     pub force: bool,
     /// Worker threads for the scenarios of one evaluation (default: RAYON_NUM_THREADS, else all
-    /// cores). The result does not depend on it.
+    /// cores; at most 256, or the CPUs when more, and at most the number of scenarios). The result
+    /// does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Run even when the estimated work is above the limit (10^10 plant steps; docs/sweeps.md).
+    #[arg(long)]
+    pub allow_long: bool,
     /// Print only the final result (no line per evaluation).
     #[arg(long, short)]
     pub quiet: bool,
@@ -29,6 +33,7 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<Outcome, CliError> {
     let tuning = Tuning::load(&args.file)?;
+    tuning.check_work(&format!("wmr tune {}", args.file.display()), args.allow_long)?;
     if args.out.exists() && !args.force {
         return Err(format!("{}: exists; use --force to overwrite it", args.out.display()).into());
     }
@@ -37,7 +42,8 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
             return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
         }
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let threads = crate::threads::resolve(args.threads, tuning.scenario_count() as u64, "scenarios", args.quiet);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let names: Vec<String> = tuning.gains.iter().map(|g| g.name().to_string()).collect();
     let max = tuning.search.max_evals;
     let quiet = args.quiet;

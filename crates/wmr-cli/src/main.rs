@@ -1,6 +1,7 @@
 //! `wmr`: the command-line front end.
 //!
-//! Exit codes: 0 success; 1 a run failed (diverged); 2 bad input or usage.
+//! Exit codes: 0 success; 1 a run failed (diverged); 2 bad input or usage, or a job above a
+//! documented limit without its flag (`--allow-large-logs`, `--allow-long`).
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -13,6 +14,7 @@ mod cmd_sweep;
 mod cmd_train;
 mod cmd_tune;
 mod progress;
+mod threads;
 
 /// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
 #[derive(Parser, Debug)]
@@ -34,7 +36,13 @@ enum Command {
         /// Write into an existing, non-empty output folder.
         #[arg(long)]
         force: bool,
-        /// Print nothing but errors.
+        /// Write logs even when they would exceed 2 GB in all (raise simulation.log_every instead).
+        #[arg(long)]
+        allow_large_logs: bool,
+        /// Run even when the estimated work is above the limit (10^10 plant steps; docs/sweeps.md).
+        #[arg(long)]
+        allow_long: bool,
+        /// Print nothing but errors (no progress bar).
         #[arg(long, short)]
         quiet: bool,
     },
@@ -81,7 +89,9 @@ pub type CliError = Box<dyn std::error::Error>;
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scenario, out, force, quiet } => cmd_run::run(&scenario, &out, force, quiet),
+        Command::Run { scenario, out, force, allow_large_logs, allow_long, quiet } => {
+            cmd_run::run(&scenario, &out, force, cmd_run::Limits { allow_large_logs, allow_long }, quiet)
+        }
         Command::Compare(a) => cmd_compare::main(a),
         Command::Train(a) => cmd_train::main(a),
         Command::Bench(a) => cmd_bench::main(a),

@@ -23,11 +23,7 @@ const BAD: &[(&str, &str, &[&str])] = &[
     ("zero radius", "name='a'\n[robot]\nwheel_radius = 0.0\n", &["robot.wheel_radius", "= 0", "> 0"]),
     ("NaN mass", "name='a'\n[robot]\nwheel_mass = nan\n", &["robot.wheel_mass", "NaN", "finite"]),
     ("infinite inertia", "name='a'\n[robot]\nplatform_inertia = inf\n", &["robot.platform_inertia", "inf", "finite"]),
-    (
-        "wheel inertia not rigid",
-        "name='a'\n[robot]\nwheel_yaw_inertia = 0.01\n",
-        &["robot.wheel_yaw_inertia", "0.01", "wheel_spin_inertia"],
-    ),
+    ("zero wheel yaw inertia", "name='a'\n[robot]\nwheel_yaw_inertia = 0.0\n", &["robot.wheel_yaw_inertia", "= 0", "> 0"]),
     ("negative friction", "name='a'\n[robot.friction]\nviscous = -0.1\n", &["robot.friction.viscous", "-0.1", ">= 0"]),
     ("zero smoothing", "name='a'\n[robot.friction]\nsmoothing = 0.0\n", &["robot.friction.smoothing", "> 0"]),
     (
@@ -36,6 +32,11 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["simulation.control_period", "0.0025", "multiple"],
     ),
     ("zero duration", "name='a'\n[simulation]\nduration = 0.0\n", &["simulation.duration", "> 0"]),
+    (
+        "duration not a multiple of the period",
+        "name='a'\n[simulation]\nduration = 1.0\nplant_step = 0.3\ncontrol_period = 0.3\n",
+        &["bad.toml:3:1", "simulation.duration", "simulation.control_period", "0.9 s and 1.2 s"],
+    ),
     ("negative step", "name='a'\n[simulation]\nplant_step = -0.001\n", &["simulation.plant_step", "-0.001"]),
     ("log_every zero", "name='a'\n[simulation]\nlog_every = 0\n", &["simulation.log_every", ">= 1"]),
     ("empty name", "name=''\n", &["name", "non-empty"]),
@@ -200,4 +201,49 @@ fn builtin_scenarios_list_show_and_run() {
     let csv = std::fs::read_to_string(dir.join("out_motors/motors_computed_torque.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(header.contains("u_r_V") && header.contains("i_l_A"), "{header}");
+}
+
+/// Bug: `--force` (write into a non-empty folder) also switched off the 2 GB log-size guard, so
+/// `wmr run` with `duration = 20000` and `--force` wrote 28 GB. The guard has its own flag,
+/// `--allow-large-logs`, on `run` and `compare`; lifting it still leaves the work estimate
+/// (`--allow-long`). Nothing is written in any case (no case here gets past both guards).
+///
+/// Every scenario here starts beyond `max_speed`, so it diverges at its first tick: on a build
+/// without the guards the test fails in a moment instead of writing gigabytes.
+#[test]
+fn force_does_not_disable_the_log_size_guard() {
+    let dir = tmpdir("logguard");
+    let diverge_at_once = "[initial]\nvelocity = [100.0, 0.0]\n";
+    std::fs::write(dir.join("big.toml"), format!("name = 'big'\n[simulation]\nduration = 20000.0\n{diverge_at_once}")).unwrap();
+    // 2e7 s at 1 kHz: 2e10 ticks; 6e10 plant steps for 3 controllers (over the work limit).
+    std::fs::write(dir.join("huge.toml"), format!("name = 'huge'\n[simulation]\nduration = 2e7\n{diverge_at_once}")).unwrap();
+    std::fs::write(
+        dir.join("sparse.toml"),
+        format!("name = 'sparse'\n[simulation]\nduration = 2e7\nlog_every = 1000000\n{diverge_at_once}"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(dir.join("out")).unwrap();
+    std::fs::write(dir.join("out/keep.txt"), "x").unwrap();
+    let cmds: [&[&str]; 2] = [&["run", "--out", "out"], &["compare", "--out", "out", "--cache", "cache", "--no-figures"]];
+    for cmd in cmds {
+        let with = |file: &str, flags: &[&str]| {
+            let o = wmr(&[&cmd[..1], &[file], &cmd[1..], flags].concat(), &dir);
+            let err = String::from_utf8_lossy(&o.stderr).into_owned();
+            assert_eq!(o.status.code(), Some(2), "{cmd:?} {file} {flags:?}: {err}");
+            assert!(!err.contains("panicked"), "{err}");
+            err
+        };
+        let err = with("big.toml", &["--force"]);
+        assert!(err.contains("GB") && err.contains("--allow-large-logs") && !err.contains("--force"), "{cmd:?}: {err}");
+        // The same guard without --force; then, lifted, the work estimate refuses the huge run.
+        let err = with("huge.toml", &["--force"]);
+        assert!(err.contains("GB") && err.contains("--allow-large-logs"), "{cmd:?}: {err}");
+        let err = with("huge.toml", &["--force", "--allow-large-logs"]);
+        assert!(!err.contains("GB") && err.contains("6.00e10 plant steps") && err.contains("--allow-long"), "{cmd:?}: {err}");
+        // Small logs, long run: only the work estimate.
+        let err = with("sparse.toml", &["--force"]);
+        assert!(err.contains("plant steps") && err.contains("--allow-long"), "{cmd:?}: {err}");
+    }
+    assert_eq!(std::fs::read_dir(dir.join("out")).unwrap().count(), 1, "files were written");
+    assert!(!dir.join("cache").exists());
 }

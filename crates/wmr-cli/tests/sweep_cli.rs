@@ -164,6 +164,11 @@ fn bad_sweep_input_exits_2_and_writes_nothing() {
             &["bad.toml:6:1", "axis[0].max", "> min"],
         ),
         ("base='nope'\n", "", &["bad.toml", "base", "nope"]),
+        (
+            "base='line'\n[[axis]]\nkey='robot'\nvalues=[{platform_mass=10.0}]\n[[axis]]\nkey='robot.platform_mass'\nvalues=[30.0]\n",
+            "",
+            &["bad.toml:6:1", "axis[1].key", "axis[0].key = \"robot\" (bad.toml:3)", "overlap"],
+        ),
         ("base='line'\n", "--shard=3/3", &["--shard", "3/3", "0 <= I < N"]),
         ("base='line'\n", "--chunk=0", &["--chunk"]),
     ];
@@ -266,4 +271,87 @@ fn bench_prints_one_machine_readable_line_per_controller() {
     let out = ok(&wmr(&["bench", "motors", "--duration", "0.1", "--min-time", "0", "--controllers", "nn", "--metrics"], &d));
     assert!(out.starts_with("bench nn ") && out.contains("actuators=dc_motor") && out.contains("metrics=on"), "{out}");
     assert_eq!(wmr(&["bench", "--controllers", "pid"], &d).status.code(), Some(2));
+}
+
+/// Bug: `--threads 20000` on a 2-point sweep started 20 000 threads and took minutes. Threads
+/// are capped at the points to run (and at a documented maximum), with a note; the output is
+/// that of one thread.
+#[test]
+fn threads_are_capped_at_the_points_and_the_maximum() {
+    let d = tmpdir("threads");
+    let text = "base = 'line'\nsamples = 2\n[[axis]]\nkey = 'simulation.duration'\nvalues = [0.2]\n\
+                [[axis]]\nkey = 'initial.pose[1]'\ndist = 'uniform'\nmin = -1.0\nmax = 1.0\n";
+    std::fs::write(d.join("s.toml"), text).unwrap();
+    let o = wmr(&["sweep", "s.toml", "--out", "many", "--threads", "20000"], &d);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("note: --threads 20000") && err.contains("using 2 worker thread"), "{err}");
+    ok(&wmr(&["sweep", "s.toml", "--out", "one", "--threads", "1", "-q"], &d));
+    assert_eq!(read(d.join("many/runs.csv")), read(d.join("one/runs.csv")));
+    // --quiet: no note. tune: capped at its scenarios.
+    let o = wmr(&["sweep", "s.toml", "--out", "q", "--threads", "20000", "-q"], &d);
+    assert!(ok(&o).is_empty() && o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+    let tune = "scenarios = ['line']\ncontroller = 'computed_torque'\nobjective = 'pos_rms_m'\nduration = 0.2\nmax_evals = 3\n\
+                [[gain]]\nkey = 'gains.k4[0]'\nstart = 10.0\n";
+    std::fs::write(d.join("t.toml"), tune).unwrap();
+    let o = wmr(&["tune", "t.toml", "--out", "best.toml", "--threads", "20000"], &d);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("more than the scenarios to run in parallel (1); using 1 worker thread"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Sweep, tune, bench and train estimate their work before starting and refuse, with the
+/// estimate and the way out, above the documented limit unless `--allow-long`; nothing is
+/// written. `sweep --check` prints the estimate; a shard is judged by its own points.
+///
+/// The scenarios start beyond `max_speed` (they diverge at their first tick) and training may
+/// stop early, so on a build without the guards the test fails quickly rather than running for
+/// hours.
+#[test]
+fn long_jobs_are_refused_without_allow_long() {
+    let d = tmpdir("long");
+    let base = "name = 'long'\n[simulation]\nduration = 1e9\n[initial]\nvelocity = [100.0, 0.0]\n";
+    std::fs::write(d.join("long.toml"), base).unwrap();
+    // 8 points x 3 controllers x 10^12 steps = 2.4e13 plant steps.
+    std::fs::write(
+        d.join("s.toml"),
+        "base = 'long.toml'\nsamples = 8\n[[axis]]\nkey = 'initial.pose[1]'\ndist = 'uniform'\nmin = -1.0\nmax = 1.0\n",
+    )
+    .unwrap();
+    let refused = |args: &[&str], needles: &[&str]| {
+        let o = wmr(args, &d);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: message lacks {n:?}: {err}");
+        }
+    };
+    refused(&["sweep", "s.toml", "--out", "out"], &["wmr sweep s.toml", "2.40e13 plant steps", "8 points", "--allow-long", "--shard"]);
+    assert!(!d.join("out").exists());
+    let check = ok(&wmr(&["sweep", "s.toml", "--check"], &d));
+    assert!(check.contains("about 2.40e13 plant steps"), "{check}");
+    // A shard is judged by its own points (1 of 8: 3e12).
+    let check = ok(&wmr(&["sweep", "s.toml", "--check", "--shard", "0/8"], &d));
+    assert!(check.contains("about 3.00e12 plant steps"), "{check}");
+    std::fs::write(
+        d.join("t.toml"),
+        "scenarios = ['long.toml', 'long.toml']\ncontroller = 'computed_torque'\nobjective = 'pos_rms_m'\nmax_evals = 10\n\
+         [[gain]]\nkey = 'gains.k4[0]'\nstart = 10.0\n",
+    )
+    .unwrap();
+    refused(&["tune", "t.toml", "--out", "best.toml"], &["wmr tune", "2.00e13 plant steps", "max_evals = 10", "--allow-long"]);
+    assert!(!d.join("best.toml").exists());
+    refused(
+        &["bench", "long.toml", "--duration", "1e9", "--min-time", "0"],
+        &["wmr bench", "3.00e12 plant steps", "--allow-long", "--duration"],
+    );
+    std::fs::write(d.join("settings.toml"), "patience = 1\n").unwrap();
+    refused(
+        &["train", "--settings", "settings.toml", "--epochs", "100000000", "--out", "w.json"],
+        &["wmr train", "epochs", "--allow-long"],
+    );
+    assert!(!d.join("w.json").exists());
 }

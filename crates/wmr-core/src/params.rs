@@ -193,10 +193,16 @@ impl RobotParams {
     }
 
     /// Reports every out-of-range parameter: masses, inertias, radius and track must be finite and
-    /// positive; the centre-of-mass offset finite; a wheel's inertia about a diameter may not
-    /// exceed its spin inertia (`I_m ≤ I_w`: true of any rigid wheel no wider than √3 r, and
-    /// still true when reflected rotor inertia is added to `I_w`). No bound `I_w ≤ m_w r²` is
-    /// imposed, because §2 tells users to fold the reflected rotor inertia `N² J_rotor` into `I_w`.
+    /// positive; the centre-of-mass offset finite.
+    ///
+    /// No ordering between `I_m` and `I_w` is imposed. For a rigid, axisymmetric wheel on its
+    /// own the perpendicular-axis theorem gives `2 I_m ≥ I_w` (`I_m = I_w/2` for a thin disc;
+    /// a thicker or wider wheel has more, and a wide one can have `I_m > I_w`), so the bound
+    /// that once stood here (`I_m ≤ I_w`) refused real wheels. The lower bound is not checked
+    /// either: §2 tells users to fold the reflected rotor inertia `N² J_rotor` into `I_w`, which
+    /// adds nothing to `I_m`, so with a gearbox `I_w` may be many times `2 I_m`; and the
+    /// defaults themselves (a thin disc rounded to two figures) have `I_m = 0.48 I_w`. No bound
+    /// `I_w ≤ m_w r²` is imposed for the same reason.
     pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("platform_mass", self.platform_mass, report);
         check_positive("wheel_mass", self.wheel_mass, report);
@@ -206,13 +212,6 @@ impl RobotParams {
         check_finite("com_offset", self.com_offset, report);
         check_positive("half_track", self.half_track, report);
         check_positive("wheel_radius", self.wheel_radius, report);
-        if self.wheel_yaw_inertia > self.wheel_spin_inertia * (1.0 + 1e-9) {
-            report(Violation {
-                key: "wheel_yaw_inertia",
-                value: self.wheel_yaw_inertia,
-                expected: "at most wheel_spin_inertia (perpendicular-axis theorem for a rigid wheel)",
-            });
-        }
         self.friction.validate(report);
     }
 }
@@ -227,6 +226,30 @@ mod tests {
         let tau = Vector2::new(0.7, -1.3);
         let back = p.b_bar_inv(p.b_bar(tau));
         assert!((back - tau).norm() < 1e-12);
+    }
+
+    fn violations(p: &RobotParams) -> usize {
+        let mut n = 0;
+        p.validate(&mut |_| n += 1);
+        n
+    }
+
+    /// A wide wheel (a roller, a tyre wider than √3 r) has more inertia about a diameter than
+    /// about its axle; it used to be refused by a bound `I_m ≤ I_w` that no rigid body obeys.
+    #[test]
+    fn wide_wheel_yaw_inertia_is_accepted() {
+        // A solid cylinder of mass m, radius r and width w: I_w = m r²/2, I_m = m (3r² + w²)/12.
+        let (m, r, w) = (0.5, 0.095, 0.3);
+        let (iw, im) = (0.5 * m * r * r, m * (3.0 * r * r + w * w) / 12.0);
+        assert!(im > iw);
+        let p = RobotParams { wheel_mass: m, wheel_radius: r, wheel_spin_inertia: iw, wheel_yaw_inertia: im, ..Default::default() };
+        assert_eq!(violations(&p), 0);
+        // Reflected rotor inertia folded into I_w (MODEL §2) makes I_w ≫ 2 I_m: also accepted.
+        let geared = RobotParams { wheel_spin_inertia: 0.0023 + 38.3f64.powi(2) * 3e-6, ..Default::default() };
+        assert!(geared.wheel_yaw_inertia < 0.5 * geared.wheel_spin_inertia);
+        assert_eq!(violations(&geared), 0);
+        // Non-positive values are still refused.
+        assert_eq!(violations(&RobotParams { wheel_yaw_inertia: 0.0, ..Default::default() }), 1);
     }
 
     #[test]

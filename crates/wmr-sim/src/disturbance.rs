@@ -210,8 +210,13 @@ impl DisturbanceSpec {
     }
 
     /// Reports every problem: finite values, non-negative levels, and a window (or time) inside
-    /// the run `[0, duration]`.
-    pub fn validate(&self, p: &str, duration: f64, issues: &mut Vec<InputIssue>) {
+    /// the run `[0, duration]`. With the run's `grid` (absent when the time steps themselves are
+    /// invalid), also that the entry will act: a `sensor_noise` or `delay` window must contain
+    /// a control tick (they act at ticks only), and with RK4 a torque window must contain an
+    /// RK4 stage time (a window narrower than half a plant step can fall between them). An
+    /// event (`time` in `[0, duration)`) always fires: at the first tick at or after its time,
+    /// the last tick included.
+    pub fn validate(&self, p: &str, duration: f64, grid: Option<&SampleGrid>, issues: &mut Vec<InputIssue>) {
         let finite = |key: &str, xs: &[f64], issues: &mut Vec<InputIssue>| {
             for (i, x) in xs.iter().enumerate() {
                 if !x.is_finite() {
@@ -292,8 +297,114 @@ impl DisturbanceSpec {
                     end,
                     format!("a time in (start = {start}, {duration}] s (or absent: end of run)"),
                 ));
+            } else if let Some(g) = grid {
+                let (key, value) = if end.is_finite() { (format!("{p}end"), end) } else { (format!("{p}start"), start) };
+                let kind = self.kind();
+                if matches!(self, Self::SensorNoise { .. } | Self::Delay { .. }) {
+                    let k = g.first_tick_at_or_after(start);
+                    if !(k <= g.ticks && g.tick(k) < end) {
+                        issues.push(InputIssue::new(
+                            key,
+                            value,
+                            format!(
+                                "a window [start, end) that contains a control tick: {kind} acts at ticks only (every {} s), \
+                                 and the first tick at or after start = {start} s is at {} s, not before end = {end} s",
+                                g.control_period,
+                                g.tick(k)
+                            ),
+                        ));
+                    }
+                } else if g.rk4 && !g.stage_in(start, end) {
+                    issues.push(InputIssue::new(
+                        key,
+                        value,
+                        format!(
+                            "a window [start, end) that contains an RK4 stage time: [{start}, {end}) s falls between two of them \
+                             (they are plant_step/2 = {} s apart), so the {kind} would never act; widen it",
+                            0.5 * g.plant_step
+                        ),
+                    ));
+                }
             }
         }
+    }
+}
+
+/// The instants at which a run looks at its disturbances, computed exactly as the run loop
+/// computes them: control ticks `t_k = k·T_c` (`k = 0 … ticks`, `T_c = plant_step × substeps`)
+/// and, with RK4, the stage times of every plant step (`t₀`, `t₀ + h/2` and the left limit of
+/// `t₀ + h`; see [`Disturbances::torque`]). Used by [`DisturbanceSpec::validate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleGrid {
+    /// Control period as the run uses it (`plant_step × substeps`), s.
+    pub control_period: f64,
+    /// Plant step h, s.
+    pub plant_step: f64,
+    /// Plant steps per control period (≥ 1).
+    pub substeps: u64,
+    /// Index N of the last tick (the run has ticks `0 … N`).
+    pub ticks: u64,
+    /// Whether the plant is integrated by fixed-step RK4 (then every stage time is known).
+    pub rk4: bool,
+}
+
+impl SampleGrid {
+    /// Time of tick `k`, as the run loop computes it.
+    #[inline]
+    pub fn tick(&self, k: u64) -> f64 {
+        k as f64 * self.control_period
+    }
+
+    /// The index of the first tick at or after `t` (`ticks + 1` or more when there is none; 0
+    /// for `t ≤ 0`).
+    pub fn first_tick_at_or_after(&self, t: f64) -> u64 {
+        if t.is_nan() || t == f64::INFINITY {
+            return u64::MAX;
+        }
+        let mut k = (t / self.control_period).ceil().max(0.0) as u64;
+        while k > 0 && self.tick(k - 1) >= t {
+            k -= 1;
+        }
+        while self.tick(k) < t && k < u64::MAX {
+            k += 1;
+        }
+        k
+    }
+
+    /// Whether an RK4 stage of some plant step of the run gates `[start, end)` open
+    /// (`start ≥ 0` finite, `end > start`).
+    pub fn stage_in(&self, start: f64, end: f64) -> bool {
+        let (dt, h, n) = (self.control_period, self.plant_step, self.substeps.max(1));
+        if end.min(self.tick(self.ticks)) - start >= h {
+            return true; // every half-step of the run holds a stage time
+        }
+        // The step holding `start`, its neighbours, and the stage times the loop gates with.
+        let k = ((start / dt).floor().max(0.0) as u64).min(self.ticks);
+        let j = (((start - self.tick(k)) / h).floor().max(0.0) as u64).min(n - 1);
+        let q = k.saturating_mul(n).saturating_add(j);
+        for q in q.saturating_sub(1)..=q.saturating_add(2) {
+            let (k, j) = (q / n, q % n);
+            if k >= self.ticks {
+                break; // no plant steps after the last tick
+            }
+            let t0 = self.tick(k) + j as f64 * h;
+            let t1 = t0 + h;
+            if [t0, t0 + 0.5 * h, t0 + h].iter().any(|&ts| in_window(gate(ts, t0, t1), start, end)) {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// Where the on/off gates of windows and pulses are evaluated for RK4 stage time `t` of the
+/// step `[t0, t1)`: `t` clamped into the step, its end replaced by the left limit.
+#[inline]
+fn gate(t: f64, t0: f64, t1: f64) -> f64 {
+    if t >= t1 {
+        t0 + (t1 - t0) * (1.0 - 1e-9)
+    } else {
+        t.max(t0)
     }
 }
 
@@ -474,7 +585,7 @@ impl Disturbances {
     /// left limit). Without this a window opening at `t1` would leak into the step before it.
     #[inline]
     pub fn torque(&self, t: f64, t0: f64, t1: f64, robot: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
-        let gate = if t >= t1 { t0 + (t1 - t0) * (1.0 - 1e-9) } else { t.max(t0) };
+        let gate = gate(t, t0, t1);
         let mut s = Vector2::zeros();
         for term in &self.torques {
             s += term.eval(t, gate, robot, nu);
@@ -482,8 +593,9 @@ impl Disturbances {
         s
     }
 
-    /// Applies the events due at tick time `t` (those with `time ≤ t` not yet applied) to the
-    /// true state and plant. Returns whether anything changed.
+    /// Applies the events due at tick time `t` (those with `time ≤ t` not yet applied, with a
+    /// tolerance of `half_period · 1e-6`) to the true state and plant; `half_period = ∞` applies
+    /// every pending event (the run's last tick). Returns whether anything changed.
     pub fn apply_events(&mut self, t: f64, half_period: f64, state: &mut PlantState, robot: &mut RobotParams) -> bool {
         let mut changed = false;
         // An event fires at the first tick at or after its time (with a half-period tolerance

@@ -4,7 +4,8 @@
 //! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]), logs
 //! ([`log`]), metrics ([`metrics`]), reference trajectories that need storage ([`spline`],
 //! [`sampled`]), logged-command playback ([`open_loop`]), and offline training of the NN
-//! ([`train`], [`weights`]).
+//! ([`train`], [`weights`]); sweeps and tuning ([`sweep`], [`tune`]) and the work estimates that
+//! guard every long job ([`work`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -28,3 +29,4 @@ pub mod sweep;
 pub mod train;
 pub mod tune;
 pub mod weights;
+pub mod work;

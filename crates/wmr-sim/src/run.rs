@@ -46,6 +46,9 @@ pub struct Setup {
     pub plant: Plant,
     /// Nominal motors used to turn torque commands into voltages (when the plant has motors).
     pub model_motors: Option<DcMotor>,
+    /// The controllers' nominal robot (`[model]`): its geometry turns the measured ν into the
+    /// wheel speeds of the nominal inverse motor model (§5: controllers know only the model).
+    pub model: wmr_core::params::RobotParams,
     /// The reference.
     pub reference: AnyReference,
     /// Plant step h, s.
@@ -95,6 +98,7 @@ impl Setup {
         Ok(Self {
             plant: Plant { robot: sc.robot, actuator },
             model_motors: s.model_motors.or(sc.motors),
+            model: s.model,
             reference: crate::reference::build(s)?,
             plant_step: sim.plant_step,
             substeps,
@@ -271,7 +275,11 @@ where
     let mut k = 0u64;
     loop {
         let t = k as f64 * dt;
-        if has_events && dist.apply_events(t, 0.5 * dt, &mut x, &mut plant.robot) {
+        // An event fires at the first tick at or after its time; validation keeps every event
+        // before `duration`, so whatever is still pending at the last tick fires there (`t_N`
+        // may fall a rounding error short of `duration`).
+        let event_slack = if k == setup.ticks { f64::INFINITY } else { 0.5 * dt };
+        if has_events && dist.apply_events(t, event_slack, &mut x, &mut plant.robot) {
             m_bar = plant.robot.m_bar();
         }
         if !state_ok(&x, setup) {
@@ -418,7 +426,9 @@ fn actuator_input(setup: &Setup, plant: &Plant, out: &ControlOutput, nu_meas: Ve
         }
         (Actuator::Motor(true_motor), CommandKind::Torque) => {
             let m = setup.model_motors.unwrap_or(*true_motor);
-            let phi = kinematics::wheel_speeds(&plant.robot, nu_meas);
+            // The controller's side of the loop: the measured ν through the *model's* geometry
+            // (as the PD wheel loops do), never the true robot's.
+            let phi = kinematics::wheel_speeds(&setup.model, nu_meas);
             let mut tau = cmd.value;
             if let Some(l) = setup.torque_limit {
                 tau = tau.map(|v| v.clamp(-l, l));

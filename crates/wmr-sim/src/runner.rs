@@ -10,7 +10,7 @@ use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Largest total CSV output of one scenario accepted without `--force`, bytes (2 GB).
+/// Largest total CSV output of one scenario accepted without `--allow-large-logs`, bytes (2 GB).
 pub const MAX_LOG_BYTES: u64 = 2_000_000_000;
 
 /// What to keep from each run.
@@ -93,11 +93,13 @@ impl Prepared {
     }
 
     /// Refuses (with the estimate) a run whose CSV logs would exceed [`MAX_LOG_BYTES`] in total,
-    /// unless `force`: a typo such as `duration = 1e9` must not fill the disk.
-    pub fn check_log_size(&self, force: bool) -> Result<(), InputError> {
+    /// unless `allow` (the CLI's `--allow-large-logs`; `--force`, which only lets a command
+    /// write into a non-empty folder, does not lift it): a typo such as `duration = 1e9` must
+    /// not fill the disk.
+    pub fn check_log_size(&self, allow: bool) -> Result<(), InputError> {
         let (rows, bytes) = self.log_estimate();
         let total = bytes.saturating_mul(self.controllers.len() as u64);
-        if total > MAX_LOG_BYTES && !force {
+        if total > MAX_LOG_BYTES && !allow {
             let sim = &self.loaded.scenario.simulation;
             return Err(InputError::one(
                 &self.loaded.origin,
@@ -106,7 +108,7 @@ impl Prepared {
                     sim.duration,
                     format!(
                         "a run whose logs fit in {} GB: this one would write about {:.1} GB ({rows} rows per controller, {} controllers); \
-                         raise simulation.log_every (now {}), shorten the run, or pass --force",
+                         raise simulation.log_every (now {}), shorten the run, or pass --allow-large-logs",
                         MAX_LOG_BYTES / 1_000_000_000,
                         total as f64 / 1e9,
                         self.controllers.len(),
@@ -118,10 +120,42 @@ impl Prepared {
         Ok(())
     }
 
+    /// Plant steps of one controller's run: ticks × plant steps per tick (the nominal count
+    /// with Dormand–Prince), the unit of [`crate::work`].
+    pub fn plant_steps(&self) -> u64 {
+        self.setup.ticks.saturating_mul(u64::from(self.setup.substeps))
+    }
+
+    /// Refuses (with the estimate) running every controller of this scenario once when that is
+    /// more than [`crate::work::MAX_PLANT_STEPS`] plant steps, unless `allow` (`--allow-long`).
+    pub fn check_work(&self, what: &str, allow: bool) -> Result<(), crate::work::TooMuchWork> {
+        let n = self.controllers.len() as u64;
+        crate::work::check_plant_steps(
+            what,
+            self.plant_steps().saturating_mul(n),
+            &format!("{n} controllers × {} ticks × {} plant steps a tick", self.setup.ticks, self.setup.substeps),
+            "shorten simulation.duration or lengthen simulation.plant_step",
+            allow,
+        )
+    }
+
     /// Runs controller `i` (see [`run_one`]).
     pub fn run(&self, i: usize, opts: &RunOptions) -> Result<RunRecord, RunError> {
         let (spec, ctrl) = &self.controllers[i];
-        run_one(self, spec, ctrl.clone(), opts)
+        run_one_impl(self, spec, ctrl.clone(), opts, None)
+    }
+
+    /// [`run`](Self::run), calling `progress(n)` as the log rows are produced (with the number
+    /// of rows since the last call, every [`PROGRESS_ROWS`] rows and at the end): the run's
+    /// rows are `ticks / log_every + 1` (fewer if it diverges).
+    pub fn run_with_progress(&self, i: usize, opts: &RunOptions, progress: &dyn Fn(u64)) -> Result<RunRecord, RunError> {
+        let (spec, ctrl) = &self.controllers[i];
+        run_one_impl(self, spec, ctrl.clone(), opts, Some(progress))
+    }
+
+    /// Log rows of one controller's run (`ticks / log_every + 1`).
+    pub fn rows_per_run(&self) -> u64 {
+        (self.setup.ticks / self.setup.log_every).saturating_add(1)
     }
 
     /// Runs every controller in order.
@@ -135,8 +169,21 @@ pub fn csv_name(scenario: &str, controller: &str) -> String {
     format!("{}_{}.csv", sanitize(scenario), sanitize(controller))
 }
 
+/// Rows between two calls of a [`Prepared::run_with_progress`] callback.
+pub const PROGRESS_ROWS: u64 = 4096;
+
 /// Runs one controller of a prepared scenario.
-pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opts: &RunOptions) -> Result<RunRecord, RunError> {
+pub fn run_one(p: &Prepared, spec: &ControllerSpec, ctrl: AnyController, opts: &RunOptions) -> Result<RunRecord, RunError> {
+    run_one_impl(p, spec, ctrl, opts, None)
+}
+
+fn run_one_impl(
+    p: &Prepared,
+    spec: &ControllerSpec,
+    mut ctrl: AnyController,
+    opts: &RunOptions,
+    progress: Option<&dyn Fn(u64)>,
+) -> Result<RunRecord, RunError> {
     let setup = &p.setup;
     let cols = setup.columns(matches!(spec, ControllerSpec::Nn { .. }));
     let out_err = |path: &Path| {
@@ -171,11 +218,19 @@ pub fn run_one(p: &Prepared, spec: &ControllerSpec, mut ctrl: AnyController, opt
             }
         }
         index += 1;
+        if let Some(f) = progress {
+            if index % PROGRESS_ROWS == 0 {
+                f(PROGRESS_ROWS);
+            }
+        }
         match &mut file {
             Some((f, _)) => write_csv_row(f.writer(), cols, row),
             None => Ok(()),
         }
     });
+    if let Some(f) = progress {
+        f(index % PROGRESS_ROWS);
+    }
     let summary = match (summary, &file) {
         (Ok(s), _) => s,
         (Err(e), Some((_, path))) => return Err(RunError::Output { path: path.clone(), source: e }),

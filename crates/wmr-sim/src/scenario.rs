@@ -157,6 +157,29 @@ impl SimulationSpec {
         }
     }
 
+    /// Whether `duration` is a whole number of control periods, to 1e-9 relative — the rule
+    /// [`substeps`](Self::substeps) applies to `control_period / plant_step`, so `20.0 / 0.001`
+    /// (not exact in binary) passes and `1.0 / 0.3` does not. `None` when either is not a finite
+    /// number > 0, or the duration is shorter than one period.
+    pub fn whole_ticks(&self) -> Option<u64> {
+        let (d, tc) = (self.duration, self.control_period);
+        if !(d.is_finite() && d > 0.0 && tc.is_finite() && tc > 0.0) {
+            return None;
+        }
+        let n = (d / tc).round();
+        (n >= 1.0 && (n * tc - d).abs() <= 1e-9 * d).then_some(n as u64)
+    }
+
+    /// The two durations nearest to `duration` that are whole numbers of control periods
+    /// (`floor` and `ceil` of `duration / control_period` periods; the lower one is 0 for a
+    /// duration under one period), rounded to 12 significant digits for messages.
+    pub fn nearest_whole_durations(&self) -> (f64, f64) {
+        let tc = self.control_period;
+        let r = |x: f64| format!("{x:.11e}").parse::<f64>().unwrap_or(x);
+        let q = self.duration / tc;
+        (r(q.floor() * tc), r(q.ceil().max(1.0) * tc))
+    }
+
     /// Number of control ticks in the run: `round(duration / T_c)`.
     pub fn ticks(&self) -> u64 {
         (self.duration / self.control_period).round().max(0.0) as u64
@@ -680,6 +703,24 @@ impl LoadedScenario {
                 format!("at least one control period ({} s)", sim.control_period),
             ));
         }
+        if sim.duration.is_finite()
+            && sim.control_period.is_finite()
+            && sim.control_period > 0.0
+            && sim.duration >= sim.control_period
+            && sim.whole_ticks().is_none()
+        {
+            let (lo, hi) = sim.nearest_whole_durations();
+            issues.push(InputIssue::new(
+                "simulation.duration",
+                sim.duration,
+                format!(
+                    "a whole number of control periods (simulation.control_period = {} s; duration / control_period = {}): \
+                     the nearest valid durations are {lo} s and {hi} s",
+                    sim.control_period,
+                    sim.duration / sim.control_period
+                ),
+            ));
+        }
         if sim.substeps().is_some_and(|n| n > u64::from(MAX_SUBSTEPS)) {
             issues.push(InputIssue::new(
                 "simulation.plant_step",
@@ -785,8 +826,19 @@ impl LoadedScenario {
                 }
             }
         }
+        // The instants the run samples disturbances at, when the time steps are valid.
+        let grid = match (sim.substeps(), sim.whole_ticks()) {
+            (Some(n), Some(ticks)) if n <= u64::from(MAX_SUBSTEPS) && ticks <= MAX_TICKS => Some(crate::disturbance::SampleGrid {
+                control_period: sim.plant_step * n as f64,
+                plant_step: sim.plant_step,
+                substeps: n,
+                ticks: sim.ticks(),
+                rk4: sim.integrator == IntegratorKind::Rk4,
+            }),
+            _ => None,
+        };
         for (i, d) in s.disturbances.iter().enumerate() {
-            d.validate(&format!("disturbance[{i}]."), sim.duration, &mut issues);
+            d.validate(&format!("disturbance[{i}]."), sim.duration, grid.as_ref(), &mut issues);
         }
         if sim.duration.is_finite() && sim.duration > 0.0 && sim.control_period > 0.0 {
             let m = s.metrics.settings(sim.control_period * sim.log_every.max(1) as f64, sim.duration, sim.torque_limit);

@@ -123,6 +123,16 @@ impl KeyPath {
         &self.segments
     }
 
+    /// Whether the two paths address the same value or one lies inside the other: one's
+    /// segments are a prefix of the other's (`robot` and `robot.platform_mass`,
+    /// `controller[0].gains.k4` and `controller[0].gains.k4[1]`, or equal paths). Setting both
+    /// would make one overwrite (part of) the other. `robot` and `robot_x`, or `k4[0]` and
+    /// `k4[1]`, do not overlap.
+    pub fn overlaps(&self, other: &KeyPath) -> bool {
+        let n = self.segments.len().min(other.segments.len());
+        self.segments[..n] == other.segments[..n]
+    }
+
     /// Whether the path starts with the table key `name`.
     pub fn starts_with_key(&self, name: &str) -> bool {
         matches!(self.segments.first(), Some(Segment::Key(k)) if k == name)
@@ -525,6 +535,7 @@ impl Sweep {
             }
         };
         let mut axes = Vec::new();
+        let mut axis_index = Vec::new();
         let mut columns = std::collections::HashSet::new();
         for (i, a) in file.axes.iter().enumerate() {
             let p = format!("axis[{i}].");
@@ -533,11 +544,16 @@ impl Sweep {
                     if !columns.insert(axis.column.clone()) {
                         issues.push(issue(format!("{p}name"), format!("\"{}\"", axis.column), "a column name not used by another axis"));
                     }
-                    axes.push(axis)
+                    axes.push(axis);
+                    axis_index.push(i);
                 }
                 None => continue,
             }
         }
+        // Two axes (or two keys of one axis) that set the same value, or one inside the other:
+        // the later write wins, and the rows would record a value that did not run.
+        let entries: Vec<(usize, &[KeyPath])> = axis_index.iter().zip(&axes).map(|(&i, a)| (i, a.keys.as_slice())).collect();
+        issues.extend(overlap_issues(text, origin, "axis", &entries));
         let has_random = axes.iter().any(|a| !matches!(a.draw, Draw::Grid(_)));
         if !has_random && file.samples > 1 {
             issues.push(issue("samples", file.samples, "1 when no axis is random (samples repeats the random draws)"));
@@ -710,6 +726,15 @@ impl Sweep {
                 );
                 if std.is_finite() && std < 0.0 {
                     issues.push(issue(format!("{p}std"), std, "a number >= 0"));
+                } else if mean.is_finite() && std.is_finite() && !(mean.abs() + NORMAL_REACH * std).is_finite() {
+                    issues.push(issue(
+                        format!("{p}std"),
+                        std,
+                        format!(
+                            "a standard deviation with mean ± {NORMAL_REACH}·std finite (a draw lies within 8.6 std of the mean; \
+                             mean = {mean}): these would overflow to inf"
+                        ),
+                    ));
                 }
                 Draw::Normal { mean, std }
             }
@@ -835,11 +860,76 @@ impl Sweep {
             .enumerate()
             .map(|(j, a)| match &a.draw {
                 Draw::Grid(v) => v[coords[j] as usize].clone(),
-                Draw::Uniform { min, max } => a.value_of(rng.uniform_in(*min, *max)),
+                Draw::Uniform { min, max } => a.value_of(uniform_between(&mut rng, *min, *max)),
                 Draw::Normal { mean, std } => a.value_of(mean + std * rng.normal()),
-                Draw::LogUniform { min, max } => a.value_of(rng.uniform_in(min.ln(), max.ln()).exp()),
+                Draw::LogUniform { min, max } => a.value_of(uniform_between(&mut rng, min.ln(), max.ln()).exp().clamp(*min, *max)),
             })
             .collect()
+    }
+
+    /// Estimated work of the runs of `shard` ([`crate::work`]): `(runs, plant steps a run)`,
+    /// runs = the shard's points × replicates × selected controllers. Plant steps a run are the
+    /// base's ticks × plant steps per tick or, when an axis sets `simulation.duration` or
+    /// `simulation.plant_step`, about `E[duration] · E[1/plant_step]` over the axis' values
+    /// (the mean over a grid's values, or over a distribution).
+    pub fn work_estimate(&self, shard: Shard) -> (u64, u64) {
+        let runs = shard.len(self.points).saturating_mul(self.rows_per_point());
+        let sim = &self.base.scenario.simulation;
+        let base_steps = sim.ticks().saturating_mul(sim.substeps().unwrap_or(1));
+        let is = |k: &KeyPath, name: &str| k.segments() == [Segment::Key("simulation".into()), Segment::Key(name.into())];
+        let mean_of = |name: &str, f: &dyn Fn(f64) -> f64, dist_mean: &dyn Fn(&Draw) -> Option<f64>| -> Option<f64> {
+            let a = self.axes.iter().find(|a| a.keys.iter().any(|k| is(k, name)))?;
+            match &a.draw {
+                Draw::Grid(v) => {
+                    let xs: Vec<f64> =
+                        v.iter().filter_map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64))).filter(|x| *x > 0.0).collect();
+                    (!xs.is_empty()).then(|| xs.iter().map(|&x| f(x)).sum::<f64>() / xs.len() as f64)
+                }
+                d => dist_mean(d),
+            }
+        };
+        // E[duration] and E[1/plant_step] of the distributions (only positive values run).
+        let duration = mean_of("duration", &|x| x, &|d| match *d {
+            Draw::Uniform { min, max } => Some(0.5 * (min.max(0.0) + max.max(0.0))),
+            Draw::LogUniform { min, max } => Some((max - min) / (max / min).ln()),
+            Draw::Normal { mean, .. } => Some(mean.max(0.0)),
+            Draw::Grid(_) => None,
+        });
+        let rate = mean_of("plant_step", &|x| 1.0 / x, &|d| match *d {
+            Draw::Uniform { min, max } if min > 0.0 => Some((max / min).ln() / (max - min)),
+            Draw::LogUniform { min, max } => Some((1.0 / min - 1.0 / max) / (max / min).ln()),
+            Draw::Normal { mean, .. } if mean > 0.0 => Some(1.0 / mean),
+            _ => None,
+        });
+        let steps = if duration.is_none() && rate.is_none() {
+            base_steps
+        } else {
+            let e = duration.unwrap_or(sim.duration) * rate.unwrap_or(1.0 / sim.plant_step);
+            if e.is_finite() {
+                e.round().max(0.0) as u64
+            } else {
+                u64::MAX
+            }
+        };
+        (runs, steps)
+    }
+
+    /// Refuses a shard whose [`work_estimate`](Self::work_estimate) is more than
+    /// [`crate::work::MAX_PLANT_STEPS`] plant steps, unless `allow` (`--allow-long`).
+    pub fn check_work(&self, shard: Shard, what: &str, allow: bool) -> Result<(), crate::work::TooMuchWork> {
+        let (runs, steps) = self.work_estimate(shard);
+        crate::work::check_plant_steps(
+            what,
+            runs.saturating_mul(steps),
+            &format!(
+                "{} points × {} replicates × {} controllers = {runs} runs × about {steps} plant steps a run",
+                shard.len(self.points),
+                self.replicates(),
+                self.controllers.len()
+            ),
+            "make the sweep smaller (fewer points, seeds or controllers, shorter runs), or split it with --shard I/N",
+            allow,
+        )
     }
 
     /// The simulation seed of replicate `r` of point `i` (`None`: the base scenario's own).
@@ -969,6 +1059,54 @@ impl Axis {
         }
     }
 }
+
+/// One issue per pair of overlapping key paths ([`KeyPath::overlaps`]) among the entries
+/// `(index, keys)` of the `[[table]]` entries of a sweep or tune file `text`: on the later
+/// entry's `key`, naming the earlier one with its `origin:line`.
+pub(crate) fn overlap_issues(text: &str, origin: &str, table: &str, entries: &[(usize, &[KeyPath])]) -> Vec<InputIssue> {
+    let mut out = Vec::new();
+    let all: Vec<(usize, usize, &KeyPath)> =
+        entries.iter().flat_map(|(i, keys)| keys.iter().enumerate().map(move |(j, k)| (*i, j, k))).collect();
+    for (b, &(ib, jb, kb)) in all.iter().enumerate() {
+        let Some(&(ia, _, ka)) = all[..b].iter().find(|(_, _, ka)| ka.overlaps(kb)) else { continue };
+        let inner = if ka.segments().len() >= kb.segments().len() { ka } else { kb };
+        let key_of = |i: usize, j: usize, n: usize| if n > 1 { format!("{table}[{i}].key[{j}]") } else { format!("{table}[{i}].key") };
+        let count = |i: usize| entries.iter().find(|(e, _)| *e == i).map_or(1, |(_, k)| k.len());
+        let other = {
+            let probe = InputIssue { key: format!("{table}[{ia}].key"), value: None, expected: String::new(), line: None };
+            let at = locate(text, vec![probe]).pop().and_then(|p| p.line).map_or(origin.to_string(), |(l, _)| format!("{origin}:{l}"));
+            if ia == ib {
+                format!("another key of the same {table} (\"{ka}\")")
+            } else {
+                format!("{table}[{ia}].key = \"{ka}\" ({at})")
+            }
+        };
+        out.push(InputIssue::new(
+            key_of(ib, jb, count(ib)),
+            format!("\"{kb}\""),
+            format!(
+                "a key that does not overlap {other}: both would set `{inner}`, one overwriting the other, so the output \
+                 would record a value that did not run"
+            ),
+        ));
+    }
+    out
+}
+
+/// A draw uniform in `[lo, hi]` (finite bounds, `lo ≤ hi`), always finite and inside the
+/// bounds: `lo + (hi − lo)·u` when the width is finite (the draws of every earlier version),
+/// else `lo·(1 − u) + hi·u`, which cannot overflow (`hi − lo` does for bounds near ±f64::MAX);
+/// rounding is clamped back into `[lo, hi]`.
+fn uniform_between(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
+    let u = rng.uniform();
+    let w = hi - lo;
+    let x = if w.is_finite() { lo + w * u } else { lo * (1.0 - u) + hi * u };
+    x.clamp(lo, hi)
+}
+
+/// Largest |z| a Box–Muller draw ([`SplitMix64::normal`]) can reach: `√(−2 ln 2⁻⁵³) ≈ 8.57`,
+/// rounded up. A normal axis is accepted only when `mean ± NORMAL_REACH·std` is finite.
+pub const NORMAL_REACH: f64 = 9.0;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

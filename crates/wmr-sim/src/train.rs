@@ -460,6 +460,17 @@ pub fn train(samples: &[Sample], settings: &TrainSettings) -> Result<TrainReport
 /// Trains on `train`, validating on `validation` (e.g. whole runs held out);
 /// `validation_fraction` and `validation_block` are not used.
 pub fn train_split(train: &[Sample], validation: &[Sample], settings: &TrainSettings) -> Result<TrainReport, TrainError> {
+    train_split_with_progress(train, validation, settings, &mut |_, _| {})
+}
+
+/// [`train_split`], calling `progress(epoch, epochs)` after every epoch (1-based; training may
+/// stop before `epochs`, early or on divergence). The result does not depend on the callback.
+pub fn train_split_with_progress(
+    train: &[Sample],
+    validation: &[Sample],
+    settings: &TrainSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<TrainReport, TrainError> {
     settings.validate()?;
     check_finite("training", train)?;
     check_finite("validation", validation)?;
@@ -503,6 +514,7 @@ pub fn train_split(train: &[Sample], validation: &[Sample], settings: &TrainSett
             adam.step(&mut net, &grad, c * settings.learning_rate, w_alpha, settings.weight_decay);
         }
         epochs_run = epoch;
+        progress(epoch, settings.epochs);
         let val_loss;
         (train_loss, _) = evaluate(&net, train, lambda);
         (val_loss, _) = evaluate(&net, validation, lambda);

@@ -24,7 +24,7 @@ use crate::error::{InputError, InputIssue};
 use crate::metrics::Metrics;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
-use crate::sweep::{get_value, load_relative, locate, parse_table, scenario_table, set_value, toml_error_issue, KeyPath};
+use crate::sweep::{get_value, load_relative, locate, overlap_issues, parse_table, scenario_table, set_value, toml_error_issue, KeyPath};
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -251,6 +251,8 @@ struct TuneScenario {
     base_dir: std::path::PathBuf,
     table: toml::Table,
     controller: usize,
+    /// Plant steps of one run (at the start gains; gains do not change the time steps).
+    steps: u64,
 }
 
 /// A tuning problem, checked and ready to evaluate.
@@ -372,6 +374,7 @@ impl Tuning {
             }
         }
         let mut gains = Vec::new();
+        let mut gain_index = Vec::new();
         for (i, g) in f.gains.iter().enumerate() {
             let p = format!("gain[{i}].");
             let keys: Vec<String> = match &g.key {
@@ -408,8 +411,13 @@ impl Tuning {
             }
             if kps.len() == keys.len() {
                 gains.push(Gain { keys: kps, start: g.start, min, max });
+                gain_index.push(i);
             }
         }
+        // The same gain twice (or one key inside another): one value would overwrite the other,
+        // and the result would report two values for one gain.
+        let entries: Vec<(usize, &[KeyPath])> = gain_index.iter().zip(&gains).map(|(&i, g)| (i, g.keys.as_slice())).collect();
+        issues.extend(overlap_issues(text, origin, "gain", &entries));
         if !issues.is_empty() {
             return Err(InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) });
         }
@@ -429,9 +437,15 @@ impl Tuning {
             if let Some(d) = f.duration {
                 let _ = set_value(&mut table, &KeyPath::parse("simulation.duration").expect("valid"), toml::Value::Float(d));
             }
-            scenarios.push(TuneScenario { origin: loaded.origin.clone(), base_dir: loaded.base_dir.clone(), table, controller: ci });
+            scenarios.push(TuneScenario {
+                origin: loaded.origin.clone(),
+                base_dir: loaded.base_dir.clone(),
+                table,
+                controller: ci,
+                steps: 0,
+            });
         }
-        let t = Tuning {
+        let mut t = Tuning {
             origin: origin.to_string(),
             controller: f.controller,
             gains,
@@ -445,6 +459,7 @@ impl Tuning {
         // Every gain key must exist in (or be accepted by) every scenario's controller entry,
         // and the start gains must give valid scenarios.
         let start: Vec<f64> = t.gains.iter().map(|g| g.start).collect();
+        let mut steps = Vec::with_capacity(t.scenarios.len());
         for (si, s) in t.scenarios.iter().enumerate() {
             let mut table = s.table.clone();
             for (gi, g) in t.gains.iter().enumerate() {
@@ -468,16 +483,47 @@ impl Tuning {
                     }
                 }
             }
-            if let Err(e) = t.prepare(si, &start) {
-                return Err(located(InputIssue {
-                    key: "gain".into(),
-                    value: None,
-                    expected: format!("start gains that give a valid scenario ({}): {e}", s.origin),
-                    line: None,
-                }));
+            match t.prepare(si, &start) {
+                Ok(p) => steps.push(p.plant_steps()),
+                Err(e) => {
+                    return Err(located(InputIssue {
+                        key: "gain".into(),
+                        value: None,
+                        expected: format!("start gains that give a valid scenario ({}): {e}", s.origin),
+                        line: None,
+                    }))
+                }
             }
         }
+        for (s, n) in t.scenarios.iter_mut().zip(steps) {
+            s.steps = n;
+        }
         Ok(t)
+    }
+
+    /// Number of scenarios run per evaluation (they run in parallel: what `--threads` can use).
+    pub fn scenario_count(&self) -> usize {
+        self.scenarios.len()
+    }
+
+    /// Estimated plant steps of the whole search ([`crate::work`]): `max_evals` × the plant
+    /// steps of one run of the tuned controller in every scenario.
+    pub fn work_estimate(&self) -> u64 {
+        let per_eval = self.scenarios.iter().fold(0u64, |a, s| a.saturating_add(s.steps));
+        per_eval.saturating_mul(self.search.max_evals as u64)
+    }
+
+    /// Refuses a search whose [`work_estimate`](Self::work_estimate) is more than
+    /// [`crate::work::MAX_PLANT_STEPS`] plant steps, unless `allow` (`--allow-long`).
+    pub fn check_work(&self, what: &str, allow: bool) -> Result<(), crate::work::TooMuchWork> {
+        let per: Vec<String> = self.scenarios.iter().map(|s| s.steps.to_string()).collect();
+        crate::work::check_plant_steps(
+            what,
+            self.work_estimate(),
+            &format!("max_evals = {} evaluations × ({}) plant steps of the scenarios' runs", self.search.max_evals, per.join(" + ")),
+            "lower max_evals, or shorten the runs (the tune file's `duration`)",
+            allow,
+        )
     }
 
     fn full_key(&self, controller: usize, k: &KeyPath) -> KeyPath {

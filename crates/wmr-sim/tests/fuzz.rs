@@ -1032,6 +1032,8 @@ fn disturbance(duration: f64) -> impl Strategy<Value = String> {
 fn valid_scenario(lo: f64, hi: f64, with_open_loop: bool) -> impl Strategy<Value = String> {
     (0.05..2.0f64, select(&[1e-3, 5e-4, 2e-3][..]), 1..=4u32, any::<u64>(), proptest::option::of(log_uniform(0.1, 100.0)))
         .prop_flat_map(move |(duration, h, n, seed, limit)| {
+            // A whole number of control periods (validation refuses any other duration).
+            let duration = (duration / (h * n as f64)).round().max(1.0) * (h * n as f64);
             (
                 robot_sections(),
                 (-1.0..1.0f64, -1.0..1.0f64, -4.0..4.0f64, -1.0..1.0f64, -1.0..1.0f64),
@@ -1456,6 +1458,154 @@ proptest! {
             let r = s.eval(tt);
             let v = [r.pose.x, r.pose.y, r.pose.theta, r.v, r.omega, r.v_dot, r.omega_dot];
             prop_assert!(v.iter().all(|x| x.is_finite()), "non-finite reference {r:?} at t = {tt}\n  input: {input:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sweep axes (issue 9): overlapping key paths, random draws
+// ---------------------------------------------------------------------------------------------
+
+/// Every key path of the built-in `line` scenario's full table (as a sweep sees its base),
+/// with the value there: tables by key, arrays by index. The scenario's `name` is left out (no
+/// axis may set it).
+fn base_paths() -> &'static (Vec<(String, toml::Value)>, LoadedScenario) {
+    static PATHS: OnceLock<(Vec<(String, toml::Value)>, LoadedScenario)> = OnceLock::new();
+    PATHS.get_or_init(|| {
+        fn walk(prefix: &str, v: &toml::Value, out: &mut Vec<(String, toml::Value)>) {
+            if !prefix.is_empty() {
+                out.push((prefix.to_string(), v.clone()));
+            }
+            match v {
+                toml::Value::Table(t) => {
+                    for (k, x) in t {
+                        walk(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, x, out);
+                    }
+                }
+                toml::Value::Array(a) => {
+                    for (i, x) in a.iter().enumerate() {
+                        walk(&format!("{prefix}[{i}]"), x, out);
+                    }
+                }
+                _ => {}
+            }
+        }
+        let loaded = scenario::load_any("line").unwrap();
+        let table = wmr_sim::sweep::scenario_table(&loaded).unwrap();
+        let mut out = Vec::new();
+        walk("", &toml::Value::Table(table), &mut out);
+        out.retain(|(k, _)| k != "name");
+        (out, loaded)
+    })
+}
+
+/// The prefixes of a key path, segment-wise (`a.b[1]` → `a`, `a.b`, `a.b[1]`).
+fn path_prefixes(path: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, c) in path.char_indices() {
+        if c == '.' || c == '[' {
+            out.push(path[..i].to_string());
+        }
+    }
+    out.push(path.to_string());
+    out
+}
+
+/// Whether two key paths overlap, segment-wise (one a prefix of the other, or equal): the
+/// property's own statement of the rule `KeyPath::overlaps` implements.
+fn paths_overlap(a: &str, b: &str) -> bool {
+    let (a, b) = (wmr_sim::sweep::KeyPath::parse(a).unwrap(), wmr_sim::sweep::KeyPath::parse(b).unwrap());
+    let n = a.segments().len().min(b.segments().len());
+    a.segments()[..n] == b.segments()[..n]
+}
+
+/// A sweep over the `line` built-in: `others` non-overlapping axes plus the pair `(a, b)` at
+/// positions `(ia, ib)`, every axis a one-value grid holding the base's own value at its key
+/// (so every axis alone is valid).
+fn overlap_sweep(pair: (&str, &str), others: &[&str], at: (usize, usize)) -> String {
+    let values = &base_paths().0;
+    let value_at = |k: &str| values.iter().find(|(p, _)| p == k).map(|(_, v)| v.clone()).unwrap();
+    let mut keys: Vec<&str> = others.to_vec();
+    let (ia, ib) = (at.0.min(keys.len()), at.1.min(keys.len() + 1));
+    keys.insert(ia, pair.0);
+    keys.insert(ib.max(ia + 1), pair.1);
+    let mut s = String::from("base = 'line'\n");
+    for (i, k) in keys.iter().enumerate() {
+        let v = toml::Value::Array(vec![value_at(k)]);
+        s += &format!("[[axis]]\nkey = \"{k}\"\nname = \"a{i}\"\nvalues = {v}\n");
+    }
+    s
+}
+
+proptest! {
+    #![proptest_config(config(1.0))]
+
+    /// Any two axes whose key paths overlap (equal, or one a segment-wise prefix of the other:
+    /// `robot` / `robot.platform_mass`, `controller[1].gains.k4` / `…k4[0]`), among other
+    /// axes that do not, make the sweep a bad-input error on the later one, naming the earlier
+    /// one (its index, key and line).
+    #[test]
+    fn overlapping_sweep_axes_are_refused_naming_both(
+        p in any::<Index>(), q in any::<Index>(), swap in any::<bool>(),
+        others in proptest::collection::vec(any::<Index>(), 0..4), at in (0..5usize, 0..6usize),
+    ) {
+        let paths = &base_paths().0;
+        let long = &paths[p.index(paths.len())].0;
+        let prefixes = path_prefixes(long);
+        let short = &prefixes[q.index(prefixes.len())];
+        let (a, b) = if swap { (long.as_str(), short.as_str()) } else { (short.as_str(), long.as_str()) };
+        prop_assert!(paths_overlap(a, b) && paths_overlap(b, a));
+        let mut rest: Vec<&str> = Vec::new();
+        for o in &others {
+            let k = paths[o.index(paths.len())].0.as_str();
+            if !paths_overlap(k, a) && !paths_overlap(k, b) && rest.iter().all(|r| !paths_overlap(r, k)) {
+                rest.push(k);
+            }
+        }
+        let text = overlap_sweep((a, b), &rest, at);
+        let r = no_panic("Sweep::parse", &text, || wmr_sim::sweep::Sweep::parse(&text, "s.toml", Path::new(".")))?;
+        let msg = match r {
+            Ok(_) => return Err(TestCaseError::fail(format!("overlapping axes {a:?} and {b:?} accepted\n  input: {text:?}"))),
+            Err(e) => e.to_string(),
+        };
+        let axes: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("key = \"")).map(|l| l.trim_end_matches('"')).collect();
+        let later = axes.iter().rposition(|k| *k == b || *k == a).unwrap();
+        let earlier = axes[..later].iter().position(|k| *k == a || *k == b).unwrap();
+        prop_assert!(
+            msg.contains(&format!("key `axis[{later}].key`")) && msg.contains(&format!("axis[{earlier}].key = \"{}\" (s.toml:", axes[earlier])),
+            "the message does not name both axes {earlier} and {later}: {msg}\n  input: {text:?}"
+        );
+        prop_assert_eq!(msg.matches("overlap").count(), 1, "{}\n  input: {:?}", msg, text);
+    }
+
+    /// Random axes draw finite values inside their bounds, whatever the bounds (up to
+    /// ±f64::MAX, subnormal, zero-width rejected): uniform and log-uniform within [min, max],
+    /// normal finite (or the axis is refused with a message naming the file).
+    #[test]
+    fn random_sweep_axes_draw_finite_values_in_range(
+        dist in 0..3usize, a in nasty_f64(), b in nasty_f64(), seed in any::<u64>(), crn in any::<bool>(),
+    ) {
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let spec = match dist {
+            0 => format!("dist = 'uniform'\nmin = {lo:?}\nmax = {hi:?}\n"),
+            1 => format!("dist = 'log_uniform'\nmin = {lo:?}\nmax = {hi:?}\n"),
+            _ => format!("dist = 'normal'\nmean = {a:?}\nstd = {:?}\n", b.abs()),
+        };
+        let spec = spec.replace("NaN", "nan");
+        let text = format!("base = 'line'\nseed = {seed}\nsamples = 64\ncommon_random_numbers = {crn}\n[[axis]]\nkey = 'initial.pose[2]'\n{spec}");
+        let r = no_panic("Sweep::parse", &text, || wmr_sim::sweep::Sweep::parse(&text, "s.toml", Path::new(".")))?;
+        match r {
+            Err(e) => check_message("Sweep::parse", &e.to_string(), "s.toml", &text)?,
+            Ok(s) => {
+                for i in 0..s.points() {
+                    let v = no_panic("Sweep::point", &text, || s.point(i))?;
+                    let x = v[0].as_float().unwrap_or(f64::NAN);
+                    prop_assert!(x.is_finite(), "point {} drew {}\n  input: {:?}", i, x, text);
+                    if dist < 2 {
+                        prop_assert!(lo <= x && x <= hi, "point {} drew {} outside [{}, {}]\n  input: {:?}", i, x, lo, hi, text);
+                    }
+                }
+            }
         }
     }
 }

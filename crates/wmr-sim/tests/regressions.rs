@@ -102,3 +102,260 @@ fn issue_subnormal_waypoint_spacing_gives_nan_reference() {
     let e = wmr_sim::spline::WaypointSpline::new(&[0.0, 5e-324, 1.0], &[0.0, 1.0, 2.0], &[0.0, 0.0, 1.0]).unwrap_err();
     assert!(e.to_string().contains("waypoints 0 and 1"), "{e}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 9 (hostile inputs, round 2): semantics and physics
+// ---------------------------------------------------------------------------------------------
+
+fn sweep_err(text: &str) -> String {
+    match wmr_sim::sweep::Sweep::parse(text, "s.toml", std::path::Path::new(".")) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("expected the sweep to be refused:\n{text}"),
+    }
+}
+
+/// Bug: two axes on one key (or one on a table and one on a key inside it) were accepted; the
+/// later write won, so the rows recorded masses 10 and 20 for runs that both used 30. Overlapping
+/// key paths are now an error on the later axis that names the earlier one with its line.
+#[test]
+fn overlapping_sweep_axes_are_an_error() {
+    let cases: &[(&str, &str, &str, &str)] = &[
+        ("robot.platform_mass", "[10.0, 20.0]", "robot.platform_mass", "[30.0]"),
+        ("robot", "[{ platform_mass = 10.0 }]", "robot.platform_mass", "[30.0]"),
+        ("robot.platform_mass", "[30.0]", "robot", "[{ platform_mass = 10.0 }]"),
+        ("controller[1].gains.k4", "[[5.0, 5.0]]", "controller[1].gains.k4[1]", "[7.0]"),
+        ("disturbance", "[[]]", "disturbance[0].mass", "[1.0]"),
+    ];
+    for (a, va, b, vb) in cases {
+        let base = if a.starts_with("disturbance") || b.starts_with("disturbance") {
+            "[base]\nname = 'x'\n[[base.disturbance]]\nkind = 'payload'\nmass = 2.0\n"
+        } else {
+            "base = 'line'\n"
+        };
+        let text = format!("{base}[[axis]]\nkey = '{a}'\nvalues = {va}\n[[axis]]\nkey = '{b}'\nname = 'second'\nvalues = {vb}\n");
+        let msg = sweep_err(&text);
+        let lines: Vec<&str> = text.lines().collect();
+        let line_b = lines.iter().rposition(|l| *l == format!("key = '{b}'")).unwrap() + 1;
+        let line_a = text.lines().position(|l| l == format!("key = '{a}'")).unwrap() + 1;
+        assert!(msg.contains(&format!("s.toml:{line_b}:1: key `axis[1].key`")), "{a} / {b}: {msg}");
+        assert!(msg.contains(&format!("axis[0].key = \"{a}\" (s.toml:{line_a})")), "{a} / {b}: {msg}");
+        assert!(msg.contains("overlap"), "{msg}");
+    }
+    // Two keys of one axis that overlap, too.
+    let msg = sweep_err("base = 'line'\n[[axis]]\nkey = ['robot.platform_mass', 'robot.platform_mass']\nvalues = [10.0]\n");
+    assert!(msg.contains("axis[0].key[1]") && msg.contains("same axis"), "{msg}");
+    // Neighbours that do not overlap are fine.
+    for (a, b) in [("controller[1].gains.k4[0]", "controller[1].gains.k4[1]"), ("robot.wheel_radius", "model.wheel_radius")] {
+        let text = format!("base = 'line'\n[[axis]]\nkey = '{a}'\nvalues = [1.0]\n[[axis]]\nkey = '{b}'\nvalues = [0.1]\n");
+        wmr_sim::sweep::Sweep::parse(&text, "s.toml", std::path::Path::new(".")).unwrap();
+    }
+}
+
+/// Bug: a tune file with the same gain twice (or `gains.k4` and `gains.k4[0]`) reported two
+/// values for one gain.
+#[test]
+fn overlapping_tune_gains_are_an_error() {
+    let base = "scenarios = ['line']\ncontroller = 'computed_torque'\nobjective = 'pos_rms_m'\n";
+    for (a, b) in [("gains.k4[0]", "gains.k4[0]"), ("gains.k4[0]", "gains.k4"), ("kinematic", "kinematic.ky")] {
+        let text = format!("{base}[[gain]]\nkey = '{a}'\nstart = 1.0\n[[gain]]\nkey = '{b}'\nstart = 2.0\n");
+        let msg = wmr_sim::tune::Tuning::parse(&text, "t.toml", std::path::Path::new(".")).unwrap_err().to_string();
+        assert!(msg.contains("t.toml:8:1: key `gain[1].key`") && msg.contains(&format!("gain[0].key = \"{a}\" (t.toml:5)")), "{msg}");
+    }
+}
+
+/// Bug: a `uniform` axis over ±1.7e308 computed `lo + (hi − lo)·u` with an infinite width and
+/// drew `inf` (and NaN at u = 0). Draws are now finite and inside the bounds; a `normal` axis
+/// whose draws could overflow is refused.
+#[test]
+fn uniform_axis_over_huge_range_stays_finite() {
+    let sweep = |dist: &str| {
+        let text = format!("base = 'line'\nsamples = 500\n[[axis]]\nkey = 'initial.pose[2]'\n{dist}\n");
+        wmr_sim::sweep::Sweep::parse(&text, "s.toml", std::path::Path::new("."))
+    };
+    for (dist, lo, hi) in [
+        ("dist = 'uniform'\nmin = -1.7e308\nmax = 1.7e308", -1.7e308, 1.7e308),
+        ("dist = 'uniform'\nmin = -1.7976931348623157e308\nmax = 1.7976931348623157e308", f64::MIN, f64::MAX),
+        ("dist = 'log_uniform'\nmin = 1e-300\nmax = 1.7976931348623157e308", 1e-300, f64::MAX),
+    ] {
+        let s = sweep(dist).unwrap();
+        for i in 0..s.points() {
+            let x = s.point(i)[0].as_float().unwrap();
+            assert!(x.is_finite() && (lo..=hi).contains(&x), "{dist}: point {i} drew {x}");
+        }
+    }
+    let msg = sweep("dist = 'normal'\nmean = 0.0\nstd = 1e308").unwrap_err().to_string();
+    assert!(msg.contains("axis[0].std") && msg.contains("finite"), "{msg}");
+    let s = sweep("dist = 'normal'\nmean = 1e300\nstd = 1e300").unwrap();
+    assert!((0..s.points()).all(|i| s.point(i)[0].as_float().unwrap().is_finite()));
+}
+
+/// Bug: `duration` not a whole number of control periods was rounded silently (1.0 s at
+/// 0.4 s ran to 1.2 s; at 0.3 s it stopped at 0.9 s). Now an error naming both keys and the
+/// nearest valid durations; `20.0 / 0.001` (not exact in binary) still passes.
+#[test]
+fn duration_not_a_multiple_of_control_period_is_an_error() {
+    for (d, tc, near) in [("1.0", "0.4", "0.8 s and 1.2 s"), ("1.0", "0.3", "0.9 s and 1.2 s"), ("20.0005", "0.001", "20 s and 20.001 s")] {
+        let text = format!("name = \"x\"\n[simulation]\nduration = {d}\nplant_step = {tc}\ncontrol_period = {tc}\n");
+        assert_eq!(issues(&text), vec![("simulation.duration".to_string(), Some((3, 1)))], "{text}");
+        let msg = parse(&text).unwrap_err().to_string();
+        assert!(msg.contains("simulation.control_period") && msg.contains(near), "{msg}");
+    }
+    for (d, h, tc) in [("20.0", "0.001", "0.001"), ("0.9", "0.3", "0.3"), ("30.0", "0.0005", "0.001"), ("42.0", "0.001", "0.01")] {
+        let text = format!("name = \"x\"\n[simulation]\nduration = {d}\nplant_step = {h}\ncontrol_period = {tc}\n");
+        parse(&text).unwrap_or_else(|e| panic!("{d} / {tc}: {e}"));
+    }
+    // Every built-in scenario passes the rule.
+    for (name, text) in scenario::BUILTIN {
+        scenario::parse(text, name, PathBuf::from(".")).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+fn final_row(text: &str) -> wmr_sim::log::LogRow {
+    let p = wmr_sim::runner::Prepared::new(parse(text).unwrap()).unwrap();
+    let rec = p.run(0, &wmr_sim::runner::RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).unwrap();
+    *rec.rows.last().unwrap()
+}
+
+/// Bug: with `duration` rounded down to the tick grid, a `pose_jump` validated as inside the run
+/// (0.95 s of a 1.0 s run at T_c = 0.3 s) never fired. Every event before `duration` now fires at
+/// the first tick at or after its time, the last tick included — also when the last tick falls a
+/// rounding error (within the 1e-9 tolerance) short of `duration`.
+#[test]
+fn event_inside_the_run_fires_at_the_first_tick_at_or_after_it() {
+    let run = |d: &str, tc: &str, time: &str| {
+        final_row(&format!(
+            "name = \"x\"\n[simulation]\nduration = {d}\nplant_step = {tc}\ncontrol_period = {tc}\n\
+             [[controller]]\nkind = 'kinematic_pd'\n[controller.gains]\nkp = 0.01\nkd = 0.0\n\
+             [[disturbance]]\nkind = 'pose_jump'\ntime = {time}\ndelta = [0.0, 5.0, 0.0]\n"
+        ))
+    };
+    // At 0.89 s of a 0.9 s run with ticks every 0.3 s: fires at the last tick, t = 0.9 s.
+    let row = run("0.9", "0.3", "0.89");
+    assert!((row.t - 0.9).abs() < 1e-12 && row.pose[1] > 4.0, "{row:?}");
+    // Just before the end of a run whose last tick is 1 ulp-ish short of `duration`.
+    let row = run("1.0000000009", "0.001", "1.0000000008");
+    assert!(row.pose[1] > 4.0, "the event never fired: {row:?}");
+    // Between ticks: fires at the next one, not before.
+    let p = wmr_sim::runner::Prepared::new(
+        parse(
+            "name = \"x\"\n[simulation]\nduration = 1.0\nplant_step = 0.1\ncontrol_period = 0.1\n[[controller]]\nkind = 'kinematic_pd'\n\
+             [controller.gains]\nkp = 0.01\nkd = 0.0\n\
+             [[disturbance]]\nkind = 'pose_jump'\ntime = 0.45\ndelta = [0.0, 5.0, 0.0]\n",
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let rows = p.run(0, &wmr_sim::runner::RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).unwrap().rows;
+    let first = rows.iter().position(|r| r.pose[1] > 4.0).unwrap();
+    assert!((rows[first].t - 0.5).abs() < 1e-12, "fired at {}", rows[first].t);
+}
+
+/// A measurement window with no control tick in it (sensor noise over [0.95, 0.99) s with ticks
+/// every 0.1 s), or a torque window between two RK4 stage times, was accepted and never acted.
+#[test]
+fn disturbance_window_that_never_acts_is_an_error() {
+    let sim = "name = \"x\"\n[simulation]\nduration = 1.0\nplant_step = 0.1\ncontrol_period = 0.1\n";
+    for (d, key) in [
+        ("kind = 'sensor_noise'\npose_std = [0.1, 0.1, 0.1]\nstart = 0.95\nend = 0.99\n", "disturbance[0].end"),
+        ("kind = 'delay'\nticks = 2\nstart = 0.41\nend = 0.45\n", "disturbance[0].end"),
+        ("kind = 'torque_step'\namplitude = [1.0, 1.0]\nstart = 0.41\nend = 0.44\n", "disturbance[0].end"),
+    ] {
+        let text = format!("{sim}[[disturbance]]\n{d}");
+        let found = issues(&text);
+        assert_eq!(found.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>(), [key], "{text}");
+    }
+    // A window holding a tick (the last one, too) or a stage time is accepted.
+    for d in [
+        "kind = 'sensor_noise'\npose_std = [0.1, 0.1, 0.1]\nstart = 0.95\n",
+        "kind = 'delay'\nticks = 2\nstart = 0.4\nend = 0.41\n",
+        "kind = 'torque_step'\namplitude = [1.0, 1.0]\nstart = 0.44\nend = 0.46\n",
+        "kind = 'torque_step'\namplitude = [1.0, 1.0]\nstart = 0.98\nend = 1.0\n",
+    ] {
+        parse(&format!("{sim}[[disturbance]]\n{d}")).unwrap_or_else(|e| panic!("{d}: {e}"));
+    }
+}
+
+/// Bug: with DC motors, the nominal inverse motor model turned the measured ν into wheel speeds
+/// with the *true* robot's geometry, which a controller cannot know (MODEL §5; the PD loop of the
+/// same tick used the model's). The applied voltage now follows the closed form
+/// `u = R_a τ_cmd/(η N K_t) + K_b N φ̇` with `φ̇` from the model's wheel radius and half-track.
+#[test]
+fn voltage_conversion_uses_model_geometry() {
+    let text = "name = \"geom\"\n[simulation]\nduration = 0.2\n[initial]\nvelocity = [0.4, 0.8]\n[motors]\n\
+                [model]\nwheel_radius = 0.08\nhalf_track = 0.3\n[[controller]]\nkind = 'computed_torque'\n";
+    let loaded = parse(text).unwrap();
+    let (robot, model, motor) = (loaded.scenario.robot, loaded.model, loaded.model_motors.unwrap());
+    assert!(robot.wheel_radius != model.wheel_radius && robot.half_track != model.half_track);
+    let p = wmr_sim::runner::Prepared::new(loaded).unwrap();
+    let rows = p.run(0, &wmr_sim::runner::RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).unwrap().rows;
+    let (mut checked, mut distinct) = (0, 0);
+    for row in rows.iter().step_by(20) {
+        let nu = wmr_sim::core::nalgebra::Vector2::new(row.nu[0], row.nu[1]);
+        let phi = wmr_sim::core::kinematics::wheel_speeds(&model, nu);
+        let phi_true = wmr_sim::core::kinematics::wheel_speeds(&robot, nu);
+        for w in 0..2 {
+            let u = motor.voltage_for_torque(row.torque_cmd[w], phi[w]);
+            if u.abs() >= motor.voltage_limit {
+                continue;
+            }
+            assert!(
+                (row.voltage[w] - u).abs() <= 1e-9 * u.abs().max(1.0),
+                "t = {}: applied {} V, model geometry gives {u} V",
+                row.t,
+                row.voltage[w]
+            );
+            let wrong = motor.voltage_for_torque(row.torque_cmd[w], phi_true[w]);
+            distinct += usize::from((u - wrong).abs() > 1e-2);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "only {checked} unsaturated samples");
+    assert!(distinct * 2 >= checked, "the true geometry gives the same voltages: the test would not see the bug");
+}
+
+/// Sweeps over `simulation.control_period` or `simulation.duration` keep working under the
+/// whole-number-of-periods rule: a point that breaks it is a row of `invalid` runs naming both
+/// keys, never an abort of the sweep.
+#[test]
+fn sweep_over_control_period_gives_invalid_rows_not_an_abort() {
+    let text = "base = 'line'\n[[axis]]\nkey = 'simulation.duration'\nvalues = [0.9, 1.0]\n\
+                [[axis]]\nkey = ['simulation.plant_step', 'simulation.control_period']\nname = 'tc'\nvalues = [0.001, 0.3]\n";
+    let s = wmr_sim::sweep::Sweep::parse(text, "s.toml", std::path::Path::new(".")).unwrap();
+    let status: Vec<Vec<wmr_sim::sweep::RowStatus>> =
+        (0..s.points()).map(|i| s.run_point(i).rows.iter().map(|r| r.status).collect()).collect();
+    // Points: (0.9, 1 ms), (0.9, 0.3 s), (1.0, 1 ms), (1.0, 0.3 s): only the last breaks the rule
+    // (the second may diverge: a 0.3 s control period is too slow for these gains).
+    let invalid: Vec<bool> = status.iter().map(|p| p.iter().all(|s| *s == wmr_sim::sweep::RowStatus::Invalid)).collect();
+    assert_eq!(invalid, [false, false, false, true], "{status:?}");
+    let bad = s.run_point(3);
+    assert!(bad.rows[0].message.contains("simulation.duration") && bad.rows[0].message.contains("simulation.control_period"));
+}
+
+/// The work estimate of a sweep (`--allow-long`) follows axes over `simulation.duration` and
+/// `simulation.plant_step`, and counts the points of its shard only.
+#[test]
+fn sweep_work_estimate_follows_duration_axes_and_shards() {
+    let parse = |t: &str| wmr_sim::sweep::Sweep::parse(t, "s.toml", std::path::Path::new(".")).unwrap();
+    let all = wmr_sim::sweep::Shard::ALL;
+    // The base: 20 s at 1 kHz = 20 000 steps a run, 3 controllers.
+    let s = parse("base = 'line'\nsamples = 10\n[[axis]]\nkey = 'initial.pose[1]'\ndist = 'uniform'\nmin = -1.0\nmax = 1.0\n");
+    assert_eq!(s.work_estimate(all), (30, 20_000));
+    let shard = wmr_sim::sweep::Shard::parse("1/4").unwrap();
+    assert_eq!(s.work_estimate(shard), (9, 20_000)); // points 1, 5, 9
+                                                     // A grid over the duration: the mean of its values; a random plant step: E[1/h].
+    let s = parse("base = 'line'\n[[axis]]\nkey = 'simulation.duration'\nvalues = [10.0, 1000.0]\n");
+    assert_eq!(s.work_estimate(all), (6, 505_000));
+    let s = parse("base = 'line'\nsamples = 4\n[[axis]]\nkey = 'simulation.plant_step'\ndist = 'log_uniform'\nmin = 0.0005\nmax = 0.001\n");
+    let (_, steps) = s.work_estimate(all);
+    let expected = 20.0 * (1.0 / 0.0005 - 1.0 / 0.001) / 2f64.ln();
+    assert!((steps as f64 - expected).abs() <= 1.0, "{steps} vs {expected}");
+    // Above the limit: refused with the estimate unless allowed.
+    let big = parse("base = 'line'\nsamples = 1000000\n[[axis]]\nkey = 'initial.pose[1]'\ndist = 'uniform'\nmin = -1.0\nmax = 1.0\n");
+    let e = big.check_work(all, "wmr sweep big.toml", false).unwrap_err().to_string();
+    assert!(
+        e.contains("6.00e10 plant steps") && e.contains("1000000 points") && e.contains("--allow-long") && e.contains("--shard"),
+        "{e}"
+    );
+    assert!(big.check_work(all, "x", true).is_ok());
+    assert!(big.check_work(wmr_sim::sweep::Shard::parse("0/8").unwrap(), "x", false).is_ok());
+}
