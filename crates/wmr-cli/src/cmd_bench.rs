@@ -10,7 +10,7 @@
 //! `steps_per_s` is the mean over the runs (control ticks; at 1 kHz with h = T_c one tick is one
 //! RK4 plant step), `best_steps_per_s` that of the fastest run.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::hint::black_box;
 use std::time::Instant;
 use wmr_sim::core::actuator::Actuator;
@@ -46,11 +46,11 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     if !(args.min_time.is_finite() && args.min_time >= 0.0) {
         return Err(format!("--min-time {}: expected a finite number of seconds >= 0", args.min_time).into());
     }
-    let loaded = wmr_sim::scenario::load_any(&args.scenario)?;
+    let loaded = show::warned(wmr_sim::scenario::load_any(&args.scenario)?);
     let mut table = scenario_table(&loaded)?;
     set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
     let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone())?;
-    let name = loaded.scenario.name.clone();
+    let name = show::name(&loaded.scenario.name).into_owned();
     let p = Prepared::new(loaded)?;
     let names: Vec<&str> = p.controllers.iter().map(|(s, _)| s.name()).collect();
     for c in &args.controllers {
@@ -98,7 +98,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         let wall = start.elapsed().as_secs_f64();
         println!(
             "bench {} steps_per_s={:.0} best_steps_per_s={best:.0} ticks={} runs={runs} wall_s={wall:.4} scenario={name} actuators={actuators} metrics={}",
-            spec.name(),
+            show::name(spec.name()),
             ticks_total as f64 / wall,
             p.setup.ticks,
             if args.metrics { "on" } else { "off" }

@@ -1,7 +1,7 @@
 //! `wmr compare`: the seed study — offline training of the NN, every scenario with every
 //! controller, metrics, figures, verdicts and a self-contained HTML report.
 
-use crate::{progress, CliError, Outcome};
+use crate::{progress, show, CliError, Outcome};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -48,7 +48,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     // All input is read and checked before anything is trained, run or written.
     let mut loaded: Vec<LoadedScenario> = Vec::new();
     for n in &names {
-        loaded.push(scenario::load_any(n)?);
+        loaded.push(show::warned(scenario::load_any(n)?));
     }
     study::check_names(&loaded)?;
     for s in &loaded {
@@ -76,7 +76,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
             };
             if !trained_notes.contains(&note) {
                 if !a.quiet {
-                    eprintln!("{note}");
+                    eprintln!("{}", show::text(&note));
                 }
                 trained_notes.push(note);
             }
@@ -129,7 +129,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let failed = results.iter().flat_map(|r| &r.runs).any(|r| matches!(r.status, RunStatus::Diverged { .. }));
     for r in results.iter().flat_map(|r| r.runs.iter().map(move |x| (r, x))) {
         if let RunStatus::Diverged { .. } = &r.1.status {
-            eprintln!("run `{}` of `{}` {}", r.1.name, r.0.scenario.scenario.name, r.1.status);
+            eprintln!("run `{}` of `{}` {}", show::name(&r.1.name), show::name(&r.0.scenario.scenario.name), r.1.status);
         }
     }
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
@@ -179,8 +179,8 @@ fn print_table(results: &[ScenarioResult]) {
     all.push(head);
     for res in results {
         for r in table_rows(res) {
-            let mut line = vec![res.scenario.scenario.name.clone()];
-            line.extend(r);
+            let mut line = vec![show::name(&res.scenario.scenario.name).into_owned()];
+            line.extend(r.iter().map(|c| show::name(c).into_owned()));
             all.push(line);
         }
     }

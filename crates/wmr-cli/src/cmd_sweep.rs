@@ -3,7 +3,7 @@
 //! resumable, with a per-controller summary (`summary.csv`, `summary.json`, and a table on
 //! stdout). `wmr sweep merge DIR FILES…` joins shard files. Formats: `docs/sweeps.md`.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use wmr_sim::output::write_atomic;
@@ -76,6 +76,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     }
     // Every input check happens here, before anything is created.
     let sw = Sweep::load_any(&file)?;
+    show::warnings(&sw.base.warnings);
     let Some(out) = args.out.filter(|_| !args.check) else {
         println!(
             "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}",
@@ -156,7 +157,7 @@ fn write_summary(runs: &Path, out: &Path, quiet: bool) -> Result<(), CliError> {
         write_atomic(&p, text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     if !quiet {
-        print!("{}", s.table());
+        print!("{}", show::text(&s.table()));
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `wmr train`: offline training of the NN inverse model.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
 use wmr_sim::scenario;
 use wmr_sim::study;
@@ -39,10 +39,7 @@ pub struct Args {
 
 pub fn main(a: Args) -> Result<Outcome, CliError> {
     let mut settings = match &a.settings {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
-            toml::from_str::<TrainSettings>(&text).map_err(|e| format!("{}: {e}", p.display()))?
-        }
+        Some(p) => TrainSettings::load(p)?,
         None => study::study_train_settings(),
     };
     settings.hidden = a.hidden.unwrap_or(settings.hidden);
@@ -53,14 +50,14 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         return Err(format!("{}: exists; use --force to overwrite it", a.out.display()).into());
     }
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
-        let target = scenario::load_any(&a.robot)?;
+        let target = show::warned(scenario::load_any(&a.robot)?);
         let (training, validation) = study::excitation_samples(&target)?;
         (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))
     } else {
         if a.csv.len() < 2 {
             return Err("--csv needs at least two files: training run(s), then the validation run".into());
         }
-        let geometry = scenario::load_any(&a.robot)?.model;
+        let geometry = show::warned(scenario::load_any(&a.robot)?).model;
         let mut sets = Vec::new();
         for p in &a.csv {
             sets.push(study::samples_from_rows(&wmr_sim::log::read_training_columns(p)?, &geometry));

@@ -2,8 +2,9 @@
 //! minimise a metric (or a weighted sum) over scenarios; writes the best controller entry as a
 //! scenario snippet. Format and method: `docs/sweeps.md`, `wmr_sim::tune`.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
+use wmr_sim::diag::num;
 use wmr_sim::output::write_atomic;
 use wmr_sim::tune::Tuning;
 
@@ -29,6 +30,7 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<Outcome, CliError> {
     let tuning = Tuning::load(&args.file)?;
+    show::warnings(&tuning.warnings);
     if args.out.exists() && !args.force {
         return Err(format!("{}: exists; use --force to overwrite it", args.out.display()).into());
     }
@@ -44,7 +46,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     let result = pool.install(|| {
         tuning.run(&mut |e, best| {
             if !quiet {
-                let gains: Vec<String> = names.iter().zip(&e.gains).map(|(n, v)| format!("{n}={v:.6}")).collect();
+                let gains: Vec<String> = names.iter().zip(&e.gains).map(|(n, v)| format!("{n}={}", num(*v))).collect();
                 eprintln!("eval {:>4}/{max} value={:<14.8e} best={:<14.8e} {}", e.number, e.value, best.value, gains.join(" "));
             }
         })
@@ -56,11 +58,11 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     } else {
         "n/a".into()
     };
-    let best: Vec<String> = names.iter().zip(&result.best.gains).map(|(n, v)| format!("{n}={v}")).collect();
+    let best: Vec<String> = names.iter().zip(&result.best.gains).map(|(n, v)| format!("{n}={}", num(*v))).collect();
     println!(
         "tune start_value={} best_value={} improvement={improvement} evals={} converged={} {} out={}",
-        result.start.value,
-        result.best.value,
+        num(result.start.value),
+        num(result.best.value),
         result.evals,
         result.converged,
         best.join(" "),

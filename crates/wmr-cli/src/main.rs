@@ -13,6 +13,7 @@ mod cmd_sweep;
 mod cmd_train;
 mod cmd_tune;
 mod progress;
+mod show;
 
 /// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
 #[derive(Parser, Debug)]
@@ -106,7 +107,7 @@ fn main() -> ExitCode {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
         Ok(Outcome::RunFailed) => ExitCode::from(1),
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", show::text(&e.to_string()));
             ExitCode::from(2)
         }
     }

@@ -18,7 +18,7 @@ fn tmpdir(tag: &str) -> PathBuf {
 const BAD: &[(&str, &str, &[&str])] = &[
     ("unknown key", "name='a'\n[robot]\nplatform_mas = 17.0\n", &["bad.toml:3:1", "robot.platform_mas", "platform_mass"]),
     ("unknown section", "name='a'\n[robott]\n", &["robott", "expected"]),
-    ("wrong type", "name='a'\n[robot]\nplatform_mass = 'heavy'\n", &["bad.toml:3", "robot.platform_mass", "\"heavy\"", "f64"]),
+    ("wrong type", "name='a'\n[robot]\nplatform_mass = 'heavy'\n", &["bad.toml:3:1", "robot.platform_mass", "\"heavy\"", "a number [kg]"]),
     ("negative mass", "name='a'\n[robot]\nplatform_mass = -1.0\n", &["robot.platform_mass", "-1", "> 0"]),
     ("zero radius", "name='a'\n[robot]\nwheel_radius = 0.0\n", &["robot.wheel_radius", "= 0", "> 0"]),
     ("NaN mass", "name='a'\n[robot]\nwheel_mass = nan\n", &["robot.wheel_mass", "NaN", "finite"]),
@@ -44,7 +44,7 @@ const BAD: &[(&str, &str, &[&str])] = &[
     ("model negative radius", "name='a'\n[model]\nwheel_radius = -0.1\n", &["model.wheel_radius", "-0.1"]),
     ("model unknown key", "name='a'\n[model]\nmass = 3.0\n", &["model.mass", "platform_mass"]),
     ("initial pose NaN", "name='a'\n[initial]\npose = [0.0, nan, 0.0]\n", &["initial.pose[1]", "finite"]),
-    ("initial pose too short", "name='a'\n[initial]\npose = [0.0, 1.0]\n", &["initial.pose", "3"]),
+    ("initial pose too short", "name='a'\n[initial]\npose = [0.0, 1.0]\n", &["initial.pose", "three numbers", "found 2"]),
     ("line zero speed", "name='a'\n[reference]\nkind='line'\nspeed=0.0\n", &["reference.speed", "> 0"]),
     ("circle negative radius", "name='a'\n[reference]\nkind='circle'\nradius=-2.0\n", &["reference.radius", "-2"]),
     ("unknown reference kind", "name='a'\n[reference]\nkind='spiral'\n", &["reference.kind", "\"spiral\"", "circle"]),
@@ -114,6 +114,33 @@ const BAD: &[(&str, &str, &[&str])] = &[
     ("zero delay", "name='a'\n[[disturbance]]\nkind='delay'\nticks=0\n", &["disturbance[0].ticks", "0"]),
     ("metrics transient too long", "name='a'\n[metrics]\ntransient = 50.0\n", &["metrics.transient", "50", "[0, duration)"]),
     ("malformed toml", "name='a'\n[robot\n", &["bad.toml:2"]),
+    // Issue 9, items 7 and 11–12: every fixed-size array checked, full key paths and lines.
+    (
+        "extra array elements",
+        "name='a'\n[initial]\npose = [0, -0.5, 0.5, 99, \"junk\", true]\n",
+        &["bad.toml:3:1: key `initial.pose` = [0, -0.5, 0.5, 99, \"junk\", true]: expected a list of three numbers [m, m, rad] (found 6"],
+    ),
+    (
+        "extra gain elements",
+        "name='a'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk4 = [10, 10, 10]\n",
+        &["bad.toml:5:1", "controller[0].gains.k4", "two numbers [1/s, 1/s] (found 3"],
+    ),
+    (
+        "type error in second controller",
+        "name='a'\n[[controller]]\nkind='nn'\n[[controller]]\nkind='computed_torque'\n[controller.gains]\nk4 = 10\n",
+        &["bad.toml:7:1: key `controller[1].gains.k4` = 10 (an integer): expected a list of two numbers [1/s, 1/s]"],
+    ),
+    (
+        "model type error",
+        "name='a'\n[model]\nwheel_radius = 'x'\n",
+        &["bad.toml:3:1: key `model.wheel_radius` = \"x\" (a string): expected a number [m]"],
+    ),
+    (
+        "model motors unknown key",
+        "name='a'\n[model.motors]\nresistanse = 1.0\n",
+        &["bad.toml:3:1", "model.motors.resistanse", "did you mean `resistance`?"],
+    ),
+    ("huge duration", "name='a'\n[simulation]\nduration = 1e300\n", &["bad.toml:3:1: key `simulation.duration` = 1e300: expected at most"]),
 ];
 
 #[test]
@@ -200,4 +227,87 @@ fn builtin_scenarios_list_show_and_run() {
     let csv = std::fs::read_to_string(dir.join("out_motors/motors_computed_torque.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(header.contains("u_r_V") && header.contains("i_l_A"), "{header}");
+}
+
+/// Issue 9, item 12: terminal escape sequences and bidi overrides in scenario and controller
+/// names were printed raw (they can clear the screen or reorder text); now every name and
+/// message is escaped (`\u{1b}`).
+#[test]
+fn control_characters_in_names_are_escaped() {
+    let dir = tmpdir("escape");
+    let evil = "name = \"\\u001b[2J\\u001b[31mwiped\"\n[simulation]\nduration = 0.01\n\
+                [[controller]]\nkind = 'kinematic_pd'\nname = \"pd\\u202eevil\\u0007\"\n";
+    std::fs::write(dir.join("evil.toml"), evil).unwrap();
+    let raw = |s: &str| s.contains('\u{1b}') || s.contains('\u{202e}') || s.contains('\u{7}');
+    let o = wmr(&["run", "evil.toml", "--out", "out"], &dir);
+    let (out, err) = (String::from_utf8_lossy(&o.stdout).to_string(), String::from_utf8_lossy(&o.stderr).to_string());
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!raw(&out) && !raw(&err), "raw control characters printed: {out:?} {err:?}");
+    assert!(out.starts_with("pd\\u{202e}evil\\u{7}"), "{out:?}");
+    let o = wmr(&["bench", "evil.toml", "--duration", "0.01", "--min-time", "0"], &dir);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        !raw(&out) && out.starts_with("bench pd\\u{202e}evil\\u{7} ") && out.contains("scenario=\\u{1b}[2J\\u{1b}[31mwiped "),
+        "{out:?}"
+    );
+    // Names inside error messages: a duplicated controller name, and an unknown key.
+    let dup = format!("{evil}[[controller]]\nkind = 'nn'\nname = \"pd\\u202eevil\\u0007\"\n");
+    std::fs::write(dir.join("dup.toml"), dup).unwrap();
+    std::fs::write(dir.join("key.toml"), "name = 'a'\n[robot]\n\"\\u001b[2Jmass\" = 1.0\n").unwrap();
+    for (file, needle) in [
+        ("dup.toml", "dup.toml:9:1: key `controller[1].name` = \"pd\\u{202e}evil\\u{7}\""),
+        ("key.toml", "key.toml:3:1: key `robot.\"\\u{1b}[2Jmass\"`"),
+    ] {
+        let o = wmr(&["run", file, "--out", "out2"], &dir);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(!raw(&err) && err.contains(needle), "{err:?}");
+    }
+}
+
+/// Issue 9, item 12: `wmr train --settings FILE` errors named neither the file nor the line.
+#[test]
+fn train_settings_errors_name_the_file_and_key() {
+    let dir = tmpdir("train-settings");
+    for (text, needle) in [
+        ("epochs = 5\nlearning_rate = -1\n", "error: s.toml:2:1: key `learning_rate` = -1: expected a finite number > 0"),
+        ("epochs = -5\n", "error: s.toml:1:1: key `epochs` = -5: expected a whole number >= 1"),
+        ("epoch = 5\n", "error: s.toml:1:1: key `epoch`: expected a known key (did you mean `epochs`?)"),
+    ] {
+        std::fs::write(dir.join("s.toml"), text).unwrap();
+        let o = wmr(&["train", "--settings", "s.toml", "--out", "w.json"], &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err}");
+        assert!(!dir.join("w.json").exists());
+    }
+}
+
+/// Issue 9, item 13: plausible unit slips (`heading = 30`, degrees meant; `wheel_radius = 95`,
+/// millimetres meant) ran silently; they are now warnings on stderr with file, line and key —
+/// once per file, even when a sweep re-parses the scenario for every point.
+#[test]
+fn unit_slips_are_warned_once_per_file() {
+    let dir = tmpdir("warn");
+    let text = "name = 'slips'\n[simulation]\nduration = 0.05\n[reference]\nkind = 'line'\nheading = 30\n[robot]\nwheel_radius = 95\n";
+    std::fs::write(dir.join("slips.toml"), text).unwrap();
+    let expected = [
+        "warning: slips.toml:6:1: key `reference.heading` = 30 rad: more than 2π in magnitude; degrees? write 0.5236",
+        "warning: slips.toml:8:1: key `robot.wheel_radius` = 95 m: outside 0.01–1 m, the range of wheeled robots; millimetres? write 0.095",
+    ];
+    let warnings = |o: &Output| -> Vec<String> {
+        String::from_utf8_lossy(&o.stderr).lines().filter(|l| l.starts_with("warning:")).map(str::to_string).collect()
+    };
+    let o = wmr(&["run", "slips.toml", "--out", "out", "--quiet"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(warnings(&o), expected);
+    std::fs::write(dir.join("sweep.toml"), "base = 'slips.toml'\n[[axis]]\nkey = 'simulation.duration'\nvalues = [0.02, 0.03, 0.04]\n")
+        .unwrap();
+    let o = wmr(&["sweep", "sweep.toml", "--out", "sw", "--quiet"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(warnings(&o), expected, "warnings must be printed once, not per point");
+    // A scenario without slips prints none.
+    let o = wmr(&["run", "line", "--out", "out_line", "--quiet"], &dir);
+    assert!(warnings(&o).is_empty());
 }

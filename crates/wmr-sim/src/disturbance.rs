@@ -12,7 +12,7 @@
 
 use crate::error::InputIssue;
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::VecDeque;
 use wmr_core::kinematics::{self, Pose};
 use wmr_core::params::{Friction, RobotParams};
@@ -29,8 +29,9 @@ fn is_inf(x: &f64) -> bool {
     x.is_infinite()
 }
 
+crate::diag::tagged_enum! {
 /// One `[[disturbance]]` entry, selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DisturbanceSpec {
     /// Constant wheel torques `amplitude` (N·m, `[right, left]`) over `[start, end)`.
@@ -173,6 +174,7 @@ pub enum DisturbanceSpec {
         #[serde(default = "inf", skip_serializing_if = "is_inf")]
         end: f64,
     },
+}
 }
 
 fn default_smoothing() -> f64 {

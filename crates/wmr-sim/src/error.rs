@@ -1,5 +1,7 @@
 //! Input errors: every message names the file, the key, the value and what was expected.
+//! Long decimals in values and expectations are printed compactly ([`compact_numbers`]).
 
+use crate::diag::compact_numbers;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -21,6 +23,32 @@ impl InputIssue {
     /// An issue about `key` with `value`, expecting `expected`.
     pub fn new(key: impl Into<String>, value: impl fmt::Display, expected: impl Into<String>) -> Self {
         Self { key: key.into(), value: Some(value.to_string()), expected: expected.into(), line: None }
+    }
+}
+
+/// A value that is accepted but is probably not what was meant (a unit slip: an angle in
+/// degrees, a length in millimetres). Never an error: the CLI prints it as `warning: …`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputWarning {
+    /// The file (or a built-in scenario's name).
+    pub file: String,
+    /// Dotted key path inside the file.
+    pub key: String,
+    /// The value, with its unit as the file's schema reads it (`30 rad`).
+    pub value: String,
+    /// What is odd about it and what was probably meant (`more than 2π; degrees? write 0.5236`).
+    pub message: String,
+    /// 1-based line and column in the file, when known.
+    pub line: Option<(usize, usize)>,
+}
+
+impl fmt::Display for InputWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some((l, c)) = self.line {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": key `{}` = {}: {}", self.key, compact_numbers(&self.value), compact_numbers(&self.message))
     }
 }
 
@@ -74,14 +102,14 @@ fn format_issues(file: &str, issues: &[InputIssue]) -> String {
         if !it.key.is_empty() {
             s.push_str(&format!("key `{}`", it.key));
             if let Some(v) = &it.value {
-                s.push_str(&format!(" = {v}"));
+                s.push_str(&format!(" = {}", compact_numbers(v)));
             }
             s.push_str(": ");
         } else if let Some(v) = &it.value {
-            s.push_str(&format!("{v}: "));
+            s.push_str(&format!("{}: ", compact_numbers(v)));
         }
         s.push_str("expected ");
-        s.push_str(&it.expected);
+        s.push_str(&compact_numbers(&it.expected));
     }
     s
 }

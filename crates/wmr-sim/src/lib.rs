@@ -10,6 +10,7 @@
 
 pub use wmr_core as core;
 
+pub mod diag;
 pub mod disturbance;
 pub mod error;
 pub mod integrate;

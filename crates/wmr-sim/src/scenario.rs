@@ -6,7 +6,8 @@
 //! are filled in; then [`LoadedScenario::validate`] checks every value and reports all problems at
 //! once, each with file, key, value and expectation.
 
-use crate::error::{InputError, InputIssue};
+use crate::diag::{self, Document};
+use crate::error::{InputError, InputIssue, InputWarning};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use wmr_core::actuator::DcMotor;
@@ -171,6 +172,13 @@ pub const MAX_SUBSTEPS: u32 = u32::MAX;
 /// `t_k = k·T_c` are no longer exact (nor distinct) in f64.
 pub const MAX_TICKS: u64 = 1 << 53;
 
+/// Wheel radii outside this range (m) get a unit-slip warning ([`LoadedScenario::lint`]).
+pub const WHEEL_RADIUS_RANGE: (f64, f64) = (0.01, 1.0);
+/// Half-tracks outside this range (m) get a unit-slip warning.
+pub const HALF_TRACK_RANGE: (f64, f64) = (0.02, 2.0);
+/// Centre-of-mass (and payload) offsets beyond ± this (m) get a unit-slip warning.
+pub const COM_OFFSET_MAX: f64 = 2.0;
+
 /// `[initial]`: initial state of the robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -187,8 +195,9 @@ impl Default for InitialSpec {
     }
 }
 
+crate::diag::tagged_enum! {
 /// `[reference]`: the trajectory to track (§6), selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ReferenceSpec {
     /// A straight line at constant speed.
@@ -244,6 +253,7 @@ pub enum ReferenceSpec {
         /// Path of the CSV file.
         path: PathBuf,
     },
+}
 }
 
 fn default_speed() -> f64 {
@@ -312,8 +322,9 @@ pub enum OpenLoopInput {
     Voltage,
 }
 
+crate::diag::tagged_enum! {
 /// One `[[controller]]` entry, selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ControllerSpec {
     /// (a) Kinematic law + PD wheel loops.
@@ -366,6 +377,7 @@ pub enum ControllerSpec {
         #[serde(default = "default_open_loop_input")]
         input: OpenLoopInput,
     },
+}
 }
 
 fn default_open_loop_input() -> OpenLoopInput {
@@ -427,6 +439,9 @@ pub struct LoadedScenario {
     pub origin: String,
     /// Directory that relative paths in the scenario are resolved against.
     pub base_dir: PathBuf,
+    /// Values accepted but probably not meant ([`LoadedScenario::lint`]), with their lines;
+    /// printed once per file by the CLI (sweep points re-parse the scenario and never print).
+    pub warnings: Vec<InputWarning>,
 }
 
 impl LoadedScenario {
@@ -457,131 +472,57 @@ pub fn load(path: &Path) -> Result<LoadedScenario, InputError> {
 }
 
 /// Parses and validates scenario text; `origin` names it in messages, `base_dir` anchors
-/// relative paths.
+/// relative paths. Every problem names its full key path and line ([`crate::diag`]); what is
+/// accepted but looks like a unit slip is in [`LoadedScenario::warnings`].
 pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenario, InputError> {
-    let scenario: Scenario = toml::from_str(text).map_err(|e| InputError::one(origin, toml_issue(text, &e)))?;
-    let (model, model_motors) =
-        resolve_model(&scenario).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) })?;
-    let loaded = LoadedScenario { scenario, model, model_motors, origin: origin.to_string(), base_dir };
+    let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues };
+    let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
+    let scenario: Scenario = doc.deserialize(diag::scenario_words).map_err(invalid)?;
+    check_model(&doc).map_err(invalid)?;
+    let (model, model_motors) = resolve_model(&scenario).map_err(|issues| invalid(doc.locate(issues)))?;
+    let mut loaded = LoadedScenario { scenario, model, model_motors, origin: origin.to_string(), base_dir, warnings: Vec::new() };
     let issues = loaded.validate();
-    if issues.is_empty() {
-        Ok(loaded)
-    } else {
-        Err(InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) })
+    if !issues.is_empty() {
+        return Err(invalid(doc.locate(issues)));
     }
+    let mut warnings = loaded.lint();
+    for w in &mut warnings {
+        w.line = doc.line_of(&w.key);
+    }
+    loaded.warnings = warnings;
+    Ok(loaded)
 }
 
-/// Turns a TOML/serde error into an issue with line, column and the dotted key path.
-fn toml_issue(text: &str, e: &toml::de::Error) -> InputIssue {
-    let msg = e.message().trim().to_string();
-    let mut offset = e.span().map(|s| s.start);
-    // Inside `[[controller]]`/`[[disturbance]]` entries serde reports the entry's header: find
-    // the unknown key's own line after it.
-    if let (Some(start), Some(field)) = (offset, quoted_after(&msg, "unknown field `")) {
-        let mut pos = start;
-        for l in text[start.min(text.len())..].split_inclusive('\n') {
-            let t = l.trim_start();
-            if t.starts_with(&field) && t[field.len()..].trim_start().starts_with('=') {
-                offset = Some(pos + (l.len() - t.len()));
-                break;
-            }
-            pos += l.len();
-        }
-    }
-    let line = offset.map(|o| line_col(text, o));
-    let key = offset.map(|o| key_path_at(text, o, &msg)).unwrap_or_default();
-    let (value, expected) = if let Some(rest) = msg.strip_prefix("unknown field ") {
-        let expected = rest.split_once(", expected ").map_or("no such key here".to_string(), |(_, e)| format!("a known key: {e}"));
-        (None, expected)
-    } else if let Some(rest) = msg.strip_prefix("unknown variant ") {
-        let (found, exp) = rest.split_once(", expected ").unwrap_or((rest, "a known kind"));
-        (Some(found.replace('`', "\"")), exp.to_string())
-    } else {
-        // serde's "invalid type: string \"x\", expected f64" and similar.
-        match msg.split_once(", expected ") {
-            Some((found, exp)) => (Some(found.trim().to_string()), exp.trim().to_string()),
-            None => (None, msg.clone()),
-        }
+/// Checks that a scenario table has the schema's keys and types (array lengths included),
+/// without checking value ranges: what a sweep axis or a tuned gain must satisfy at every
+/// value it may take. The issue's key is the full path in the table.
+pub fn check_table(table: &toml::Table) -> Result<(), InputIssue> {
+    let text = toml::to_string(table).map_err(|e| InputIssue {
+        key: String::new(),
+        value: None,
+        expected: format!("a table that can be written as TOML ({e})"),
+        line: None,
+    })?;
+    let first = |issues: Vec<InputIssue>| {
+        let mut i = issues.into_iter().next().unwrap_or_else(|| InputIssue::new("", "", "a valid scenario table"));
+        i.line = None;
+        i
     };
-    InputIssue { key, value, expected, line }
+    let doc = Document::parse(&text).map_err(|mut i| {
+        i.line = None;
+        i
+    })?;
+    doc.deserialize::<Scenario>(diag::scenario_words).map_err(first)?;
+    check_model(&doc).map_err(first)
 }
 
-/// The text between `prefix` and the next backtick, if `msg` starts with `prefix`.
-fn quoted_after(msg: &str, prefix: &str) -> Option<String> {
-    msg.strip_prefix(prefix).and_then(|r| r.split('`').next()).map(str::to_string)
-}
-
-/// 1-based (line, column) of a byte offset.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
-    (line, col)
-}
-
-/// Best-effort dotted key path at a byte offset: the last table header before it, plus the key
-/// on the offset's line (or the field named in an "unknown field" message).
-fn key_path_at(text: &str, offset: usize, msg: &str) -> String {
-    let before = &text[..offset.min(text.len())];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let line_end = text[line_start..].find('\n').map_or(text.len(), |i| line_start + i);
-    let line = text[line_start..line_end].trim();
-    let mut header = String::new();
-    let mut array_counts: std::collections::HashMap<String, usize> = Default::default();
-    for l in text[..line_end].lines() {
-        let t = l.trim();
-        if let Some(h) = t.strip_prefix("[[").and_then(|s| s.split("]]").next()) {
-            let h = h.trim().to_string();
-            let n = array_counts.entry(h.clone()).or_insert(0);
-            header = format!("{h}[{n}]");
-            *n += 1;
-        } else if let Some(h) = t.strip_prefix('[').and_then(|s| s.split(']').next()) {
-            let h = h.trim();
-            // A sub-table of the last array element (`[controller.gains]` after `[[controller]]`).
-            header = match array_counts.iter().find(|(a, _)| h.starts_with(&format!("{a}."))) {
-                Some((a, n)) => format!("{a}[{}]{}", n - 1, &h[a.len()..]),
-                None => h.to_string(),
-            };
-        }
-    }
-    let field = if let Some(f) = quoted_after(msg, "unknown field `") {
-        Some(f)
-    } else if !line.starts_with('[') {
-        line.split('=').next().map(|k| k.trim().trim_matches('"').to_string()).filter(|k| !k.is_empty())
-    } else {
-        quoted_after(msg, "missing field `")
-    };
-    match (header.is_empty(), field) {
-        (true, Some(f)) => f,
-        (false, Some(f)) => format!("{header}.{f}"),
-        (_, None) => header,
-    }
-}
-
-/// Adds line numbers to validation issues whose key can be found in the text.
-fn locate(text: &str, mut issues: Vec<InputIssue>) -> Vec<InputIssue> {
-    for it in &mut issues {
-        if it.line.is_some() || it.key.is_empty() {
-            continue;
-        }
-        let leaf = it.key.rsplit('.').next().unwrap_or(&it.key);
-        let leaf = leaf.split('[').next().unwrap_or(leaf);
-        // The last occurrence of `leaf =` whose header path matches the issue's key.
-        let mut offset = 0; // of the line, in bytes: a `\r\n` ending counts two
-        for (i, line) in text.split_inclusive('\n').enumerate() {
-            let l = line.trim_end_matches(['\n', '\r']);
-            let t = l.trim_start();
-            if t.starts_with(leaf) && t[leaf.len()..].trim_start().starts_with('=') {
-                let path = key_path_at(text, offset + (l.len() - t.len()), "");
-                let norm = |s: &str| s.replace("[0]", "");
-                if path == it.key || norm(&path) == norm(&it.key) || path.ends_with(&it.key) || it.key.ends_with(&path) {
-                    it.line = Some((i + 1, l.len() - t.len() + 1));
-                }
-            }
-            offset += line.len();
-        }
-    }
-    issues
+/// The `[model]` overrides read as what they override, so their problems name their own key
+/// and line (`model.wheel_radius`, `model.motors.resistance`). The merge itself is
+/// [`resolve_model`]'s.
+fn check_model(doc: &Document<'_>) -> Result<(), Vec<InputIssue>> {
+    doc.deserialize_at::<RobotParams>("model", &["motors"], diag::scenario_words)?;
+    doc.deserialize_at::<DcMotor>("model.motors", &[], diag::scenario_words)?;
+    Ok(())
 }
 
 /// Resolves `[model]` over `[robot]` (and `[model.motors]` over `[motors]`).
@@ -589,36 +530,23 @@ fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<Inp
     let Some(over) = &s.model else {
         return Ok((s.robot, s.motors));
     };
+    let fail =
+        |key: &str, e: &dyn std::fmt::Display| vec![InputIssue { key: key.into(), value: None, expected: e.to_string(), line: None }];
     let mut over = over.clone();
     let motors_over = over.remove("motors");
-    let mut base = toml::Table::try_from(s.robot).map_err(|e| vec![InputIssue::new("model", "", e.to_string())])?;
+    let mut base = toml::Table::try_from(s.robot).map_err(|e| fail("model", &e))?;
     merge(&mut base, over);
-    let model = RobotParams::deserialize(toml::Value::Table(base)).map_err(|e| vec![value_issue("model", &e)])?;
+    let model = RobotParams::deserialize(toml::Value::Table(base)).map_err(|e| fail("model", &e.message()))?;
     let motors = match motors_over {
         None => s.motors,
         Some(toml::Value::Table(t)) => {
-            let mut base = toml::Table::try_from(s.motors.unwrap_or_default())
-                .map_err(|e| vec![InputIssue::new("model.motors", "", e.to_string())])?;
+            let mut base = toml::Table::try_from(s.motors.unwrap_or_default()).map_err(|e| fail("model.motors", &e))?;
             merge(&mut base, t);
-            Some(DcMotor::deserialize(toml::Value::Table(base)).map_err(|e| vec![value_issue("model.motors", &e)])?)
+            Some(DcMotor::deserialize(toml::Value::Table(base)).map_err(|e| fail("model.motors", &e.message()))?)
         }
         Some(v) => return Err(vec![InputIssue::new("model.motors", v, "a table of motor parameters")]),
     };
     Ok((model, motors))
-}
-
-fn value_issue(section: &str, e: &toml::de::Error) -> InputIssue {
-    let msg = e.message();
-    if let Some(f) = quoted_after(msg, "unknown field `") {
-        let expected = msg.split_once(", expected ").map_or("no such key here".to_string(), |(_, e)| format!("a known key: {e}"));
-        return InputIssue { key: format!("{section}.{f}"), value: None, expected, line: None };
-    }
-    match msg.split_once(", expected ") {
-        Some((found, exp)) => {
-            InputIssue { key: section.to_string(), value: Some(found.to_string()), expected: exp.to_string(), line: None }
-        }
-        None => InputIssue { key: section.to_string(), value: None, expected: msg.to_string(), line: None },
-    }
 }
 
 /// Deep-merges `over` into `base` (tables merge key by key; other values replace).
@@ -829,6 +757,79 @@ impl LoadedScenario {
                 }
             }
         }
+    }
+
+    /// Values that are valid but probably a unit slip (`docs/scenarios.md`, "Warnings"): an
+    /// angle beyond ±2π rad (degrees meant?), a wheel radius, half-track or centre-of-mass
+    /// offset outside the range of wheeled robots (millimetres or centimetres meant?). Only keys
+    /// written in the file are checked (`[model]` keys only where `[model]` sets them); without
+    /// lines ([`parse`] adds them).
+    pub fn lint(&self) -> Vec<InputWarning> {
+        let s = &self.scenario;
+        let mut out = Vec::new();
+        let mut angle = |key: String, x: f64| {
+            if x.is_finite() && x.abs() > core::f64::consts::TAU * (1.0 + 1e-12) {
+                out.push((
+                    key,
+                    format!("{} rad", diag::num(x)),
+                    format!("more than 2π in magnitude; degrees? write {:.4}", x.to_radians()),
+                ));
+            }
+        };
+        angle("initial.pose[2]".into(), s.initial.pose[2]);
+        match &s.reference {
+            ReferenceSpec::Line { heading, .. } => angle("reference.heading".into(), *heading),
+            ReferenceSpec::Circle { start_angle, .. } => angle("reference.start_angle".into(), *start_angle),
+            _ => {}
+        }
+        for (i, d) in s.disturbances.iter().enumerate() {
+            match d {
+                crate::disturbance::DisturbanceSpec::TorqueSine { phase, .. } => angle(format!("disturbance[{i}].phase"), *phase),
+                crate::disturbance::DisturbanceSpec::PoseJump { delta, .. } => angle(format!("disturbance[{i}].delta[2]"), delta[2]),
+                crate::disturbance::DisturbanceSpec::SensorNoise { pose_std, .. } => {
+                    angle(format!("disturbance[{i}].pose_std[2]"), pose_std[2])
+                }
+                _ => {}
+            }
+        }
+        let mut length = |key: String, x: f64, (lo, hi): (f64, f64)| {
+            let a = x.abs();
+            if !x.is_finite() || a == 0.0 || (lo..=hi).contains(&a) {
+                return;
+            }
+            let range = if lo > 0.0 { format!("{lo}–{hi} m") } else { format!("at most {hi} m") };
+            // The likelier unit: the one whose value in metres lies nearest the middle of the
+            // range (on a log scale, so 95 → 0.095 m for a wheel radius, 24 → 0.24 m for a
+            // half-track).
+            let mid = if lo > 0.0 { (lo * hi).sqrt() } else { hi / 10.0 };
+            let hint = [("millimetres", 1000.0), ("centimetres", 100.0)]
+                .into_iter()
+                .filter(|(_, per_metre)| a > hi && (lo..=hi).contains(&(a / per_metre)))
+                .min_by(|p, q| (a / p.1 / mid).ln().abs().total_cmp(&(a / q.1 / mid).ln().abs()))
+                .map_or(String::new(), |(unit, per_metre)| format!("; {unit}? write {}", diag::num(x / per_metre)));
+            out.push((key, format!("{} m", diag::num(x)), format!("outside {range}, the range of wheeled robots{hint}")));
+        };
+        let model_keys: Vec<&str> = s.model.as_ref().map(|m| m.keys().map(String::as_str).collect()).unwrap_or_default();
+        for (section, p, only) in [("robot", &s.robot, None), ("model", &self.model, Some(&model_keys))] {
+            if section == "model" && s.model.is_none() {
+                continue;
+            }
+            for (key, x, range) in [
+                ("wheel_radius", p.wheel_radius, WHEEL_RADIUS_RANGE),
+                ("half_track", p.half_track, HALF_TRACK_RANGE),
+                ("com_offset", p.com_offset, (0.0, COM_OFFSET_MAX)),
+            ] {
+                if only.is_none_or(|k| k.contains(&key)) {
+                    length(format!("{section}.{key}"), x, range);
+                }
+            }
+        }
+        for (i, d) in s.disturbances.iter().enumerate() {
+            if let crate::disturbance::DisturbanceSpec::Payload { offset, .. } = d {
+                length(format!("disturbance[{i}].offset"), *offset, (0.0, COM_OFFSET_MAX));
+            }
+        }
+        out.into_iter().map(|(key, value, message)| InputWarning { file: self.origin.clone(), key, value, message, line: None }).collect()
     }
 
     /// The controller as it will run: computed torque needs the model; kept here so the CLI and

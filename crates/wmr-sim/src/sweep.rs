@@ -27,6 +27,7 @@
 //! runs) and the file is byte-identical whatever the number of threads. The file lives under
 //! `NAME.partial` until complete; rerunning the same sweep resumes from it.
 
+use crate::diag::{self, Document};
 use crate::error::{InputError, InputIssue};
 use crate::metrics::{Metrics, METRICS_COUNT};
 use crate::run::RunStatus;
@@ -232,7 +233,11 @@ pub fn parse_table(table: &toml::Table, origin: &str, base_dir: &Path) -> Result
             InputIssue { key: String::new(), value: None, expected: format!("a table that can be written as TOML ({e})"), line: None },
         )
     })?;
-    scenario::parse(&text, origin, base_dir.to_path_buf()).map_err(strip_lines)
+    let mut loaded = scenario::parse(&text, origin, base_dir.to_path_buf()).map_err(strip_lines)?;
+    for w in &mut loaded.warnings {
+        w.line = None;
+    }
+    Ok(loaded)
 }
 
 /// Line numbers of a re-serialised table mean nothing to the user: drop them.
@@ -362,7 +367,8 @@ pub struct Axis {
 pub struct Sweep {
     /// The sweep file (for messages).
     pub origin: String,
-    /// The base scenario.
+    /// The base scenario (its [`LoadedScenario::warnings`] are located in the sweep file for an
+    /// inline `[base]`).
     pub base: LoadedScenario,
     base_table: toml::Table,
     /// The axes, in file order.
@@ -386,55 +392,18 @@ fn issue(key: impl Into<String>, value: impl std::fmt::Display, expected: impl I
     InputIssue::new(key, value, expected)
 }
 
-/// Turns a TOML parse or schema error into an issue with line and column.
-pub(crate) fn toml_error_issue(text: &str, e: &toml::de::Error) -> InputIssue {
-    let msg = e.message().trim().to_string();
-    let line = e.span().map(|s| {
-        let before = &text[..s.start.min(text.len())];
-        (before.matches('\n').count() + 1, before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1)
-    });
-    if let Some(f) = msg.strip_prefix("missing field `").and_then(|r| r.split('`').next()) {
-        return InputIssue { key: f.to_string(), value: None, expected: "this key: it is required".into(), line };
+/// Adds line numbers to issues from the key paths of `text` ([`Document::locate`]).
+pub(crate) fn locate(text: &str, issues: Vec<InputIssue>) -> Vec<InputIssue> {
+    match Document::parse(text) {
+        Ok(doc) => doc.locate(issues),
+        Err(_) => issues,
     }
-    let key = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map(str::to_string).unwrap_or_default();
-    let (value, expected) = match msg.split_once(", expected ") {
-        Some((found, exp)) if key.is_empty() => (Some(found.to_string()), exp.to_string()),
-        Some((_, exp)) => (None, format!("a known key: {exp}")),
-        None => (None, msg.clone()),
-    };
-    InputIssue { key, value, expected, line }
 }
 
-/// Adds line numbers to issues about `NAME[i].field` (the line of `field` in the i-th
-/// `[[NAME]]` table, or that table's header) and about top-level keys.
-pub(crate) fn locate(text: &str, mut issues: Vec<InputIssue>) -> Vec<InputIssue> {
-    let lines: Vec<&str> = text.lines().collect();
-    let is_key = |l: &str, k: &str| l.trim_start().strip_prefix(k).is_some_and(|r| r.trim_start().starts_with('='));
-    for it in issues.iter_mut().filter(|i| i.line.is_none()) {
-        let (table, field) = match it.key.split_once('.') {
-            Some((t, f)) => (Some(t), f),
-            None => (None, it.key.as_str()),
-        };
-        let field = field.split('[').next().unwrap_or(field);
-        let entry = table
-            .and_then(|t| t.strip_suffix(']'))
-            .and_then(|t| t.split_once('['))
-            .and_then(|(name, n)| Some((name, n.parse::<usize>().ok()?)));
-        let (start, header) = match entry {
-            Some((name, n)) => match lines.iter().enumerate().filter(|(_, l)| l.trim() == format!("[[{name}]]")).nth(n) {
-                Some((i, _)) => (i + 1, Some(i)),
-                None => continue,
-            },
-            None if table.is_none() => (0, None),
-            None => continue,
-        };
-        let end = lines.iter().enumerate().skip(start).find(|(_, l)| l.trim_start().starts_with('[')).map_or(lines.len(), |(i, _)| i);
-        let found = (start..end).find(|&i| is_key(lines[i], field)).or(header);
-        if let Some(i) = found {
-            it.line = Some((i + 1, lines[i].len() - lines[i].trim_start().len() + 1));
-        }
-    }
-    issues
+/// A schema problem of a scenario table, for the message of the axis or gain that caused it.
+pub(crate) fn schema_problem(e: &InputIssue) -> String {
+    let value = e.value.as_ref().map_or(String::new(), |v| format!(" = {v}"));
+    format!("`{}`{value}: expected {}", e.key, e.expected)
 }
 
 impl Sweep {
@@ -472,8 +441,10 @@ impl Sweep {
     /// Parses and checks sweep text; `origin` names it in messages and `dir` anchors a relative
     /// `base` path. Every problem is reported, with the key, the value and what was expected.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Self, InputError> {
-        let file: SweepFile = toml::from_str(text).map_err(|e| InputError::one(origin, toml_error_issue(text, &e)))?;
-        let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues: locate(text, issues) };
+        let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
+        let file: SweepFile =
+            doc.deserialize(diag::sweep_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+        let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues: doc.locate(issues) };
         // The base scenario.
         let base = match &file.base {
             toml::Value::String(s) => {
@@ -489,7 +460,19 @@ impl Sweep {
                 }
                 load_relative(s, dir)?
             }
-            toml::Value::Table(t) => parse_table(t, &format!("{origin} [base]"), dir)?,
+            // An inline `[base]`: its problems and warnings are located in this file.
+            toml::Value::Table(t) => {
+                let mut base = parse_table(t, &format!("{origin} [base]"), dir).map_err(|e| match e {
+                    InputError::Invalid { issues, .. } => invalid(doc.locate_under("base", issues)),
+                    other => other,
+                })?;
+                for w in &mut base.warnings {
+                    w.file = origin.to_string();
+                    w.key = format!("base.{}", w.key);
+                    w.line = doc.line_of(&w.key);
+                }
+                base
+            }
             other => return Err(invalid(vec![issue("base", other, "a built-in scenario name, a scenario file path, or a [base] table")])),
         };
         let base_table = scenario_table(&base)?;
@@ -738,17 +721,14 @@ impl Sweep {
                     issues.push(issue(format!("{p}key"), format!("\"{k}\""), format!("a key of the base scenario ({}): {e}", base.origin)));
                     return None;
                 }
-                if let Err(e) = toml::Value::Table(t).try_into::<scenario::Scenario>() {
-                    let msg = e.message().trim().to_string();
-                    let what = if matches!(axis.draw, Draw::Grid(_)) && !msg.starts_with("unknown field") {
-                        format!("{p}values[{j}]")
-                    } else {
-                        format!("{p}key")
-                    };
+                if let Err(e) = scenario::check_table(&t) {
+                    // A problem without a value is with the key (unknown); else with the value.
+                    let what =
+                        if matches!(axis.draw, Draw::Grid(_)) && e.value.is_some() { format!("{p}values[{j}]") } else { format!("{p}key") };
                     issues.push(issue(
                         what,
                         format!("{probe} at key \"{k}\""),
-                        format!("a key and value the scenario schema accepts (docs/scenarios.md): {msg}"),
+                        format!("a key and value the scenario schema accepts (docs/scenarios.md); {}", schema_problem(&e)),
                     ));
                     return None;
                 }

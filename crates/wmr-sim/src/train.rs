@@ -299,6 +299,28 @@ pub enum TrainError {
 }
 
 impl TrainSettings {
+    /// Reads a settings file (TOML with the keys of `docs/training.md`; absent keys keep their
+    /// defaults) and checks it: every problem names the file, the key and its line.
+    pub fn load(path: &std::path::Path) -> Result<Self, crate::error::InputError> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::error::InputError::io(path, e))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and checks settings text; `origin` names it in messages.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, crate::error::InputError> {
+        use crate::error::{InputError, InputIssue};
+        let doc = crate::diag::Document::parse(text).map_err(|i| InputError::one(origin, i))?;
+        let s: TrainSettings =
+            doc.deserialize(crate::diag::train_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+        let issue = match s.validate() {
+            Ok(()) => return Ok(s),
+            Err(TrainError::Hidden { found, max }) => InputIssue::new("hidden", found, format!("an integer in 1..={max}")),
+            Err(TrainError::Setting { key, value, expected }) => InputIssue::new(key, crate::diag::num(value), expected),
+            Err(e) => InputIssue { key: String::new(), value: None, expected: e.to_string(), line: None },
+        };
+        Err(InputError::Invalid { file: origin.to_string(), issues: doc.locate(vec![issue]) })
+    }
+
     /// Checks every setting: `hidden` in `1..=MAX_HIDDEN`, `epochs`, `batch_size` and
     /// `validation_block` ≥ 1, `learning_rate` and `init_scale` finite and > 0, `weight_decay`
     /// and `ridge` finite and ≥ 0, `final_learning_rate_fraction` in [0, 1],

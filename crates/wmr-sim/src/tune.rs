@@ -20,11 +20,12 @@
 //! undefined (e.g. `settling_time_s` of a run that never settles) scores +∞, so the simplex moves
 //! away from it. The tune file format is documented in `docs/sweeps.md`.
 
-use crate::error::{InputError, InputIssue};
+use crate::diag;
+use crate::error::{InputError, InputIssue, InputWarning};
 use crate::metrics::Metrics;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
-use crate::sweep::{get_value, load_relative, locate, parse_table, scenario_table, set_value, toml_error_issue, KeyPath};
+use crate::sweep::{get_value, load_relative, locate, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -272,6 +273,8 @@ pub struct Tuning {
     pub initial_step: f64,
     scenarios: Vec<TuneScenario>,
     metric_index: Vec<usize>,
+    /// Unit-slip warnings of the scenarios (once per scenario file).
+    pub warnings: Vec<InputWarning>,
 }
 
 /// One evaluation of the objective.
@@ -310,7 +313,7 @@ impl Tuning {
 
     /// Parses and checks tune text; `dir` anchors relative scenario paths.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Self, InputError> {
-        let f: TuneFile = toml::from_str(text).map_err(|e| InputError::one(origin, toml_error_issue(text, &e)))?;
+        let f: TuneFile = diag::from_str(text, origin, diag::tune_words)?;
         let mut issues = Vec::new();
         let iss = |k: String, v: &dyn std::fmt::Display, e: String| InputIssue::new(k, v, e);
         if f.scenarios.is_empty() {
@@ -415,8 +418,14 @@ impl Tuning {
         }
         let located = |issue: InputIssue| InputError::Invalid { file: origin.to_string(), issues: locate(text, vec![issue]) };
         let mut scenarios = Vec::new();
+        let mut warnings: Vec<InputWarning> = Vec::new();
         for (i, s) in f.scenarios.iter().enumerate() {
             let loaded = load_relative(s, dir)?;
+            for w in &loaded.warnings {
+                if !warnings.contains(w) {
+                    warnings.push(w.clone());
+                }
+            }
             let names: Vec<String> = loaded.controllers().iter().map(|c| c.name().to_string()).collect();
             let Some(ci) = names.iter().position(|n| *n == f.controller) else {
                 return Err(located(iss(
@@ -441,6 +450,7 @@ impl Tuning {
             initial_step: f.initial_step,
             scenarios,
             metric_index,
+            warnings,
         };
         // Every gain key must exist in (or be accepted by) every scenario's controller entry,
         // and the start gains must give valid scenarios.
@@ -458,11 +468,11 @@ impl Tuning {
                         )));
                     }
                     if get_value(&s.table, &full).is_none() {
-                        if let Err(e) = toml::Value::Table(table.clone()).try_into::<crate::scenario::Scenario>() {
+                        if let Err(e) = crate::scenario::check_table(&table) {
                             return Err(located(iss(
                                 format!("gain[{gi}].key"),
                                 &format!("\"{k}\""),
-                                format!("a key the `{}` entry accepts: {}", t.controller, e.message().trim()),
+                                format!("a key the `{}` entry accepts: {}", t.controller, schema_problem(&e)),
                             )));
                         }
                     }

@@ -102,3 +102,318 @@ fn issue_subnormal_waypoint_spacing_gives_nan_reference() {
     let e = wmr_sim::spline::WaypointSpline::new(&[0.0, 5e-324, 1.0], &[0.0, 1.0, 2.0], &[0.0, 0.0, 1.0]).unwrap_err();
     assert!(e.to_string().contains("waypoints 0 and 1"), "{e}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Messages (issue 9, items 7, 11–13): every problem names its full key path and exact line.
+// ---------------------------------------------------------------------------------------------
+
+/// The issues of an invalid scenario as `(key, line, message line)`.
+fn full_issues(text: &str) -> Vec<(String, Option<(usize, usize)>, String)> {
+    match parse(text) {
+        Err(e @ InputError::Invalid { .. }) => {
+            let lines: Vec<String> = e.to_string().lines().map(str::to_string).collect();
+            let InputError::Invalid { issues, .. } = e else { unreachable!() };
+            assert_eq!(lines.len(), issues.len(), "one line per issue: {lines:?}");
+            issues.into_iter().zip(lines).map(|(i, l)| (i.key, i.line, l)).collect()
+        }
+        Err(e) => panic!("expected a list of issues, got {e}"),
+        Ok(_) => panic!("expected the scenario to be refused:\n{text}"),
+    }
+}
+
+/// Item 7: serde reads the first N elements of a fixed-size array and TOML's deserializer never
+/// looked at the rest, so `pose = [0, -0.5, 0.5, 99, "junk", true]` ran with the first three.
+/// Every fixed-size array of a scenario file is covered by one mechanism (the diagnostics
+/// deserializer counts what the type consumed), including inside `[[controller]]` and
+/// `[[disturbance]]` entries and the elements of waypoint lists.
+#[test]
+fn extra_array_elements_are_an_error() {
+    let cases: &[(&str, &str, (usize, usize), &str)] = &[
+        (
+            "[initial]\npose = [0, -0.5, 0.5, 99, \"junk\", true]\n",
+            "initial.pose",
+            (3, 1),
+            "a list of three numbers [m, m, rad] (found 6 elements",
+        ),
+        ("[initial]\nvelocity = [0.1, 0.0, 0.0]\n", "initial.velocity", (3, 1), "a list of two numbers [m/s, rad/s] (found 3"),
+        ("[reference]\nkind = 'line'\nstart = [0, 0, 1]\n", "reference.start", (4, 1), "a list of two numbers [m, m] (found 3"),
+        ("[reference]\nkind = 'circle'\ncentre = [1, 2, 3]\n", "reference.centre", (4, 1), "two numbers [m, m]"),
+        ("[reference]\nkind = 'figure_eight'\ncentre = [1, 2, 3]\n", "reference.centre", (4, 1), "two numbers [m, m]"),
+        (
+            "[reference]\nkind = 'waypoints'\npoints = [[0, 0, 0], [1, 1, 0, 'x'], [2, 2, 0]]\n",
+            "reference.points[1]",
+            (4, 22),
+            "a list of three numbers [s, m, m] (found 4",
+        ),
+        (
+            "[[controller]]\nkind = 'computed_torque'\n[controller.gains]\nk4 = [10, 10, 10]\n",
+            "controller[0].gains.k4",
+            (5, 1),
+            "a list of two numbers [1/s, 1/s] (found 3",
+        ),
+        ("[[controller]]\nkind = 'nn'\ngains = { kv = [185, 6.7, 1] }\n", "controller[0].gains.kv", (4, 11), "[N·s/m, N·m·s/rad]"),
+        ("[[disturbance]]\nkind = 'torque_step'\namplitude = [1, 1, 1]\n", "disturbance[0].amplitude", (4, 1), "[N·m, N·m] (found 3"),
+        ("[[disturbance]]\nkind = 'torque_noise'\nstd = [1, 1, 1]\nbandwidth = 5.0\n", "disturbance[0].std", (4, 1), "[N·m, N·m]"),
+        ("[[disturbance]]\nkind = 'velocity_jump'\ntime = 1.0\ndelta = [1, 1, 1]\n", "disturbance[0].delta", (5, 1), "[m/s, rad/s]"),
+        ("[[disturbance]]\nkind = 'pose_jump'\ntime = 1.0\ndelta = [1, 1, 1, 1]\n", "disturbance[0].delta", (5, 1), "[m, m, rad] (found 4"),
+        ("[[disturbance]]\nkind = 'sensor_noise'\npose_std = [0, 0, 0, 0]\n", "disturbance[0].pose_std", (4, 1), "[m, m, rad]"),
+        ("[[disturbance]]\nkind = 'sensor_noise'\nvelocity_std = [0, 0, 0]\n", "disturbance[0].velocity_std", (4, 1), "[m/s, rad/s]"),
+    ];
+    for (section, key, line, expected) in cases {
+        let text = format!("name = \"x\"\n{section}");
+        let found = full_issues(&text);
+        assert_eq!(found.len(), 1, "{text}\n{found:?}");
+        let (k, l, msg) = &found[0];
+        assert_eq!((k.as_str(), *l), (*key, Some(*line)), "{text}\n{msg}");
+        assert!(msg.contains(&format!("key `{key}` = [")) && msg.contains(expected), "{text}\n{msg}");
+    }
+    // Every extra array is reported, not only the first; too few elements name the key too.
+    let text = "name = \"x\"\n[initial]\npose = [0, 0, 0, 0]\nvelocity = [0]\n";
+    let found: Vec<_> = full_issues(text).into_iter().map(|(k, l, _)| (k, l)).collect();
+    assert_eq!(found, vec![("initial.pose".to_string(), Some((3, 1))), ("initial.velocity".to_string(), Some((4, 1)))]);
+    // The `[model]` overrides have no arrays; the same check runs there through `check_table`.
+    let mut t: toml::Table = toml::from_str("name = \"x\"\n[initial]\npose = [1, 2, 3, 4]\n").unwrap();
+    let e = scenario::check_table(&t).unwrap_err();
+    assert_eq!(e.key, "initial.pose");
+    t.remove("initial");
+    assert!(scenario::check_table(&t).is_ok());
+}
+
+/// Item 11: an internally tagged `[[controller]]` entry was buffered by serde and its error
+/// named the entry only — and the wrong one: `k4 = 10` in the second controller read
+/// "loc.toml:4:1: key `controller[0]` = invalid type: integer `10`".
+#[test]
+fn type_error_in_second_controller_names_its_full_key_and_line() {
+    let text = "name = \"x\"\n[[controller]]\nkind = \"nn\"\n[[controller]]\nkind = \"computed_torque\"\n[controller.gains]\nk4 = 10\n";
+    let found = full_issues(text);
+    assert_eq!(found.len(), 1);
+    let (key, line, msg) = &found[0];
+    assert_eq!((key.as_str(), *line), ("controller[1].gains.k4", Some((7, 1))));
+    assert_eq!(msg, "regression.toml:7:1: key `controller[1].gains.k4` = 10 (an integer): expected a list of two numbers [1/s, 1/s]");
+    // The same inside a disturbance entry written before its `kind`, and in an inline table.
+    let text = "name = \"x\"\n[[disturbance]]\ntime = 1.0\ndelta = 'up'\nkind = 'pose_jump'\n";
+    let (key, line, msg) = full_issues(text).remove(0);
+    assert_eq!((key.as_str(), line), ("disturbance[0].delta", Some((4, 1))), "{msg}");
+    assert!(msg.contains("= \"up\" (a string): expected a list of three numbers [m, m, rad]"), "{msg}");
+    let text = "name = \"x\"\ncontroller = [{ kind = 'kinematic_pd' }, { kind = 'nn', network = { hidden = 'ten' } }]\n";
+    let (key, line, _) = full_issues(text).remove(0);
+    assert_eq!((key.as_str(), line), ("controller[1].network.hidden", Some((2, 69))));
+    // Unknown kinds name the entry's `kind`.
+    let (key, line, msg) = full_issues("name = \"x\"\n[[controller]]\nkind = 'nn'\n[[controller]]\nkind = 'nnn'\n").remove(0);
+    assert_eq!((key.as_str(), line), ("controller[1].kind", Some((5, 1))));
+    assert!(msg.contains("(did you mean \"nn\"?)"), "{msg}");
+}
+
+/// Item 11: `[model]` was re-deserialised after merging with `[robot]`, so its errors named only
+/// `model`, with no line.
+#[test]
+fn errors_in_model_sections_name_their_full_key_and_line() {
+    let cases: &[(&str, &str, (usize, usize), &str)] = &[
+        ("[model]\nhalf_track = 0.2\nwheel_radius = 'big'\n", "model.wheel_radius", (4, 1), "= \"big\" (a string): expected a number [m]"),
+        ("[model.friction]\nviscous = [1]\n", "model.friction.viscous", (3, 1), "= [1] (a list): expected a number [N·m·s/rad]"),
+        ("[model.motors]\nresistance = true\n", "model.motors.resistance", (3, 1), "= true (a boolean): expected a number [Ω]"),
+        ("[model]\nmotors = 3\n", "model.motors", (3, 1), "= 3 (an integer): expected a table of [motors] keys"),
+        ("[model.motors]\nresistanse = 1.0\n", "model.motors.resistanse", (3, 1), "did you mean `resistance`?"),
+        ("[model]\nplatform_mas = 1.0\n", "model.platform_mas", (3, 1), "did you mean `platform_mass`?"),
+        ("[model]\nwheel_radius = -0.1\n", "model.wheel_radius", (3, 1), "= -0.1: expected a finite number > 0"),
+    ];
+    for (section, key, line, expected) in cases {
+        let text = format!("name = \"x\"\n{section}");
+        let found = full_issues(&text);
+        assert_eq!(found.len(), 1, "{text}\n{found:?}");
+        let (k, l, msg) = &found[0];
+        assert_eq!((k.as_str(), *l), (*key, Some(*line)), "{text}\n{msg}");
+        assert!(msg.contains(expected), "{text}\n{msg}");
+    }
+}
+
+/// Item 11: unknown keys and kinds suggest the nearest valid name (edit distance, or the key as
+/// a part of a longer one).
+#[test]
+fn unknown_keys_suggest_the_nearest_valid_one() {
+    for (section, key, hint) in [
+        ("[robot]\nplatform_mas = 17.0\n", "robot.platform_mas", "did you mean `platform_mass`?"),
+        ("[robot]\nmass = 17.0\n", "robot.mass", "did you mean `platform_mass`?"),
+        ("[simulaton]\n", "simulaton", "did you mean `simulation`?"),
+        (
+            "[[controller]]\nkind = 'kinematic_pd'\n[controller.kinematic]\nktheat = 1.0\n",
+            "controller[0].kinematic.ktheat",
+            "did you mean `ktheta`?",
+        ),
+        ("[simulation]\nintegrator = 'dormand_prince4'\n", "simulation.integrator", "did you mean \"dormand_prince\"?"),
+    ] {
+        let text = format!("name = \"x\"\n{section}");
+        let (k, l, msg) = full_issues(&text).remove(0);
+        assert_eq!(k, key, "{msg}");
+        assert!(l.is_some() && msg.contains(hint), "{msg}");
+    }
+}
+
+/// Item 11: validation issues were located by searching the text for `leaf =` lines, which
+/// missed array elements other than `[0]`, inline tables, dotted keys and keys left at their
+/// default; now the key path is looked up in the parsed document.
+#[test]
+fn validation_issues_are_located_by_key_path_exactly() {
+    let cases: &[(&str, &str, (usize, usize))] = &[
+        ("[[controller]]\nkind = 'computed_torque'\n[controller.gains]\nk4 = [10.0, 0.0]\n", "controller[0].gains.k4[1]", (5, 13)),
+        ("robot = { wheel_mass = 0.5, platform_mass = -1.0 }\n", "robot.platform_mass", (2, 29)),
+        ("robot.friction.viscous = -1.0\n", "robot.friction.viscous", (2, 16)),
+        ("[[controller]]\nkind = 'nn'\n[[controller]]\nkind = 'nn'\n", "controller[1].name", (4, 1)),
+        (
+            "[[disturbance]]\nkind = 'sensor_noise'\npose_std = [0.1, 0.1, 0.0]\n[[disturbance]]\nkind = 'sensor_noise'\npose_std = [0.1, -0.1, 0.0]\n",
+            "disturbance[1].pose_std[1]",
+            (7, 18),
+        ),
+        ("[simulation]\nduration = 2.0\n[metrics]\ntransient = 3.0\n", "metrics.transient", (5, 1)),
+    ];
+    for (section, key, line) in cases {
+        let text = format!("name = \"x\"\n{section}");
+        let found: Vec<_> = full_issues(&text).into_iter().map(|(k, l, _)| (k, l)).collect();
+        assert_eq!(found, vec![(key.to_string(), Some(*line))], "{text}");
+    }
+}
+
+/// Item 12: numbers in messages are printed compactly (a `duration` of 1e300 printed 301
+/// digits, a 5e-324 step 327).
+#[test]
+fn extreme_values_print_compactly() {
+    for (section, needle) in [
+        ("[simulation]\nduration = 1e300\n", "key `simulation.duration` = 1e300: expected at most 9007199254740992 control periods"),
+        ("[simulation]\nplant_step = 5e-324\n", "a whole multiple of simulation.plant_step = 5e-324"),
+        ("[robot]\nplatform_mass = -1.7976931348623157e308\n", "= -1.7976931348623157e308: expected a finite number > 0"),
+        ("[[disturbance]]\nkind = 'torque_pulse'\namplitude = [1, 1]\nperiod = 1e-300\nwidth = 1.0\n", "a number in (0, period = 1e-300)"),
+    ] {
+        let msg = parse(&format!("name = \"x\"\n{section}")).unwrap_err().to_string();
+        assert!(msg.contains(needle), "{msg}");
+        assert!(!msg.contains("0000000000"), "{msg}");
+    }
+}
+
+/// Item 13: plausible unit slips are accepted with a warning that names the key, its line and
+/// the likely unit; an ordinary scenario has none.
+#[test]
+fn unit_slips_are_warned_not_refused() {
+    let text = "name = \"x\"\n[reference]\nkind = 'line'\nheading = 30\n[robot]\nwheel_radius = 95\n[model]\nhalf_track = 240\n\
+                [initial]\npose = [0, 0, -7.0]\n";
+    let loaded = parse(text).expect("unit slips are not errors");
+    let found: Vec<(String, Option<(usize, usize)>, String)> =
+        loaded.warnings.iter().map(|w| (w.key.clone(), w.line, w.to_string())).collect();
+    let keys: Vec<(&str, Option<(usize, usize)>)> = found.iter().map(|(k, l, _)| (k.as_str(), *l)).collect();
+    assert_eq!(
+        keys,
+        vec![
+            ("initial.pose[2]", Some((10, 15))),
+            ("reference.heading", Some((4, 1))),
+            ("robot.wheel_radius", Some((6, 1))),
+            ("model.half_track", Some((8, 1)))
+        ]
+    );
+    assert_eq!(found[1].2, "regression.toml:4:1: key `reference.heading` = 30 rad: more than 2π in magnitude; degrees? write 0.5236");
+    assert!(found[2].2.contains("= 95 m: outside 0.01–1 m") && found[2].2.contains("millimetres? write 0.095"), "{}", found[2].2);
+    assert!(found[3].2.contains("= 240 m: outside 0.02–2 m") && found[3].2.contains("millimetres? write 0.24"), "{}", found[3].2);
+    let half_track = parse("name = \"x\"\n[robot]\nhalf_track = 24\n").unwrap().warnings.remove(0).to_string();
+    assert!(half_track.ends_with("centimetres? write 0.24"), "{half_track}");
+    for (name, text) in scenario::BUILTIN {
+        assert!(parse(text).unwrap().warnings.is_empty(), "{name}");
+    }
+}
+
+/// The tagged entries (`[reference]`, `[[controller]]`, `[[disturbance]]`) now deserialise
+/// through a shadow enum; `toml::from_str` (which yields `kind` in key order, after the
+/// fields) must still give exactly what the diagnostics reader gives, and the scenario must
+/// still round-trip through `toml::to_string`.
+#[test]
+fn tagged_entries_parse_the_same_through_toml() {
+    for (name, text) in scenario::BUILTIN {
+        let ours = parse(text).unwrap().scenario;
+        let theirs: scenario::Scenario = toml::from_str(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(ours, theirs, "{name}");
+        let back: scenario::Scenario = toml::from_str(&toml::to_string(&ours).unwrap()).unwrap();
+        assert_eq!(back, ours, "{name}");
+    }
+    let e = toml::from_str::<scenario::Scenario>("name = 'x'\n[[controller]]\nkind = 'pid'\n").unwrap_err();
+    assert!(e.to_string().contains("unknown variant `pid`"), "{e}");
+}
+
+/// The issues of a sweep or tune file as `(key, line)`.
+fn file_issues(r: Result<impl std::fmt::Debug, InputError>, origin: &str) -> Vec<(String, Option<(usize, usize)>)> {
+    match r {
+        Err(InputError::Invalid { file, issues }) => {
+            assert_eq!(file, origin);
+            issues.into_iter().map(|i| (i.key, i.line)).collect()
+        }
+        other => panic!("expected a list of issues, got {other:?}"),
+    }
+}
+
+/// Item 12: negative integers in sweep and tune files gave a line and column but no key (the
+/// sweep reader only named keys for "unknown field" messages).
+#[test]
+fn negative_integers_in_sweep_and_tune_files_name_their_key() {
+    use std::path::Path;
+    use wmr_sim::sweep::Sweep;
+    use wmr_sim::tune::Tuning;
+    for (text, key, line) in [
+        ("base = 'line'\nseed = -1\n", "seed", (2, 1)),
+        ("base = 'line'\nsamples = -3\n", "samples", (2, 1)),
+        (
+            "base = 'line'\n[[axis]]\nkey = 'robot.platform_mass'\nvalues = [1.0]\n[[axis]]\nkey = 'robot.wheel_mass'\ninteger = 3\n",
+            "axis[1].integer",
+            (7, 1),
+        ),
+    ] {
+        assert_eq!(file_issues(Sweep::parse(text, "s.toml", Path::new(".")), "s.toml"), vec![(key.to_string(), Some(line))], "{text}");
+    }
+    let base = "scenarios = ['line']\ncontroller = 'computed_torque'\nobjective = 'pos_rms_m'\n";
+    for (extra, key, line) in [
+        ("max_evals = -5\n[[gain]]\nkey = 'gains.k4[0]'\nstart = 1.0\n", "max_evals", (4, 1)),
+        ("[[gain]]\nkey = 'gains.k4[0]'\nstart = 1.0\n[[gain]]\nkey = -2\nstart = 1.0\n", "gain[1].key", (8, 1)),
+        ("[[gain]]\nkey = 'gains.k4[0]'\nstrat = 1.0\n", "gain[0].strat", (6, 1)),
+    ] {
+        let text = format!("{base}{extra}");
+        assert_eq!(file_issues(Tuning::parse(&text, "t.toml", Path::new(".")), "t.toml"), vec![(key.to_string(), Some(line))], "{text}");
+    }
+}
+
+/// An inline `[base]` scenario of a sweep file was re-serialised before checking, so its
+/// problems came without lines (and under the name `s.toml [base]`); they are now located in
+/// the sweep file under `base.`, and a sweep axis whose value has too many elements is refused
+/// (the structural check of axes used `toml`'s reader, which ignores extra elements).
+#[test]
+fn inline_base_problems_are_located_in_the_sweep_file() {
+    use std::path::Path;
+    use wmr_sim::sweep::Sweep;
+    let text = "[base]\nname = 'b'\n[base.robot]\nplatform_mass = -2.0\n";
+    assert_eq!(
+        file_issues(Sweep::parse(text, "s.toml", Path::new(".")), "s.toml"),
+        vec![("base.robot.platform_mass".into(), Some((4, 1)))]
+    );
+    let text = "[base]\nname = 'b'\n[base.initial]\npose = [0, 0, 0, 1]\n";
+    assert_eq!(file_issues(Sweep::parse(text, "s.toml", Path::new(".")), "s.toml"), vec![("base.initial.pose".into(), Some((4, 1)))]);
+    let text = "base = 'line'\n[[axis]]\nkey = 'initial.pose'\nvalues = [[0, 0, 0], [0, 0, 0, 9]]\n";
+    let e = Sweep::parse(text, "s.toml", Path::new(".")).unwrap_err().to_string();
+    assert!(e.starts_with("s.toml:4:22: key `axis[0].values[1]`") && e.contains("three numbers [m, m, rad] (found 4"), "{e}");
+    // Warnings of an inline base are located in the sweep file too.
+    let text = "[base]\nname = 'b'\n[base.reference]\nkind = 'line'\nheading = 90\n";
+    let sw = Sweep::parse(text, "s.toml", Path::new(".")).unwrap();
+    let w: Vec<String> = sw.base.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(w, vec!["s.toml:5:1: key `base.reference.heading` = 90 rad: more than 2π in magnitude; degrees? write 1.5708"]);
+}
+
+/// Item 12: `wmr train --settings FILE` printed a range error without the file
+/// ("setting `learning_rate` is -1; …"); every problem now names the file, key and line.
+#[test]
+fn train_settings_errors_name_the_file_key_and_line() {
+    use wmr_sim::train::TrainSettings;
+    for (text, key, line, needle) in [
+        ("epochs = 5\nlearning_rate = -1\n", "learning_rate", (2, 1), "s.toml:2:1: key `learning_rate` = -1: expected a finite number > 0"),
+        ("hidden = 500\n", "hidden", (1, 1), "key `hidden` = 500: expected an integer in 1..=64"),
+        ("epochs = -1\n", "epochs", (1, 1), "key `epochs` = -1: expected a whole number >= 1"),
+        ("learning_rat = 0.1\n", "learning_rat", (1, 1), "did you mean `learning_rate`?"),
+    ] {
+        let e = TrainSettings::parse(text, "s.toml").unwrap_err();
+        assert!(e.to_string().contains(needle), "{e}");
+        assert_eq!(file_issues(Err::<(), _>(e), "s.toml"), vec![(key.to_string(), Some(line))]);
+    }
+    assert_eq!(TrainSettings::parse("epochs = 7\n", "s.toml").unwrap().epochs, 7);
+}
