@@ -14,9 +14,10 @@
 //!   elements in fixed-size arrays (`[f64; 3]` given six values — serde stops reading after the
 //!   third and TOML's own deserializer never looks at the rest); and that suggests the nearest
 //!   valid key for an unknown one ("did you mean `platform_mass`?", by edit distance).
-//! - Internally tagged enums (`kind = "…"`) are declared with [`tagged_enum!`]: serde's derive
-//!   for them buffers the table and loses the key path (and the array check) inside; the macro
-//!   reads `kind` first and deserialises the variant's fields straight from the document.
+//! - Internally tagged enums (`kind = "…"`) are declared with the crate-private `tagged_enum!`
+//!   macro: serde's derive for them buffers the table and loses the key path (and the array
+//!   check) inside; the macro reads `kind` first and deserialises the variant's fields straight
+//!   from the document ([`deserialize_tagged`]).
 //! - [`num`] prints floats compactly (shortest round trip; scientific outside 1e-5 … 1e15), and
 //!   [`compact_numbers`] rewrites the long decimals of `f64`'s `Display` (`1e308` prints 309
 //!   digits) in finished messages; [`printable`] and [`printable_text`] escape control and
@@ -401,13 +402,8 @@ impl<'t> Document<'t> {
     /// Turns a deserialisation error into an issue.
     fn issue(&self, e: &DeError, words: Words) -> InputIssue {
         let mut segs = e.path.clone().unwrap_or_default();
-        match &e.kind {
-            Kind::MissingField(f) => segs.push(Seg::Key(f.to_string())),
-            // Raised by a tagged enum for its table: the problem is the table's `kind`.
-            Kind::UnknownVariant { .. } if self.find(&segs).is_some_and(|f| matches!(f.value, DeValue::Table(_))) => {
-                segs.push(Seg::Key("kind".into()))
-            }
-            _ => {}
+        if let Kind::MissingField(f) = &e.kind {
+            segs.push(Seg::Key(f.to_string()));
         }
         let key = key_path(&segs);
         let line = self.line_of_segs(&segs);
@@ -996,7 +992,7 @@ impl<'de> de::VariantAccess<'de> for TableEnum<'_> {
 // ---------------------------------------------------------------------------------------------
 
 /// Deserialises an internally tagged enum — a table with `kind = "variant"` and the variant's
-/// fields — into `T`, the same enum derived *externally* tagged (what [`tagged_enum!`]
+/// fields — into `T`, the same enum derived *externally* tagged (what `tagged_enum!`
 /// generates). With [`Document`]'s deserializer the table yields `kind` first and the fields
 /// are read straight from the document, so key paths, spans and the array-length check carry
 /// through; any other deserializer (`toml::from_str`, `toml::Value::try_into`) gets the same
@@ -1021,9 +1017,11 @@ impl<'de, T: de::Deserialize<'de>> Visitor<'de> for TaggedVisitor<T> {
     fn visit_map<M: de::MapAccess<'de>>(self, mut map: M) -> Result<T, M::Error> {
         let mut rest = toml::Table::new();
         let mut kind = None;
+        let variants = variants_of::<T>();
         while let Some(key) = map.next_key::<String>()? {
             if key == TAG && kind.is_none() {
-                let k: String = map.next_value()?;
+                // Checked here, as the value of `kind`, so an unknown one is reported at its key.
+                let k: String = map.next_value_seed(KindSeed(variants))?;
                 if rest.is_empty() {
                     // `kind` first: the remaining fields stream through the same map.
                     return T::deserialize(TaggedEnum { kind: k, map });
@@ -1039,6 +1037,62 @@ impl<'de, T: de::Deserialize<'de>> Visitor<'de> for TaggedVisitor<T> {
         let mut outer = toml::Table::new();
         outer.insert(kind, toml::Value::Table(rest));
         T::deserialize(toml::Value::Table(outer)).map_err(|e| de::Error::custom(e.message().trim()))
+    }
+}
+
+/// The variant names of an enum `T` (what its derived `Deserialize` passes to
+/// `deserialize_enum`), found by asking it to deserialise from a deserializer that only
+/// records them.
+fn variants_of<'de, T: de::Deserialize<'de>>() -> &'static [&'static str] {
+    struct Probe<'a>(&'a std::cell::Cell<&'static [&'static str]>);
+    impl<'de> de::Deserializer<'de> for Probe<'_> {
+        type Error = de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _visitor: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("probe"))
+        }
+        fn deserialize_enum<V: Visitor<'de>>(
+            self,
+            _name: &'static str,
+            variants: &'static [&'static str],
+            _visitor: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0.set(variants);
+            Err(de::Error::custom("probe"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf option unit unit_struct
+            newtype_struct seq tuple tuple_struct map struct identifier ignored_any
+        }
+    }
+    let cell = std::cell::Cell::new(&[][..]);
+    let _ = T::deserialize(Probe(&cell));
+    cell.get()
+}
+
+/// The value of `kind`: a string naming one of `variants` (none listed: any string).
+struct KindSeed(&'static [&'static str]);
+
+impl<'de> DeserializeSeed<'de> for KindSeed {
+    type Value = String;
+
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<String, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for KindSeed {
+    type Value = String;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "the name of a kind")
+    }
+
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<String, E> {
+        if self.0.is_empty() || self.0.contains(&v) {
+            Ok(v.to_string())
+        } else {
+            Err(E::unknown_variant(v, self.0))
+        }
     }
 }
 
@@ -1170,8 +1224,8 @@ fn distance(a: &str, b: &str) -> usize {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=b.len() {
-        d[0][j] = j;
+    for (j, x) in d[0].iter_mut().enumerate() {
+        *x = j;
     }
     for i in 1..=a.len() {
         for j in 1..=b.len() {
@@ -1623,6 +1677,65 @@ mod tests {
         assert_eq!(suggest("wheel_raduis", &keys), Some("wheel_radius"));
         assert_eq!(suggest("mass", &keys), Some("platform_mass"));
         assert_eq!(suggest("zzz", &keys), None);
+    }
+
+    /// The word table covers the schema: every key of scenarios with every kind written out
+    /// (all defaults filled in by serialising them) has words.
+    #[test]
+    fn every_scenario_key_has_words() {
+        let disturbances = "[[disturbance]]\nkind='torque_step'\namplitude=[1,1]\n[[disturbance]]\nkind='torque_pulse'\namplitude=[1,1]\nperiod=1\nwidth=0.5\n\
+            [[disturbance]]\nkind='torque_sine'\namplitude=[1,1]\nfrequency=1\n[[disturbance]]\nkind='torque_noise'\nstd=[1,1]\nbandwidth=1\nseed=3\n\
+            [[disturbance]]\nkind='friction'\n[[disturbance]]\nkind='velocity_jump'\ntime=1\ndelta=[1,1]\n\
+            [[disturbance]]\nkind='pose_jump'\ntime=1\ndelta=[1,1,1]\n[[disturbance]]\nkind='payload'\nmass=1\n\
+            [[disturbance]]\nkind='sensor_noise'\nseed=2\n[[disturbance]]\nkind='delay'\nticks=1\nend=2\n";
+        let controllers = "[[controller]]\nkind='kinematic_pd'\n[[controller]]\nkind='computed_torque'\n\
+            [[controller]]\nkind='nn'\n[controller.network]\nweights='w.json'\nseed=1\n[[controller]]\nkind='open_loop'\npath='u.csv'\n";
+        for reference in [
+            "kind='line'",
+            "kind='circle'",
+            "kind='figure_eight'",
+            "kind='waypoints'\npoints=[[0,0,0],[1,1,1]]",
+            "kind='csv'\npath='r.csv'",
+        ] {
+            let text = format!(
+                "name='a'\n[simulation]\ntorque_limit=1\n[motors]\n[model.motors]\n[metrics]\ntransient=1\nsettling_tolerance=1\nsteady_state_window=1\n\
+                 [reference]\n{reference}\n{controllers}{disturbances}"
+            );
+            let sc: crate::scenario::Scenario = Document::parse(&text).unwrap().deserialize(scenario_words).unwrap();
+            let full = toml::to_string(&sc).unwrap();
+            let doc = Document::parse(&full).unwrap();
+            let mut stack: Vec<(Vec<Seg>, &DeValue<'_>)> =
+                doc.root.iter().map(|(k, v)| (vec![Seg::Key(k.get_ref().to_string())], v.get_ref())).collect();
+            let mut checked = 0;
+            while let Some((segs, v)) = stack.pop() {
+                let element = matches!(segs.last(), Some(Seg::Index(_)));
+                let list_element =
+                    element && doc.words_at(&segs[..segs.len() - 1], scenario_words).is_some_and(|w| w.starts_with("a list of"));
+                if !list_element {
+                    assert!(
+                        doc.words_at(&segs, scenario_words).is_some(),
+                        "no words for `{}` ({})",
+                        key_path(&segs),
+                        doc.normalized(&segs)
+                    );
+                    checked += 1;
+                }
+                match v {
+                    DeValue::Table(t) => stack.extend(t.iter().map(|(k, x)| {
+                        let mut p = segs.clone();
+                        p.push(Seg::Key(k.get_ref().to_string()));
+                        (p, x.get_ref())
+                    })),
+                    DeValue::Array(a) => stack.extend(a.iter().enumerate().map(|(i, x)| {
+                        let mut p = segs.clone();
+                        p.push(Seg::Index(i));
+                        (p, x.get_ref())
+                    })),
+                    _ => {}
+                }
+            }
+            assert!(checked > 100, "{checked}");
+        }
     }
 
     #[test]

@@ -718,7 +718,14 @@ impl LoadedScenario {
         }
         if sim.duration.is_finite() && sim.duration > 0.0 && sim.control_period > 0.0 {
             let m = s.metrics.settings(sim.control_period * sim.log_every.max(1) as f64, sim.duration, sim.torque_limit);
-            m.validate(&mut collect("metrics.", &mut issues));
+            // Its `control_period`, `duration` and `torque_limit` are [simulation]'s, checked above
+            // (an infinite `control_period` reached here as `metrics.control_period`).
+            let mut sink = collect("metrics.", &mut issues);
+            m.validate(&mut |v: Violation| {
+                if ["settling_tolerance", "transient", "steady_state_window"].contains(&v.key) {
+                    sink(v)
+                }
+            });
         }
         issues
     }

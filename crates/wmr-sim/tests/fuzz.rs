@@ -1459,3 +1459,202 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Messages (issue 9): fixed-size arrays, and every error's key path and line
+// ---------------------------------------------------------------------------------------------
+
+/// A scenario in which every fixed-size array of the schema is written: the reference section
+/// is added per case (`REFERENCE_ARRAYS`).
+const ARRAYS_SCENARIO: &str = "name = \"arrays\"
+[simulation]
+duration = 1.0
+[initial]
+pose = [0.0, -0.5, 0.5]
+velocity = [0.1, 0.0]
+[[controller]]
+kind = \"computed_torque\"
+[controller.gains]
+k4 = [10.0, 10.0]
+[[controller]]
+kind = \"nn\"
+[controller.gains]
+kv = [185.0, 6.7]
+[[disturbance]]
+kind = \"torque_step\"
+amplitude = [0.1, 0.1]
+[[disturbance]]
+kind = \"torque_noise\"
+std = [0.1, 0.1]
+bandwidth = 5.0
+[[disturbance]]
+kind = \"velocity_jump\"
+time = 0.5
+delta = [0.1, 0.0]
+[[disturbance]]
+kind = \"pose_jump\"
+time = 0.5
+delta = [0.01, 0.0, 0.0]
+[[disturbance]]
+kind = \"sensor_noise\"
+pose_std = [0.01, 0.01, 0.0]
+velocity_std = [0.01, 0.0]
+";
+
+/// The fixed-size arrays of [`ARRAYS_SCENARIO`]: key path and length.
+const FIXED_ARRAYS: &[(&str, usize)] = &[
+    ("initial.pose", 3),
+    ("initial.velocity", 2),
+    ("controller[0].gains.k4", 2),
+    ("controller[1].gains.kv", 2),
+    ("disturbance[0].amplitude", 2),
+    ("disturbance[1].std", 2),
+    ("disturbance[2].delta", 2),
+    ("disturbance[3].delta", 3),
+    ("disturbance[4].pose_std", 3),
+    ("disturbance[4].velocity_std", 2),
+];
+
+/// A reference section per kind with fixed-size arrays, and those arrays.
+const REFERENCE_ARRAYS: &[(&str, &[(&str, usize)])] = &[
+    ("[reference]\nkind = \"line\"\nstart = [0.0, 0.0]\n", &[("reference.start", 2)]),
+    ("[reference]\nkind = \"circle\"\ncentre = [0.0, 2.0]\n", &[("reference.centre", 2)]),
+    ("[reference]\nkind = \"figure_eight\"\ncentre = [1.0, 0.0]\n", &[("reference.centre", 2)]),
+    (
+        "[reference]\nkind = \"waypoints\"\npoints = [[0.0, 0.0, 0.0], [0.5, 0.2, 0.1], [1.0, 0.5, 0.3]]\n",
+        &[("reference.points[0]", 3), ("reference.points[1]", 3), ("reference.points[2]", 3)],
+    ),
+];
+
+/// Values for array elements past the expected length: anything, of any type.
+const ELEMENTS: &[&str] =
+    &["0", "-1.5", "99", "1e308", "nan", "\"junk\"", "true", "[1, 2]", "{ a = 1 }", "\"日本🚀\"", "-0.0", "1979-05-27"];
+
+fn toml_path(key: &str) -> Vec<Seg> {
+    wmr_sim::diag::parse_key_path(key)
+        .expect("valid key path")
+        .into_iter()
+        .map(|s| match s {
+            wmr_sim::diag::Seg::Key(k) => Seg::Key(k),
+            wmr_sim::diag::Seg::Index(i) => Seg::At(i),
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(config(1.0))]
+
+    /// Any fixed-size array given more or fewer elements (extra ones of any type) is refused
+    /// with exactly one issue, which names that array's key path and the line of its key.
+    #[test]
+    fn fixed_arrays_of_wrong_length_are_errors_naming_the_key(
+        reference in 0..REFERENCE_ARRAYS.len(),
+        which in any::<Index>(),
+        len in 0..8usize,
+        numbers in proptest::collection::vec(-1e3..1e3f64, 9),
+        extra in proptest::collection::vec(select(ELEMENTS), 9),
+    ) {
+        let (section, ref_arrays) = REFERENCE_ARRAYS[reference];
+        let arrays: Vec<(&str, usize)> = FIXED_ARRAYS.iter().chain(ref_arrays.iter()).copied().collect();
+        let (key, n) = arrays[which.index(arrays.len())];
+        let len = if len >= n { len + 1 } else { len }; // any length in 0..=8 but n
+        let elements: Vec<toml::Value> =
+            (0..len).map(|i| if i < n { toml::Value::Float(numbers[i]) } else { toml_value(extra[i]) }).collect();
+        let mut doc = toml::Value::Table(toml::from_str(&format!("{ARRAYS_SCENARIO}{section}")).expect("template parses"));
+        *get_mut(&mut doc, &toml_path(key)).expect("the array exists") = toml::Value::Array(elements);
+        let text = toml::to_string(&doc).expect("writes back");
+        let r = no_panic("scenario::parse", &text, || scenario::parse(&text, ORIGIN, fixtures().to_path_buf()))?;
+        let issues = match r {
+            Err(InputError::Invalid { issues, .. }) => issues,
+            Err(e) => return Err(TestCaseError::fail(format!("unexpected error {e}\n  input: {text:?}"))),
+            Ok(_) => return Err(TestCaseError::fail(format!("{key} with {len} elements (not {n}) was accepted\n  input: {text:?}"))),
+        };
+        prop_assert_eq!(issues.len(), 1, "{:?}\n  input: {:?}", issues, text);
+        prop_assert_eq!(&issues[0].key, key, "{:?}\n  input: {:?}", issues, text);
+        let lines: Vec<&str> = text.split('\n').collect();
+        let (l, c) = issues[0].line.ok_or_else(|| TestCaseError::fail(format!("no line: {issues:?}\n  input: {text:?}")))?;
+        prop_assert!(l >= 1 && l <= lines.len() && c >= 1 && c <= lines[l - 1].len() + 1, "{:?} outside the text\n  input: {:?}", issues, text);
+        if let Some(leaf) = key.rsplit('.').next().filter(|k| !k.contains('[')) {
+            prop_assert!(lines[l - 1][c - 1..].starts_with(leaf), "line {} col {} is not the key `{}`\n  input: {:?}", l, c, leaf, text);
+        }
+    }
+}
+
+/// Every issue of a refused scenario names a key path that is written in the file or is a key
+/// of the schema, and is located: at the key itself when it is written (the line shows it),
+/// at its nearest written ancestor otherwise. Only a syntax error has no key.
+fn check_issue_keys(text: &str) -> Result<(), TestCaseError> {
+    use wmr_sim::diag::{self, Document};
+    let r = no_panic("scenario::parse", &text, || scenario::parse(text, ORIGIN, fixtures().to_path_buf()))?;
+    let Err(InputError::Invalid { issues, .. }) = r else { return Ok(()) };
+    let lines: Vec<&str> = text.split('\n').collect();
+    for it in &issues {
+        if it.key.is_empty() {
+            prop_assert!(toml::from_str::<toml::Table>(text).is_err(), "issue without a key in valid TOML: {it:?}\n  input: {text:?}");
+            continue;
+        }
+        let doc =
+            Document::parse(text).map_err(|e| TestCaseError::fail(format!("{e:?}: a keyed issue in invalid TOML\n  input: {text:?}")))?;
+        let segs = diag::parse_key_path(&it.key)
+            .ok_or_else(|| TestCaseError::fail(format!("issue key {:?} is not a key path\n  input: {text:?}", it.key)))?;
+        let written = doc.contains(&it.key);
+        prop_assert!(
+            written || diag::is_scenario_key(&it.key),
+            "issue key {:?} is neither in the file nor in the schema\n  input: {:?}",
+            it.key,
+            text
+        );
+        let ancestor = (1..segs.len()).any(|n| doc.contains(&diag::key_path(&segs[..n])));
+        if written || ancestor {
+            let (l, c) = it.line.ok_or_else(|| TestCaseError::fail(format!("{it:?} has no line\n  input: {text:?}")))?;
+            prop_assert!(
+                l >= 1 && l <= lines.len() && c >= 1 && c <= lines[l - 1].len() + 1,
+                "{:?} outside the text\n  input: {:?}",
+                it,
+                text
+            );
+            if let (true, Some(diag::Seg::Key(name))) = (written, segs.last()) {
+                if name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_') {
+                    prop_assert!(
+                        lines[l - 1].contains(name.as_str()),
+                        "line {} does not show `{}`: {:?}\n  input: {:?}",
+                        l,
+                        name,
+                        it,
+                        text
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(1.0))]
+
+    /// Mutated built-in scenarios (as `scenario_mutated_builtin`, without running them): every
+    /// issue's key and line are checked by [`check_issue_keys`].
+    #[test]
+    fn every_parse_error_names_a_key_in_the_file_or_the_schema_with_its_line(
+        which in 0..BUILTIN.len(),
+        extra in proptest::collection::vec(select(SNIPPETS), 0..3),
+        edits in proptest::collection::vec(edit(), 0..4),
+        ops in proptest::collection::vec(op(SNIPPETS), 0..3),
+    ) {
+        let mut text = BUILTIN[which].1.to_string();
+        for e in &extra {
+            text.push('\n');
+            text.push_str(e);
+            text.push('\n');
+        }
+        let text = if edits.is_empty() { text } else { apply_edits(&text, &edits) };
+        check_issue_keys(&apply(&text, &ops, '='))?;
+    }
+
+    /// The same over random token sequences (syntax errors, odd keys, nesting).
+    #[test]
+    fn every_parse_error_of_token_soup_names_a_known_key(tokens in proptest::collection::vec(select(TOKENS), 0..80)) {
+        check_issue_keys(&tokens.concat())?;
+    }
+}

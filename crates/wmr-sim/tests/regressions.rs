@@ -1,5 +1,6 @@
 //! Regression tests for the bugs the fuzz harness (`tests/fuzz.rs`, `docs/fuzzing.md`) found:
-//! one test per bug, named `issue_<what went wrong>`, with the minimal input as a literal.
+//! one test per bug, named `issue_<what went wrong>`, with the minimal input as a literal; and
+//! the regression tests of the messages of issue 9 (named after what they guard).
 
 use std::path::PathBuf;
 use wmr_sim::error::InputError;
@@ -94,6 +95,21 @@ fn issue_huge_duration_overflows_tick_count() {
     assert!(parse("name = \"x\"\n[simulation]\nduration = 1e13\n").is_err());
 }
 
+/// Bug: with `control_period = inf` (> 0, so the metrics settings were still built) the
+/// metrics check reported its own copy of the control period as `metrics.control_period`, a key
+/// that exists neither in the file nor in the schema (next to the right
+/// `simulation.control_period`). Found by
+/// `every_parse_error_names_a_key_in_the_file_or_the_schema_with_its_line`. Fix: only the
+/// metrics' own keys are reported from that check; the others are `[simulation]`'s, checked
+/// there.
+#[test]
+fn issue_infinite_control_period_reported_under_metrics() {
+    let text = "name = \"x\"\n[simulation]\ncontrol_period = inf\n";
+    let found = issues(text);
+    assert!(found.iter().all(|(k, _)| k.starts_with("simulation.")), "{found:?}");
+    assert!(found.contains(&("simulation.control_period".to_string(), Some((3, 1)))), "{found:?}");
+}
+
 /// Finite waypoint times a subnormal apart (`[0, 5e-324, 1]`) made every spline coefficient
 /// overflow: the reference was NaN and the run "diverged" blaming the state. Now the spline
 /// refuses them, naming the waypoints.
@@ -107,8 +123,11 @@ fn issue_subnormal_waypoint_spacing_gives_nan_reference() {
 // Messages (issue 9, items 7, 11–13): every problem names its full key path and exact line.
 // ---------------------------------------------------------------------------------------------
 
+/// An issue as `(key, line, its line of the message)`.
+type Located = (String, Option<(usize, usize)>, String);
+
 /// The issues of an invalid scenario as `(key, line, message line)`.
-fn full_issues(text: &str) -> Vec<(String, Option<(usize, usize)>, String)> {
+fn full_issues(text: &str) -> Vec<Located> {
     match parse(text) {
         Err(e @ InputError::Invalid { .. }) => {
             let lines: Vec<String> = e.to_string().lines().map(str::to_string).collect();
@@ -296,8 +315,7 @@ fn unit_slips_are_warned_not_refused() {
     let text = "name = \"x\"\n[reference]\nkind = 'line'\nheading = 30\n[robot]\nwheel_radius = 95\n[model]\nhalf_track = 240\n\
                 [initial]\npose = [0, 0, -7.0]\n";
     let loaded = parse(text).expect("unit slips are not errors");
-    let found: Vec<(String, Option<(usize, usize)>, String)> =
-        loaded.warnings.iter().map(|w| (w.key.clone(), w.line, w.to_string())).collect();
+    let found: Vec<Located> = loaded.warnings.iter().map(|w| (w.key.clone(), w.line, w.to_string())).collect();
     let keys: Vec<(&str, Option<(usize, usize)>)> = found.iter().map(|(k, l, _)| (k.as_str(), *l)).collect();
     assert_eq!(
         keys,
