@@ -117,7 +117,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
                 Some(false) => "NOT REPRODUCED",
                 None => "UNDECIDED",
             };
-            println!("[{mark}] {}\n    {}", v.claim, v.evidence);
+            println!("[{mark}] {}\n    {}", v.claim, show::name(&v.evidence));
         }
     }
     if !a.no_figures {

@@ -79,7 +79,8 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     show::warnings(&sw.base.warnings);
     let Some(out) = args.out.filter(|_| !args.check) else {
         println!(
-            "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}",
+            "sweep {}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}",
+            show::name(&file),
             sw.points(),
             sw.rows_per_point(),
             sw.points().saturating_mul(sw.rows_per_point()),

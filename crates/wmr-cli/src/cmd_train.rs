@@ -73,8 +73,12 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let [vf, vt] = report.validation_rmse;
     let [tf, tt] = report.train_rmse;
     println!(
-        "trained on {source}: {} training, {} validation samples, {} epochs (best {})",
-        report.n_train, report.n_validation, report.epochs_run, report.best_epoch
+        "trained on {}: {} training, {} validation samples, {} epochs (best {})",
+        show::name(&source),
+        report.n_train,
+        report.n_validation,
+        report.epochs_run,
+        report.best_epoch
     );
     println!("{:<28} {:>12} {:>14}", "RMSE", "force [N]", "yaw torque [N m]");
     println!("{:<28} {uf:>12.4} {ut:>14.4}", "untrained (validation)");

@@ -167,11 +167,6 @@ pub fn parse_key_path(text: &str) -> Option<Vec<Seg>> {
 /// nothing (`axis[].key`).
 pub type Words = fn(&str) -> Option<&'static str>;
 
-/// No words for any key: serde's expectations, translated.
-pub fn no_words(_: &str) -> Option<&'static str> {
-    None
-}
-
 /// Parses `text` and deserialises it as `T`: every problem is an issue of `origin` with its
 /// key path and line (the readers of sweep, tune and training-settings files).
 pub fn from_str<T: DeserializeOwned>(text: &str, origin: &str, words: Words) -> Result<T, InputError> {
@@ -427,7 +422,7 @@ impl<'t> Document<'t> {
             }
             Kind::Extra { consumed, found } => {
                 let what = described.unwrap_or_else(|| format!("a list of {consumed} value{}", if *consumed == 1 { "" } else { "s" }));
-                (written.map(|w| w.0), format!("{what} (found {found} elements; the extra ones would be ignored)"))
+                (written.map(|w| w.0), format!("{what} (found {found} elements)"))
             }
             Kind::UnknownVariant { variant, expected } => {
                 let hint = suggest(variant, expected).map_or(String::new(), |s| format!(" (did you mean \"{s}\"?)"));
@@ -672,7 +667,7 @@ enum Kind {
 
 /// A deserialisation error with the key path where it happened.
 #[derive(Clone, Debug)]
-pub struct DeError {
+struct DeError {
     path: Option<Vec<Seg>>,
     kind: Kind,
 }
