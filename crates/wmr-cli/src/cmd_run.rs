@@ -1,6 +1,6 @@
 //! `wmr run`: one scenario, one CSV per controller.
 
-use crate::{progress, CliError, Outcome};
+use crate::{progress, show, CliError, Outcome};
 use std::path::Path;
 use wmr_sim::io::{OutDir, OutputNames};
 use wmr_sim::run::RunStatus;
@@ -19,7 +19,7 @@ pub struct Limits {
 
 pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: bool) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
-    let prepared = Prepared::new(scenario::load_any(scenario_arg)?)?;
+    let prepared = Prepared::new(show::warned(scenario::load_any(scenario_arg)?))?;
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;
@@ -34,10 +34,12 @@ pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: b
         bar.set_position(before + prepared.rows_per_run());
         let csv = rec.csv.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
         if !quiet {
-            bar.suspend(|| println!("{:<20} {:<10} pos_rms_m={:<12.6} {}", rec.name, rec.status.label(), rec.metrics.pos_rms_m, csv));
+            bar.suspend(|| {
+                println!("{:<20} {:<10} pos_rms_m={:<12.6} {}", show::name(&rec.name), rec.status.label(), rec.metrics.pos_rms_m, csv)
+            });
         }
         if let RunStatus::Diverged { .. } = &rec.status {
-            bar.suspend(|| eprintln!("run `{}` {}", rec.name, rec.status));
+            bar.suspend(|| eprintln!("run `{}` {}", show::name(&rec.name), rec.status));
             failed = true;
         }
     }

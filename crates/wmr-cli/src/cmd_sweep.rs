@@ -3,7 +3,7 @@
 //! resumable, with a per-controller summary (`summary.csv`, `summary.json`, and a table on
 //! stdout). `wmr sweep merge DIR FILES…` joins shard files. Formats: `docs/sweeps.md`.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use wmr_sim::io::{write_atomic, OutDir};
@@ -80,10 +80,12 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     }
     // Every input check happens here, before anything is created.
     let sw = Sweep::load_any(&file)?;
+    show::warnings(&sw.base.warnings);
     let Some(out) = args.out.filter(|_| !args.check) else {
         let (runs, steps) = sw.work_estimate(shard);
         println!(
-            "sweep {file}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}; about {:.2e} plant steps (limit {:.0e} without --allow-long)",
+            "sweep {}: ok: {} points x {} rows = {} runs (shard {shard}: {} points); hash={}; about {:.2e} plant steps (limit {:.0e} without --allow-long)",
+            show::name(&file),
             sw.points(),
             sw.rows_per_point(),
             sw.points().saturating_mul(sw.rows_per_point()),
@@ -170,7 +172,7 @@ fn write_summary(runs: &Path, out: &Path, quiet: bool) -> Result<(), CliError> {
         write_atomic(&p, text.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     if !quiet {
-        print!("{}", s.table());
+        print!("{}", show::text(&s.table()));
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `wmr train`: offline training of the NN inverse model.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
 use wmr_sim::scenario;
 use wmr_sim::study;
@@ -45,10 +45,7 @@ pub struct Args {
 
 pub fn main(a: Args) -> Result<Outcome, CliError> {
     let mut settings = match &a.settings {
-        Some(p) => {
-            let text = wmr_sim::io::read_text(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
-            toml::from_str::<TrainSettings>(&text).map_err(|e| format!("{}: {e}", p.display()))?
-        }
+        Some(p) => TrainSettings::load(p)?,
         None => study::study_train_settings(),
     };
     settings.hidden = a.hidden.unwrap_or(settings.hidden);
@@ -65,14 +62,14 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
         return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
     }
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
-        let target = scenario::load_any(&a.robot)?;
+        let target = show::warned(scenario::load_any(&a.robot)?);
         let (training, validation) = study::excitation_samples(&target)?;
         (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))
     } else {
         if a.csv.len() < 2 {
             return Err("--csv needs at least two files: training run(s), then the validation run".into());
         }
-        let geometry = scenario::load_any(&a.robot)?.model;
+        let geometry = show::warned(scenario::load_any(&a.robot)?).model;
         let mut sets = Vec::new();
         for p in &a.csv {
             sets.push(study::samples_from_rows(&wmr_sim::log::read_training_columns(p)?, &geometry));
@@ -101,8 +98,12 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     let [vf, vt] = report.validation_rmse;
     let [tf, tt] = report.train_rmse;
     println!(
-        "trained on {source}: {} training, {} validation samples, {} epochs (best {})",
-        report.n_train, report.n_validation, report.epochs_run, report.best_epoch
+        "trained on {}: {} training, {} validation samples, {} epochs (best {})",
+        show::name(&source),
+        report.n_train,
+        report.n_validation,
+        report.epochs_run,
+        report.best_epoch
     );
     println!("{:<28} {:>12} {:>14}", "RMSE", "force [N]", "yaw torque [N m]");
     println!("{:<28} {uf:>12.4} {ut:>14.4}", "untrained (validation)");

@@ -2,8 +2,9 @@
 //! minimise a metric (or a weighted sum) over scenarios; writes the best controller entry as a
 //! scenario snippet. Format and method: `docs/sweeps.md`, `wmr_sim::tune`.
 
-use crate::{CliError, Outcome};
+use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
+use wmr_sim::diag::num;
 use wmr_sim::io::{write_atomic, write_new_atomic};
 use wmr_sim::tune::Tuning;
 
@@ -33,6 +34,7 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<Outcome, CliError> {
     let tuning = Tuning::load(&args.file)?;
+    show::warnings(&tuning.warnings);
     wmr_sim::io::check_destination(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     tuning.check_work(&format!("wmr tune {}", args.file.display()), args.allow_long)?;
     if args.out.exists() && !args.force {
@@ -51,7 +53,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     let result = pool.install(|| {
         tuning.run(&mut |e, best| {
             if !quiet {
-                let gains: Vec<String> = names.iter().zip(&e.gains).map(|(n, v)| format!("{n}={v:.6}")).collect();
+                let gains: Vec<String> = names.iter().zip(&e.gains).map(|(n, v)| format!("{n}={}", num(*v))).collect();
                 eprintln!("eval {:>4}/{max} value={:<14.8e} best={:<14.8e} {}", e.number, e.value, best.value, gains.join(" "));
             }
         })
@@ -65,11 +67,11 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     } else {
         "n/a".into()
     };
-    let best: Vec<String> = names.iter().zip(&result.best.gains).map(|(n, v)| format!("{n}={v}")).collect();
+    let best: Vec<String> = names.iter().zip(&result.best.gains).map(|(n, v)| format!("{n}={}", num(*v))).collect();
     println!(
         "tune start_value={} best_value={} improvement={improvement} evals={} converged={} {} out={}",
-        result.start.value,
-        result.best.value,
+        num(result.start.value),
+        num(result.best.value),
         result.evals,
         result.converged,
         best.join(" "),
