@@ -635,6 +635,7 @@ impl LoadedScenario {
             && sim.control_period.is_finite()
             && sim.control_period > 0.0
             && sim.duration >= sim.control_period
+            && sim.duration / sim.control_period <= MAX_TICKS as f64 // beyond: only the MAX_TICKS issue
             && sim.whole_ticks().is_none()
         {
             let (lo, hi) = sim.nearest_whole_durations();

@@ -63,14 +63,9 @@ pub const MAX_POINTS: u64 = 1 << 40;
 // Key paths into a scenario table
 // ---------------------------------------------------------------------------------------------
 
-/// One step of a [`KeyPath`].
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Segment {
-    /// A table key.
-    Key(String),
-    /// A 0-based array index.
-    Index(usize),
-}
+/// One step of a [`KeyPath`]: a table key or a 0-based array index (the key-path step of
+/// [`crate::diag`], which locates key paths in files).
+pub use crate::diag::Seg as Segment;
 
 /// A dotted key path with array indices, e.g. `controller[1].gains.k4[0]`, `robot.platform_mass`,
 /// `disturbance[0].amplitude[1]`.

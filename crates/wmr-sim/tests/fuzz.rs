@@ -856,6 +856,19 @@ proptest! {
     }
 }
 
+/// Built-in scenario `which` with the `extra` sections appended, then the value `edits` and the
+/// text `ops` applied.
+fn mutated_builtin(which: usize, extra: &[&str], edits: &[Edit], ops: &[Op]) -> String {
+    let mut text = BUILTIN[which].1.to_string();
+    for e in extra {
+        text.push('\n');
+        text.push_str(e);
+        text.push('\n');
+    }
+    let text = if edits.is_empty() { text } else { apply_edits(&text, edits) };
+    apply(&text, ops, '=')
+}
+
 proptest! {
     #![proptest_config(config(2.0))]
 
@@ -867,14 +880,7 @@ proptest! {
         edits in proptest::collection::vec(edit(), 0..4),
         ops in proptest::collection::vec(op(SNIPPETS), 0..4),
     ) {
-        let mut text = BUILTIN[which].1.to_string();
-        for e in &extra {
-            text.push('\n');
-            text.push_str(e);
-            text.push('\n');
-        }
-        let text = if edits.is_empty() { text } else { apply_edits(&text, &edits) };
-        check_scenario(&apply(&text, &ops, '='))?;
+        check_scenario(&mutated_builtin(which, &extra, &edits, &ops))?;
     }
 }
 
@@ -1853,14 +1859,7 @@ proptest! {
         edits in proptest::collection::vec(edit(), 0..4),
         ops in proptest::collection::vec(op(SNIPPETS), 0..3),
     ) {
-        let mut text = BUILTIN[which].1.to_string();
-        for e in &extra {
-            text.push('\n');
-            text.push_str(e);
-            text.push('\n');
-        }
-        let text = if edits.is_empty() { text } else { apply_edits(&text, &edits) };
-        check_issue_keys(&apply(&text, &ops, '='))?;
+        check_issue_keys(&mutated_builtin(which, &extra, &edits, &ops))?;
     }
 
     /// The same over random token sequences (syntax errors, odd keys, nesting).

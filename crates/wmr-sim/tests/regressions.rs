@@ -692,3 +692,14 @@ fn train_settings_errors_name_the_file_key_and_line() {
     }
     assert_eq!(TrainSettings::parse("epochs = 7\n", "s.toml").unwrap().epochs, 7);
 }
+
+/// Bug (found while merging issue 9): `duration = 1e308` got, beside the right "at most 2^53
+/// control periods", a second issue saying it is not a whole number of periods, with "the
+/// nearest valid durations are inf s and inf s".
+#[test]
+fn issue_huge_duration_gets_one_issue_not_infinite_suggestions() {
+    let e = parse("name = \"x\"\n[simulation]\nduration = 1e308\n").unwrap_err().to_string();
+    assert!(e.contains("at most 9007199254740992 control periods"), "{e}");
+    assert!(!e.contains("inf s"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}
