@@ -54,13 +54,7 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     settings.validate()?;
     // The output is checked before training (and written without replacing anything unless
     // --force: a file that appears meanwhile, from another process, is not overwritten).
-    wmr_sim::io::check_destination(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    if a.out.exists() && !a.force {
-        return Err(format!("{}: exists; use --force to overwrite it", a.out.display()).into());
-    }
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
-        return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
-    }
+    wmr_sim::io::check_output_file(&a.out, a.force)?;
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
         let target = show::warned(scenario::load_any(&a.robot)?);
         let (training, validation) = study::excitation_samples(&target)?;

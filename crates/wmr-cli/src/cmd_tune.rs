@@ -35,16 +35,8 @@ pub struct Args {
 pub fn main(args: Args) -> Result<Outcome, CliError> {
     let tuning = Tuning::load(&args.file)?;
     show::warnings(&tuning.warnings);
-    wmr_sim::io::check_destination(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    wmr_sim::io::check_output_file(&args.out, args.force)?;
     tuning.check_work(&format!("wmr tune {}", args.file.display()), args.allow_long)?;
-    if args.out.exists() && !args.force {
-        return Err(format!("{}: exists; use --force to overwrite it", args.out.display()).into());
-    }
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(format!("{}: the output file's folder does not exist", dir.display()).into());
-        }
-    }
     let threads = crate::threads::resolve(args.threads, tuning.scenario_count() as u64, "scenarios", args.quiet);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let names: Vec<String> = tuning.gains.iter().map(|g| g.name().to_string()).collect();

@@ -120,6 +120,13 @@ fn train_never_writes_through_a_planted_link() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(fs::read_to_string(dir.join("victim.txt")).unwrap(), "precious");
     assert!(fs::read_to_string(dir.join("w.json")).unwrap().contains("wmr-nn-weights"));
+    // An existing file, or a missing folder, is refused before any training.
+    let o = wmr(&["train", "--out", "w.json", "--epochs", "1"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("w.json: exists; use --force"), "{}", stderr(&o));
+    let o = wmr(&["train", "--out", "nodir/w.json", "--epochs", "1"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nodir: the output file's folder does not exist"), "{}", stderr(&o));
     // A link at the output path itself is refused, even with --force, before any training.
     symlink("victim.txt", dir.join("v.json")).unwrap();
     let o = wmr(&["train", "--out", "v.json", "--epochs", "1", "--force"], &dir);

@@ -319,6 +319,9 @@ pub enum OutputError {
     /// The folder exists and is not empty, and `--force` was not given.
     #[error("{}: output folder exists and is not empty; use --force to write into it", .0.display())]
     Exists(PathBuf),
+    /// An output file exists, and `--force` was not given.
+    #[error("{}: exists; use --force to overwrite it", .0.display())]
+    FileExists(PathBuf),
     /// Another process holds the folder's lock.
     #[error("{}: output folder is in use by another wmr process; wait for it to finish or choose another folder", .0.display())]
     Busy(PathBuf),
@@ -330,6 +333,22 @@ pub enum OutputError {
         /// The error.
         source: io::Error,
     },
+}
+
+/// Checks, before any work, that one output file can be written at `path`: not a symbolic
+/// link or a folder ([`check_destination`]), absent unless `force`, and in an existing folder.
+/// Creates nothing. (Without `force`, write it with [`write_new_atomic`], so a file another
+/// process writes meanwhile is not replaced either.)
+pub fn check_output_file(path: &Path, force: bool) -> Result<(), OutputError> {
+    check_destination(path).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })?;
+    if path.exists() && !force {
+        return Err(OutputError::FileExists(path.to_path_buf()));
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
+        let source = error(io::ErrorKind::NotFound, "the output file's folder does not exist");
+        return Err(OutputError::Io { path: dir.to_path_buf(), source });
+    }
+    Ok(())
 }
 
 /// Checks that `dir` can receive output (absent, or an empty folder, or `force`); creates
