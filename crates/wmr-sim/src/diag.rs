@@ -69,12 +69,7 @@ pub fn key_path(segs: &[Seg]) -> String {
                 } else {
                     s.push('"');
                     for c in k.chars() {
-                        match c {
-                            '"' => s.push_str("\\\""),
-                            '\\' => s.push_str("\\\\"),
-                            c if needs_escape(c, false) => s.push_str(&format!("\\u{{{:x}}}", c as u32)),
-                            c => s.push(c),
-                        }
+                        push_quoted_char(&mut s, c);
                     }
                     s.push('"');
                 }
@@ -83,6 +78,17 @@ pub fn key_path(segs: &[Seg]) -> String {
         }
     }
     s
+}
+
+/// Pushes `c` as it appears inside a double-quoted string of a key path or a message: `"` and
+/// `\` get a backslash, non-printing characters become `\u{..}` (what [`parse_key_path`] reads).
+fn push_quoted_char(out: &mut String, c: char) {
+    match c {
+        '"' => out.push_str("\\\""),
+        '\\' => out.push_str("\\\\"),
+        c if needs_escape(c, false) => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+        c => out.push(c),
+    }
 }
 
 /// Parses a key path as [`key_path`] writes it; `None` if it is malformed.
@@ -513,12 +519,7 @@ fn render(v: &DeValue<'_>, out: &mut String, budget: usize) {
         DeValue::String(s) => {
             out.push('"');
             for c in s.chars() {
-                match c {
-                    '"' => out.push_str("\\\""),
-                    '\\' => out.push_str("\\\\"),
-                    c if needs_escape(c, false) => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
-                    c => out.push(c),
-                }
+                push_quoted_char(out, c);
                 if out.chars().count() > budget {
                     out.push('…');
                     return;

@@ -87,7 +87,7 @@ impl Prepared {
     /// Rows each run's CSV will have, and an estimate of its size in bytes (about 18 bytes a
     /// number).
     pub fn log_estimate(&self) -> (u64, u64) {
-        let rows = self.setup.ticks / self.setup.log_every + 1;
+        let rows = self.rows_per_run();
         let cols = crate::log::csv_header(self.setup.columns(true)).split(',').count() as u64;
         (rows, rows.saturating_mul(cols).saturating_mul(18))
     }
@@ -195,6 +195,7 @@ pub fn claim_csv_names(s: &LoadedScenario, dir: &str, names: &mut OutputNames) -
     }
     Ok(())
 }
+
 /// Rows between two calls of a [`Prepared::run_with_progress`] callback.
 pub const PROGRESS_ROWS: u64 = 4096;
 
@@ -230,7 +231,7 @@ fn run_one_impl(
     // Row k stands for [t_k, t_k + period) (zero-order hold); the final row, at t = duration,
     // would stand for time after the run, so the metrics cover exactly [0, duration).
     let metrics_end = settings.duration - 0.5 * settings.control_period;
-    let logged = (setup.ticks / setup.log_every).saturating_add(1);
+    let logged = p.rows_per_run();
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;

@@ -1042,14 +1042,16 @@ pub(crate) fn overlap_issues(text: &str, origin: &str, table: &str, entries: &[(
     let mut out = Vec::new();
     let all: Vec<(usize, usize, &KeyPath)> =
         entries.iter().flat_map(|(i, keys)| keys.iter().enumerate().map(move |(j, k)| (*i, j, k))).collect();
+    // Parsed once, and only to name lines (the file parsed before, so this succeeds).
+    let doc = Document::parse(text).ok();
     for (b, &(ib, jb, kb)) in all.iter().enumerate() {
         let Some(&(ia, _, ka)) = all[..b].iter().find(|(_, _, ka)| ka.overlaps(kb)) else { continue };
         let inner = if ka.segments().len() >= kb.segments().len() { ka } else { kb };
         let key_of = |i: usize, j: usize, n: usize| if n > 1 { format!("{table}[{i}].key[{j}]") } else { format!("{table}[{i}].key") };
         let count = |i: usize| entries.iter().find(|(e, _)| *e == i).map_or(1, |(_, k)| k.len());
         let other = {
-            let probe = InputIssue { key: format!("{table}[{ia}].key"), value: None, expected: String::new(), line: None };
-            let at = locate(text, vec![probe]).pop().and_then(|p| p.line).map_or(origin.to_string(), |(l, _)| format!("{origin}:{l}"));
+            let line = doc.as_ref().and_then(|d| d.line_of(&format!("{table}[{ia}].key")));
+            let at = line.map_or(origin.to_string(), |(l, _)| format!("{origin}:{l}"));
             if ia == ib {
                 format!("another key of the same {table} (\"{ka}\")")
             } else {
