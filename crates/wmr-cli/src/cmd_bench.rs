@@ -13,7 +13,8 @@
 use crate::{show, CliError, Outcome};
 use std::hint::black_box;
 use std::time::Instant;
-use wmr_sim::core::actuator::Actuator;
+use wmr_core::actuator::Actuator;
+use wmr_core::control::Controller;
 use wmr_sim::metrics::MetricsAccumulator;
 use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
@@ -83,8 +84,8 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         if !args.controllers.is_empty() && !args.controllers.iter().any(|c| c == spec.name()) {
             continue;
         }
-        let ky = spec.kinematic().map(|k| k.ky);
-        let settings = p.metrics_settings();
+        let observer = wmr_sim::build::observer(&p.loaded, spec);
+        let settings = p.metrics_settings().with_signals(ctrl.signals());
         let mut runs = 0u64;
         let mut ticks_total = 0u64;
         let mut best = 0.0f64;
@@ -94,7 +95,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
             let t0 = Instant::now();
             let summary = if args.metrics {
                 let mut acc = MetricsAccumulator::new(settings);
-                let s = simulate(&p.setup, &mut c, ky, |row| {
+                let s = simulate(&p.setup, &mut c, observer, |row| {
                     acc.push(row);
                     Ok::<(), std::convert::Infallible>(())
                 });

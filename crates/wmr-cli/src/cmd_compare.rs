@@ -296,7 +296,8 @@ fn write_report(
 ) -> Result<(), CliError> {
     let mut scenarios = Vec::new();
     for res in results {
-        let series: Vec<report::Series> = res.runs.iter().map(|r| report::Series { controller: &r.name, rows: &r.rows }).collect();
+        let series: Vec<report::Series> =
+            res.runs.iter().map(|r| report::Series { controller: &r.name, rows: &r.rows, signals: &r.signals }).collect();
         let figures = report::write_figures(fig_dir, &res.scenario.scenario.name, &series)?;
         let mut headers = vec!["controller".to_string(), "status".into()];
         headers.extend(HEADERS.iter().map(|s| s.to_string()));

@@ -6,7 +6,7 @@
 //! `cargo run -p wmr-core --example on_robot`
 
 use wmr_core::control::nn::{NnController, NnGains, NnWeights};
-use wmr_core::control::{ControlInput, Controller, KinematicLaw};
+use wmr_core::control::{Command, ControlInput, Controller, KinematicLaw, TrackingError};
 use wmr_core::nalgebra::Vector2;
 use wmr_core::params::RobotParams;
 use wmr_core::reference::{Circle, Reference};
@@ -21,20 +21,18 @@ fn main() {
     let (mut pose, mut nu) = (Pose::new(0.0, -1.7, 0.0), Vector2::zeros());
     for k in 0..20_000u32 {
         let t = k as f64 * dt;
-        let out = ctrl.step(&ControlInput { t, dt, pose, nu, reference: reference.eval(t) });
+        let r = reference.eval(t);
+        let Command::Torque(tau) = ctrl.step(&ControlInput { t, dt, pose, nu, reference: r }) else {
+            unreachable!("the NN controller commands wheel torques")
+        };
         // Stand-in for the motors and the robot (explicit Euler, for the example only).
-        let a = dynamics::acceleration(&robot, nu, out.command.value, Vector2::zeros());
+        let a = dynamics::acceleration(&robot, nu, tau, Vector2::zeros());
         let q = kinematics::pose_rate(pose.theta, nu);
         pose = Pose::new(pose.x + q[0] * dt, pose.y + q[1] * dt, pose.theta + q[2] * dt);
         nu += a * dt;
         if k.is_multiple_of(5000) {
-            println!(
-                "t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}",
-                out.kinematic.error.x,
-                out.kinematic.error.y,
-                out.kinematic.error.theta,
-                out.nn.map_or(0.0, |d| d.w_norm)
-            );
+            let e = TrackingError::between(&pose, &r.pose);
+            println!("t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}", e.x, e.y, e.theta, ctrl.diagnostics().w_norm);
         }
     }
     println!("controller state: {} bytes, no heap", core::mem::size_of::<NnController>());

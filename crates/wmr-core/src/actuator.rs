@@ -3,7 +3,7 @@
 //! Armature circuit `L_a di/dt = u − R_a i − K_b N φ̇`, output torque `τ = η N K_t i`, supply
 //! `|u| ≤ U_max`. With `L_a = 0` the current is algebraic, `i = (u − K_b N φ̇)/R_a`.
 
-use crate::params::{check_positive, Violation};
+use crate::params::{check_positive, Validate, Violation};
 
 /// Parameters of one geared DC motor (both wheels use the same motor).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,6 +120,8 @@ pub enum Actuator {
     /// A DC motor per wheel, driven by voltage.
     Motor(DcMotor),
 }
+
+crate::params::validate_by_inherent!(DcMotor);
 
 #[cfg(test)]
 mod tests {

@@ -17,6 +17,31 @@ pub struct Violation {
     pub expected: &'static str,
 }
 
+/// Parameters that can check themselves: gains, nominal models, a user controller's
+/// parameters. `validate` reports every out-of-range value (all of them, not the first) as a
+/// [`Violation`] whose key is relative to the struct (`"kp"`, `"k4[0]"`); the caller prefixes
+/// the section (`controller[1].gains.`) and collects them, so nothing here allocates.
+pub trait Validate {
+    /// Reports every out-of-range value; reports nothing when the parameters are valid.
+    fn validate(&self, report: &mut dyn FnMut(Violation));
+}
+
+/// Implements [`Validate`] by the type's inherent `validate` method.
+macro_rules! validate_by_inherent {
+    ($($t:ty),* $(,)?) => {
+        $(
+            impl Validate for $t {
+                fn validate(&self, report: &mut dyn FnMut(Violation)) {
+                    <$t>::validate(self, report)
+                }
+            }
+        )*
+    };
+}
+pub(crate) use validate_by_inherent;
+
+validate_by_inherent!(Friction, RobotParams);
+
 /// Checks `value` is finite and `> 0`, reporting a [`Violation`] otherwise.
 pub fn check_positive(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
     if !(value.is_finite() && value > 0.0) {

@@ -22,7 +22,7 @@ fn rms(rows: &[LogRow], f: impl Fn(&LogRow) -> f64) -> f64 {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).map_or_else(|| std::env::temp_dir().join("wmr-demo-report"), PathBuf::from);
     let runs = common::study(120.0, 1000.0);
-    let series: Vec<Series> = runs.iter().map(|(c, rows)| Series { controller: c, rows }).collect();
+    let series: Vec<Series> = runs.iter().map(|(c, rows)| Series { controller: c, rows, signals: common::signals_of(c) }).collect();
 
     let start = Instant::now();
     let figures = write_figures(&out, "circle", &series)?;

@@ -15,7 +15,7 @@ use std::fs;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use wmr_sim::core::control::NnDiagnostics;
+use wmr_core::control::Signal;
 use wmr_sim::log::LogRow;
 
 /// Most points drawn per series and panel; longer logs are decimated (min/max per bucket for
@@ -40,6 +40,7 @@ const LINE_WIDTH: u32 = 2;
 
 /// What a figure shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum FigureKind {
     /// x–y path of each robot against the reference, equal axis scale (seed Figs. 8, 11, 13).
     Trajectory,
@@ -54,21 +55,26 @@ pub enum FigureKind {
     Torques,
     /// The kinematic Lyapunov function V₁ (logarithmic axis when it spans two decades).
     Lyapunov,
+    /// Every signal the controllers publish other than the NN controller's (a sliding
+    /// surface, a solver status …), one panel per signal name; only drawn when some series has
+    /// such signals.
+    Signals,
 }
 
 impl FigureKind {
     /// All kinds, in the order [`write_figures`] draws them.
-    pub const ALL: [FigureKind; 6] = [
+    pub const ALL: [FigureKind; 7] = [
         FigureKind::Trajectory,
         FigureKind::VelocityErrors,
         FigureKind::PostureErrors,
         FigureKind::NnWeights,
         FigureKind::Torques,
         FigureKind::Lyapunov,
+        FigureKind::Signals,
     ];
 
     /// The part of the file name after the scenario: `trajectory`, `velocity_errors`,
-    /// `posture_errors`, `nn_weights`, `torques`, `lyapunov`.
+    /// `posture_errors`, `nn_weights`, `torques`, `lyapunov`, `signals`.
     pub fn slug(self) -> &'static str {
         match self {
             FigureKind::Trajectory => "trajectory",
@@ -77,6 +83,7 @@ impl FigureKind {
             FigureKind::NnWeights => "nn_weights",
             FigureKind::Torques => "torques",
             FigureKind::Lyapunov => "lyapunov",
+            FigureKind::Signals => "signals",
         }
     }
 
@@ -89,6 +96,7 @@ impl FigureKind {
             FigureKind::NnWeights => "NN weights",
             FigureKind::Torques => "wheel torques",
             FigureKind::Lyapunov => "Lyapunov function V₁",
+            FigureKind::Signals => "controller signals",
         }
     }
 
@@ -99,7 +107,7 @@ impl FigureKind {
             FigureKind::VelocityErrors => Some("Figs. 9, 15"),
             FigureKind::PostureErrors => Some("Fig. 14"),
             FigureKind::NnWeights => Some("Figs. 10, 12, 16"),
-            FigureKind::Torques | FigureKind::Lyapunov => None,
+            FigureKind::Torques | FigureKind::Lyapunov | FigureKind::Signals => None,
         }
     }
 
@@ -119,6 +127,9 @@ impl FigureKind {
             FigureKind::Torques => "Wheel torques delivered by the actuators, right τ_R and left τ_L (N·m).",
             FigureKind::Lyapunov => {
                 "Kinematic Lyapunov function V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y (m²); logarithmic axis when it spans two decades or more."
+            }
+            FigureKind::Signals => {
+                "The controllers' own published signals (other than the NN weights), one panel per signal, each line a controller that publishes it."
             }
         }
     }
@@ -210,10 +221,48 @@ struct Spec {
 }
 
 type Extract = fn(&LogRow) -> f64;
-type NnExtract = fn(&NnDiagnostics) -> f64;
 
-fn nn_field(r: &LogRow, f: impl Fn(&NnDiagnostics) -> f64) -> f64 {
-    r.nn.as_ref().map_or(f64::NAN, f)
+/// Whether a signal is the NN controller's (those the NN weights figure draws, and the rest of
+/// its diagnostics, which no figure draws).
+fn is_nn_signal(name: &str) -> bool {
+    wmr_core::control::nn::NN_SIGNALS.iter().any(|s| s.name == name)
+}
+
+/// The value of the series' signal `name` in a row (NaN when the series has no such signal).
+fn signal_of<'s>(s: &Series<'_>, name: &str) -> Option<impl Fn(&LogRow) -> f64 + 's> {
+    let i = s.signals.iter().position(|g| g.name == name)?;
+    Some(move |r: &LogRow| r.signals.get(i).unwrap_or(f64::NAN))
+}
+
+/// One panel of a signal `name`, one line per series that publishes it.
+fn signal_panel(y_desc: &str, series: &[(Series, Rgb)], name: &str) -> Panel {
+    let lines = series
+        .iter()
+        .filter_map(|(s, c)| {
+            let y = signal_of(s, name)?;
+            Some(Line {
+                controller: Some(s.controller.to_string()),
+                label: Some(printable(style::label(s.controller), 60)),
+                colour: *c,
+                dash: Dash::Solid,
+                segments: data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, y),
+            })
+        })
+        .filter(|l| !l.segments.is_empty())
+        .collect();
+    Panel { y_desc: y_desc.to_string(), lines, markers: Vec::new(), y_scale: YScale::Linear }
+}
+
+/// The signals of the signals figure: every name some series publishes that is not one of the
+/// NN controller's, in order of first appearance.
+fn other_signals<'a>(series: &[(Series<'a>, Rgb)]) -> Vec<&'a Signal> {
+    let mut out: Vec<&Signal> = Vec::new();
+    for sig in series.iter().flat_map(|(s, _)| s.signals.iter()) {
+        if !is_nn_signal(sig.name) && !out.iter().any(|o| o.name == sig.name) {
+            out.push(sig);
+        }
+    }
+    out
 }
 
 /// One panel of `y(t)` per series.
@@ -242,14 +291,18 @@ fn build(kind: FigureKind, scenario: &str, series: &[(Series, Rgb)]) -> Option<(
             time_panel("e_y [m]", series, |r| r.error[1]),
             time_panel("e_θ [rad]", series, |r| r.error[2]),
         ],
-        FigureKind::NnWeights => {
-            let nn: Vec<(Series, Rgb)> = series.iter().copied().filter(|(s, _)| s.rows.iter().any(|r| r.nn.is_some())).collect();
-            vec![
-                time_panel("Ŵ[1][0] (unit 1 → force)", &nn, |r| nn_field(r, |d| d.w_sel[0])),
-                time_panel("Ŵ[2][1] (unit 2 → torque)", &nn, |r| nn_field(r, |d| d.w_sel[1])),
-                norm_panel(&nn),
-            ]
-        }
+        FigureKind::NnWeights => vec![
+            signal_panel("Ŵ[1][0] (unit 1 → force)", series, "nn_w_1_0"),
+            signal_panel("Ŵ[2][1] (unit 2 → torque)", series, "nn_w_2_1"),
+            norm_panel(series),
+        ],
+        FigureKind::Signals => other_signals(series)
+            .into_iter()
+            .map(|sig| {
+                let unit = if sig.unit.is_empty() || sig.unit == "1" { String::new() } else { format!(" [{}]", sig.unit) };
+                signal_panel(&printable(&format!("{}{unit}", sig.name), 60), series, sig.name)
+            })
+            .collect(),
         FigureKind::Torques => vec![time_panel("τ_R [N·m]", series, |r| r.torque[0]), time_panel("τ_L [N·m]", series, |r| r.torque[1])],
         FigureKind::Lyapunov => {
             let mut p = time_panel("V₁ [m²]", series, |r| r.v1);
@@ -309,12 +362,14 @@ fn trajectory_panel(series: &[(Series, Rgb)]) -> Panel {
     Panel { y_desc: "y [m]".into(), lines, markers, y_scale: YScale::Linear }
 }
 
-/// ‖Ŵ‖ (solid) and ‖V̂‖ (dashed) of each NN series; the legend lists the controllers once.
-fn norm_panel(nn: &[(Series, Rgb)]) -> Panel {
+/// ‖Ŵ‖ (solid) and ‖V̂‖ (dashed) of each series that publishes them; the legend lists the
+/// controllers once.
+fn norm_panel(series: &[(Series, Rgb)]) -> Panel {
     let mut lines = Vec::new();
-    for (s, c) in nn {
-        for (dash, f) in [(Dash::Solid, (|d| d.w_norm) as NnExtract), (Dash::Dashed, |d| d.v_norm)] {
-            let segments = data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, |r| nn_field(r, f));
+    for (s, c) in series {
+        for (dash, name) in [(Dash::Solid, "nn_w_norm"), (Dash::Dashed, "nn_v_norm")] {
+            let Some(y) = signal_of(s, name) else { continue };
+            let segments = data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, y);
             lines.push(Line { controller: Some(s.controller.to_string()), label: None, colour: *c, dash, segments });
         }
     }

@@ -5,7 +5,7 @@
 //! - [`write_figures`] draws, for one scenario, the seed paper's Figs. 8–16: the x–y trajectory
 //!   of every controller against the reference (equal axis scale), the velocity errors `e_c`,
 //!   the posture errors `(e_x, e_y, e_θ)`, the NN weights (when a run has NN data), the wheel
-//!   torques and the Lyapunov function V₁. Each figure is written twice, as SVG and as PNG. The
+//!   torques, the Lyapunov function V₁, and every other signal a controller publishes. Each figure is written twice, as SVG and as PNG. The
 //!   PNGs render their text with a font embedded in this crate (a subset of DejaVu Sans, see
 //!   `assets/README.md`), so they look the same on a machine with no fonts installed.
 //! - [`write_report`] writes one HTML file with no external resources: verdicts, per-scenario
@@ -21,10 +21,11 @@
 //! use std::path::Path;
 //! use wmr_report::{write_figures, write_report, Report, ScenarioReport, Series};
 //! # let (pd, ct, nn): (Vec<wmr_sim::log::LogRow>, Vec<_>, Vec<_>) = (vec![], vec![], vec![]);
+//! use wmr_core::control::nn::NN_SIGNALS;
 //! let series = [
-//!     Series { controller: "kinematic_pd", rows: &pd },
-//!     Series { controller: "computed_torque", rows: &ct },
-//!     Series { controller: "nn", rows: &nn },
+//!     Series { controller: "kinematic_pd", rows: &pd, signals: &[] },
+//!     Series { controller: "computed_torque", rows: &ct, signals: &[] },
+//!     Series { controller: "nn", rows: &nn, signals: &NN_SIGNALS },
 //! ];
 //! let out = Path::new("out");
 //! let figures = write_figures(out, "circle", &series)?;
@@ -61,6 +62,9 @@ pub struct Series<'a> {
     pub controller: &'a str,
     /// One row per control tick, in time order.
     pub rows: &'a [LogRow],
+    /// The names of the values in each row's [`LogRow::signals`] (the controller's
+    /// [`wmr_core::control::Controller::signals`]; `RunRecord::signals` of a run).
+    pub signals: &'a [wmr_core::control::Signal],
 }
 
 /// Why a figure or the report could not be written. Every variant names the file concerned.

@@ -15,7 +15,7 @@ fn rgb(c: Rgb) -> [u8; 3] {
 }
 
 fn series<'a>(runs: &'a [(&'static str, Vec<LogRow>)]) -> Vec<Series<'a>> {
-    runs.iter().map(|(c, rows)| Series { controller: c, rows }).collect()
+    runs.iter().map(|(c, rows)| Series { controller: c, rows, signals: common::signals_of(c) }).collect()
 }
 
 fn by_kind(figs: &[Figure]) -> HashMap<FigureKind, &Figure> {
@@ -46,7 +46,9 @@ fn all_figures_are_written_with_sanitised_names() {
     let out = dir.path().join("figs");
     let figs = write_figures(&out, "circle", &series(&runs)).unwrap();
     let kinds: Vec<FigureKind> = figs.iter().map(|f| f.kind).collect();
-    assert_eq!(kinds, FigureKind::ALL.to_vec());
+    // Every figure but the signals one: the study's controllers publish no signals beyond the NN's.
+    let expected: Vec<FigureKind> = FigureKind::ALL.into_iter().filter(|k| *k != FigureKind::Signals).collect();
+    assert_eq!(kinds, expected);
     for f in &figs {
         let stem = format!("circle_{}", f.kind.slug());
         assert_eq!(f.svg, out.join(format!("{stem}.svg")));
@@ -97,6 +99,7 @@ fn svgs_parse_with_one_line_per_series_and_panel_and_a_legend() {
         FigureKind::Trajectory | FigureKind::Lyapunov => 1,
         FigureKind::VelocityErrors | FigureKind::Torques => 2,
         FigureKind::PostureErrors | FigureKind::NnWeights => 3,
+        other => panic!("{other:?} is not drawn for the study's controllers"),
     };
     for f in &figs {
         let (strokes, texts) = svg_summary(&f.svg);
@@ -228,7 +231,7 @@ fn degenerate_inputs_do_not_panic() {
         (0..100).map(|k| LogRow { t: f64::from(k), pose: [1e300 * f64::from(k), -1e300, 0.0], v1: 1e300, ..Default::default() }).collect();
     let tiny: Vec<LogRow> = (0..100).map(|k| LogRow { t: f64::from(k), v1: 1e-300 * f64::from(k + 1), ..Default::default() }).collect();
     for rows in [&none, &one, &flat, &nan, &huge, &tiny] {
-        let figs = write_figures(dir.path(), "odd", &[Series { controller: "x", rows }]).unwrap();
+        let figs = write_figures(dir.path(), "odd", &[Series { controller: "x", rows, signals: &[] }]).unwrap();
         for f in &figs {
             assert!(f.svg.is_file() && f.png.is_file());
         }

@@ -13,7 +13,7 @@ use wmr_report::{
 const HOSTILE: &str = "<script>alert(1)</script>";
 
 fn scenario<'a>(name: &str, dir: &Path, runs: &'a [(&'static str, Vec<LogRow>)]) -> ScenarioReport<'a> {
-    let series: Vec<Series> = runs.iter().map(|(c, rows)| Series { controller: c, rows }).collect();
+    let series: Vec<Series> = runs.iter().map(|(c, rows)| Series { controller: c, rows, signals: common::signals_of(c) }).collect();
     let figures = write_figures(dir, name, &series).unwrap();
     ScenarioReport {
         name: name.to_string(),
@@ -112,7 +112,7 @@ fn text_from_scenarios_is_escaped() {
     sc.runs[0].message = HOSTILE.into();
     sc.runs[1].controller = HOSTILE.into();
     let hostile_rows = runs[0].1.clone();
-    sc.series.push(Series { controller: "</script><script>alert(3)</script>", rows: &hostile_rows });
+    sc.series.push(Series { controller: "</script><script>alert(3)</script>", rows: &hostile_rows, signals: &[] });
     let report = Report {
         title: HOSTILE.into(),
         summary: HOSTILE.into(),

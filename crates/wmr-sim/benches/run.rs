@@ -33,13 +33,13 @@ fn full_runs(c: &mut Criterion) {
                 })
             });
             if scenario == "line" {
-                let settings = p.metrics_settings();
-                let ky = spec.kinematic().map(|k| k.ky);
+                let settings = p.metrics_settings().with_signals(wmr_core::control::Controller::signals(ctrl));
+                let observer = wmr_sim::build::observer(&p.loaded, spec);
                 g.bench_function(format!("{}/metrics", spec.name()), |b| {
                     b.iter(|| {
                         let mut c = ctrl.clone();
                         let mut acc = MetricsAccumulator::new(settings);
-                        let s = simulate(&p.setup, &mut c, ky, |row| {
+                        let s = simulate(&p.setup, &mut c, observer, |row| {
                             acc.push(row);
                             Ok::<(), ()>(())
                         });

@@ -6,13 +6,12 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector2;
 use std::hint::black_box;
 use std::time::Duration;
-use wmr_sim::core::actuator::{Actuator, DcMotor};
-use wmr_sim::core::control::{ControlInput, Controller};
-use wmr_sim::core::plant::{self, Plant, PlantState};
-use wmr_sim::core::reference::Reference;
-use wmr_sim::core::Pose;
+use wmr_core::actuator::{Actuator, DcMotor};
+use wmr_core::control::{ControlInput, Controller};
+use wmr_core::plant::{self, Plant, PlantState};
+use wmr_core::reference::Reference;
+use wmr_core::Pose;
 use wmr_sim::integrate::rk4_step;
-use wmr_sim::run::build_controller;
 
 fn plant_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("plant_rk4_step");
@@ -36,11 +35,11 @@ fn controller_step(c: &mut Criterion) {
     let text = "name = 'b'\n[[controller]]\nkind = 'kinematic_pd'\n[[controller]]\nkind = 'computed_torque'\n\
                 [[controller]]\nkind = 'nn'\nname = 'nn10'\n[[controller]]\nkind = 'nn'\nname = 'nn40'\n[controller.network]\nhidden = 40\n";
     let s = wmr_sim::scenario::parse(text, "bench", ".".into()).unwrap();
-    let reference = wmr_sim::reference::build(&s).unwrap();
+    let reference = wmr_sim::build::reference(&s).unwrap();
     let mut g = c.benchmark_group("controller_step");
     g.throughput(Throughput::Elements(1)).measurement_time(Duration::from_secs(3));
     for spec in s.controllers() {
-        let ctrl = build_controller(&s, &spec).unwrap();
+        let ctrl = wmr_sim::build::controller(&s, &spec).unwrap();
         g.bench_function(spec.name(), |b| {
             let mut ctrl = ctrl.clone();
             let mut k = 0u64;

@@ -1010,30 +1010,83 @@ impl<'de, T: de::Deserialize<'de>> Visitor<'de> for TaggedVisitor<T> {
         write!(f, "a table with `{TAG}`")
     }
 
-    fn visit_map<M: de::MapAccess<'de>>(self, mut map: M) -> Result<T, M::Error> {
-        let mut rest = toml::Table::new();
-        let mut kind = None;
-        let variants = variants_of::<T>();
-        while let Some(key) = map.next_key::<String>()? {
-            if key == TAG && kind.is_none() {
-                // Checked here, as the value of `kind`, so an unknown one is reported at its key.
-                let k: String = map.next_value_seed(KindSeed(variants))?;
-                if rest.is_empty() {
-                    // `kind` first: the remaining fields stream through the same map.
-                    return T::deserialize(TaggedEnum { kind: k, map });
-                }
-                kind = Some(k);
-            } else {
-                let v: toml::Value = map.next_value()?;
-                rest.insert(key, v);
-            }
+    fn visit_map<M: de::MapAccess<'de>>(self, map: M) -> Result<T, M::Error> {
+        match visit_tagged::<M, T, Never>(map, false)? {
+            Ok(t) => Ok(t),
+            Err((_, never)) => match never {},
         }
-        let Some(kind) = kind else { return Err(de::Error::missing_field(TAG)) };
-        // Another deserializer gave `kind` after other keys: the fields were buffered.
-        let mut outer = toml::Table::new();
-        outer.insert(kind, toml::Value::Table(rest));
-        T::deserialize(toml::Value::Table(outer)).map_err(|e| de::Error::custom(e.message().trim()))
     }
+}
+
+/// Never deserialised: the "other kinds" of a closed tagged enum.
+enum Never {}
+
+impl<'de> de::Deserialize<'de> for Never {
+    fn deserialize<D: de::Deserializer<'de>>(_: D) -> Result<Self, D::Error> {
+        Err(de::Error::custom("no other kind"))
+    }
+}
+
+/// Like [`deserialize_tagged`], but a `kind` that is not one of `T`'s variants is not an error:
+/// the entry's other keys are deserialised as `U` instead and returned with the kind
+/// (`Err((kind, u))`), key paths and spans carrying through as for `T`. This is how scenario
+/// files name controller kinds that a registry, not the schema, knows (`kind = "my_mpc"`).
+pub fn deserialize_tagged_or<'de, D, T, U>(d: D) -> Result<Result<T, (String, U)>, D::Error>
+where
+    D: de::Deserializer<'de>,
+    T: de::Deserialize<'de>,
+    U: de::Deserialize<'de>,
+{
+    struct Open<T, U>(std::marker::PhantomData<(T, U)>);
+    impl<'de, T: de::Deserialize<'de>, U: de::Deserialize<'de>> Visitor<'de> for Open<T, U> {
+        type Value = Result<T, (String, U)>;
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            write!(f, "a table with `{TAG}`")
+        }
+        fn visit_map<M: de::MapAccess<'de>>(self, map: M) -> Result<Self::Value, M::Error> {
+            visit_tagged::<M, T, U>(map, true)
+        }
+    }
+    d.deserialize_struct(TAGGED, &[TAG], Open::<T, U>(std::marker::PhantomData))
+}
+
+/// The body of both tagged visitors: reads `kind`, then the variant's fields as `T` (a kind
+/// among `T`'s variants) or, when `open`, the other keys as `U`.
+fn visit_tagged<'de, M, T, U>(mut map: M, open: bool) -> Result<Result<T, (String, U)>, M::Error>
+where
+    M: de::MapAccess<'de>,
+    T: de::Deserialize<'de>,
+    U: de::Deserialize<'de>,
+{
+    let mut rest = toml::Table::new();
+    let mut kind = None;
+    let variants = variants_of::<T>();
+    let seed_variants: &'static [&'static str] = if open { &[] } else { variants };
+    while let Some(key) = map.next_key::<String>()? {
+        if key == TAG && kind.is_none() {
+            // Checked here, as the value of `kind`, so an unknown one is reported at its key.
+            let k: String = map.next_value_seed(KindSeed(seed_variants))?;
+            if rest.is_empty() {
+                // `kind` first: the remaining fields stream through the same map.
+                if variants.contains(&k.as_str()) {
+                    return T::deserialize(TaggedEnum { kind: k, map }).map(Ok);
+                }
+                return U::deserialize(de::value::MapAccessDeserializer::new(map)).map(|u| Err((k, u)));
+            }
+            kind = Some(k);
+        } else {
+            let v: toml::Value = map.next_value()?;
+            rest.insert(key, v);
+        }
+    }
+    let Some(kind) = kind else { return Err(de::Error::missing_field(TAG)) };
+    // Another deserializer gave `kind` after other keys: the fields were buffered.
+    if !variants.contains(&kind.as_str()) {
+        return U::deserialize(toml::Value::Table(rest)).map(|u| Err((kind, u))).map_err(|e| de::Error::custom(e.message().trim()));
+    }
+    let mut outer = toml::Table::new();
+    outer.insert(kind, toml::Value::Table(rest));
+    T::deserialize(toml::Value::Table(outer)).map(Ok).map_err(|e| de::Error::custom(e.message().trim()))
 }
 
 /// The variant names of an enum `T` (what its derived `Deserialize` passes to
@@ -1201,6 +1254,37 @@ macro_rules! tagged_enum {
                 let shadow: Shadow = $crate::diag::deserialize_tagged(d)?;
                 Ok(match shadow {
                     $( Shadow::$variant { $($field),* } => $name::$variant { $($field),* }, )*
+                })
+            }
+        }
+
+        impl $name {
+            /// Deserialises an entry whose `kind` may also name something other than a variant
+            /// (see [`deserialize_tagged_or`](crate::diag::deserialize_tagged_or)).
+            #[allow(dead_code)]
+            pub(crate) fn deserialize_or<'de, D, U>(d: D) -> ::core::result::Result<::core::result::Result<Self, (String, U)>, D::Error>
+            where
+                D: ::serde::Deserializer<'de>,
+                U: ::serde::Deserialize<'de>,
+            {
+                #[derive(::serde::Deserialize)]
+                #[serde(rename_all = "snake_case", deny_unknown_fields)]
+                enum Shadow {
+                    $(
+                        $(#[$vmeta])*
+                        $variant {
+                            $(
+                                $(#[$fmeta])*
+                                $field: $fty,
+                            )*
+                        },
+                    )*
+                }
+                Ok(match $crate::diag::deserialize_tagged_or::<D, Shadow, U>(d)? {
+                    Ok(shadow) => Ok(match shadow {
+                        $( Shadow::$variant { $($field),* } => $name::$variant { $($field),* }, )*
+                    }),
+                    Err(other) => Err(other),
                 })
             }
         }
@@ -1405,9 +1489,14 @@ pub fn scenario_words(key: &str) -> Option<&'static str> {
 }
 
 /// Whether `key` (as in an issue: `controller[1].gains.k4[0]`) is a key of the scenario
-/// schema, whatever the entries' kinds, or an element of a list-valued key.
+/// schema, whatever the entries' kinds, or an element of a list-valued key; any key under a
+/// controller's `params` counts (the registered kind checks them).
 pub fn is_scenario_key(key: &str) -> bool {
     let mut k = star(key);
+    // A registered controller kind's parameters are its own schema (checked by the kind).
+    if k.starts_with("controller[*].params.") || k.starts_with("controller[*].params[") {
+        return true;
+    }
     loop {
         if k.is_empty() {
             return false;
@@ -1445,6 +1534,9 @@ pub const SCENARIO_WORDS: &[(&str, &str)] = &[
     ("simulation.integrator", "\"rk4\" or \"dormand_prince\""),
     ("simulation.rtol", "a number (relative tolerance)"),
     ("simulation.atol", "a number (absolute tolerance)"),
+    ("simulation.velocity_loop", "a table of wheel-speed PD gains (kp, kd)"),
+    ("simulation.velocity_loop.kp", "a number [N·m·s/rad]"),
+    ("simulation.velocity_loop.kd", "a number [N·m·s²/rad]"),
     ("robot", "a table of robot parameters ([robot])"),
     ("robot.platform_mass", "a number [kg]"),
     ("robot.wheel_mass", "a number [kg]"),
@@ -1489,6 +1581,7 @@ pub const SCENARIO_WORDS: &[(&str, &str)] = &[
     ("controller[*]", "a [[controller]] table with a `kind`"),
     ("controller[*].kind", "one of \"kinematic_pd\", \"computed_torque\", \"nn\", \"open_loop\""),
     ("controller[*].name", "a string (the run's name)"),
+    ("controller[*].params", "a table of the registered controller kind's parameters"),
     ("controller[*].kinematic", "a table of kinematic-law gains"),
     ("controller[*].kinematic.kx", "a number [1/s]"),
     ("controller[*].kinematic.ky", "a number [1/m²]"),

@@ -54,6 +54,7 @@ impl fmt::Display for InputWarning {
 
 /// Errors reading or checking user input (exit code 2 in the CLI).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum InputError {
     /// The file could not be read.
     #[error("{}: cannot read: {source}", path.display())]
@@ -63,9 +64,20 @@ pub enum InputError {
         /// The OS error.
         source: std::io::Error,
     },
-    /// A problem in a data file whose reader already names file, line and column.
-    #[error("{0}")]
-    Data(String),
+    /// A weight file (`docs/weights.md`) that cannot be read or is invalid.
+    #[error(transparent)]
+    Weights(#[from] crate::weights::WeightsError),
+    /// A sampled-reference CSV that cannot be read or is invalid.
+    #[error(transparent)]
+    Sampled(#[from] crate::sampled::SampledError),
+    /// A built-in file that cannot be turned into a TOML table (a defect, reported as input).
+    #[error("{file}: {message}")]
+    Builtin {
+        /// The built-in's name (`builtin:study_line`).
+        file: String,
+        /// What went wrong.
+        message: String,
+    },
     /// The file was read but is invalid; all problems found are listed.
     #[error("{}", format_issues(file, issues))]
     Invalid {

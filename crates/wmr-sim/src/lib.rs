@@ -9,8 +9,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub use wmr_core as core;
-
+pub mod build;
 pub mod diag;
 pub mod disturbance;
 pub mod error;
@@ -20,6 +19,7 @@ pub mod log;
 pub mod metrics;
 pub mod open_loop;
 pub mod reference;
+pub mod registry;
 pub mod run;
 pub mod runner;
 pub mod sampled;

@@ -7,7 +7,7 @@
 //! `docs/output.md`; every header names its unit. Angles are wrapped to (−π, π].
 
 use std::io::{self, Write};
-use wmr_core::control::NnDiagnostics;
+use wmr_core::control::{Controller, Signal, MAX_SIGNALS};
 use wmr_core::wrap_angle;
 
 /// One row of a run log.
@@ -25,9 +25,10 @@ pub struct LogRow {
     pub ref_nu: [f64; 2],
     /// Body-frame tracking error of the true pose (e_x m, e_y m, e_θ rad wrapped).
     pub error: [f64; 3],
-    /// Velocity command of the kinematic law (v_c m/s, ω_c rad/s); NaN for open-loop runs.
+    /// Velocity command of the controller's kinematic level (v_c m/s, ω_c rad/s,
+    /// [`Controller::velocity_command`]); NaN for controllers without one (open loop).
     pub v_c: [f64; 2],
-    /// Velocity error e_c = v_c − ν; NaN for open-loop runs.
+    /// Velocity error e_c = v_c − ν; NaN without a velocity command.
     pub e_c: [f64; 2],
     /// Wheel torques delivered by the actuators at the start of the tick (τ_R, τ_L), N·m.
     pub torque: [f64; 2],
@@ -44,17 +45,65 @@ pub struct LogRow {
     pub v1: f64,
     /// V₂ = V₁ + ½ e_cᵀ M̄ e_c with the true M̄ (mixed units, as in Fierro & Lewis).
     pub v2: f64,
-    /// NN internals (NN controller only).
-    pub nn: Option<NnDiagnostics>,
+    /// The controller's own signals at this tick ([`Controller::signals`]; e.g. the NN's
+    /// weight norms), in the controller's order.
+    pub signals: SignalValues,
 }
 
-/// Which optional column groups a CSV has.
+/// The values of a controller's signals at one tick: fixed-size, `Copy`, no allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignalValues {
+    len: u8,
+    values: [f64; MAX_SIGNALS],
+}
+
+impl Default for SignalValues {
+    fn default() -> Self {
+        Self { len: 0, values: [0.0; MAX_SIGNALS] }
+    }
+}
+
+impl SignalValues {
+    /// The values of the controller's signals after its last step (at most [`MAX_SIGNALS`]; a
+    /// controller that lists more has the rest dropped — validated when it is built).
+    #[inline]
+    pub fn read<C: Controller + ?Sized>(c: &C) -> Self {
+        let n = c.signals().len().min(MAX_SIGNALS);
+        let mut s = Self { len: n as u8, values: [0.0; MAX_SIGNALS] };
+        if n > 0 {
+            c.read_signals(&mut s.values[..n]);
+        }
+        s
+    }
+
+    /// Values from a slice (at most [`MAX_SIGNALS`] are kept).
+    pub fn from_slice(v: &[f64]) -> Self {
+        let n = v.len().min(MAX_SIGNALS);
+        let mut s = Self { len: n as u8, values: [0.0; MAX_SIGNALS] };
+        s.values[..n].copy_from_slice(&v[..n]);
+        s
+    }
+
+    /// The values, in the controller's order.
+    #[inline]
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len as usize]
+    }
+
+    /// The value of signal `i`, if there is one.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<f64> {
+        self.as_slice().get(i).copied()
+    }
+}
+
+/// Which optional columns a CSV has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct Columns {
+pub struct Columns<'a> {
     /// Motor voltage and current columns.
     pub motors: bool,
-    /// NN weight columns.
-    pub nn: bool,
+    /// The controller's signal columns, after the standard ones.
+    pub signals: &'a [Signal],
 }
 
 /// The CSV header (with units) for the given column groups.
@@ -68,8 +117,9 @@ pub fn csv_header(cols: Columns) -> String {
         h.push_str(",u_r_V,u_l_V,i_r_A,i_l_A");
     }
     h.push_str(",saturated,V1_m2,V2_mixed");
-    if cols.nn {
-        h.push_str(",nn_w_norm,nn_v_norm,nn_w_1_0,nn_w_2_1,nn_v_0_1,nn_v_1_2,nn_fhat_F_N,nn_fhat_T_Nm");
+    for sig in cols.signals {
+        h.push(',');
+        h.push_str(sig.name);
     }
     h
 }
@@ -103,11 +153,9 @@ pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Res
     write!(out, ",{}", u8::from(r.saturated))?;
     num(out, r.v1)?;
     num(out, r.v2)?;
-    if cols.nn {
-        let d = r.nn.unwrap_or_default();
-        for x in [d.w_norm, d.v_norm, d.w_sel[0], d.w_sel[1], d.v_sel[0], d.v_sel[1], d.f_hat[0], d.f_hat[1]] {
-            num(out, x)?;
-        }
+    for i in 0..cols.signals.len() {
+        // A row without the value (a controller that published fewer) writes NaN.
+        num(out, r.signals.get(i).unwrap_or(f64::NAN))?;
     }
     out.write_all(b"\n")
 }
@@ -181,11 +229,12 @@ mod tests {
 
     #[test]
     fn row_has_as_many_fields_as_header() {
+        let nn = &wmr_core::control::nn::NN_SIGNALS[..];
         for cols in [
             Columns::default(),
-            Columns { motors: true, nn: false },
-            Columns { motors: true, nn: true },
-            Columns { motors: false, nn: true },
+            Columns { motors: true, signals: &[] },
+            Columns { motors: true, signals: nn },
+            Columns { motors: false, signals: nn },
         ] {
             let mut buf = Vec::new();
             write_csv_row(&mut buf, cols, &LogRow::default()).unwrap();

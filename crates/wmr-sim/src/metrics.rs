@@ -55,6 +55,11 @@ pub struct MetricsSettings {
     /// `|τ| ≥ τ_max`); useful to score ideal-actuator runs against a real motor's limit.
     /// Default `None` (the metric is then `None`).
     pub torque_limit: Option<f64>,
+    /// Where the NN weight norms `‖Ŵ‖`, `‖V̂‖` are among a row's signals (the indices of the
+    /// signals named `nn_w_norm` and `nn_v_norm`, [`MetricsSettings::with_signals`]); `None`:
+    /// the controller publishes no weight norms and the `nn_*` metrics are `None`.
+    #[serde(skip)]
+    pub weight_norm_signals: Option<[usize; 2]>,
 }
 
 impl MetricsSettings {
@@ -69,7 +74,17 @@ impl MetricsSettings {
             steady_state_window: DEFAULT_STEADY_STATE_FRACTION * duration,
             transient: DEFAULT_TRANSIENT_FRACTION * duration,
             torque_limit: None,
+            weight_norm_signals: None,
         }
+    }
+
+    /// These settings for a controller that publishes `signals`: the `nn_*` metrics are taken
+    /// from its signals `nn_w_norm` and `nn_v_norm`, if it has both (the NN controller, or any
+    /// controller with weights that publishes them under those names).
+    pub fn with_signals(mut self, signals: &[wmr_core::control::Signal]) -> Self {
+        let at = |name: &str| signals.iter().position(|s| s.name == name);
+        self.weight_norm_signals = at("nn_w_norm").zip(at("nn_v_norm")).map(|(w, v)| [w, v]);
+        self
     }
 
     /// Reports every out-of-range setting (keys as the field names).
@@ -414,11 +429,13 @@ impl MetricsAccumulator {
         } else {
             self.settled_since = None;
         }
-        if let Some(nn) = &row.nn {
-            self.nn_seen = true;
-            self.nn_w_max = max_nan(self.nn_w_max, nn.w_norm);
-            self.nn_v_max = max_nan(self.nn_v_max, nn.v_norm);
-            self.nn_z_max = max_nan(self.nn_z_max, nn.w_norm.hypot(nn.v_norm));
+        if let Some([iw, iv]) = self.settings.weight_norm_signals {
+            if let (Some(w), Some(v)) = (row.signals.get(iw), row.signals.get(iv)) {
+                self.nn_seen = true;
+                self.nn_w_max = max_nan(self.nn_w_max, w);
+                self.nn_v_max = max_nan(self.nn_v_max, v);
+                self.nn_z_max = max_nan(self.nn_z_max, w.hypot(v));
+            }
         }
 
         self.pending = Some(Sample {
@@ -475,9 +492,9 @@ impl MetricsAccumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::log::SignalValues;
     use core::f64::consts::PI;
     use proptest::prelude::*;
-    use wmr_core::control::NnDiagnostics;
 
     /// `n` rows at `t_k = k h`, each built by `f(k, t_k)`.
     fn rows(n: usize, h: f64, f: impl Fn(usize, f64) -> LogRow) -> Vec<LogRow> {
@@ -636,15 +653,20 @@ mod tests {
 
     #[test]
     fn nn_norm_maxima() {
-        let d = |w: f64, v: f64| Some(NnDiagnostics { w_norm: w, v_norm: v, ..Default::default() });
-        let diags = [d(3.0, 4.0), None, d(4.5, 0.0), d(0.0, 4.8), d(1.0, 1.0)];
+        // Signals in the NN's order (w_norm first, v_norm second); a row without them is skipped.
+        let d = |w: f64, v: f64| SignalValues::from_slice(&[w, v, 9.0]);
+        let diags = [d(3.0, 4.0), SignalValues::default(), d(4.5, 0.0), d(0.0, 4.8), d(1.0, 1.0)];
         let h = 0.01;
-        let r = rows(5, h, |k, _| LogRow { nn: diags[k], ..Default::default() });
-        let m = Metrics::from_rows(MetricsSettings::new(h, 0.05), &r);
+        let r = rows(5, h, |k, _| LogRow { signals: diags[k], ..Default::default() });
+        let nn = MetricsSettings::new(h, 0.05).with_signals(&wmr_core::control::nn::NN_SIGNALS);
+        let m = Metrics::from_rows(nn, &r);
         close(m.nn_w_norm_max.unwrap(), 4.5, 1e-15);
         close(m.nn_v_norm_max.unwrap(), 4.8, 1e-15);
         close(m.nn_z_norm_max.unwrap(), 5.0, 1e-15);
         let m = Metrics::from_rows(MetricsSettings::new(h, 0.05), &rows(5, h, |_, _| LogRow::default()));
+        assert_eq!((m.nn_w_norm_max, m.nn_v_norm_max, m.nn_z_norm_max), (None, None, None));
+        // Signals present, but the settings do not say they are weight norms.
+        let m = Metrics::from_rows(MetricsSettings::new(h, 0.05), &r);
         assert_eq!((m.nn_w_norm_max, m.nn_v_norm_max, m.nn_z_norm_max), (None, None, None));
     }
 

@@ -9,7 +9,17 @@ use crate::error::{InputError, InputIssue};
 use nalgebra::Vector2;
 use std::io::BufRead;
 use std::path::Path;
-use wmr_core::control::{Command, CommandKind, ControlInput, ControlOutput, Controller, KinematicOutput};
+use wmr_core::control::{Command, ControlInput, Controller};
+
+/// What an open-loop file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Channel {
+    /// Wheel torques, N·m.
+    Torque,
+    /// Motor voltages, V.
+    Voltage,
+}
 
 /// Logged commands played back with zero-order hold.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,19 +27,19 @@ pub struct OpenLoop {
     times: Vec<f64>,
     /// `(right, left)` per sample.
     values: Vec<Vector2<f64>>,
-    kind: CommandKind,
+    kind: Channel,
     cursor: usize,
 }
 
 impl OpenLoop {
     /// Reads `t,left,right` rows from a CSV file.
-    pub fn from_csv_path(path: &Path, kind: CommandKind) -> Result<Self, InputError> {
+    pub fn from_csv_path(path: &Path, kind: Channel) -> Result<Self, InputError> {
         let f = crate::io::open_csv(path).map_err(|e| InputError::io(path, e))?;
         Self::from_reader(&path.display().to_string(), f, kind)
     }
 
     /// Reads `t,left,right` rows; `name` names the source in messages.
-    pub fn from_reader(name: &str, reader: impl BufRead, kind: CommandKind) -> Result<Self, InputError> {
+    pub fn from_reader(name: &str, reader: impl BufRead, kind: Channel) -> Result<Self, InputError> {
         let err = |line: usize, col: usize, key: &str, value: &str, expected: &str| {
             InputError::one(
                 name,
@@ -110,14 +120,11 @@ impl OpenLoop {
 }
 
 impl Controller for OpenLoop {
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
+    fn step(&mut self, input: &ControlInput) -> Command {
         let value = self.value_at(input.t);
-        let nan = Vector2::new(f64::NAN, f64::NAN);
-        let error = wmr_core::control::TrackingError::between(&input.pose, &input.reference.pose);
-        ControlOutput {
-            command: Command { kind: self.kind, value },
-            kinematic: KinematicOutput { error, v_c: nan, v_c_dot: nan, v1: f64::NAN },
-            nn: None,
+        match self.kind {
+            Channel::Torque => Command::Torque(value),
+            Channel::Voltage => Command::Voltage(value),
         }
     }
 
@@ -133,7 +140,7 @@ mod tests {
     #[test]
     fn zero_order_hold_and_order_of_columns() {
         let csv = "# logged\nt,left,right\n0.0,1,2\n0.5,3,4\n";
-        let mut o = OpenLoop::from_reader("x.csv", csv.as_bytes(), CommandKind::Torque).unwrap();
+        let mut o = OpenLoop::from_reader("x.csv", csv.as_bytes(), Channel::Torque).unwrap();
         assert_eq!(o.value_at(-0.1), Vector2::zeros());
         assert_eq!(o.value_at(0.2), Vector2::new(2.0, 1.0)); // (right, left)
         assert_eq!(o.value_at(0.5), Vector2::new(4.0, 3.0));
@@ -151,7 +158,7 @@ mod tests {
             ("t,left,right\n0,nan,1\n", "key `left`"),
             ("", "empty"),
         ] {
-            let e = OpenLoop::from_reader("x.csv", csv.as_bytes(), CommandKind::Torque).unwrap_err().to_string();
+            let e = OpenLoop::from_reader("x.csv", csv.as_bytes(), Channel::Torque).unwrap_err().to_string();
             assert!(e.contains(needle) && e.contains("x.csv"), "{csv:?}: {e}");
         }
     }

@@ -1,7 +1,6 @@
-//! The reference of a scenario, built from its `[reference]` section.
+//! The references a run can follow, dispatched statically ([`crate::build::reference`] builds
+//! one from a scenario's `[reference]` section).
 
-use crate::error::{InputError, InputIssue};
-use crate::scenario::{LoadedScenario, ReferenceSpec};
 use wmr_core::reference::{Circle, FigureEight, Line, RefPoint, Reference};
 
 /// Any reference a scenario can name, dispatched statically (no virtual call per tick).
@@ -38,28 +37,4 @@ pub fn waypoint_spline(points: &[[f64; 3]]) -> Result<crate::spline::WaypointSpl
     let x: Vec<f64> = points.iter().map(|p| p[1]).collect();
     let y: Vec<f64> = points.iter().map(|p| p[2]).collect();
     crate::spline::WaypointSpline::new(&t, &x, &y)
-}
-
-/// Builds the scenario's reference (reading its CSV, if any).
-pub fn build(s: &LoadedScenario) -> Result<AnyReference, InputError> {
-    Ok(match &s.scenario.reference {
-        ReferenceSpec::Line { start, heading, speed } => AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }),
-        ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => AnyReference::Circle(Circle {
-            centre: *centre,
-            radius: *radius,
-            speed: *speed,
-            start_angle: *start_angle,
-            clockwise: *clockwise,
-        }),
-        ReferenceSpec::FigureEight { centre, amplitude, frequency } => {
-            AnyReference::FigureEight(FigureEight { centre: *centre, amplitude: *amplitude, frequency: *frequency })
-        }
-        ReferenceSpec::Waypoints { points } => AnyReference::Spline(waypoint_spline(points).map_err(|e| {
-            InputError::one(&s.origin, InputIssue { key: "reference.points".into(), value: None, expected: e.to_string(), line: None })
-        })?),
-        ReferenceSpec::Csv { path } => {
-            let full = s.resolve(path);
-            AnyReference::Sampled(crate::sampled::SampledReference::from_csv_path(&full).map_err(|e| InputError::Data(e.to_string()))?)
-        }
-    })
 }

@@ -23,17 +23,13 @@
 //! stages 2 and 3 share it. Nothing in the loop allocates (`tests/no_alloc.rs`).
 
 use crate::disturbance::Disturbances;
-use crate::error::{InputError, InputIssue};
 use crate::integrate::rk4_step;
-use crate::log::{Columns, LogRow};
+use crate::log::{Columns, LogRow, SignalValues};
 use crate::reference::AnyReference;
-use crate::scenario::{ControllerSpec, LoadedScenario, OpenLoopInput};
 use nalgebra::Vector2;
 use wmr_core::actuator::{Actuator, DcMotor};
-use wmr_core::control::computed_torque::ComputedTorque;
-use wmr_core::control::nn::{NnController, NnWeights};
-use wmr_core::control::pd::KinematicPd;
-use wmr_core::control::{CommandKind, ControlInput, ControlOutput, Controller, KinematicLaw, TrackingError};
+use wmr_core::control::pd::{PdGains, WheelPd};
+use wmr_core::control::{Command, ControlInput, Controller, Signal, TrackingError};
 use wmr_core::kinematics;
 use wmr_core::plant::{self, Plant, PlantState};
 use wmr_core::reference::Reference;
@@ -73,64 +69,20 @@ pub struct Setup {
     pub seed: u64,
     /// Adaptive integrator settings, when the scenario asks for Dormand–Prince instead of RK4.
     pub dormand_prince: Option<crate::integrate::DormandPrince>,
+    /// Gains of the wheel-speed loops that track a [`Command::Velocity`] (on the nominal
+    /// geometry of `model`).
+    pub velocity_loop: PdGains,
 }
 
 impl Setup {
-    /// Builds the setup of a validated scenario (reads its reference CSV, if any).
-    pub fn new(s: &LoadedScenario) -> Result<Self, InputError> {
-        let sc = &s.scenario;
-        let sim = &sc.simulation;
-        let substeps = sim.substeps().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
-            InputError::one(
-                &s.origin,
-                InputIssue::new(
-                    "simulation.control_period",
-                    sim.control_period,
-                    format!("a whole multiple of simulation.plant_step (at most {} of them)", crate::scenario::MAX_SUBSTEPS),
-                ),
-            )
-        })?;
-        let actuator = match sc.motors {
-            Some(m) => Actuator::Motor(m),
-            None => Actuator::Ideal,
-        };
-        let p = sc.initial.pose;
-        Ok(Self {
-            plant: Plant { robot: sc.robot, actuator },
-            model_motors: s.model_motors.or(sc.motors),
-            model: s.model,
-            reference: crate::reference::build(s)?,
-            plant_step: sim.plant_step,
-            substeps,
-            ticks: sim.ticks(),
-            log_every: sim.log_every,
-            torque_limit: sim.torque_limit,
-            max_speed: sim.max_speed,
-            max_yaw_rate: sim.max_yaw_rate,
-            initial: plant::state(wmr_core::Pose::new(p[0], p[1], p[2]), Vector2::from(sc.initial.velocity)),
-            disturbances: sc.disturbances.clone(),
-            seed: sim.seed,
-            dormand_prince: match sim.integrator {
-                crate::scenario::IntegratorKind::Rk4 => None,
-                crate::scenario::IntegratorKind::DormandPrince => Some(crate::integrate::DormandPrince {
-                    rtol: sim.rtol,
-                    atol: sim.atol,
-                    h_min: 1e-14 * sim.control_period.max(1.0),
-                    h_max: sim.control_period,
-                    max_steps: 100_000,
-                }),
-            },
-        })
-    }
-
     /// Control period T_c, s.
     pub fn control_period(&self) -> f64 {
         self.plant_step * self.substeps as f64
     }
 
-    /// Which optional CSV columns runs of this setup have.
-    pub fn columns(&self, nn: bool) -> Columns {
-        Columns { motors: matches!(self.plant.actuator, Actuator::Motor(_)), nn }
+    /// The CSV columns of a run of this setup whose controller publishes `signals`.
+    pub fn columns<'a>(&self, signals: &'a [Signal]) -> Columns<'a> {
+        Columns { motors: matches!(self.plant.actuator, Actuator::Motor(_)), signals }
     }
 }
 
@@ -206,17 +158,16 @@ fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
 }
 
 /// Runs one controller on a setup, handing each logged row to `sink` (which may stop the run
-/// with an I/O error). `ky` is the controller's `K_y`, for the logged V₁ of the true error
-/// (`None`: V₁ and V₂ are NaN).
-pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, ky: Option<f64>, sink: S) -> Result<RunSummary, E>
+/// with an I/O error). `observer` computes the logged Lyapunov functions of the true error.
+pub fn simulate<C, S, E>(setup: &Setup, controller: &mut C, observer: LyapunovObserver, sink: S) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
 {
     if setup.dormand_prince.is_some() {
-        simulate_impl::<C, S, E, true, true>(setup, controller, ky, sink)
+        simulate_impl::<C, S, E, true, true>(setup, controller, observer, sink)
     } else {
-        simulate_impl::<C, S, E, true, false>(setup, controller, ky, sink)
+        simulate_impl::<C, S, E, true, false>(setup, controller, observer, sink)
     }
 }
 
@@ -229,9 +180,9 @@ where
 {
     let sink = |_: &LogRow| Ok::<(), std::convert::Infallible>(());
     let r = if setup.dormand_prince.is_some() {
-        simulate_impl::<C, _, std::convert::Infallible, false, true>(setup, controller, None, sink)
+        simulate_impl::<C, _, std::convert::Infallible, false, true>(setup, controller, LyapunovObserver::none(), sink)
     } else {
-        simulate_impl::<C, _, std::convert::Infallible, false, false>(setup, controller, None, sink)
+        simulate_impl::<C, _, std::convert::Infallible, false, false>(setup, controller, LyapunovObserver::none(), sink)
     };
     match r {
         Ok(s) => s,
@@ -248,7 +199,7 @@ where
 fn simulate_impl<C, S, E, const LOG: bool, const DP: bool>(
     setup: &Setup,
     controller: &mut C,
-    ky: Option<f64>,
+    observer: LyapunovObserver,
     mut sink: S,
 ) -> Result<RunSummary, E>
 where
@@ -270,7 +221,9 @@ where
     let torques_time_only = !setup.disturbances.iter().any(|d| matches!(d, D::Friction { .. }));
     let mut torque_cache = (f64::NAN, f64::NAN, Vector2::zeros());
     let mut x = setup.initial;
-    let ky = ky.unwrap_or(f64::NAN);
+    // Tracks the set-points of a controller that commands body velocities (built for every run:
+    // a few words, no allocation).
+    let mut velocity_loop = WheelPd::new(setup.velocity_loop, setup.model);
     let mut status = RunStatus::Completed;
     let mut k = 0u64;
     loop {
@@ -292,13 +245,14 @@ where
         let true_nu = plant::nu(&x);
         let (pose, nu) = if has_measurement { dist.measure(t, true_pose, true_nu) } else { (true_pose, true_nu) };
         let reference = setup.reference.eval(t);
-        let out: ControlOutput = controller.step(&ControlInput { t, dt, pose, nu, reference });
-        let (input, torque_cmd, saturated) = actuator_input(setup, &plant, &out, nu);
+        let command = controller.step(&ControlInput { t, dt, pose, nu, reference });
+        let (input, torque_cmd, saturated) = actuator_input(setup, &plant, command, nu, &mut velocity_loop, dt);
         if LOG && k.is_multiple_of(setup.log_every) {
             let act = plant.actuate(&x, input);
             let error = TrackingError::between(&true_pose, &reference.pose);
-            let v1 = KinematicLaw { kx: 1.0, ky, ktheta: 1.0 }.lyapunov(&error);
-            let e_c = out.kinematic.v_c - true_nu;
+            let v1 = observer.v1(&error);
+            let v_c = controller.velocity_command().unwrap_or(Vector2::new(f64::NAN, f64::NAN));
+            let e_c = v_c - true_nu;
             let row = LogRow {
                 t,
                 pose: [true_pose.x, true_pose.y, true_pose.theta],
@@ -306,7 +260,7 @@ where
                 ref_pose: [reference.pose.x, reference.pose.y, reference.pose.theta],
                 ref_nu: [reference.v, reference.omega],
                 error: [error.x, error.y, error.theta],
-                v_c: out.kinematic.v_c.into(),
+                v_c: v_c.into(),
                 e_c: e_c.into(),
                 torque: act.torque.into(),
                 torque_cmd: torque_cmd.into(),
@@ -314,8 +268,8 @@ where
                 current: act.current.into(),
                 saturated,
                 v1,
-                v2: v1 + 0.5 * (m_bar[0] * e_c[0] * e_c[0] + m_bar[1] * e_c[1] * e_c[1]),
-                nn: out.nn,
+                v2: observer.v2(v1, m_bar, e_c),
+                signals: SignalValues::read(&*controller),
             };
             sink(&row)?;
         }
@@ -406,13 +360,25 @@ fn derivative(p: &Plant, m_bar: Vector2<f64>, s: &PlantState, input: Vector2<f64
     }
 }
 
-/// Turns the controller's command into the plant input: `(input, commanded torque, saturated)`.
+/// The actuate phase: turns the controller's command into the plant input, `(input, commanded
+/// torque, saturated)`. A velocity command goes through the wheel-speed loops first and is then
+/// a torque command.
 #[inline]
-fn actuator_input(setup: &Setup, plant: &Plant, out: &ControlOutput, nu_meas: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>, bool) {
-    let cmd = out.command;
-    match (&plant.actuator, cmd.kind) {
-        (Actuator::Ideal, _) => {
-            let mut tau = cmd.value;
+fn actuator_input(
+    setup: &Setup,
+    plant: &Plant,
+    command: Command,
+    nu_meas: Vector2<f64>,
+    velocity_loop: &mut WheelPd,
+    dt: f64,
+) -> (Vector2<f64>, Vector2<f64>, bool) {
+    let command = match command {
+        Command::Velocity(v_c) => Command::Torque(velocity_loop.torque(v_c, nu_meas, dt)),
+        c => c,
+    };
+    match (&plant.actuator, command) {
+        (Actuator::Ideal, c) => {
+            let mut tau = c.value();
             let mut sat = false;
             if let Some(l) = setup.torque_limit {
                 for v in tau.iter_mut() {
@@ -424,12 +390,16 @@ fn actuator_input(setup: &Setup, plant: &Plant, out: &ControlOutput, nu_meas: Ve
             }
             (tau, tau, sat)
         }
-        (Actuator::Motor(true_motor), CommandKind::Torque) => {
+        (Actuator::Motor(true_motor), Command::Voltage(u)) => {
+            let lim = true_motor.voltage_limit;
+            (u, Vector2::new(f64::NAN, f64::NAN), u.iter().any(|v| v.abs() >= lim))
+        }
+        (Actuator::Motor(true_motor), c) => {
             let m = setup.model_motors.unwrap_or(*true_motor);
             // The controller's side of the loop: the measured ν through the *model's* geometry
             // (as the PD wheel loops do), never the true robot's.
             let phi = kinematics::wheel_speeds(&setup.model, nu_meas);
-            let mut tau = cmd.value;
+            let mut tau = c.value();
             if let Some(l) = setup.torque_limit {
                 tau = tau.map(|v| v.clamp(-l, l));
             }
@@ -437,80 +407,39 @@ fn actuator_input(setup: &Setup, plant: &Plant, out: &ControlOutput, nu_meas: Ve
             let lim = true_motor.voltage_limit;
             (u, tau, u.iter().any(|v| v.abs() >= lim))
         }
-        (Actuator::Motor(true_motor), CommandKind::Voltage) => {
-            let lim = true_motor.voltage_limit;
-            (cmd.value, Vector2::new(f64::NAN, f64::NAN), cmd.value.iter().any(|v| v.abs() >= lim))
-        }
     }
 }
 
-/// A controller built from a scenario entry (static dispatch over the four kinds).
-#[derive(Clone, Debug)]
-pub enum AnyController {
-    /// (a) Kinematic + PD.
-    KinematicPd(KinematicPd),
-    /// (b) Computed torque.
-    ComputedTorque(ComputedTorque),
-    /// (c) NN inverse model.
-    Nn(Box<NnController>),
-    /// Open-loop playback.
-    OpenLoop(crate::open_loop::OpenLoop),
+/// The observe phase: the Lyapunov functions of the *true* tracking error that the logs carry,
+/// with the `K_y` of the controller's own kinematic law (MODEL §7; Fierro & Lewis 1995):
+/// `V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y` and `V₂ = V₁ + ½ e_cᵀ M̄ e_c` with the true M̄.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LyapunovObserver {
+    ky: f64,
 }
 
-impl Controller for AnyController {
+impl LyapunovObserver {
+    /// An observer with the controller's `K_y`, 1/m² (`None`: V₁ and V₂ are NaN).
+    pub fn new(ky: Option<f64>) -> Self {
+        Self { ky: ky.unwrap_or(f64::NAN) }
+    }
+
+    /// No Lyapunov function (V₁ and V₂ are NaN).
+    pub fn none() -> Self {
+        Self::new(None)
+    }
+
+    /// `V₁` of the true error, m².
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
-        match self {
-            AnyController::KinematicPd(c) => c.step(input),
-            AnyController::ComputedTorque(c) => c.step(input),
-            AnyController::Nn(c) => c.step(input),
-            AnyController::OpenLoop(c) => c.step(input),
-        }
+    pub fn v1(&self, e: &TrackingError) -> f64 {
+        wmr_core::control::kinematic::lyapunov_v1(e, self.ky)
     }
-    fn reset(&mut self) {
-        match self {
-            AnyController::KinematicPd(c) => c.reset(),
-            AnyController::ComputedTorque(c) => c.reset(),
-            AnyController::Nn(c) => c.reset(),
-            AnyController::OpenLoop(c) => c.reset(),
-        }
-    }
-}
 
-/// Builds the controller of a scenario entry (reading its weight or command file, if any).
-pub fn build_controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyController, InputError> {
-    Ok(match spec {
-        ControllerSpec::KinematicPd { kinematic, gains, .. } => AnyController::KinematicPd(KinematicPd::new(*kinematic, *gains, s.model)),
-        ControllerSpec::ComputedTorque { kinematic, gains, .. } => AnyController::ComputedTorque(s.computed_torque(*kinematic, gains)),
-        ControllerSpec::Nn { kinematic, gains, network, .. } => {
-            let w = match &network.weights {
-                Some(p) => {
-                    let path = s.resolve(p);
-                    let w = crate::weights::load(&path).map_err(|e| InputError::Data(e.to_string()))?;
-                    if w.hidden != network.hidden {
-                        return Err(InputError::one(
-                            path.display().to_string(),
-                            InputIssue::new(
-                                "hidden",
-                                w.hidden,
-                                format!("the width the scenario asks for (network.hidden = {})", network.hidden),
-                            ),
-                        ));
-                    }
-                    w
-                }
-                None => NnWeights::random(network.hidden, network.init_scale, network.seed.unwrap_or(s.scenario.simulation.seed)),
-            };
-            AnyController::Nn(Box::new(NnController::new(*kinematic, *gains, s.model, w)))
-        }
-        ControllerSpec::OpenLoop { path, input, .. } => {
-            let kind = match input {
-                OpenLoopInput::Torque => CommandKind::Torque,
-                OpenLoopInput::Voltage => CommandKind::Voltage,
-            };
-            AnyController::OpenLoop(crate::open_loop::OpenLoop::from_csv_path(&s.resolve(path), kind)?)
-        }
-    })
+    /// `V₂ = V₁ + ½ e_cᵀ M̄ e_c` (mixed units, as in Fierro & Lewis).
+    #[inline]
+    pub fn v2(&self, v1: f64, m_bar: Vector2<f64>, e_c: Vector2<f64>) -> f64 {
+        v1 + 0.5 * (m_bar[0] * e_c[0] * e_c[0] + m_bar[1] * e_c[1] * e_c[1])
+    }
 }
 
 #[cfg(test)]
@@ -522,9 +451,9 @@ mod tests {
         let s = crate::scenario::parse(text, "t", std::path::PathBuf::from(".")).unwrap();
         let setup = Setup::new(&s).unwrap();
         let spec = s.controllers()[1].clone();
-        let mut c = build_controller(&s, &spec).unwrap();
+        let mut c = crate::build::controller(&s, &spec).unwrap();
         let mut rows = 0;
-        let logged = simulate(&setup, &mut c.clone(), Some(16.0), |_| {
+        let logged = simulate(&setup, &mut c.clone(), LyapunovObserver::new(Some(16.0)), |_| {
             rows += 1;
             Ok::<(), ()>(())
         })

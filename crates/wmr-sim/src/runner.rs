@@ -1,14 +1,17 @@
 //! Runs every controller of a scenario: CSV logs (optional), streaming metrics, and a
 //! decimated copy of the log for figures (optional).
 
+use crate::build::AnyController;
 use crate::error::InputError;
 use crate::io::{sanitize, AtomicFile, OutputNames};
 use crate::log::{csv_header, write_csv_row, LogRow};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
-use crate::run::{build_controller, simulate, AnyController, RunStatus, Setup};
+use crate::run::{simulate, RunStatus, Setup};
 use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use wmr_core::control::nn::NN_SIGNALS;
+use wmr_core::control::Controller;
 
 /// Largest total CSV output of one scenario accepted without `--allow-large-logs`, bytes (2 GB).
 pub const MAX_LOG_BYTES: u64 = 2_000_000_000;
@@ -28,7 +31,10 @@ pub struct RunRecord {
     /// Run name (the controller entry's name).
     pub name: String,
     /// Controller kind.
-    pub kind: &'static str,
+    pub kind: String,
+    /// The controller's signals: the names of the values in each kept row's
+    /// [`LogRow::signals`].
+    pub signals: Vec<wmr_core::control::Signal>,
     /// How the run ended.
     pub status: RunStatus,
     /// Metrics over the logged rows (up to divergence, if it diverged).
@@ -72,7 +78,7 @@ impl Prepared {
         let setup = Setup::new(&loaded)?;
         let mut controllers = Vec::new();
         for spec in loaded.controllers() {
-            let c = build_controller(&loaded, &spec)?;
+            let c = crate::build::controller(&loaded, &spec)?;
             controllers.push((spec, c));
         }
         Ok(Self { loaded, setup, controllers })
@@ -88,7 +94,10 @@ impl Prepared {
     /// number).
     pub fn log_estimate(&self) -> (u64, u64) {
         let rows = self.rows_per_run();
-        let cols = crate::log::csv_header(self.setup.columns(true)).split(',').count() as u64;
+        // The widest log of the scenario's controllers (the NN's weight columns at least, as
+        // the estimate has always counted them).
+        let signals = self.controllers.iter().map(|(_, c)| c.signals().len()).max().unwrap_or(0).max(NN_SIGNALS.len());
+        let cols = crate::log::csv_header(self.setup.columns(&[])).split(',').count() as u64 + signals as u64;
         (rows, rows.saturating_mul(cols).saturating_mul(18))
     }
 
@@ -212,7 +221,8 @@ fn run_one_impl(
     progress: Option<&dyn Fn(u64)>,
 ) -> Result<RunRecord, RunError> {
     let setup = &p.setup;
-    let cols = setup.columns(matches!(spec, ControllerSpec::Nn { .. }));
+    let signals = ctrl.signals().to_vec();
+    let cols = setup.columns(&signals);
     let out_err = |path: &Path| {
         let path = path.to_path_buf();
         move |source| RunError::Output { path: path.clone(), source }
@@ -226,7 +236,7 @@ fn run_one_impl(
         }
         None => None,
     };
-    let settings = p.metrics_settings();
+    let settings = p.metrics_settings().with_signals(cols.signals);
     let mut acc = MetricsAccumulator::new(settings);
     // Row k stands for [t_k, t_k + period) (zero-order hold); the final row, at t = duration,
     // would stand for time after the run, so the metrics cover exactly [0, duration).
@@ -235,7 +245,8 @@ fn run_one_impl(
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;
-    let summary = simulate(setup, &mut ctrl, spec.kinematic().map(|k| k.ky), |row: &LogRow| {
+    let observer = crate::build::observer(&p.loaded, spec);
+    let summary = simulate(setup, &mut ctrl, observer, |row: &LogRow| {
         if row.t <= metrics_end {
             acc.push(row);
         }
@@ -272,5 +283,13 @@ fn run_one_impl(
         }
         None => None,
     };
-    Ok(RunRecord { name: spec.name().to_string(), kind: spec.kind(), status: summary.status, metrics: acc.finish(), rows, csv })
+    Ok(RunRecord {
+        name: spec.name().to_string(),
+        kind: spec.kind().to_string(),
+        signals,
+        status: summary.status,
+        metrics: acc.finish(),
+        rows,
+        csv,
+    })
 }

@@ -44,7 +44,7 @@
 //!
 //! ```
 //! use wmr_sim::sampled::SampledReference;
-//! use wmr_sim::core::reference::Reference;
+//! use wmr_core::reference::Reference;
 //! let csv = "# straight ahead at 0.5 m/s\nt,x,y\n0,0,0\n1,0.5,0\n2,1,0\n";
 //! let r = SampledReference::from_reader("inline.csv", csv.as_bytes())?;
 //! let p = r.eval(1.5);

@@ -8,14 +8,15 @@
 
 use crate::diag::{self, Document};
 use crate::error::{InputError, InputIssue, InputWarning};
+use crate::registry::Registry;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use wmr_core::actuator::DcMotor;
-use wmr_core::control::computed_torque::ComputedTorque;
+pub use wmr_core::control::computed_torque::CtGains;
 use wmr_core::control::nn::NnGains;
 use wmr_core::control::pd::PdGains;
 use wmr_core::control::KinematicLaw;
-use wmr_core::params::{RobotParams, Violation};
+use wmr_core::params::{RobotParams, Validate, Violation};
 
 /// A whole scenario file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -112,6 +113,10 @@ pub struct SimulationSpec {
     pub rtol: f64,
     /// Absolute tolerance of `dormand_prince`. Default 1e-12.
     pub atol: f64,
+    /// Wheel-speed PD loops that track the body velocities of a controller commanding them
+    /// ([`wmr_core::control::Command::Velocity`]), on the nominal geometry. Default the
+    /// `kinematic_pd` defaults, `kp = 3`, `kd = 0.005`.
+    pub velocity_loop: PdGains,
 }
 
 /// The plant integrator of a run.
@@ -139,6 +144,7 @@ impl Default for SimulationSpec {
             integrator: IntegratorKind::Rk4,
             rtol: 1e-9,
             atol: 1e-12,
+            velocity_loop: PdGains::default(),
         }
     }
 }
@@ -298,20 +304,6 @@ impl Default for ReferenceSpec {
     }
 }
 
-/// Gains of computed torque (`[controller.gains]` of `kind = "computed_torque"`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CtGains {
-    /// `K₄ = diag(k4[0], k4[1])`, 1/s. Default `[10, 10]`.
-    pub k4: [f64; 2],
-}
-
-impl Default for CtGains {
-    fn default() -> Self {
-        Self { k4: [10.0, 10.0] }
-    }
-}
-
 /// Initial NN weights.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -346,10 +338,11 @@ pub enum OpenLoopInput {
 }
 
 crate::diag::tagged_enum! {
-/// One `[[controller]]` entry, selected by `kind`.
+/// A `[[controller]]` entry of a built-in kind, selected by `kind`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ControllerSpec {
+#[non_exhaustive]
+pub enum BuiltinSpec {
     /// (a) Kinematic law + PD wheel loops.
     KinematicPd {
         /// Run name (output file name); default `kinematic_pd`.
@@ -407,44 +400,121 @@ fn default_open_loop_input() -> OpenLoopInput {
     OpenLoopInput::Torque
 }
 
+/// A `[[controller]]` entry of a kind registered by a user's crate
+/// ([`crate::registry::Registry::register`]): `kind`, `name` and the kind's own parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CustomSpec {
+    /// The registered kind (`kind = "my_mpc"`).
+    #[serde(skip_deserializing)]
+    pub kind: String,
+    /// Run name (output file name); default the kind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// `[controller.params]`: the kind's parameters, checked and deserialised by the kind.
+    #[serde(default)]
+    pub params: toml::Table,
+}
+
+/// One `[[controller]]` entry: a built-in kind ([`BuiltinSpec`], parameters as the entry's
+/// keys) or a registered one ([`CustomSpec`], parameters under `params`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+#[non_exhaustive]
+pub enum ControllerSpec {
+    /// A built-in kind.
+    Builtin(BuiltinSpec),
+    /// A kind from a [`Registry`].
+    Custom(CustomSpec),
+}
+
+impl<'de> Deserialize<'de> for ControllerSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(match BuiltinSpec::deserialize_or::<D, CustomSpec>(d)? {
+            Ok(b) => ControllerSpec::Builtin(b),
+            Err((kind, custom)) => ControllerSpec::Custom(CustomSpec { kind, ..custom }),
+        })
+    }
+}
+
+impl From<BuiltinSpec> for ControllerSpec {
+    fn from(b: BuiltinSpec) -> Self {
+        ControllerSpec::Builtin(b)
+    }
+}
+
 impl ControllerSpec {
     /// The three controllers of the study with default gains.
     pub fn study_set() -> Vec<ControllerSpec> {
         vec![
-            ControllerSpec::KinematicPd { name: None, kinematic: KinematicLaw::default(), gains: PdGains::default() },
-            ControllerSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains::default() },
-            ControllerSpec::Nn { name: None, kinematic: KinematicLaw::default(), gains: NnGains::default(), network: NnInit::default() },
+            BuiltinSpec::KinematicPd { name: None, kinematic: KinematicLaw::default(), gains: PdGains::default() }.into(),
+            BuiltinSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains::default() }.into(),
+            BuiltinSpec::Nn { name: None, kinematic: KinematicLaw::default(), gains: NnGains::default(), network: NnInit::default() }
+                .into(),
         ]
     }
 
     /// The `kind` as written in files.
-    pub fn kind(&self) -> &'static str {
+    pub fn kind(&self) -> &str {
         match self {
-            ControllerSpec::KinematicPd { .. } => "kinematic_pd",
-            ControllerSpec::ComputedTorque { .. } => "computed_torque",
-            ControllerSpec::Nn { .. } => "nn",
-            ControllerSpec::OpenLoop { .. } => "open_loop",
+            ControllerSpec::Builtin(b) => b.kind(),
+            ControllerSpec::Custom(c) => &c.kind,
         }
     }
 
     /// The run name: `name` if given, else the kind.
     pub fn name(&self) -> &str {
         let n = match self {
-            ControllerSpec::KinematicPd { name, .. }
-            | ControllerSpec::ComputedTorque { name, .. }
-            | ControllerSpec::Nn { name, .. }
-            | ControllerSpec::OpenLoop { name, .. } => name.as_deref(),
+            ControllerSpec::Builtin(
+                BuiltinSpec::KinematicPd { name, .. }
+                | BuiltinSpec::ComputedTorque { name, .. }
+                | BuiltinSpec::Nn { name, .. }
+                | BuiltinSpec::OpenLoop { name, .. },
+            )
+            | ControllerSpec::Custom(CustomSpec { name, .. }) => name.as_deref(),
         };
         n.unwrap_or(self.kind())
     }
 
-    /// The kinematic law, for closed-loop controllers.
+    /// The kinematic law, for the built-in closed-loop controllers.
     pub fn kinematic(&self) -> Option<&KinematicLaw> {
         match self {
-            ControllerSpec::KinematicPd { kinematic, .. }
-            | ControllerSpec::ComputedTorque { kinematic, .. }
-            | ControllerSpec::Nn { kinematic, .. } => Some(kinematic),
-            ControllerSpec::OpenLoop { .. } => None,
+            ControllerSpec::Builtin(
+                BuiltinSpec::KinematicPd { kinematic, .. }
+                | BuiltinSpec::ComputedTorque { kinematic, .. }
+                | BuiltinSpec::Nn { kinematic, .. },
+            ) => Some(kinematic),
+            _ => None,
+        }
+    }
+
+    /// `K_y` of the controller's kinematic law, 1/m² (built-in kinds: `kinematic.ky`; a
+    /// registered kind: what its [`crate::registry::ControllerKind::lyapunov_ky`] says), for
+    /// the logged V₁; `None`: V₁ and V₂ are NaN.
+    pub fn lyapunov_ky(&self, registry: &Registry) -> Option<f64> {
+        match self {
+            ControllerSpec::Custom(c) => registry.lyapunov_ky(&c.kind, &c.params),
+            _ => self.kinematic().map(|k| k.ky),
+        }
+    }
+
+    /// The NN entry's network settings, if this is an NN entry.
+    pub fn network(&self) -> Option<&NnInit> {
+        match self {
+            ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) => Some(network),
+            _ => None,
+        }
+    }
+}
+
+impl BuiltinSpec {
+    /// The `kind` as written in files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            BuiltinSpec::KinematicPd { .. } => "kinematic_pd",
+            BuiltinSpec::ComputedTorque { .. } => "computed_torque",
+            BuiltinSpec::Nn { .. } => "nn",
+            BuiltinSpec::OpenLoop { .. } => "open_loop",
         }
     }
 }
@@ -465,6 +535,8 @@ pub struct LoadedScenario {
     /// Values accepted but probably not meant ([`LoadedScenario::lint`]), with their lines;
     /// printed once per file by the CLI (sweep points re-parse the scenario and never print).
     pub warnings: Vec<InputWarning>,
+    /// The controller kinds the scenario was parsed with; its controllers are built from it.
+    pub registry: Registry,
 }
 
 impl LoadedScenario {
@@ -487,23 +559,42 @@ impl LoadedScenario {
     }
 }
 
-/// Reads and validates a scenario file.
+/// Reads and validates a scenario file with the built-in controller kinds.
 pub fn load(path: &Path) -> Result<LoadedScenario, InputError> {
+    load_with(path, &Registry::builtin())
+}
+
+/// Reads and validates a scenario file whose controllers may be of the registry's kinds.
+pub fn load_with(path: &Path, registry: &Registry) -> Result<LoadedScenario, InputError> {
     let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    parse(&text, &path.display().to_string(), base)
+    parse_with(&text, &path.display().to_string(), base, registry)
+}
+
+/// [`parse_with`] the built-in controller kinds.
+pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenario, InputError> {
+    parse_with(text, origin, base_dir, &Registry::builtin())
 }
 
 /// Parses and validates scenario text; `origin` names it in messages, `base_dir` anchors
-/// relative paths. Every problem names its full key path and line ([`crate::diag`]); what is
-/// accepted but looks like a unit slip is in [`LoadedScenario::warnings`].
-pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenario, InputError> {
+/// relative paths, `registry` says which controller kinds exist. Every problem names its full
+/// key path and line ([`crate::diag`]); what is accepted but looks like a unit slip is in
+/// [`LoadedScenario::warnings`].
+pub fn parse_with(text: &str, origin: &str, base_dir: PathBuf, registry: &Registry) -> Result<LoadedScenario, InputError> {
     let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues };
     let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
     let scenario: Scenario = doc.deserialize(diag::scenario_words).map_err(invalid)?;
     check_model(&doc).map_err(invalid)?;
     let (model, model_motors) = resolve_model(&scenario).map_err(|issues| invalid(doc.locate(issues)))?;
-    let mut loaded = LoadedScenario { scenario, model, model_motors, origin: origin.to_string(), base_dir, warnings: Vec::new() };
+    let mut loaded = LoadedScenario {
+        scenario,
+        model,
+        model_motors,
+        origin: origin.to_string(),
+        base_dir,
+        warnings: Vec::new(),
+        registry: registry.clone(),
+    };
     let issues = loaded.validate();
     if !issues.is_empty() {
         return Err(invalid(doc.locate(issues)));
@@ -520,6 +611,13 @@ pub fn parse(text: &str, origin: &str, base_dir: PathBuf) -> Result<LoadedScenar
 /// without checking value ranges: what a sweep axis or a tuned gain must satisfy at every
 /// value it may take. The issue's key is the full path in the table.
 pub fn check_table(table: &toml::Table) -> Result<(), InputIssue> {
+    check_table_with(table, &Registry::builtin())
+}
+
+/// [`check_table`] for a scenario whose controllers may be of the registry's kinds: a
+/// registered kind's `params` are deserialised as the kind's parameter struct (without
+/// checking their values either).
+pub fn check_table_with(table: &toml::Table, registry: &Registry) -> Result<(), InputIssue> {
     let text = toml::to_string(table).map_err(|e| InputIssue {
         key: String::new(),
         value: None,
@@ -535,8 +633,18 @@ pub fn check_table(table: &toml::Table) -> Result<(), InputIssue> {
         i.line = None;
         i
     })?;
-    doc.deserialize::<Scenario>(diag::scenario_words).map_err(first)?;
-    check_model(&doc).map_err(first)
+    let sc = doc.deserialize::<Scenario>(diag::scenario_words).map_err(first)?;
+    check_model(&doc).map_err(first)?;
+    for (i, c) in sc.controllers.iter().enumerate() {
+        if let ControllerSpec::Custom(c) = c {
+            // Only the kind and the parameters' schema: `validate()`'s value ranges are left to
+            // each point, as for every other key.
+            if let Some(i) = registry.check(&c.kind, &c.params, &format!("controller[{i}]"), false).into_iter().next() {
+                return Err(i);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The `[model]` overrides read as what they override, so their problems name their own key
@@ -677,6 +785,7 @@ impl LoadedScenario {
         check_pos("simulation.max_yaw_rate".into(), sim.max_yaw_rate, &mut issues);
         check_pos("simulation.rtol".into(), sim.rtol, &mut issues);
         check_pos("simulation.atol".into(), sim.atol, &mut issues);
+        sim.velocity_loop.validate(&mut collect("simulation.velocity_loop.", &mut issues));
         s.robot.validate(&mut collect("robot.", &mut issues));
         if let Some(m) = &s.motors {
             m.validate(&mut collect("motors.", &mut issues));
@@ -701,21 +810,20 @@ impl LoadedScenario {
                     "a name not used by another controller of this scenario",
                 ));
             }
+            let b = match c {
+                ControllerSpec::Builtin(b) => b,
+                ControllerSpec::Custom(c) => {
+                    issues.extend(self.registry.check(&c.kind, &c.params, &format!("controller[{i}]"), true));
+                    continue;
+                }
+            };
             if let Some(k) = c.kinematic() {
                 k.validate(&mut collect(&format!("{p}kinematic."), &mut issues));
             }
-            match c {
-                ControllerSpec::KinematicPd { gains, .. } => {
-                    check_pos(format!("{p}gains.kp"), gains.kp, &mut issues);
-                    if !(gains.kd.is_finite() && gains.kd >= 0.0) {
-                        issues.push(InputIssue::new(format!("{p}gains.kd"), gains.kd, "a finite number >= 0"));
-                    }
-                }
-                ControllerSpec::ComputedTorque { gains, .. } => {
-                    check_pos(format!("{p}gains.k4[0]"), gains.k4[0], &mut issues);
-                    check_pos(format!("{p}gains.k4[1]"), gains.k4[1], &mut issues);
-                }
-                ControllerSpec::Nn { gains, network, .. } => {
+            match b {
+                BuiltinSpec::KinematicPd { gains, .. } => gains.validate(&mut collect(&format!("{p}gains."), &mut issues)),
+                BuiltinSpec::ComputedTorque { gains, .. } => gains.validate(&mut collect(&format!("{p}gains."), &mut issues)),
+                BuiltinSpec::Nn { gains, network, .. } => {
                     gains.validate(&mut collect(&format!("{p}gains."), &mut issues));
                     if !(1..=wmr_core::control::nn::MAX_HIDDEN).contains(&network.hidden) {
                         issues.push(InputIssue::new(
@@ -736,7 +844,7 @@ impl LoadedScenario {
                         }
                     }
                 }
-                ControllerSpec::OpenLoop { path, input, .. } => {
+                BuiltinSpec::OpenLoop { path, input, .. } => {
                     let full = self.resolve(path);
                     if !full.is_file() {
                         issues.push(InputIssue::new(
@@ -891,12 +999,6 @@ impl LoadedScenario {
         }
         out.into_iter().map(|(key, value, message)| InputWarning { file: self.origin.clone(), key, value, message, line: None }).collect()
     }
-
-    /// The controller as it will run: computed torque needs the model; kept here so the CLI and
-    /// sweeps build controllers the same way.
-    pub fn computed_torque(&self, kinematic: KinematicLaw, gains: &CtGains) -> ComputedTorque {
-        ComputedTorque::new(kinematic, nalgebra::Vector2::new(gains.k4[0], gains.k4[1]), self.model)
-    }
 }
 
 /// Built-in scenarios, embedded in the binary: `(name, TOML text)`.
@@ -916,16 +1018,26 @@ pub const STUDY: [&str; 3] = ["study_line", "study_eight", "study_disturbed"];
 
 /// Loads a built-in scenario by name.
 pub fn builtin(name: &str) -> Option<Result<LoadedScenario, InputError>> {
-    BUILTIN.iter().find(|(n, _)| *n == name).map(|(n, text)| parse(text, &format!("builtin:{n}"), PathBuf::from(".")))
+    builtin_with(name, &Registry::builtin())
+}
+
+/// Loads a built-in scenario by name, its controllers built with `registry`'s kinds.
+pub fn builtin_with(name: &str, registry: &Registry) -> Option<Result<LoadedScenario, InputError>> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(n, text)| parse_with(text, &format!("builtin:{n}"), PathBuf::from("."), registry))
 }
 
 /// Loads a scenario given on the command line: an existing file path, or a built-in name.
 pub fn load_any(arg: &str) -> Result<LoadedScenario, InputError> {
+    load_any_with(arg, &Registry::builtin())
+}
+
+/// [`load_any`] with the registry's controller kinds.
+pub fn load_any_with(arg: &str, registry: &Registry) -> Result<LoadedScenario, InputError> {
     let p = Path::new(arg);
     if p.exists() || arg.ends_with(".toml") {
-        return load(p);
+        return load_with(p, registry);
     }
-    builtin(arg).unwrap_or_else(|| {
+    builtin_with(arg, registry).unwrap_or_else(|| {
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
         Err(InputError::one(
             arg,

@@ -70,7 +70,7 @@
 //!
 //! ```
 //! use wmr_sim::spline::WaypointSpline;
-//! use wmr_sim::core::reference::Reference;
+//! use wmr_core::reference::Reference;
 //! // A quarter turn through four waypoints.
 //! let s = WaypointSpline::new(&[0.0, 1.0, 2.0, 3.0], &[0.0, 1.0, 1.7, 2.0], &[0.0, 0.3, 1.0, 2.0])?;
 //! let r = s.eval(2.0);

@@ -10,7 +10,7 @@
 
 use crate::error::{InputError, InputIssue};
 use crate::runner::{Prepared, RunError, RunOptions, RunRecord};
-use crate::scenario::{self, ControllerSpec, LoadedScenario};
+use crate::scenario::{self, BuiltinSpec, ControllerSpec, LoadedScenario};
 use crate::train::{self, Sample, TrainReport, TrainSettings};
 use std::path::{Path, PathBuf};
 use wmr_core::control::nn::NnWeights;
@@ -37,16 +37,18 @@ pub fn study_train_settings() -> TrainSettings {
 /// The excitation scenarios on the true robot (and motors) of `target`.
 pub fn excitation_for(target: &LoadedScenario) -> Result<Vec<LoadedScenario>, InputError> {
     let mut out = Vec::new();
-    let to_table = |v: Result<toml::Table, toml::ser::Error>| v.map_err(|e| InputError::Data(format!("{}: {e}", target.origin)));
+    let builtin = |file: String| move |e: &dyn std::fmt::Display| InputError::Builtin { file: file.clone(), message: e.to_string() };
+    let to_table = |v: Result<toml::Table, toml::ser::Error>| v.map_err(|e| builtin(target.origin.clone())(&e));
     let robot = to_table(toml::Table::try_from(target.scenario.robot))?;
     let motors = target.scenario.motors.map(|m| to_table(toml::Table::try_from(m))).transpose()?;
     for (name, text) in EXCITATION {
-        let mut t: toml::Table = toml::from_str(text).map_err(|e| InputError::Data(format!("builtin:{name}: {e}")))?;
+        let fail = builtin(format!("builtin:{name}"));
+        let mut t: toml::Table = toml::from_str(text).map_err(|e| fail(&e))?;
         t.insert("robot".into(), toml::Value::Table(robot.clone()));
         if let Some(m) = &motors {
             t.insert("motors".into(), toml::Value::Table(m.clone()));
         }
-        let text = toml::to_string(&t).map_err(|e| InputError::Data(format!("builtin:{name}: {e}")))?;
+        let text = toml::to_string(&t).map_err(|e| fail(&e))?;
         out.push(scenario::parse(&text, &format!("builtin:{name} (robot of {})", target.origin), PathBuf::from("."))?);
     }
     Ok(out)
@@ -156,7 +158,7 @@ pub fn trained_weights(
 pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
     let mut specs = s.controllers();
     for c in &mut specs {
-        if let ControllerSpec::Nn { network, .. } = c {
+        if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
             if network.weights.is_none() {
                 network.weights = Some(trained.path.clone());
                 network.hidden = trained.weights.hidden;
@@ -168,7 +170,7 @@ pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
 
 /// Whether a scenario has an NN controller without its own weight file (so it needs training).
 pub fn needs_training(s: &LoadedScenario) -> bool {
-    s.controllers().iter().any(|c| matches!(c, ControllerSpec::Nn { network, .. } if network.weights.is_none()))
+    s.controllers().iter().any(|c| c.network().is_some_and(|n| n.weights.is_none()))
 }
 
 /// The outcome of one scenario of the study.

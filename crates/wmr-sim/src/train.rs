@@ -38,7 +38,7 @@
 //! they do not depend on the platform's maths library).
 //!
 //! ```
-//! use wmr_sim::core::{control::nn::input_vector, dynamics, nalgebra::Vector2, params::RobotParams, rng::SplitMix64};
+//! use wmr_core::{control::nn::input_vector, dynamics, nalgebra::Vector2, params::RobotParams, rng::SplitMix64};
 //! use wmr_sim::train::{train, Sample, TrainSettings};
 //! use wmr_sim::weights;
 //! // Pairs of the true inverse model (a log would give them through `samples_from_log`).

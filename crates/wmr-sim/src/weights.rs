@@ -37,7 +37,7 @@
 //!
 //! ```
 //! use wmr_sim::weights::{from_json_str, to_json_string, Meta};
-//! use wmr_sim::core::control::nn::NnWeights;
+//! use wmr_core::control::nn::NnWeights;
 //! let net = NnWeights::random(3, 0.5, 7);
 //! let text = to_json_string(&net, &Meta::new()).unwrap();
 //! assert_eq!(from_json_str("example", &text).unwrap(), net);

@@ -1,9 +1,10 @@
 //! Closed-loop behaviour of the three controllers (issue 3's "done when").
 
 use std::path::PathBuf;
-use wmr_core::control::{ControlInput, ControlOutput, Controller};
+use wmr_core::control::{Command, ControlInput, Controller, KinematicOutput};
+use wmr_sim::build::AnyController;
 use wmr_sim::log::LogRow;
-use wmr_sim::run::simulate;
+use wmr_sim::run::{simulate, LyapunovObserver};
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario;
 
@@ -68,16 +69,18 @@ fn computed_torque_velocity_error_decays_exponentially() {
     assert!(last.error.iter().all(|e| e.abs() < 1e-4), "tracking did not converge: {:?}", last.error);
 }
 
-/// Records every output of the wrapped controller (to compare v̇_c with a difference of v_c).
-struct Recorder<C> {
-    inner: C,
-    outputs: Vec<(f64, ControlOutput)>,
+/// Records the kinematic law's output of a wrapped PD controller at every tick (to compare
+/// v̇_c with a difference of v_c).
+struct Recorder {
+    inner: AnyController,
+    outputs: Vec<(f64, KinematicOutput)>,
 }
 
-impl<C: Controller> Controller for Recorder<C> {
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
+impl Controller for Recorder {
+    fn step(&mut self, input: &ControlInput) -> Command {
         let o = self.inner.step(input);
-        self.outputs.push((input.t, o));
+        let AnyController::KinematicPd(pd) = &self.inner else { panic!("a kinematic_pd controller") };
+        self.outputs.push((input.t, *pd.kinematic()));
         o
     }
     fn reset(&mut self) {
@@ -104,12 +107,12 @@ fn vc_dot_mismatch(dt: f64) -> f64 {
         "#
     ));
     let mut rec = Recorder { inner: p.controllers[0].1.clone(), outputs: Vec::new() };
-    simulate(&p.setup, &mut rec, None, |_| Ok::<(), ()>(())).unwrap();
+    simulate(&p.setup, &mut rec, LyapunovObserver::none(), |_| Ok::<(), ()>(())).unwrap();
     let o = &rec.outputs;
     (1..o.len() - 1)
         .map(|k| {
-            let fd = (o[k + 1].1.kinematic.v_c - o[k - 1].1.kinematic.v_c) / (o[k + 1].0 - o[k - 1].0);
-            let an = o[k].1.kinematic.v_c_dot;
+            let fd = (o[k + 1].1.v_c - o[k - 1].1.v_c) / (o[k + 1].0 - o[k - 1].0);
+            let an = o[k].1.v_c_dot;
             (fd - an).norm() / (1.0 + an.norm())
         })
         .fold(0.0, f64::max)
@@ -167,13 +170,14 @@ fn nn_beats_computed_torque_under_model_error_with_bounded_weights() {
     let (ct, nn) = (&recs[0], &recs[1]);
     let (rms_ct, rms_nn) = (rms_pos(&ct.rows, 24.0), rms_pos(&nn.rows, 24.0));
     assert!(rms_nn < rms_ct, "RMS after 24 s: NN {rms_nn:.5} m vs computed torque {rms_ct:.5} m");
-    let z_max = nn.rows.iter().map(|r| r.nn.map_or(f64::NAN, |d| d.w_norm.hypot(d.v_norm))).fold(0.0, f64::max);
+    // The NN's signals start with ‖Ŵ‖ and ‖V̂‖ (`NN_SIGNALS`).
+    assert_eq!((nn.signals[0].name, nn.signals[1].name), ("nn_w_norm", "nn_v_norm"));
+    let z = |r: &wmr_sim::log::LogRow| r.signals.get(0).unwrap().hypot(r.signals.get(1).unwrap());
+    let z_max = nn.rows.iter().map(z).fold(0.0, f64::max);
     assert!(z_max.is_finite() && z_max < 50.0, "weights unbounded: max ‖Z‖ = {z_max}");
     // No growth trend: the second half's largest norm is not above the first half's by more
     // than the disturbance step at 60 s can explain (e-modification bounds the weights).
-    let max_in = |a: f64, b: f64| {
-        nn.rows.iter().filter(|r| r.t >= a && r.t < b).map(|r| r.nn.unwrap().w_norm.hypot(r.nn.unwrap().v_norm)).fold(0.0, f64::max)
-    };
+    let max_in = |a: f64, b: f64| nn.rows.iter().filter(|r| r.t >= a && r.t < b).map(z).fold(0.0, f64::max);
     let (first, second) = (max_in(0.0, 60.0), max_in(60.0, 120.1));
     assert!(second < 1.5 * first, "weights grow: max ‖Z‖ {first} in [0, 60) s, {second} in [60, 120] s");
     eprintln!("RMS after 24 s: NN {rms_nn:.5} m, computed torque {rms_ct:.5} m; max ‖Z‖ = {z_max:.3}");

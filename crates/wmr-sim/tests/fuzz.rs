@@ -23,10 +23,10 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
-use wmr_sim::core::control::nn::NnWeights;
-use wmr_sim::core::control::{CommandKind, ControlInput, Controller};
-use wmr_sim::core::reference::{RefPoint, Reference};
-use wmr_sim::core::Pose;
+use wmr_core::control::nn::NnWeights;
+use wmr_core::control::{ControlInput, Controller};
+use wmr_core::reference::{RefPoint, Reference};
+use wmr_core::Pose;
 use wmr_sim::error::InputError;
 use wmr_sim::open_loop::OpenLoop;
 use wmr_sim::run::{RunStatus, Setup};
@@ -1201,7 +1201,8 @@ proptest! {
 
 fn check_open_loop(bytes: &[u8]) -> Result<(), TestCaseError> {
     let shown = String::from_utf8_lossy(bytes);
-    let r = no_panic("OpenLoop::from_reader", &shown, || OpenLoop::from_reader("fuzz_cmd.csv", bytes, CommandKind::Torque))?;
+    let r =
+        no_panic("OpenLoop::from_reader", &shown, || OpenLoop::from_reader("fuzz_cmd.csv", bytes, wmr_sim::open_loop::Channel::Torque))?;
     match r {
         Err(e) => check_message("OpenLoop::from_reader", &e.to_string(), "fuzz_cmd.csv", &shown),
         Ok(mut o) => no_panic("OpenLoop::value_at", &shown, || {

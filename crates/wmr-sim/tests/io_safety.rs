@@ -29,7 +29,7 @@ fn cache_entry_being_trained_elsewhere_is_waited_for_and_reused() {
     let waited_for = rx.recv_timeout(Duration::from_secs(120)).expect("trained_weights must wait for the lock");
     assert_eq!(waited_for, entry);
     // The other process finishes: it writes the entry, then releases the lock.
-    let theirs = wmr_sim::core::control::nn::NnWeights::random(10, 0.3, 99);
+    let theirs = wmr_core::control::nn::NnWeights::random(10, 0.3, 99);
     wmr_sim::weights::save(&entry, &theirs, &Default::default()).unwrap();
     drop(other);
     let got = worker.join().unwrap();

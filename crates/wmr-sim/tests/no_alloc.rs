@@ -139,14 +139,14 @@ fn simulate_allocates_nothing_per_tick() {
                 let mut counts = Vec::new();
                 for p in [&short, &long] {
                     let (spec, ctrl) = &p.controllers[i];
-                    let ky = spec.kinematic().map(|k| k.ky);
-                    let settings = p.metrics_settings();
+                    let observer = wmr_sim::build::observer(&p.loaded, spec);
+                    let settings = p.metrics_settings().with_signals(wmr_core::control::Controller::signals(ctrl));
                     let mut c = ctrl.clone();
                     let mut status = RunStatus::Completed;
                     let mut rows = 0u64;
                     let logged = allocations_during(|| {
                         let mut acc = MetricsAccumulator::new(settings);
-                        let s = simulate(&p.setup, &mut c, ky, |row| {
+                        let s = simulate(&p.setup, &mut c, observer, |row| {
                             acc.push(row);
                             rows += 1;
                             Ok::<(), ()>(())

@@ -306,9 +306,9 @@ fn voltage_conversion_uses_model_geometry() {
     let rows = p.run(0, &wmr_sim::runner::RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).unwrap().rows;
     let (mut checked, mut distinct) = (0, 0);
     for row in rows.iter().step_by(20) {
-        let nu = wmr_sim::core::nalgebra::Vector2::new(row.nu[0], row.nu[1]);
-        let phi = wmr_sim::core::kinematics::wheel_speeds(&model, nu);
-        let phi_true = wmr_sim::core::kinematics::wheel_speeds(&robot, nu);
+        let nu = wmr_core::nalgebra::Vector2::new(row.nu[0], row.nu[1]);
+        let phi = wmr_core::kinematics::wheel_speeds(&model, nu);
+        let phi_true = wmr_core::kinematics::wheel_speeds(&robot, nu);
         for w in 0..2 {
             let u = motor.voltage_for_torque(row.torque_cmd[w], phi[w]);
             if u.abs() >= motor.voltage_limit {
@@ -606,8 +606,12 @@ fn tagged_entries_parse_the_same_through_toml() {
         let back: scenario::Scenario = toml::from_str(&toml::to_string(&ours).unwrap()).unwrap();
         assert_eq!(back, ours, "{name}");
     }
-    let e = toml::from_str::<scenario::Scenario>("name = 'x'\n[[controller]]\nkind = 'pid'\n").unwrap_err();
-    assert!(e.to_string().contains("unknown variant `pid`"), "{e}");
+    // A `kind` that is not built in reads as an entry of a registered kind (issue 10); the
+    // reader with the built-in registry refuses it, naming the key, the line and the kinds.
+    let raw = toml::from_str::<scenario::Scenario>("name = 'x'\n[[controller]]\nkind = 'pid'\n").unwrap();
+    assert!(matches!(&raw.controllers[0], scenario::ControllerSpec::Custom(c) if c.kind == "pid"), "{raw:?}");
+    let e = parse("name = 'x'\n[[controller]]\nkind = 'pid'\n").unwrap_err().to_string();
+    assert!(e.contains(":3:1: key `controller[0].kind` = \"pid\": expected one of \"kinematic_pd\", \"computed_torque\""), "{e}");
 }
 
 /// The issues of a sweep or tune file as `(key, line)`.

@@ -74,7 +74,15 @@ fn trained_start_has_smaller_peak_transient_error_than_random_start() {
 fn record(kind: &'static str, rms: f64) -> RunRecord {
     let mut metrics = Metrics::from_rows(MetricsSettings::new(1e-3, 1.0), std::iter::empty());
     metrics.pos_rms_after_transient_m = Some(rms);
-    RunRecord { name: kind.into(), kind, status: RunStatus::Completed, metrics, rows: Vec::new(), csv: None }
+    RunRecord {
+        name: kind.into(),
+        kind: kind.into(),
+        signals: Vec::new(),
+        status: RunStatus::Completed,
+        metrics,
+        rows: Vec::new(),
+        csv: None,
+    }
 }
 
 /// The verdicts are computed from the metrics: flipping the numbers flips the verdict.

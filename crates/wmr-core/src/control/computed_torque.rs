@@ -6,9 +6,33 @@
 //! When the model is wrong (payload, friction), the mismatch acts as a disturbance that only
 //! the feedback `K₄` rejects — the point of the study.
 
-use super::{Command, ControlInput, ControlOutput, Controller, KinematicLaw};
-use crate::params::RobotParams;
+use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput};
+use crate::params::{RobotParams, Validate, Violation};
 use nalgebra::Vector2;
+
+/// Gains of computed torque (`[controller.gains]` of `kind = "computed_torque"`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct CtGains {
+    /// `K₄ = diag(k4[0], k4[1])`, 1/s: bandwidth of the velocity loop (v and ω). Default
+    /// `[10, 10]`. Choose it several times the kinematic loop's `v_r √K_y`.
+    pub k4: [f64; 2],
+}
+
+impl Default for CtGains {
+    fn default() -> Self {
+        Self { k4: [10.0, 10.0] }
+    }
+}
+
+impl Validate for CtGains {
+    /// Both entries finite and > 0.
+    fn validate(&self, report: &mut dyn FnMut(Violation)) {
+        crate::params::check_positive("k4[0]", self.k4[0], report);
+        crate::params::check_positive("k4[1]", self.k4[1], report);
+    }
+}
 
 /// Backstepping computed-torque controller.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,23 +44,36 @@ pub struct ComputedTorque {
     pub k4: Vector2<f64>,
     /// What the controller believes the robot is (M̂, V̂, F̂, B̄).
     pub model: RobotParams,
+    last: KinematicOutput,
 }
 
 impl ComputedTorque {
     /// A controller with the given law, velocity-loop gains and nominal model.
-    pub fn new(law: KinematicLaw, k4: Vector2<f64>, model: RobotParams) -> Self {
-        Self { law, k4, model }
+    pub fn new(law: KinematicLaw, gains: CtGains, model: RobotParams) -> Self {
+        Self { law, k4: Vector2::from(gains.k4), model, last: KinematicOutput::default() }
+    }
+
+    /// The kinematic law's output at the last step.
+    pub fn kinematic(&self) -> &KinematicOutput {
+        &self.last
     }
 }
 
 impl Controller for ComputedTorque {
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
+    fn step(&mut self, input: &ControlInput) -> Command {
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let u = k.v_c_dot + self.k4.component_mul(&(k.v_c - input.nu));
         let tau_bar = crate::dynamics::generalised_force(&self.model, input.nu, input.nu, u);
-        ControlOutput { command: Command::torque(self.model.b_bar_inv(tau_bar)), kinematic: k, nn: None }
+        self.last = k;
+        Command::Torque(self.model.b_bar_inv(tau_bar))
     }
 
-    fn reset(&mut self) {}
+    fn reset(&mut self) {
+        self.last = KinematicOutput::default();
+    }
+
+    fn velocity_command(&self) -> Option<Vector2<f64>> {
+        Some(self.last.v_c)
+    }
 }

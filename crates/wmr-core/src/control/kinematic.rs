@@ -48,6 +48,14 @@ impl TrackingError {
     }
 }
 
+/// Kanayama's Lyapunov function of the tracking error, `V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y`
+/// (m²; Kanayama et al. 1990, restated in MODEL §7), for a kinematic law with cross-track
+/// gain `ky` (1/m²).
+#[inline]
+pub fn lyapunov_v1(e: &TrackingError, ky: f64) -> f64 {
+    0.5 * (e.x * e.x + e.y * e.y) + (1.0 - libm::cos(e.theta)) / ky
+}
+
 /// Gains of the kinematic law (S-19). All must be > 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -83,10 +91,10 @@ pub struct KinematicOutput {
 }
 
 impl KinematicLaw {
-    /// `V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y`.
+    /// `V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y` ([`lyapunov_v1`] with this law's `K_y`).
     #[inline]
     pub fn lyapunov(&self, e: &TrackingError) -> f64 {
-        0.5 * (e.x * e.x + e.y * e.y) + (1.0 - libm::cos(e.theta)) / self.ky
+        lyapunov_v1(e, self.ky)
     }
 
     /// Error dynamics (S-20) at measured body velocities `nu`: `(ė_x, ė_y, ė_θ)`.
@@ -109,9 +117,11 @@ impl KinematicLaw {
         );
         KinematicOutput { error: e, v_c, v_c_dot, v1: self.lyapunov(&e) }
     }
+}
 
-    /// Reports every out-of-range gain.
-    pub fn validate(&self, report: &mut dyn FnMut(crate::params::Violation)) {
+impl crate::params::Validate for KinematicLaw {
+    /// Every gain finite and > 0.
+    fn validate(&self, report: &mut dyn FnMut(crate::params::Violation)) {
         crate::params::check_positive("kx", self.kx, report);
         crate::params::check_positive("ky", self.ky, report);
         crate::params::check_positive("ktheta", self.ktheta, report);

@@ -25,7 +25,7 @@
 //! (and N·m·s/rad for yaw). We keep a separate `K_v` with those units; a fair comparison sets
 //! `K_v ≈ M̄ K₄` of the nominal robot (the defaults do).
 
-use super::{Command, ControlInput, ControlOutput, Controller, KinematicLaw, NnDiagnostics};
+use super::{Command, ControlInput, Controller, KinematicLaw, Signal};
 use crate::params::{check_positive, RobotParams, Violation};
 use crate::rng::SplitMix64;
 use nalgebra::Vector2;
@@ -156,9 +156,9 @@ impl Default for NnGains {
     }
 }
 
-impl NnGains {
+impl crate::params::Validate for NnGains {
     /// Reports every out-of-range gain (all must be finite; F, G, κ, K_v > 0; K_Z, Z_B ≥ 0).
-    pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
+    fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("kv[0]", self.kv[0], report);
         check_positive("kv[1]", self.kv[1], report);
         check_positive("f", self.f, report);
@@ -186,6 +186,46 @@ pub struct NnController {
     /// `(‖Ŵ‖², ‖V̂‖²)` of the current weights, accumulated while the tuning laws write them (so
     /// a step does not read every weight a second time).
     norms2: [f64; 2],
+    /// What the last step computed, for [`Controller::read_signals`] (the norms squared).
+    last: NnDiagnostics,
+    last_v_c: Vector2<f64>,
+}
+
+/// Internal signals of the NN controller at a step, before its tuning laws update the weights
+/// (seed Figs. 10, 12, 16); published as the signals [`NN_SIGNALS`].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct NnDiagnostics {
+    /// Frobenius norm of the output weights Ŵ.
+    pub w_norm: f64,
+    /// Frobenius norm of the input weights V̂.
+    pub v_norm: f64,
+    /// Selected output weights: `Ŵ[1][0]` (hidden unit 1 → force) and `Ŵ[2][1]` (hidden unit
+    /// 2 → yaw torque); row 0 is the bias unit. See [`NnWeights`] for the layout.
+    pub w_sel: [f64; 2],
+    /// Selected input weights: `V̂[0][1]` (hidden unit 1 ← v_c) and `V̂[1][2]` (hidden unit 2 ←
+    /// ω_c).
+    pub v_sel: [f64; 2],
+    /// The network's estimate f̂ = Ŵᵀσ̂ of the inverse dynamics, (N, N·m).
+    pub f_hat: Vector2<f64>,
+}
+
+/// The NN controller's signals (log columns `nn_*`), in the order of [`NnDiagnostics`]'s fields.
+pub const NN_SIGNALS: [Signal; 8] = [
+    Signal { name: "nn_w_norm", unit: "1", description: "‖Ŵ‖ (Frobenius)" },
+    Signal { name: "nn_v_norm", unit: "1", description: "‖V̂‖ (Frobenius)" },
+    Signal { name: "nn_w_1_0", unit: "1", description: "Ŵ[1][0], hidden unit 1 → force" },
+    Signal { name: "nn_w_2_1", unit: "1", description: "Ŵ[2][1], hidden unit 2 → yaw torque" },
+    Signal { name: "nn_v_0_1", unit: "1", description: "V̂[0][1], hidden unit 1 ← v_c" },
+    Signal { name: "nn_v_1_2", unit: "1", description: "V̂[1][2], hidden unit 2 ← ω_c" },
+    Signal { name: "nn_fhat_F_N", unit: "N", description: "f̂ force component" },
+    Signal { name: "nn_fhat_T_Nm", unit: "N·m", description: "f̂ yaw-torque component" },
+];
+
+impl NnDiagnostics {
+    /// The diagnostics as the values of [`NN_SIGNALS`].
+    pub fn to_array(&self) -> [f64; 8] {
+        [self.w_norm, self.v_norm, self.w_sel[0], self.w_sel[1], self.v_sel[0], self.v_sel[1], self.f_hat[0], self.f_hat[1]]
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -200,7 +240,25 @@ impl NnController {
     pub fn new(law: KinematicLaw, gains: NnGains, geometry: RobotParams, initial: NnWeights) -> Self {
         let scratch = Scratch { sig: [0.0; MAX_HIDDEN + 1], z: [0.0; MAX_HIDDEN], b: [0.0; MAX_HIDDEN] };
         let norms2 = [initial.w_norm2(), initial.v_norm2()];
-        Self { law, gains, geometry, weights: initial.clone(), initial, scratch, norms2 }
+        Self {
+            law,
+            gains,
+            geometry,
+            weights: initial.clone(),
+            initial,
+            scratch,
+            norms2,
+            last: NnDiagnostics::default(),
+            last_v_c: Vector2::zeros(),
+        }
+    }
+
+    /// The diagnostics of the last step (before its weight update).
+    pub fn diagnostics(&self) -> NnDiagnostics {
+        let mut d = self.last;
+        d.w_norm = libm::sqrt(d.w_norm);
+        d.v_norm = libm::sqrt(d.v_norm);
+        d
     }
 
     /// The current weights.
@@ -210,7 +268,7 @@ impl NnController {
 }
 
 impl Controller for NnController {
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
+    fn step(&mut self, input: &ControlInput) -> Command {
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let e_c = k.v_c - input.nu;
         let x = input_vector(k.v_c, k.v_c_dot, input.nu);
@@ -223,13 +281,16 @@ impl Controller for NnController {
         let robust = g.kz * (z_norm + g.zb);
         let tau_bar = f_hat + Vector2::new(g.kv[0] * e_c[0], g.kv[1] * e_c[1]) + e_c * robust;
         let tau = self.geometry.b_bar_inv(tau_bar);
-        let diag = NnDiagnostics {
-            w_norm: libm::sqrt(w2),
-            v_norm: libm::sqrt(v2),
+        // What the signals report: the weights before this step's update. The norms are
+        // square-rooted only when read.
+        self.last = NnDiagnostics {
+            w_norm: w2,
+            v_norm: v2,
             w_sel: [nw.w[1][0], nw.w[2.min(nw.hidden)][1]],
             v_sel: [nw.v[0][1], nw.v[1.min(nw.hidden - 1)][2]],
             f_hat,
         };
+        self.last_v_c = k.v_c;
 
         // Tuning laws, forward Euler over T_c with this tick's σ̂, V̂ᵀx, Ŵ and e_c.
         let dt = input.dt;
@@ -266,12 +327,28 @@ impl Controller for NnController {
             }
         }
         self.norms2 = [w2_new, v2_new];
-        ControlOutput { command: Command::torque(tau), kinematic: k, nn: Some(diag) }
+        Command::Torque(tau)
     }
 
     fn reset(&mut self) {
         self.weights = self.initial.clone();
         self.norms2 = [self.initial.w_norm2(), self.initial.v_norm2()];
+        self.last = NnDiagnostics::default();
+        self.last_v_c = Vector2::zeros();
+    }
+
+    fn velocity_command(&self) -> Option<Vector2<f64>> {
+        Some(self.last_v_c)
+    }
+
+    fn signals(&self) -> &[Signal] {
+        &NN_SIGNALS
+    }
+
+    fn read_signals(&self, out: &mut [f64]) {
+        for (o, x) in out.iter_mut().zip(self.diagnostics().to_array()) {
+            *o = x;
+        }
     }
 }
 

@@ -4,10 +4,13 @@
 //! `φ̇_c = ((v_c + L ω_c)/r, (v_c − L ω_c)/r)`, and each wheel runs a PD loop on its speed error
 //! `e_φ = φ̇_c − φ̇`: `τ = K_p e_φ + K_d (e_φ,k − e_φ,k−1)/T_c` (backward difference over one
 //! control period; zero on the first tick). The loop needs only the geometry (`r`, `L`).
+//!
+//! The wheel loops alone are [`WheelPd`]: what the simulator uses to track the body-velocity
+//! set-points of a kinematic-level controller ([`super::Command::Velocity`]).
 
-use super::{Command, ControlInput, ControlOutput, Controller, KinematicLaw};
+use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput};
 use crate::kinematics::wheel_speeds;
-use crate::params::RobotParams;
+use crate::params::{RobotParams, Validate, Violation};
 use nalgebra::Vector2;
 
 /// PD gains per wheel.
@@ -29,11 +32,17 @@ impl Default for PdGains {
     }
 }
 
-/// Kinematic law + PD wheel-speed loops.
+impl Validate for PdGains {
+    /// `K_p` finite and > 0, `K_d` finite and ≥ 0.
+    fn validate(&self, report: &mut dyn FnMut(Violation)) {
+        crate::params::check_positive("kp", self.kp, report);
+        crate::params::check_non_negative("kd", self.kd, report);
+    }
+}
+
+/// The two wheel-speed PD loops: body-velocity set-point → wheel torques.
 #[derive(Clone, Debug, PartialEq)]
-pub struct KinematicPd {
-    /// The kinematic law.
-    pub law: KinematicLaw,
+pub struct WheelPd {
     /// PD gains.
     pub gains: PdGains,
     /// Geometry used for inverse kinematics (only `wheel_radius` and `half_track` are read).
@@ -41,27 +50,66 @@ pub struct KinematicPd {
     prev_error: Option<Vector2<f64>>,
 }
 
+impl WheelPd {
+    /// Wheel loops with the given gains and nominal geometry.
+    pub fn new(gains: PdGains, model: RobotParams) -> Self {
+        Self { gains, model, prev_error: None }
+    }
+
+    /// Torques `(τ_R, τ_L)` that drive the measured body velocities `nu` towards `v_c`, and the
+    /// loops' state advanced one period of `dt` s.
+    #[inline]
+    pub fn torque(&mut self, v_c: Vector2<f64>, nu: Vector2<f64>, dt: f64) -> Vector2<f64> {
+        let e = wheel_speeds(&self.model, v_c) - wheel_speeds(&self.model, nu);
+        let de = match self.prev_error {
+            Some(p) => (e - p) / dt,
+            None => Vector2::zeros(),
+        };
+        self.prev_error = Some(e);
+        e * self.gains.kp + de * self.gains.kd
+    }
+
+    /// Forgets the previous error (the derivative term is zero on the next tick).
+    pub fn reset(&mut self) {
+        self.prev_error = None;
+    }
+}
+
+/// Kinematic law + PD wheel-speed loops.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KinematicPd {
+    /// The kinematic law.
+    pub law: KinematicLaw,
+    /// The wheel loops.
+    pub wheels: WheelPd,
+    last: KinematicOutput,
+}
+
 impl KinematicPd {
     /// A controller with the given law, gains and nominal geometry.
     pub fn new(law: KinematicLaw, gains: PdGains, model: RobotParams) -> Self {
-        Self { law, gains, model, prev_error: None }
+        Self { law, wheels: WheelPd::new(gains, model), last: KinematicOutput::default() }
+    }
+
+    /// The kinematic law's output at the last step.
+    pub fn kinematic(&self) -> &KinematicOutput {
+        &self.last
     }
 }
 
 impl Controller for KinematicPd {
-    fn step(&mut self, input: &ControlInput) -> ControlOutput {
-        let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
-        let e = wheel_speeds(&self.model, k.v_c) - wheel_speeds(&self.model, input.nu);
-        let de = match self.prev_error {
-            Some(p) => (e - p) / input.dt,
-            None => Vector2::zeros(),
-        };
-        self.prev_error = Some(e);
-        let tau = e * self.gains.kp + de * self.gains.kd;
-        ControlOutput { command: Command::torque(tau), kinematic: k, nn: None }
+    #[inline]
+    fn step(&mut self, input: &ControlInput) -> Command {
+        self.last = self.law.evaluate(&input.pose, input.nu, &input.reference);
+        Command::Torque(self.wheels.torque(self.last.v_c, input.nu, input.dt))
     }
 
     fn reset(&mut self) {
-        self.prev_error = None;
+        self.wheels.reset();
+        self.last = KinematicOutput::default();
+    }
+
+    fn velocity_command(&self) -> Option<Vector2<f64>> {
+        Some(self.last.v_c)
     }
 }

@@ -2,8 +2,10 @@
 //! starts off a circular reference and converges onto it, with controller-dependent speed.
 #![allow(dead_code)]
 
+use wmr_core::control::nn::{NnDiagnostics, NN_SIGNALS};
+use wmr_core::control::Signal;
 use wmr_report::LogRow;
-use wmr_sim::core::control::NnDiagnostics;
+use wmr_sim::log::SignalValues;
 
 /// Reference circle radius, m.
 pub const RADIUS: f64 = 1.5;
@@ -32,13 +34,14 @@ pub fn circle_run(duration: f64, hz: f64, rate: f64, nn: bool) -> Vec<LogRow> {
             let nu = [V_REF * (1.0 - 0.5 * decay), w_ref + 0.3 * decay * wobble];
             let torque = [0.4 + 2.0 * decay * (2.0 * t).sin() + 0.05 * (40.0 * t).sin(), 0.3 - 1.5 * decay * (2.0 * t).cos()];
             let v1 = 0.5 * (error[0] * error[0] + error[1] * error[1]) + (1.0 - e_th.cos()) / 10.0;
-            let nn = nn.then(|| NnDiagnostics {
+            let signals = nn.then(|| NnDiagnostics {
                 w_norm: 2.0 - decay,
                 v_norm: 1.5 - 0.5 * decay * wobble,
                 w_sel: [0.3 * (1.0 - decay), -0.2 * (1.0 - decay) + 0.05 * decay * wobble],
                 v_sel: [0.1, -0.1],
                 ..Default::default()
             });
+            let signals = signals.map_or_else(SignalValues::default, |d| SignalValues::from_slice(&d.to_array()));
             LogRow {
                 t,
                 pose,
@@ -52,7 +55,7 @@ pub fn circle_run(duration: f64, hz: f64, rate: f64, nn: bool) -> Vec<LogRow> {
                 torque_cmd: torque,
                 v1,
                 v2: v1 * 1.1,
-                nn,
+                signals,
                 ..Default::default()
             }
         })
@@ -125,4 +128,13 @@ pub fn decode_png(path: &std::path::Path) -> Image {
     let rgb =
         buf[..info.buffer_size()].chunks(channels).map(|p| if channels >= 3 { [p[0], p[1], p[2]] } else { [p[0], p[0], p[0]] }).collect();
     Image { width: info.width as usize, height: info.height as usize, rgb }
+}
+
+/// The signals of a run of [`study`]: the NN's for `"nn"`, none for the others.
+pub fn signals_of(controller: &str) -> &'static [Signal] {
+    if controller == "nn" {
+        &NN_SIGNALS
+    } else {
+        &[]
+    }
 }

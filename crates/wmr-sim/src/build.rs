@@ -1,0 +1,221 @@
+//! The build layer: a validated scenario ([`crate::scenario`], the file format) turned into the
+//! runtime objects the run loop ([`crate::run`]) works on — the [`Setup`] (plant, reference,
+//! timing, disturbances), the controllers ([`AnyController`]) and their observers.
+//!
+//! This is the only place where the schema meets the loop: `run.rs` imports nothing of the
+//! file format, so a library user can build a [`Setup`] and a controller by hand (or with
+//! [`crate::scenario::ScenarioBuilder`]) and call [`crate::run::simulate`] directly.
+
+use crate::error::{InputError, InputIssue};
+use crate::open_loop::{Channel, OpenLoop};
+use crate::reference::{waypoint_spline, AnyReference};
+use crate::registry::{BuildContext, DynController};
+use crate::run::{LyapunovObserver, Setup};
+use crate::scenario::{BuiltinSpec, ControllerSpec, IntegratorKind, LoadedScenario, OpenLoopInput, ReferenceSpec};
+use nalgebra::Vector2;
+use wmr_core::actuator::Actuator;
+use wmr_core::control::computed_torque::ComputedTorque;
+use wmr_core::control::nn::{NnController, NnWeights};
+use wmr_core::control::pd::KinematicPd;
+use wmr_core::control::{Command, ControlInput, Controller, Signal};
+use wmr_core::plant::{self, Plant};
+use wmr_core::reference::{Circle, FigureEight, Line};
+
+impl Setup {
+    /// Builds the setup of a validated scenario (reads its reference CSV, if any).
+    pub fn new(s: &LoadedScenario) -> Result<Self, InputError> {
+        let sc = &s.scenario;
+        let sim = &sc.simulation;
+        let substeps = sim.substeps().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
+            InputError::one(
+                &s.origin,
+                InputIssue::new(
+                    "simulation.control_period",
+                    sim.control_period,
+                    format!("a whole multiple of simulation.plant_step (at most {} of them)", crate::scenario::MAX_SUBSTEPS),
+                ),
+            )
+        })?;
+        let actuator = match sc.motors {
+            Some(m) => Actuator::Motor(m),
+            None => Actuator::Ideal,
+        };
+        let p = sc.initial.pose;
+        Ok(Self {
+            plant: Plant { robot: sc.robot, actuator },
+            model_motors: s.model_motors.or(sc.motors),
+            model: s.model,
+            reference: reference(s)?,
+            plant_step: sim.plant_step,
+            substeps,
+            ticks: sim.ticks(),
+            log_every: sim.log_every,
+            torque_limit: sim.torque_limit,
+            max_speed: sim.max_speed,
+            max_yaw_rate: sim.max_yaw_rate,
+            initial: plant::state(wmr_core::Pose::new(p[0], p[1], p[2]), Vector2::from(sc.initial.velocity)),
+            disturbances: sc.disturbances.clone(),
+            seed: sim.seed,
+            dormand_prince: match sim.integrator {
+                IntegratorKind::Rk4 => None,
+                IntegratorKind::DormandPrince => Some(crate::integrate::DormandPrince {
+                    rtol: sim.rtol,
+                    atol: sim.atol,
+                    h_min: 1e-14 * sim.control_period.max(1.0),
+                    h_max: sim.control_period,
+                    max_steps: 100_000,
+                }),
+            },
+            velocity_loop: sim.velocity_loop,
+        })
+    }
+}
+
+/// Builds the scenario's reference (reading its CSV, if any).
+pub fn reference(s: &LoadedScenario) -> Result<AnyReference, InputError> {
+    Ok(match &s.scenario.reference {
+        ReferenceSpec::Line { start, heading, speed } => AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }),
+        ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => AnyReference::Circle(Circle {
+            centre: *centre,
+            radius: *radius,
+            speed: *speed,
+            start_angle: *start_angle,
+            clockwise: *clockwise,
+        }),
+        ReferenceSpec::FigureEight { centre, amplitude, frequency } => {
+            AnyReference::FigureEight(FigureEight { centre: *centre, amplitude: *amplitude, frequency: *frequency })
+        }
+        ReferenceSpec::Waypoints { points } => AnyReference::Spline(waypoint_spline(points).map_err(|e| {
+            InputError::one(&s.origin, InputIssue { key: "reference.points".into(), value: None, expected: e.to_string(), line: None })
+        })?),
+        ReferenceSpec::Csv { path } => AnyReference::Sampled(crate::sampled::SampledReference::from_csv_path(&s.resolve(path))?),
+    })
+}
+
+/// A controller built from a scenario entry: the built-in kinds dispatched statically (no
+/// virtual call per tick), a registered kind behind a box.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub enum AnyController {
+    /// (a) Kinematic + PD.
+    KinematicPd(KinematicPd),
+    /// (b) Computed torque.
+    ComputedTorque(ComputedTorque),
+    /// (c) NN inverse model.
+    Nn(Box<NnController>),
+    /// Open-loop playback.
+    OpenLoop(OpenLoop),
+    /// A kind from a [`crate::registry::Registry`].
+    Custom(Box<dyn DynController>),
+}
+
+/// Forwards one [`Controller`] method to the variant's controller.
+macro_rules! dispatch {
+    ($self:expr, $c:ident => $body:expr) => {
+        match $self {
+            AnyController::KinematicPd($c) => $body,
+            AnyController::ComputedTorque($c) => $body,
+            AnyController::Nn($c) => $body,
+            AnyController::OpenLoop($c) => $body,
+            AnyController::Custom($c) => $body,
+        }
+    };
+}
+
+impl Controller for AnyController {
+    #[inline]
+    fn step(&mut self, input: &ControlInput) -> Command {
+        dispatch!(self, c => c.step(input))
+    }
+    fn reset(&mut self) {
+        dispatch!(self, c => c.reset())
+    }
+    #[inline]
+    fn velocity_command(&self) -> Option<Vector2<f64>> {
+        dispatch!(self, c => c.velocity_command())
+    }
+    #[inline]
+    fn signals(&self) -> &[Signal] {
+        dispatch!(self, c => c.signals())
+    }
+    #[inline]
+    fn read_signals(&self, out: &mut [f64]) {
+        dispatch!(self, c => c.read_signals(out))
+    }
+}
+
+/// The context a registered kind builds its controller in.
+pub fn context(s: &LoadedScenario) -> BuildContext<'_> {
+    BuildContext {
+        model: &s.model,
+        model_motors: s.model_motors.as_ref().or(s.scenario.motors.as_ref()),
+        control_period: s.scenario.simulation.control_period,
+        seed: s.scenario.simulation.seed,
+        base_dir: &s.base_dir,
+    }
+}
+
+/// Builds the controller of a scenario entry (reading its weight or command file, if any; a
+/// registered kind through the scenario's registry).
+pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyController, InputError> {
+    let b = match spec {
+        ControllerSpec::Builtin(b) => b,
+        ControllerSpec::Custom(c) => {
+            let index = s.controllers().iter().position(|x| x == spec).unwrap_or(0);
+            let built = s.registry.build(&c.kind, &c.params, &context(s)).map_err(|e| {
+                InputError::one(&s.origin, InputIssue { key: format!("controller[{index}].params"), value: None, expected: e, line: None })
+            })?;
+            let n = built.signals().len();
+            if n > wmr_core::control::MAX_SIGNALS {
+                return Err(InputError::one(
+                    &s.origin,
+                    InputIssue::new(
+                        format!("controller[{index}].kind"),
+                        format!("\"{}\"", c.kind),
+                        format!("a controller with at most {} signals (it lists {n})", wmr_core::control::MAX_SIGNALS),
+                    ),
+                ));
+            }
+            return Ok(AnyController::Custom(built));
+        }
+    };
+    Ok(match b {
+        BuiltinSpec::KinematicPd { kinematic, gains, .. } => AnyController::KinematicPd(KinematicPd::new(*kinematic, *gains, s.model)),
+        BuiltinSpec::ComputedTorque { kinematic, gains, .. } => {
+            AnyController::ComputedTorque(ComputedTorque::new(*kinematic, *gains, s.model))
+        }
+        BuiltinSpec::Nn { kinematic, gains, network, .. } => {
+            let w = match &network.weights {
+                Some(p) => {
+                    let path = s.resolve(p);
+                    let w = crate::weights::load(&path)?;
+                    if w.hidden != network.hidden {
+                        return Err(InputError::one(
+                            path.display().to_string(),
+                            InputIssue::new(
+                                "hidden",
+                                w.hidden,
+                                format!("the width the scenario asks for (network.hidden = {})", network.hidden),
+                            ),
+                        ));
+                    }
+                    w
+                }
+                None => NnWeights::random(network.hidden, network.init_scale, network.seed.unwrap_or(s.scenario.simulation.seed)),
+            };
+            AnyController::Nn(Box::new(NnController::new(*kinematic, *gains, s.model, w)))
+        }
+        BuiltinSpec::OpenLoop { path, input, .. } => {
+            let channel = match input {
+                OpenLoopInput::Torque => Channel::Torque,
+                OpenLoopInput::Voltage => Channel::Voltage,
+            };
+            AnyController::OpenLoop(OpenLoop::from_csv_path(&s.resolve(path), channel)?)
+        }
+    })
+}
+
+/// The observer of an entry's runs: V₁ with the `K_y` of the controller's kinematic law.
+pub fn observer(s: &LoadedScenario, spec: &ControllerSpec) -> LyapunovObserver {
+    LyapunovObserver::new(spec.lyapunov_ky(&s.registry))
+}
