@@ -14,10 +14,10 @@ use crate::{show, CliError, Outcome};
 use std::hint::black_box;
 use std::time::Instant;
 use wmr_sim::core::actuator::Actuator;
+use wmr_sim::edit::{parse_table, scenario_table, set_value, KeyPath};
 use wmr_sim::metrics::MetricsAccumulator;
 use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
-use wmr_sim::sweep::{parse_table, scenario_table, set_value, KeyPath};
 
 /// Arguments of `wmr bench`.
 #[derive(clap::Args, Debug)]
@@ -126,6 +126,6 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     Ok(Outcome::Ok)
 }
 
-fn toml_float(x: f64) -> wmr_sim::sweep::TomlValue {
-    wmr_sim::sweep::TomlValue::Float(x)
+fn toml_float(x: f64) -> wmr_sim::edit::TomlValue {
+    wmr_sim::edit::TomlValue::Float(x)
 }

@@ -7,10 +7,10 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::Duration;
+use wmr_sim::edit::{parse_table, scenario_table, set_value, KeyPath, TomlValue};
 use wmr_sim::metrics::MetricsAccumulator;
 use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
-use wmr_sim::sweep::{parse_table, scenario_table, set_value, KeyPath, TomlValue};
 
 fn prepared(name: &str) -> Prepared {
     let s = wmr_sim::scenario::builtin(name).unwrap().unwrap();

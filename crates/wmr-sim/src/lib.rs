@@ -13,6 +13,7 @@ pub use wmr_core as core;
 
 pub mod diag;
 pub mod disturbance;
+pub mod edit;
 pub mod error;
 pub mod integrate;
 pub mod io;

@@ -21,11 +21,11 @@
 //! away from it. The tune file format is documented in `docs/sweeps.md`.
 
 use crate::diag;
+use crate::edit::{get_value, load_relative, locate, overlap_issues, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue, InputWarning};
 use crate::metrics::Metrics;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
-use crate::sweep::{get_value, load_relative, locate, overlap_issues, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use rayon::prelude::*;
 use std::path::Path;
 

@@ -1497,7 +1497,7 @@ fn base_paths() -> &'static (Vec<(String, toml::Value)>, LoadedScenario) {
             }
         }
         let loaded = scenario::load_any("line").unwrap();
-        let table = wmr_sim::sweep::scenario_table(&loaded).unwrap();
+        let table = wmr_sim::edit::scenario_table(&loaded).unwrap();
         let mut out = Vec::new();
         walk("", &toml::Value::Table(table), &mut out);
         out.retain(|(k, _)| k != "name");
@@ -1520,7 +1520,7 @@ fn path_prefixes(path: &str) -> Vec<String> {
 /// Whether two key paths overlap, segment-wise (one a prefix of the other, or equal): the
 /// property's own statement of the rule `KeyPath::overlaps` implements.
 fn paths_overlap(a: &str, b: &str) -> bool {
-    let (a, b) = (wmr_sim::sweep::KeyPath::parse(a).unwrap(), wmr_sim::sweep::KeyPath::parse(b).unwrap());
+    let (a, b) = (wmr_sim::edit::KeyPath::parse(a).unwrap(), wmr_sim::edit::KeyPath::parse(b).unwrap());
     let n = a.segments().len().min(b.segments().len());
     a.segments()[..n] == b.segments()[..n]
 }
