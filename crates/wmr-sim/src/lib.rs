@@ -1,11 +1,12 @@
 //! # wmr-sim — simulation of wheeled mobile robots under tracking control
 //!
 //! The `std` layer over [`wmr_core`]: integrators ([`integrate`]), the closed-loop run
-//! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]), logs
-//! ([`log`]), metrics ([`metrics`]), reference trajectories that need storage ([`spline`],
-//! [`sampled`]), logged-command playback ([`open_loop`]), and offline training of the NN
-//! ([`train`], [`weights`]); sweeps and tuning ([`sweep`], [`tune`]) and the work estimates that
-//! guard every long job ([`work`]). Every file it reads or writes goes through [`io`].
+//! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]) and their
+//! editing by key path ([`edit`]), logs ([`log`]), metrics ([`metrics`]), reference trajectories
+//! that need storage ([`spline`], [`sampled`]), logged-command playback ([`open_loop`]), and
+//! offline training of the NN ([`train`], [`weights`]); sweeps and tuning ([`sweep`], [`tune`])
+//! and the work estimates that guard every long job ([`work`]). Every file it reads or writes
+//! goes through [`io`].
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 

@@ -86,6 +86,16 @@ pub fn check_training(what: &str, epochs: u64, samples: u64, hidden: u64, allow:
     })
 }
 
+/// Plant steps of one run of a scenario with this `[simulation]` section, the unit of
+/// [`check_plant_steps`]: control ticks × plant steps per tick (the nominal count with
+/// Dormand–Prince), the count
+/// [`Prepared::plant_steps`](crate::runner::Prepared::plant_steps) gives once the scenario is
+/// prepared. A section whose `control_period` is not a whole multiple of `plant_step` (which
+/// does not prepare) counts one plant step a tick.
+pub fn plant_steps(sim: &crate::scenario::SimulationSpec) -> u64 {
+    sim.ticks().saturating_mul(sim.substeps().unwrap_or(1))
+}
+
 /// `x` to three significant digits, in plain notation.
 fn sig3(x: f64) -> String {
     format!("{x:.2e}").parse::<f64>().map_or_else(|_| x.to_string(), |v| v.to_string())
@@ -106,5 +116,14 @@ mod tests {
         let e = check_training("wmr train", 1_000_000, 1_000_000, 64, false).unwrap_err();
         assert!(e.message.contains("--allow-long") && e.message.contains("--epochs"), "{e}");
         assert!(check_training("t", u64::MAX, u64::MAX, 64, true).is_ok());
+    }
+
+    #[test]
+    fn plant_steps_count_what_a_prepared_run_counts() {
+        for (name, _) in crate::scenario::BUILTIN {
+            let s = crate::scenario::builtin(name).unwrap().unwrap();
+            let steps = plant_steps(&s.scenario.simulation);
+            assert_eq!(steps, crate::runner::Prepared::new(s).unwrap().plant_steps(), "{name}");
+        }
     }
 }

@@ -38,13 +38,13 @@ impl Sweep {
 
     /// Estimated work of the runs of `shard` ([`crate::work`]): `(runs, plant steps a run)`,
     /// runs = the shard's points × replicates × selected controllers. Plant steps a run are the
-    /// base's ticks × plant steps per tick or, when an axis sets `simulation.duration` or
+    /// base's ([`crate::work::plant_steps`]) or, when an axis sets `simulation.duration` or
     /// `simulation.plant_step`, about `E[duration] · E[1/plant_step]` over the axis' values
     /// (the mean over a grid's values, or over a distribution).
     pub fn work_estimate(&self, shard: Shard) -> (u64, u64) {
         let runs = shard.len(self.points).saturating_mul(self.rows_per_point());
         let sim = &self.base.scenario.simulation;
-        let base_steps = sim.ticks().saturating_mul(sim.substeps().unwrap_or(1));
+        let base_steps = crate::work::plant_steps(sim);
         let is = |k: &KeyPath, name: &str| k.segments() == [Seg::Key("simulation".into()), Seg::Key(name.into())];
         let mean_of = |name: &str, f: &dyn Fn(f64) -> f64, dist_mean: &dyn Fn(&Draw) -> Option<f64>| -> Option<f64> {
             let a = self.axes.iter().find(|a| a.keys.iter().any(|k| is(k, name)))?;
