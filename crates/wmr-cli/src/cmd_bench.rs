@@ -57,7 +57,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
     let loaded = show::warned(wmr_sim::scenario::load_any(&args.scenario)?);
     let mut table = scenario_table(&loaded)?;
     set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
-    let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone())?;
+    let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone(), &loaded.registry)?;
     let name = show::name(&loaded.scenario.name).into_owned();
     let p = Prepared::new(loaded)?;
     let names: Vec<&str> = p.controllers.iter().map(|(s, _)| s.name()).collect();

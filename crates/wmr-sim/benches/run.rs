@@ -16,7 +16,7 @@ fn prepared(name: &str) -> Prepared {
     let s = wmr_sim::scenario::builtin(name).unwrap().unwrap();
     let mut t = scenario_table(&s).unwrap();
     set_value(&mut t, &KeyPath::parse("simulation.duration").unwrap(), TomlValue::Float(20.0)).unwrap();
-    Prepared::new(parse_table(&t, name, &s.base_dir).unwrap()).unwrap()
+    Prepared::new(parse_table(&t, name, &s.base_dir, &s.registry).unwrap()).unwrap()
 }
 
 fn full_runs(c: &mut Criterion) {

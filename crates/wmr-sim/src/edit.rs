@@ -54,7 +54,7 @@
 //! assert_eq!(get_value(&table, &mass).and_then(TomlValue::as_float), Some(12.5));
 //!
 //! // Parsed back with every check of a scenario file.
-//! let heavier = parse_table(&table, "line, heavier", &line.base_dir).unwrap();
+//! let heavier = parse_table(&table, "line, heavier", &line.base_dir, &line.registry).unwrap();
 //! assert_eq!(heavier.scenario.robot.platform_mass, 12.5);
 //!
 //! // An index must address an existing entry, and the error says why it does not.
@@ -88,6 +88,7 @@
 
 use crate::diag::{Document, Seg};
 use crate::error::{InputError, InputIssue};
+use crate::registry::Registry;
 use crate::scenario::{self, ControllerSpec, LoadedScenario};
 use std::path::Path;
 
@@ -256,44 +257,22 @@ pub fn scenario_table(loaded: &LoadedScenario) -> Result<toml::Table, InputError
     })
 }
 
-/// Parses and validates a scenario table (as [`scenario::parse`] does for a file).
+/// Parses and validates a scenario table (as [`scenario::parse`] does for a file), with the
+/// registry's controller kinds, by [`scenario::from_table`] (no round trip through TOML text).
 /// `origin` names it in messages and `base_dir` anchors its relative paths.
-pub fn parse_table(table: &toml::Table, origin: &str, base_dir: &Path) -> Result<LoadedScenario, InputError> {
-    let text = toml::to_string(table).map_err(|e| {
-        InputError::one(
-            origin,
-            InputIssue { key: String::new(), value: None, expected: format!("a table that can be written as TOML ({e})"), line: None },
-        )
-    })?;
-    let mut loaded = scenario::parse(&text, origin, base_dir.to_path_buf()).map_err(strip_lines)?;
-    for w in &mut loaded.warnings {
-        w.line = None;
-    }
-    Ok(loaded)
-}
-
-/// Line numbers of a re-serialised table mean nothing to the user: drop them.
-fn strip_lines(e: InputError) -> InputError {
-    match e {
-        InputError::Invalid { file, mut issues } => {
-            for i in &mut issues {
-                i.line = None;
-            }
-            InputError::Invalid { file, issues }
-        }
-        other => other,
-    }
+pub fn parse_table(table: &toml::Table, origin: &str, base_dir: &Path, registry: &Registry) -> Result<LoadedScenario, InputError> {
+    scenario::from_table(table, origin, base_dir.to_path_buf(), registry)
 }
 
 /// Loads a scenario named in another file: a path relative to `dir` (if it exists or ends in
 /// `.toml`), else a built-in name.
-pub fn load_relative(arg: &str, dir: &Path) -> Result<LoadedScenario, InputError> {
+pub fn load_relative(arg: &str, dir: &Path, registry: &Registry) -> Result<LoadedScenario, InputError> {
     let p = Path::new(arg);
     let full = if p.is_absolute() { p.to_path_buf() } else { dir.join(p) };
     if full.exists() || arg.ends_with(".toml") {
-        return scenario::load(&full);
+        return scenario::load_with(&full, registry);
     }
-    scenario::load_any(arg)
+    scenario::load_any_with(arg, registry)
 }
 
 /// Adds line numbers to issues from the key paths of `text` ([`Document::locate`]).
@@ -381,7 +360,7 @@ mod tests {
         for (name, _) in scenario::BUILTIN {
             let s = scenario::builtin(name).unwrap().unwrap();
             let t = scenario_table(&s).unwrap();
-            let back = parse_table(&t, "x", Path::new(".")).unwrap();
+            let back = parse_table(&t, "x", Path::new("."), &Registry::builtin()).unwrap();
             assert_eq!(back.controllers(), s.controllers(), "{name}");
             let mut a = s.scenario.clone();
             a.controllers = s.controllers();

@@ -585,7 +585,22 @@ pub fn parse_with(text: &str, origin: &str, base_dir: PathBuf, registry: &Regist
     let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
     let scenario: Scenario = doc.deserialize(diag::scenario_words).map_err(invalid)?;
     check_model(&doc).map_err(invalid)?;
-    let (model, model_motors) = resolve_model(&scenario).map_err(|issues| invalid(doc.locate(issues)))?;
+    let mut loaded = from_scenario(scenario, origin, base_dir, registry).map_err(|e| match e {
+        InputError::Invalid { file, issues } => InputError::Invalid { file, issues: doc.locate(issues) },
+        other => other,
+    })?;
+    for w in &mut loaded.warnings {
+        w.line = doc.line_of(&w.key);
+    }
+    Ok(loaded)
+}
+
+/// Validates a typed scenario — what a file, a table or a [`ScenarioBuilder`] deserialised to
+/// — exactly as [`parse_with`] validates a file, without lines: `[model]` resolved over
+/// `[robot]`, every value checked (all problems together), warnings collected.
+pub fn from_scenario(scenario: Scenario, origin: &str, base_dir: PathBuf, registry: &Registry) -> Result<LoadedScenario, InputError> {
+    let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues };
+    let (model, model_motors) = resolve_model(&scenario).map_err(invalid)?;
     let mut loaded = LoadedScenario {
         scenario,
         model,
@@ -597,14 +612,189 @@ pub fn parse_with(text: &str, origin: &str, base_dir: PathBuf, registry: &Regist
     };
     let issues = loaded.validate();
     if !issues.is_empty() {
-        return Err(invalid(doc.locate(issues)));
+        return Err(invalid(issues));
     }
-    let mut warnings = loaded.lint();
-    for w in &mut warnings {
-        w.line = doc.line_of(&w.key);
-    }
-    loaded.warnings = warnings;
+    loaded.warnings = loaded.lint();
     Ok(loaded)
+}
+
+/// A scenario from a TOML table (a sweep point, a tuned gain, a table built in code) without a
+/// round trip through TOML text: the table is deserialised straight into the typed
+/// [`Scenario`] and validated by [`from_scenario`]. Only when the table does not deserialise is
+/// it written out and read as a document, for a message that names the key (issues carry no
+/// lines: a table has none).
+pub fn from_table(table: &toml::Table, origin: &str, base_dir: PathBuf, registry: &Registry) -> Result<LoadedScenario, InputError> {
+    let typed = Scenario::deserialize(toml::Value::Table(table.clone())).ok().filter(|s| s.model.is_none() || resolve_model(s).is_ok());
+    let loaded = match typed {
+        Some(scenario) => from_scenario(scenario, origin, base_dir, registry),
+        None => {
+            let text = toml::to_string(table).map_err(|e| InputError::Builtin { file: origin.to_string(), message: e.to_string() })?;
+            parse_with(&text, origin, base_dir, registry)
+        }
+    };
+    loaded
+        .map(|mut l| {
+            l.warnings.iter_mut().for_each(|w| w.line = None);
+            l
+        })
+        .map_err(|e| match e {
+            InputError::Invalid { file, mut issues } => {
+                issues.iter_mut().for_each(|i| i.line = None);
+                InputError::Invalid { file, issues }
+            }
+            other => other,
+        })
+}
+
+/// Builds a scenario from typed parts, in code, without TOML: robot, model, reference,
+/// controllers, disturbances and simulation settings; [`build`](Self::build) validates it
+/// exactly as a file is validated.
+///
+/// ```
+/// use wmr_sim::scenario::{ReferenceSpec, ScenarioBuilder, SimulationSpec, BuiltinSpec};
+/// use wmr_core::control::{computed_torque::CtGains, KinematicLaw};
+/// let s = ScenarioBuilder::new("circle_ct")
+///     .reference(ReferenceSpec::Circle { centre: [0.0, 0.0], radius: 1.5, speed: 0.4, start_angle: -1.5708, clockwise: false })
+///     .controller(BuiltinSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains { k4: [12.0, 12.0] } })
+///     .simulation(SimulationSpec { duration: 2.0, ..Default::default() })
+///     .build()
+///     .unwrap();
+/// assert_eq!(s.controllers().len(), 1);
+/// // Values are checked as in a file: a negative gain is refused, by key.
+/// let bad = ScenarioBuilder::new("bad")
+///     .controller(BuiltinSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains { k4: [-1.0, 12.0] } })
+///     .build()
+///     .unwrap_err();
+/// assert!(bad.to_string().contains("key `controller[0].gains.k4[0]` = -1"), "{bad}");
+/// ```
+#[derive(Clone, Debug)]
+pub struct ScenarioBuilder {
+    scenario: Scenario,
+    registry: Registry,
+    base_dir: PathBuf,
+}
+
+impl ScenarioBuilder {
+    /// A scenario named `name` with every default (a line reference, the study's three
+    /// controllers unless some are added, the default robot, 20 s at 1 kHz).
+    pub fn new(name: impl Into<String>) -> Self {
+        let scenario = Scenario {
+            name: name.into(),
+            description: String::new(),
+            simulation: SimulationSpec::default(),
+            robot: RobotParams::default(),
+            motors: None,
+            model: None,
+            initial: InitialSpec::default(),
+            reference: ReferenceSpec::default(),
+            controllers: Vec::new(),
+            disturbances: Vec::new(),
+            metrics: MetricsSpec::default(),
+        };
+        Self { scenario, registry: Registry::builtin(), base_dir: PathBuf::from(".") }
+    }
+
+    /// Free text describing the scenario.
+    pub fn description(mut self, d: impl Into<String>) -> Self {
+        self.scenario.description = d.into();
+        self
+    }
+
+    /// The true robot.
+    pub fn robot(mut self, robot: RobotParams) -> Self {
+        self.scenario.robot = robot;
+        self
+    }
+
+    /// DC motors on the true plant (absent: ideal torque actuators).
+    pub fn motors(mut self, motors: DcMotor) -> Self {
+        self.scenario.motors = Some(motors);
+        self
+    }
+
+    /// What the model-based controllers believe the robot is (absent: the true robot).
+    pub fn model(mut self, model: RobotParams) -> Self {
+        let table = toml::Table::try_from(model).unwrap_or_default();
+        let motors = self.scenario.model.as_ref().and_then(|m| m.get("motors").cloned());
+        let mut t = table;
+        if let Some(m) = motors {
+            t.insert("motors".into(), m);
+        }
+        self.scenario.model = Some(t);
+        self
+    }
+
+    /// The motors the controllers believe the plant has (absent: the true ones).
+    pub fn model_motors(mut self, motors: DcMotor) -> Self {
+        let mut t = self.scenario.model.take().unwrap_or_default();
+        t.insert("motors".into(), toml::Value::Table(toml::Table::try_from(motors).unwrap_or_default()));
+        self.scenario.model = Some(t);
+        self
+    }
+
+    /// The initial state.
+    pub fn initial(mut self, initial: InitialSpec) -> Self {
+        self.scenario.initial = initial;
+        self
+    }
+
+    /// The reference trajectory.
+    pub fn reference(mut self, reference: ReferenceSpec) -> Self {
+        self.scenario.reference = reference;
+        self
+    }
+
+    /// Adds a controller (run side by side with the others, in order).
+    pub fn controller(mut self, c: impl Into<ControllerSpec>) -> Self {
+        self.scenario.controllers.push(c.into());
+        self
+    }
+
+    /// Adds a controller of a registered kind with typed parameters (serialised into its
+    /// `params` table); the kind must be in the builder's [`registry`](Self::registry).
+    pub fn custom_controller(mut self, kind: &str, name: Option<&str>, params: &impl Serialize) -> Result<Self, InputError> {
+        let params = toml::Table::try_from(params)
+            .map_err(|e| InputError::Builtin { file: self.scenario.name.clone(), message: format!("parameters of `{kind}`: {e}") })?;
+        self.scenario.controllers.push(ControllerSpec::Custom(CustomSpec { kind: kind.into(), name: name.map(Into::into), params }));
+        Ok(self)
+    }
+
+    /// Adds a disturbance or model change.
+    pub fn disturbance(mut self, d: crate::disturbance::DisturbanceSpec) -> Self {
+        self.scenario.disturbances.push(d);
+        self
+    }
+
+    /// The simulation settings.
+    pub fn simulation(mut self, sim: SimulationSpec) -> Self {
+        self.scenario.simulation = sim;
+        self
+    }
+
+    /// How the runs are scored.
+    pub fn metrics(mut self, m: MetricsSpec) -> Self {
+        self.scenario.metrics = m;
+        self
+    }
+
+    /// The controller kinds the scenario may name (default the built-in ones).
+    pub fn registry(mut self, registry: &Registry) -> Self {
+        self.registry = registry.clone();
+        self
+    }
+
+    /// The folder relative paths (weight files, CSVs) are resolved against (default `.`).
+    pub fn base_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.base_dir = dir.into();
+        self
+    }
+
+    /// Validates the scenario as a file would be ([`from_scenario`]); messages name it
+    /// `builder:NAME`.
+    pub fn build(self) -> Result<LoadedScenario, InputError> {
+        let origin = format!("builder:{}", self.scenario.name);
+        from_scenario(self.scenario, &origin, self.base_dir, &self.registry)
+    }
 }
 
 /// Checks that a scenario table has the schema's keys and types (array lengths included),

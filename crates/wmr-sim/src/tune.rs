@@ -24,6 +24,7 @@ use crate::diag;
 use crate::edit::{get_value, load_relative, locate, overlap_issues, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue, InputWarning};
 use crate::metrics::Metrics;
+use crate::registry::Registry;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
 use rayon::prelude::*;
@@ -250,6 +251,8 @@ impl Gain {
 struct TuneScenario {
     origin: String,
     base_dir: std::path::PathBuf,
+    /// The controller kinds the scenario was loaded with.
+    registry: Registry,
     table: toml::Table,
     controller: usize,
     /// Plant steps of one run (at the start gains; gains do not change the time steps).
@@ -306,15 +309,25 @@ pub struct TuneResult {
 }
 
 impl Tuning {
-    /// Reads and checks a tune file.
+    /// Reads and checks a tune file (built-in controller kinds only).
     pub fn load(path: &Path) -> Result<Self, InputError> {
+        Self::load_with(path, &Registry::builtin())
+    }
+
+    /// Reads and checks a tune file whose scenarios may name the registry's controller kinds.
+    pub fn load_with(path: &Path, registry: &Registry) -> Result<Self, InputError> {
         let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::parse(&text, &path.display().to_string(), &dir)
+        Self::parse_with(&text, &path.display().to_string(), &dir, registry)
     }
 
     /// Parses and checks tune text; `dir` anchors relative scenario paths.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Self, InputError> {
+        Self::parse_with(text, origin, dir, &Registry::builtin())
+    }
+
+    /// [`parse`](Self::parse) with the registry's controller kinds.
+    pub fn parse_with(text: &str, origin: &str, dir: &Path, registry: &Registry) -> Result<Self, InputError> {
         let f: TuneFile = diag::from_str(text, origin, diag::tune_words)?;
         let mut issues = Vec::new();
         let iss = |k: String, v: &dyn std::fmt::Display, e: String| InputIssue::new(k, v, e);
@@ -428,7 +441,7 @@ impl Tuning {
         let mut scenarios = Vec::new();
         let mut warnings: Vec<InputWarning> = Vec::new();
         for (i, s) in f.scenarios.iter().enumerate() {
-            let loaded = load_relative(s, dir)?;
+            let loaded = load_relative(s, dir, registry)?;
             for w in &loaded.warnings {
                 if !warnings.contains(w) {
                     warnings.push(w.clone());
@@ -449,6 +462,7 @@ impl Tuning {
             scenarios.push(TuneScenario {
                 origin: loaded.origin.clone(),
                 base_dir: loaded.base_dir.clone(),
+                registry: loaded.registry.clone(),
                 table,
                 controller: ci,
                 steps: 0,
@@ -483,7 +497,7 @@ impl Tuning {
                         )));
                     }
                     if get_value(&s.table, &full).is_none() {
-                        if let Err(e) = crate::scenario::check_table(&table) {
+                        if let Err(e) = crate::scenario::check_table_with(&table, registry) {
                             return Err(located(iss(
                                 format!("gain[{gi}].key"),
                                 &format!("\"{k}\""),
@@ -551,7 +565,7 @@ impl Tuning {
                 })?;
             }
         }
-        Prepared::new(parse_table(&table, &s.origin, &s.base_dir)?)
+        Prepared::new(parse_table(&table, &s.origin, &s.base_dir, &s.registry)?)
     }
 
     /// The objective `J_s` of scenario `si` (+∞ if invalid, diverged or a metric undefined).

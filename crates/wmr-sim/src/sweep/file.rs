@@ -7,6 +7,7 @@ use crate::diag::{self, Document, Seg};
 use crate::edit::{get_value, load_relative, overlap_issues, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue};
 use crate::metrics::Metrics;
+use crate::registry::Registry;
 use crate::scenario::{self, LoadedScenario};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -136,22 +137,32 @@ fn issue(key: impl Into<String>, value: impl std::fmt::Display, expected: impl I
 }
 
 impl Sweep {
-    /// Reads and checks a sweep file.
+    /// Reads and checks a sweep file (built-in controller kinds only).
     pub fn load(path: &Path) -> Result<Self, InputError> {
+        Self::load_with(path, &Registry::builtin())
+    }
+
+    /// Reads and checks a sweep file whose scenario may name the registry's controller kinds.
+    pub fn load_with(path: &Path, registry: &Registry) -> Result<Self, InputError> {
         let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::parse(&text, &path.display().to_string(), &dir)
+        Self::parse_with(&text, &path.display().to_string(), &dir, registry)
     }
 
     /// Loads a sweep named on the command line: an existing file path (or one ending in
     /// `.toml`), else the name of a built-in example ([`EXAMPLES`]).
     pub fn load_any(arg: &str) -> Result<Self, InputError> {
+        Self::load_any_with(arg, &Registry::builtin())
+    }
+
+    /// [`load_any`](Self::load_any) with the registry's controller kinds.
+    pub fn load_any_with(arg: &str, registry: &Registry) -> Result<Self, InputError> {
         let p = Path::new(arg);
         if p.exists() || arg.ends_with(".toml") {
-            return Self::load(p);
+            return Self::load_with(p, registry);
         }
         match EXAMPLES.iter().find(|(n, _)| *n == arg) {
-            Some((n, text)) => Self::parse(text, &format!("builtin:{n}"), Path::new(".")),
+            Some((n, text)) => Self::parse_with(text, &format!("builtin:{n}"), Path::new("."), registry),
             None => {
                 let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
                 Err(InputError::one(
@@ -170,6 +181,11 @@ impl Sweep {
     /// Parses and checks sweep text; `origin` names it in messages and `dir` anchors a relative
     /// `base` path. Every problem is reported, with the key, the value and what was expected.
     pub fn parse(text: &str, origin: &str, dir: &Path) -> Result<Self, InputError> {
+        Self::parse_with(text, origin, dir, &Registry::builtin())
+    }
+
+    /// [`parse`](Self::parse) with the registry's controller kinds.
+    pub fn parse_with(text: &str, origin: &str, dir: &Path, registry: &Registry) -> Result<Self, InputError> {
         let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
         let file: SweepFile =
             doc.deserialize(diag::sweep_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
@@ -187,11 +203,11 @@ impl Sweep {
                         format!("a built-in scenario name ({}) or a scenario file (looked for {})", names.join(", "), full.display()),
                     )]));
                 }
-                load_relative(s, dir)?
+                load_relative(s, dir, registry)?
             }
             // An inline `[base]`: its problems and warnings are located in this file.
             toml::Value::Table(t) => {
-                let mut base = parse_table(t, &format!("{origin} [base]"), dir).map_err(|e| match e {
+                let mut base = parse_table(t, &format!("{origin} [base]"), dir, registry).map_err(|e| match e {
                     InputError::Invalid { issues, .. } => invalid(doc.locate_under("base", issues)),
                     other => other,
                 })?;
@@ -465,7 +481,7 @@ impl Sweep {
                     issues.push(issue(format!("{p}key"), format!("\"{k}\""), format!("a key of the base scenario ({}): {e}", base.origin)));
                     return None;
                 }
-                if let Err(e) = scenario::check_table(&t) {
+                if let Err(e) = scenario::check_table_with(&t, &base.registry) {
                     // A problem without a value is with the key (unknown); else with the value.
                     let what =
                         if matches!(axis.draw, Draw::Grid(_)) && e.value.is_some() { format!("{p}values[{j}]") } else { format!("{p}key") };

@@ -121,7 +121,7 @@ impl Sweep {
                 })?;
             }
         }
-        parse_table(&t, &format!("{} point {i}", self.origin), &self.base.base_dir)
+        parse_table(&t, &format!("{} point {i}", self.origin), &self.base.base_dir, &self.base.registry)
     }
 
     /// Runs every replicate and selected controller of point `i`.
