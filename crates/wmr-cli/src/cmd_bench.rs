@@ -17,6 +17,7 @@ use wmr_core::actuator::Actuator;
 use wmr_core::control::Controller;
 use wmr_sim::edit::{parse_table, scenario_table, set_value, KeyPath};
 use wmr_sim::metrics::MetricsAccumulator;
+use wmr_sim::registry::Registry;
 use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
 
@@ -47,14 +48,14 @@ pub struct Args {
     pub quiet: bool,
 }
 
-pub fn main(args: Args) -> Result<Outcome, CliError> {
+pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         return Err(format!("--duration {}: expected a finite number of seconds > 0", args.duration).into());
     }
     if !(args.min_time.is_finite() && args.min_time >= 0.0) {
         return Err(format!("--min-time {}: expected a finite number of seconds >= 0", args.min_time).into());
     }
-    let loaded = show::warned(wmr_sim::scenario::load_any(&args.scenario)?);
+    let loaded = show::warned(wmr_sim::scenario::load_any_with(&args.scenario, registry)?);
     let mut table = scenario_table(&loaded)?;
     set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
     let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone(), &loaded.registry)?;

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use wmr_report as report;
 use wmr_sim::io::{check_out_dir, csv_field, write_atomic, OutDir};
 use wmr_sim::metrics::Metrics;
+use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario::{self, LoadedScenario};
@@ -48,13 +49,13 @@ pub struct Args {
 /// Rows kept per run for figures and the playback (the CSV has them all).
 const KEEP_ROWS: usize = 20_000;
 
-pub fn main(a: Args) -> Result<Outcome, CliError> {
+pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let names: Vec<String> =
         if a.scenarios.is_empty() { scenario::STUDY.iter().map(|s| s.to_string()).collect() } else { a.scenarios.clone() };
     // All input is read and checked before anything is trained, run or written.
     let mut loaded: Vec<LoadedScenario> = Vec::new();
     for n in &names {
-        loaded.push(show::warned(scenario::load_any(n)?));
+        loaded.push(show::warned(scenario::load_any_with(n, registry)?));
     }
     study::check_names(&loaded)?;
     let mut steps = 0u64;

@@ -3,6 +3,7 @@
 use crate::{progress, show, CliError, Outcome};
 use std::path::Path;
 use wmr_sim::io::{OutDir, OutputNames};
+use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions};
 use wmr_sim::scenario;
@@ -17,9 +18,9 @@ pub struct Limits {
     pub allow_long: bool,
 }
 
-pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: bool) -> Result<Outcome, CliError> {
+pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: bool, registry: &Registry) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
-    let prepared = Prepared::new(show::warned(scenario::load_any(scenario_arg)?))?;
+    let prepared = Prepared::new(show::warned(scenario::load_any_with(scenario_arg, registry)?))?;
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;

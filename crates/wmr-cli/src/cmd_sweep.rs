@@ -7,6 +7,7 @@ use crate::{show, CliError, Outcome};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use wmr_sim::io::{write_atomic, OutDir};
+use wmr_sim::registry::Registry;
 use wmr_sim::sweep::{self, RunConfig, Shard, Sweep};
 
 /// Arguments of `wmr sweep`.
@@ -64,7 +65,7 @@ pub enum Action {
     },
 }
 
-pub fn main(args: Args) -> Result<Outcome, CliError> {
+pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
     if let Some(Action::Merge { out, files, force, quiet }) = args.action {
         return merge(&out, &files, force, quiet);
     }
@@ -79,7 +80,7 @@ pub fn main(args: Args) -> Result<Outcome, CliError> {
         return Err("--chunk 0: expected at least 1 point per chunk".into());
     }
     // Every input check happens here, before anything is created.
-    let sw = Sweep::load_any(&file)?;
+    let sw = Sweep::load_any_with(&file, registry)?;
     show::warnings(&sw.base.warnings);
     let Some(out) = args.out.filter(|_| !args.check) else {
         let (runs, steps) = sw.work_estimate(shard);

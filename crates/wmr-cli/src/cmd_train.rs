@@ -2,6 +2,7 @@
 
 use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
+use wmr_sim::registry::Registry;
 use wmr_sim::scenario;
 use wmr_sim::study;
 use wmr_sim::train::{self, Sample, TrainSettings};
@@ -43,7 +44,7 @@ pub struct Args {
     quiet: bool,
 }
 
-pub fn main(a: Args) -> Result<Outcome, CliError> {
+pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let mut settings = match &a.settings {
         Some(p) => TrainSettings::load(p)?,
         None => study::study_train_settings(),
@@ -56,14 +57,14 @@ pub fn main(a: Args) -> Result<Outcome, CliError> {
     // --force: a file that appears meanwhile, from another process, is not overwritten).
     wmr_sim::io::check_output_file(&a.out, a.force)?;
     let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
-        let target = show::warned(scenario::load_any(&a.robot)?);
+        let target = show::warned(scenario::load_any_with(&a.robot, registry)?);
         let (training, validation) = study::excitation_samples(&target)?;
         (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))
     } else {
         if a.csv.len() < 2 {
             return Err("--csv needs at least two files: training run(s), then the validation run".into());
         }
-        let geometry = show::warned(scenario::load_any(&a.robot)?).model;
+        let geometry = show::warned(scenario::load_any_with(&a.robot, registry)?).model;
         let mut sets = Vec::new();
         for p in &a.csv {
             sets.push(study::samples_from_rows(&wmr_sim::log::read_training_columns(p)?, &geometry));

@@ -6,6 +6,7 @@ use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
 use wmr_sim::diag::num;
 use wmr_sim::io::{write_atomic, write_new_atomic};
+use wmr_sim::registry::Registry;
 use wmr_sim::tune::Tuning;
 
 /// Arguments of `wmr tune`.
@@ -32,8 +33,8 @@ pub struct Args {
     pub quiet: bool,
 }
 
-pub fn main(args: Args) -> Result<Outcome, CliError> {
-    let tuning = Tuning::load(&args.file)?;
+pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
+    let tuning = Tuning::load_with(&args.file, registry)?;
     show::warnings(&tuning.warnings);
     wmr_sim::io::check_output_file(&args.out, args.force)?;
     tuning.check_work(&format!("wmr tune {}", args.file.display()), args.allow_long)?;

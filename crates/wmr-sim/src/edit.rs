@@ -244,6 +244,15 @@ pub fn scenario_table(loaded: &LoadedScenario) -> Result<toml::Table, InputError
     if sc.controllers.is_empty() {
         sc.controllers = ControllerSpec::study_set();
     }
+    // A registered kind's parameters with its defaults filled in, like a built-in entry's.
+    for c in &mut sc.controllers {
+        if let ControllerSpec::Custom(c) = c {
+            if let Some(mut full) = loaded.registry.default_params(&c.kind) {
+                scenario::merge(&mut full, std::mem::take(&mut c.params));
+                c.params = full;
+            }
+        }
+    }
     toml::Table::try_from(&sc).map_err(|e| {
         InputError::one(
             &loaded.origin,

@@ -871,7 +871,7 @@ fn resolve_model(s: &Scenario) -> Result<(RobotParams, Option<DcMotor>), Vec<Inp
 }
 
 /// Deep-merges `over` into `base` (tables merge key by key; other values replace).
-fn merge(base: &mut toml::Table, over: toml::Table) {
+pub(crate) fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),

@@ -155,12 +155,15 @@ pub fn trained_weights(
 }
 
 /// Points every NN controller of `s` that has no weight file at `weights` (and its width).
+/// The path is made absolute: a scenario resolves relative paths against its own folder, not
+/// the working directory the cache path is relative to.
 pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
+    let path = std::path::absolute(&trained.path).unwrap_or_else(|_| trained.path.clone());
     let mut specs = s.controllers();
     for c in &mut specs {
         if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
             if network.weights.is_none() {
-                network.weights = Some(trained.path.clone());
+                network.weights = Some(path.clone());
                 network.hidden = trained.weights.hidden;
             }
         }
@@ -260,7 +263,7 @@ pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
             items.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>().join("; ")
         }
     };
-    vec![
+    let mut out = vec![
         Verdict {
             claim: "1. The NN controller deals with unmodelled bounded disturbances and unstructured unmodelled dynamics \
                     (lower tracking error than computed torque where the robot differs from the model or is disturbed)"
@@ -275,7 +278,52 @@ pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
             reproduced: judge(&c2),
             evidence: format!("RMS position error after the transient — {}", join(&c2)),
         },
-    ]
+    ];
+    out.extend(registered_verdicts(results));
+    out
+}
+
+/// One row per controller entry of a registered (not built-in) kind: does it track at least as
+/// well as computed torque — the study's model-based baseline — on every scenario that runs
+/// both (RMS position error after the transient)? Undecided when a scenario runs it but not
+/// both to completion.
+fn registered_verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
+    let builtin = |k: &str| crate::registry::BUILTIN_KINDS.iter().any(|(b, _)| *b == k);
+    let mut names: Vec<(&str, &str)> = Vec::new();
+    for r in results.iter().flat_map(|res| &res.runs) {
+        if !builtin(&r.kind) && !names.contains(&(r.name.as_str(), r.kind.as_str())) {
+            names.push((&r.name, &r.kind));
+        }
+    }
+    names
+        .into_iter()
+        .map(|(name, kind)| {
+            let mut items = Vec::new();
+            let mut undecided = false;
+            for res in results.iter().filter(|res| res.runs.iter().any(|r| r.name == name)) {
+                let run = res.runs.iter().find(|r| r.name == name && r.status == crate::run::RunStatus::Completed);
+                match (run.and_then(headline), find(&res.runs, "computed_torque").and_then(headline)) {
+                    (Some(a), Some(b)) => {
+                        let pct = 100.0 * (a - b) / b;
+                        let rel = if pct <= 0.0 { format!("{:.1} % lower", -pct) } else { format!("{pct:.1} % higher") };
+                        let sc = &res.scenario.scenario.name;
+                        items.push((a <= b, format!("{sc}: {name} {} m vs computed torque {} m ({rel})", sig(a), sig(b))));
+                    }
+                    _ => undecided = true,
+                }
+            }
+            let evidence = if items.is_empty() {
+                "no scenario can decide (needs completed runs of both)".to_string()
+            } else {
+                items.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>().join("; ")
+            };
+            Verdict {
+                claim: format!("{name} (registered kind `{kind}`) tracks at least as well as computed torque with the nominal model"),
+                reproduced: if undecided || items.is_empty() { None } else { Some(items.iter().all(|(ok, _)| *ok)) },
+                evidence: format!("RMS position error after the transient — {evidence}"),
+            }
+        })
+        .collect()
 }
 
 /// Checks, before anything runs, that every output file of a comparison of `scenarios` is
