@@ -297,3 +297,80 @@ fn metrics_cover_exactly_the_run() {
         assert_eq!(rec.rows.last().unwrap().t, dur, "the final state is still logged");
     }
 }
+
+/// Kanayama's law as a kinematic-level controller: it commands the body velocities `v_c`
+/// ([`Command::Velocity`]) and leaves the wheels to the simulator's velocity loop.
+#[derive(Clone, Debug)]
+struct KanayamaVelocity {
+    law: wmr_core::control::KinematicLaw,
+    last: wmr_core::nalgebra::Vector2<f64>,
+}
+
+impl Controller for KanayamaVelocity {
+    fn step(&mut self, input: &ControlInput) -> Command {
+        self.last = self.law.evaluate(&input.pose, input.nu, &input.reference).v_c;
+        Command::Velocity(self.last)
+    }
+    fn reset(&mut self) {}
+    fn velocity_command(&self) -> Option<wmr_core::nalgebra::Vector2<f64>> {
+        Some(self.last)
+    }
+}
+
+/// A velocity command goes through `simulation.velocity_loop`, the wheel-speed PD loops of
+/// seed Fig. 2 on the nominal geometry: with the same gains, the kinematic-level law plus the
+/// simulator's loops *is* `kinematic_pd`, row for row and bit for bit (with sensor noise, a
+/// payload the model does not know, and a torque limit that clips).
+#[test]
+fn velocity_commands_are_tracked_by_the_velocity_loop() {
+    let text = |loop_gains: &str| {
+        format!(
+            r#"
+            name = "vel"
+            [simulation]
+            duration = 6.0
+            torque_limit = 1.5
+            {loop_gains}
+            [initial]
+            pose = [0.3, -0.5, 0.4]
+            [reference]
+            kind = "figure_eight"
+            [[controller]]
+            kind = "kinematic_pd"
+            gains = {{ kp = 2.5, kd = 0.004 }}
+            [[disturbance]]
+            kind = "sensor_noise"
+            pose_std = [0.002, 0.002, 0.002]
+            velocity_std = [0.005, 0.01]
+            [[disturbance]]
+            kind = "payload"
+            time = 2.0
+            mass = 4.0
+            "#
+        )
+    };
+    let rows = |p: &Prepared, c: &mut dyn Controller| {
+        let mut rows = Vec::new();
+        let observer = wmr_sim::build::observer(&p.loaded, &p.controllers[0].0);
+        simulate(&p.setup, c, observer, |r| {
+            rows.push(*r);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        rows
+    };
+    let p = prepare(&text("velocity_loop = { kp = 2.5, kd = 0.004 }"));
+    let pd = rows(&p, &mut p.controllers[0].1.clone());
+    let law = *p.controllers[0].0.kinematic().unwrap();
+    let vel = rows(&p, &mut KanayamaVelocity { law, last: Default::default() });
+    assert_eq!(pd.len(), 6001);
+    assert!(pd.iter().any(|r| r.saturated), "the torque limit should clip somewhere");
+    for (a, b) in pd.iter().zip(&vel) {
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "at t = {}", a.t);
+    }
+    // Other loop gains give another trajectory that still tracks.
+    let p2 = prepare(&text("velocity_loop = { kp = 6.0, kd = 0.0 }"));
+    let other = rows(&p2, &mut KanayamaVelocity { law, last: Default::default() });
+    assert_ne!(format!("{:?}", other[3000]), format!("{:?}", vel[3000]));
+    assert!(rms_pos(&other, 4.0) < 0.05, "RMS {}", rms_pos(&other, 4.0));
+}

@@ -707,3 +707,42 @@ fn issue_huge_duration_gets_one_issue_not_infinite_suggestions() {
     assert!(!e.contains("inf s"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
 }
+
+/// Issue 10: a table becomes a scenario without a round trip through TOML text
+/// (`scenario::from_table`, what every sweep point and tuned gain goes through). It must give
+/// exactly what the text gives — for every built-in scenario as written and as its full table
+/// — and an invalid table the same problems, by key, as its text.
+#[test]
+fn tables_become_the_scenarios_their_text_gives() {
+    let registry = wmr_sim::registry::Registry::builtin();
+    let strip = |mut s: LoadedScenario| {
+        s.warnings.iter_mut().for_each(|w| w.line = None);
+        s.origin = String::new();
+        s
+    };
+    for (name, text) in scenario::BUILTIN {
+        let by_text = strip(parse(text).unwrap());
+        let table: toml::Table = toml::from_str(text).unwrap();
+        let by_table = strip(scenario::from_table(&table, "t", PathBuf::from("."), &registry).unwrap());
+        assert_eq!(by_table, by_text, "{name}");
+        let full = wmr_sim::edit::scenario_table(&by_text).unwrap();
+        let mut expected = by_text.clone();
+        expected.scenario.controllers = by_text.controllers();
+        assert_eq!(strip(scenario::from_table(&full, "t", PathBuf::from("."), &registry).unwrap()), expected, "{name} (full table)");
+    }
+    let keys = |e: InputError| match e {
+        InputError::Invalid { issues, .. } => issues.into_iter().map(|i| (i.key, i.value, i.expected)).collect::<Vec<_>>(),
+        other => panic!("{other}"),
+    };
+    for bad in [
+        "name = 'b'\n[robot]\nwheel_radius = -1.0\n[[controller]]\nkind = 'computed_torque'\ngains = { k4 = [0.0, 1.0] }\n",
+        "name = 'b'\n[robot]\nwheel_radiuss = 0.1\n",
+        "name = 'b'\n[model]\nwheel_radiuss = 0.1\n",
+        "name = 'b'\n[[controller]]\nkind = 'nnn'\n",
+    ] {
+        let table: toml::Table = toml::from_str(bad).unwrap();
+        let by_table = keys(scenario::from_table(&table, "t", PathBuf::from("."), &registry).unwrap_err());
+        let by_text = keys(parse(bad).unwrap_err());
+        assert_eq!(by_table, by_text, "{bad}");
+    }
+}
