@@ -112,6 +112,9 @@ impl DcMotor {
 }
 
 /// How wheel torques are produced.
+///
+/// Deliberately exhaustive (like [`crate::control::Command`]): a simulator or firmware must
+/// model every kind of actuator, so adding one is a breaking change by design.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Actuator {
     /// Torque applied exactly as commanded (the seed's comparisons).

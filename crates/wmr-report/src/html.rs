@@ -82,6 +82,7 @@ pub struct Table {
 
 /// How bad a run status is.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum StatusLevel {
     /// Completed normally.
     #[default]

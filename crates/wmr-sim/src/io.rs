@@ -315,6 +315,7 @@ pub fn write_new_atomic(dest: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// Why an output folder cannot be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum OutputError {
     /// The folder exists and is not empty, and `--force` was not given.
     #[error("{}: output folder exists and is not empty; use --force to write into it", .0.display())]

@@ -5,6 +5,7 @@ use wmr_core::reference::{Circle, FigureEight, Line, RefPoint, Reference};
 
 /// Any reference a scenario can name, dispatched statically (no virtual call per tick).
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub enum AnyReference {
     /// Straight line.
     Line(Line),

@@ -47,6 +47,7 @@ pub struct RunRecord {
 
 /// Errors of a batch of runs: bad input (before anything ran) or output failure.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RunError {
     /// Bad input.
     #[error(transparent)]

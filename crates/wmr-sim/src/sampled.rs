@@ -76,6 +76,7 @@ const COLUMNS: [&str; 4] = ["t", "x", "y", "theta"];
 /// Why a CSV file cannot make a sampled reference. `file` is the path (or the name given to
 /// [`SampledReference::from_reader`]); `line` is 1-based.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum SampledError {
     /// The file cannot be opened.
     #[error("{file}: cannot open: {source}")]

@@ -122,6 +122,7 @@ pub struct SimulationSpec {
 /// The plant integrator of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum IntegratorKind {
     /// Classic fixed-step RK4.
     #[default]
@@ -228,6 +229,7 @@ crate::diag::tagged_enum! {
 /// `[reference]`: the trajectory to track (§6), selected by `kind`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[non_exhaustive]
 pub enum ReferenceSpec {
     /// A straight line at constant speed.
     Line {
@@ -330,6 +332,7 @@ impl Default for NnInit {
 /// What the open-loop controller plays back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum OpenLoopInput {
     /// Wheel torques, N·m.
     Torque,

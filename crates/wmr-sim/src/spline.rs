@@ -92,6 +92,7 @@ pub const MIN_WAYPOINTS: usize = 2;
 
 /// The condition that closes the spline system at one end (formulas in the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[non_exhaustive]
 pub enum EndCondition {
     /// The third derivative is continuous at the knot next to this end: the two end pieces are
     /// one cubic. Exact for cubic polynomials. The default.
@@ -105,6 +106,7 @@ pub enum EndCondition {
 
 /// Why waypoints cannot make a spline.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SplineError {
     /// `times`, `xs` and `ys` differ in length.
     #[error("times, xs and ys must have the same length, got {times}, {xs} and {ys}")]

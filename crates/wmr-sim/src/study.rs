@@ -92,6 +92,7 @@ pub struct Trained {
 
 /// Errors of the study pipeline.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum StudyError {
     /// Bad input or a failed run.
     #[error(transparent)]

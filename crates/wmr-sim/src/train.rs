@@ -102,6 +102,7 @@ pub struct Sample {
 /// The test `difference_schemes_error_orders` measures all three; `Midpoint` is the default.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Difference {
     /// Centred difference over two ticks at `ν_k` (skips the first and last rows).
     Central,
@@ -163,6 +164,7 @@ pub fn samples_from_log_with(rows: &[LogRow], geometry: &RobotParams, scheme: Di
 /// Per-output weights `λₒ` of the loss.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum OutputWeighting {
     /// `λₒ = 1/var(yₒ)` over the training set (1 for a constant output): both outputs count
     /// equally although the force (N) is typically ~10–30× the yaw torque (N·m). Default.
@@ -255,6 +257,7 @@ pub const ADAM_EPSILON: f64 = 1e-8;
 
 /// Why training could not start.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum TrainError {
     /// Not enough samples.
     #[error("too few {which} samples: {found}; need at least {needed}")]
@@ -359,6 +362,7 @@ impl TrainSettings {
 /// How training ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum StopReason {
     /// All `epochs` were run.
     EpochLimit,

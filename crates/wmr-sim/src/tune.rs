@@ -219,6 +219,7 @@ fn default_step() -> f64 {
 
 /// How per-scenario objectives combine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Aggregate {
     /// Mean over the scenarios.
     Mean,

@@ -70,6 +70,7 @@ const IN_MEMORY: &str = "(weights in memory)";
 /// What can go wrong reading or writing a weight file. Every variant names the file (`file`: the
 /// path as given, or the name passed to [`from_json_str`]) and, where it applies, the key.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum WeightsError {
     /// The file could not be read.
     #[error("{file}: cannot read the weight file: {source}")]

@@ -66,6 +66,7 @@ fn one() -> u64 {
 
 /// How an axis chooses its values.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Draw {
     /// A grid: these values, in order.
     Grid(Vec<toml::Value>),

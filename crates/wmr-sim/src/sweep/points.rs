@@ -211,6 +211,7 @@ fn one_line(s: &str) -> String {
 
 /// How a run of a sweep ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum RowStatus {
     /// All ticks ran.
     Completed,

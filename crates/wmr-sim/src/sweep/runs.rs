@@ -107,6 +107,7 @@ pub struct RunReport {
 
 /// Errors of a sweep that has started: output, or a partial file that does not belong to it.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepError {
     /// Bad input.
     #[error(transparent)]
