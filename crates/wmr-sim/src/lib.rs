@@ -1,12 +1,20 @@
 //! # wmr-sim — simulation of wheeled mobile robots under tracking control
 //!
-//! The `std` layer over [`wmr_core`]: integrators ([`integrate`]), the closed-loop run
-//! ([`run`], whose exact meaning is the model page's §8), scenario files ([`scenario`]) and their
-//! editing by key path ([`edit`]), logs ([`log`]), metrics ([`metrics`]), reference trajectories
-//! that need storage ([`spline`], [`sampled`]), logged-command playback ([`open_loop`]), and
-//! offline training of the NN ([`train`], [`weights`]); sweeps and tuning ([`sweep`], [`tune`])
-//! and the work estimates that guard every long job ([`work`]). Every file it reads or writes
-//! goes through [`io`].
+//! The `std` layers over [`wmr_core`], each using only those below it (`docs/architecture.md`):
+//!
+//! - **schema** — the file format: scenario files ([`scenario`], also built from tables or in
+//!   code), the controller kinds they may name ([`registry`]), the located diagnostics
+//!   ([`diag`], [`error`]), editing by key path ([`edit`]), and every file read or written
+//!   ([`io`]);
+//! - **build** — a validated scenario into runtime objects: setup, reference, controllers,
+//!   observers ([`build`]);
+//! - **run** — the closed loop of the model page's §8 ([`run`]), which imports nothing of the
+//!   file format; integrators and plant steppers ([`integrate`]), disturbances
+//!   ([`disturbance`]), log rows ([`log`]), stored references ([`reference`], [`spline`],
+//!   [`sampled`]) and logged-command playback ([`open_loop`]);
+//! - **study tools** — runs of a scenario ([`runner`]), metrics ([`metrics`]), the seed study
+//!   ([`study`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
+//!   ([`train`], [`weights`]), and the work estimates that guard every long job ([`work`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 

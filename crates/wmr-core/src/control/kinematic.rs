@@ -86,8 +86,6 @@ pub struct KinematicOutput {
     pub v_c: Vector2<f64>,
     /// Its analytic time derivative `v̇_c`, (m/s², rad/s²).
     pub v_c_dot: Vector2<f64>,
-    /// Lyapunov function V₁, m².
-    pub v1: f64,
 }
 
 impl KinematicLaw {
@@ -115,7 +113,9 @@ impl KinematicLaw {
             r.v_dot * c - r.v * s * ed.theta + self.kx * ed.x,
             r.omega_dot + self.ky * (r.v_dot * e.y + r.v * ed.y) + self.ktheta * (r.v_dot * s + r.v * c * ed.theta),
         );
-        KinematicOutput { error: e, v_c, v_c_dot, v1: self.lyapunov(&e) }
+        // V₁ is not part of the output: no controller needs it at every tick (a `cos`); the
+        // logs compute it from the true error ([`lyapunov_v1`]).
+        KinematicOutput { error: e, v_c, v_c_dot }
     }
 }
 
@@ -178,9 +178,10 @@ mod tests {
             let mut t = 0.0;
             for _ in 0..120_000 {
                 let out = law.evaluate(&pose, nu, &reference.eval(t));
-                let slack = 0.5 * h * h * 50.0 * (1.0 + out.v1);
-                prop_assert!(out.v1 <= v1_prev + slack, "V1 rose at t={t}: {} -> {}", v1_prev, out.v1);
-                v1_prev = out.v1;
+                let v1 = law.lyapunov(&out.error);
+                let slack = 0.5 * h * h * 50.0 * (1.0 + v1);
+                prop_assert!(v1 <= v1_prev + slack, "V1 rose at t={t}: {} -> {}", v1_prev, v1);
+                v1_prev = v1;
                 nu = out.v_c;
                 pose = unicycle_step(&pose, nu, h);
                 t += h;
