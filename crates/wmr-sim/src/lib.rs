@@ -10,7 +10,7 @@
 //!   observers ([`build`]);
 //! - **run** — the closed loop of the model page's §8 ([`run`]), which imports nothing of the
 //!   file format; integrators and plant steppers ([`integrate`]), disturbances
-//!   ([`disturbance`]), log rows ([`log`]), stored references ([`reference`], [`spline`],
+//!   ([`disturbance`]), log rows ([`log`]), stored references ([`mod@reference`], [`spline`],
 //!   [`sampled`]) and logged-command playback ([`open_loop`]);
 //! - **study tools** — runs of a scenario ([`runner`]), metrics ([`metrics`]), the seed study
 //!   ([`study`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
