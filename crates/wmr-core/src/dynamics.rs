@@ -13,9 +13,24 @@ use nalgebra::Vector2;
 /// both `(right, left)` in N·m.
 #[inline]
 pub fn acceleration(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>, tau_d: Vector2<f64>) -> Vector2<f64> {
-    let m = p.m_bar();
-    let f = p.b_bar(tau + tau_d) - p.coriolis(nu[1], nu) - p.friction_force(nu);
-    Vector2::new(f[0] / m[0], f[1] / m[1])
+    acceleration_from_force(p, p.m_bar(), nu, p.b_bar(tau + tau_d))
+}
+
+/// Body acceleration `ν̇ = M̄⁻¹ (f_B − V̄(ω)ν − F̄(ν))` (§4) from the generalised input force
+/// `f_B = B̄(τ + τ_d)` (N, N·m) and the reduced inertia `m_bar = diag(M̄)` (kg, kg·m²), both
+/// computed by the caller: the plant's integrators compute `M̄` once per run (again after a
+/// payload event) and `f_B` once per control period when no disturbance torque acts, instead of
+/// at every RK4 stage. [`acceleration`] is this function with both computed on the spot, so the
+/// two agree to the bit.
+///
+/// Without friction `F̄(ν)` is exactly zero and skipped (`f − 0 = f` for every `f`).
+#[inline(always)]
+pub fn acceleration_from_force(p: &RobotParams, m_bar: Vector2<f64>, nu: Vector2<f64>, f_b: Vector2<f64>) -> Vector2<f64> {
+    let mut f = f_b - p.coriolis(nu[1], nu);
+    if !p.friction.is_zero() {
+        f -= p.friction_force(nu);
+    }
+    Vector2::new(f[0] / m_bar[0], f[1] / m_bar[1])
 }
 
 /// The inverse model `τ̄ = M̄ ν̇ + V̄(ω) w + F̄(ν)`: the generalised force that produces the
