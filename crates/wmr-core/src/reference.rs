@@ -35,6 +35,7 @@ pub trait Reference {
 }
 
 impl<R: Reference + ?Sized> Reference for &R {
+    #[inline]
     fn eval(&self, t: f64) -> RefPoint {
         (**self).eval(t)
     }
@@ -90,6 +91,7 @@ pub struct Line {
 }
 
 impl Reference for Line {
+    #[inline]
     fn eval(&self, t: f64) -> RefPoint {
         let (s, c) = libm::sincos(self.heading);
         RefPoint {
@@ -135,6 +137,7 @@ impl Circle {
 }
 
 impl Reference for Circle {
+    #[inline]
     fn eval(&self, t: f64) -> RefPoint {
         self.flat(t).to_reference()
     }
@@ -169,6 +172,7 @@ impl FigureEight {
 }
 
 impl Reference for FigureEight {
+    #[inline]
     fn eval(&self, t: f64) -> RefPoint {
         self.flat(t).to_reference()
     }

@@ -399,6 +399,36 @@ impl SampleGrid {
     }
 }
 
+/// Which wheel-torque disturbances a run has: it decides how the plant steppers evaluate them
+/// (`crate::integrate::Rk4Plant`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TorqueKind {
+    /// No `torque_*` or `friction` entry: the disturbance torque is zero.
+    None,
+    /// Only terms that depend on time alone (`torque_step`, `torque_pulse`, `torque_sine`,
+    /// `torque_noise`): their value at a stage time can be cached.
+    TimeOnly,
+    /// A `friction` entry: the torque depends on the state at each stage.
+    StateDependent,
+}
+
+impl TorqueKind {
+    /// The kind of a run with these disturbance entries.
+    pub fn of(specs: &[DisturbanceSpec]) -> Self {
+        use DisturbanceSpec as D;
+        if specs.iter().any(|d| matches!(d, D::Friction { .. })) {
+            TorqueKind::StateDependent
+        } else if specs
+            .iter()
+            .any(|d| matches!(d, D::TorqueStep { .. } | D::TorquePulse { .. } | D::TorqueSine { .. } | D::TorqueNoise { .. }))
+        {
+            TorqueKind::TimeOnly
+        } else {
+            TorqueKind::None
+        }
+    }
+}
+
 /// Where the on/off gates of windows and pulses are evaluated for RK4 stage time `t` of the
 /// step `[t0, t1)`: `t` clamped into the step, its end replaced by the left limit.
 #[inline]

@@ -2,13 +2,22 @@
 //! integrator, §8) and adaptive Dormand–Prince 5(4) (the accuracy reference).
 //!
 //! Both integrate `ẋ = f(t, x)` with `x ∈ Rᴺ` stored as a `nalgebra::SVector<f64, N>`.
+//!
+//! The run loop integrates the plant through a [`PlantStepper`]: "integrate the plant over one
+//! control period, the command held, the disturbance torques evaluated at the stage times" (§8
+//! step 5), one call per tick. [`Rk4Plant`] is the fixed-step RK4 of §8 (with a five-state path
+//! for ideal actuators), [`DpPlant`] the adaptive accuracy reference.
 
-use nalgebra::SVector;
+use crate::disturbance::{Disturbances, TorqueKind};
+use nalgebra::{SVector, Vector2};
+use wmr_core::plant::{self, Plant, PlantState, RigidState, RIGID_DIM};
 
 /// One classic Runge–Kutta 4 step of size `h` from `(t, x)`:
 /// `k₁ = f(t, x)`, `k₂ = f(t + h/2, x + h k₁/2)`, `k₃ = f(t + h/2, x + h k₂/2)`,
 /// `k₄ = f(t + h, x + h k₃)`, `x⁺ = x + h (k₁ + 2k₂ + 2k₃ + k₄)/6`. Local error O(h⁵).
-#[inline]
+///
+/// Always inlined: as a call, the state went through memory on every step of the run loop.
+#[inline(always)]
 pub fn rk4_step<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, h: f64) -> SVector<f64, N>
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
@@ -194,6 +203,194 @@ impl DormandPrince {
             }
         }
         Ok((x, stats))
+    }
+}
+
+/// What one control period's integration needs; fixed over the period `[t, t + dt)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Period<'a> {
+    /// The true plant (after this tick's events).
+    pub plant: &'a Plant,
+    /// Its reduced inertia `diag(M̄)`, kg and kg·m² (`plant.robot.m_bar()`, computed once).
+    pub m_bar: Vector2<f64>,
+    /// The plant input held over the period (zero-order hold): wheel torques (N·m) for ideal
+    /// actuators, voltages (V) for motors.
+    pub input: Vector2<f64>,
+    /// The run's disturbances (their wheel torques are evaluated at the stage times).
+    pub dist: &'a Disturbances,
+    /// Tick time `t_k`, s.
+    pub t: f64,
+    /// Control period `T_c`, s.
+    pub dt: f64,
+}
+
+/// Integrates the plant over one control period: `x(t_k) → x(t_k + T_c)` with the command held
+/// and the disturbance torques evaluated at each stage time (§8 step 5).
+///
+/// The run loop is generic over it (one monomorphised instantiation per stepper, `run.rs`), so
+/// the RK4 loop carries no trace of the adaptive path: as a run-time branch inside it, the
+/// Dormand–Prince path once cost the RK4 loop 20 %.
+pub trait PlantStepper {
+    /// The integrator's name, for a failure's message.
+    const NAME: &'static str;
+
+    /// Advances `x` from `p.t` to `p.t + p.dt`. On failure `x` is left as it was.
+    fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure>;
+}
+
+/// The classic RK4 of §8: `substeps` steps of size `h` per control period, disturbance windows
+/// gated on each step's bounds `[t0, t0 + h)` (see [`Disturbances::torque`]).
+///
+/// `RIGID = true` (ideal actuators only): integrates the five rigid-body states
+/// ([`RigidState`], right-hand side [`plant::rigid_rate`]) instead of all seven. With ideal
+/// actuators the currents' rate is exactly `+0` and nothing else depends on them, so the seven-
+/// state RK4 leaves the first five entries exactly as the five-state one computes them (RK4 is
+/// component-wise) and adds `(+0 + 2(+0 + +0) + +0)·h/6 = +0` to each current per step; this
+/// path adds `+0.0` once per period, which is the same (`(x + 0) + 0 = x + 0` for every `x`).
+/// Without disturbance torques the generalised input force `B̄(τ + 0)` is computed once per
+/// period instead of at every stage (the same value each time). Tested against `RIGID = false`.
+///
+/// Disturbance torques that depend on time alone ([`TorqueKind::TimeOnly`]) are cached by the
+/// exact stage time and step start: RK4's stages 2 and 3 share them, and the cache returns the
+/// very value a fresh evaluation would.
+#[derive(Clone, Debug)]
+pub struct Rk4Plant<const RIGID: bool> {
+    h: f64,
+    substeps: u32,
+    torques: TorqueKind,
+    /// `(stage time, step start, torques)` of the last time-only evaluation.
+    cache: (f64, f64, Vector2<f64>),
+}
+
+impl<const RIGID: bool> Rk4Plant<RIGID> {
+    /// A stepper with plant step `h` (s), `substeps` steps per control period, and the run's
+    /// kind of disturbance torques.
+    pub fn new(h: f64, substeps: u32, torques: TorqueKind) -> Self {
+        Self { h, substeps, torques, cache: (f64::NAN, f64::NAN, Vector2::zeros()) }
+    }
+
+    /// The time-only disturbance torques at stage time `ts` of the step starting at `t0`,
+    /// through the one-entry cache.
+    #[inline(always)]
+    fn cached(cache: &mut (f64, f64, Vector2<f64>), p: &Period<'_>, ts: f64, t0: f64, h: f64, nu: Vector2<f64>) -> Vector2<f64> {
+        if ts.to_bits() != cache.0.to_bits() || t0.to_bits() != cache.1.to_bits() {
+            *cache = (ts, t0, p.dist.torque(ts, t0, t0 + h, &p.plant.robot, nu));
+        }
+        cache.2
+    }
+}
+
+impl PlantStepper for Rk4Plant<true> {
+    const NAME: &'static str = "RK4";
+
+    #[inline(always)]
+    fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure> {
+        debug_assert!(matches!(p.plant.actuator, wmr_core::actuator::Actuator::Ideal));
+        let (h, t, robot, m_bar, input) = (self.h, p.t, &p.plant.robot, p.m_bar, p.input);
+        let nu = |s: &RigidState| Vector2::new(s[plant::ix::V], s[plant::ix::OMEGA]);
+        let mut r: RigidState = x.fixed_rows::<RIGID_DIM>(0).into_owned();
+        match self.torques {
+            TorqueKind::None => {
+                let f_b = robot.b_bar(input + Vector2::zeros());
+                let mut f = |_: f64, s: &RigidState| plant::rigid_rate(robot, m_bar, s[plant::ix::THETA], nu(s), f_b);
+                for j in 0..self.substeps {
+                    r = rk4_step(&mut f, t + j as f64 * h, &r, h);
+                }
+            }
+            TorqueKind::TimeOnly => {
+                let cache = &mut self.cache;
+                for j in 0..self.substeps {
+                    let t0 = t + j as f64 * h;
+                    let mut f = |ts: f64, s: &RigidState| {
+                        let td = Self::cached(cache, p, ts, t0, h, nu(s));
+                        plant::rigid_rate(robot, m_bar, s[plant::ix::THETA], nu(s), robot.b_bar(input + td))
+                    };
+                    r = rk4_step(&mut f, t0, &r, h);
+                }
+            }
+            TorqueKind::StateDependent => {
+                for j in 0..self.substeps {
+                    let t0 = t + j as f64 * h;
+                    let mut f = |ts: f64, s: &RigidState| {
+                        let td = p.dist.torque(ts, t0, t0 + h, robot, nu(s));
+                        plant::rigid_rate(robot, m_bar, s[plant::ix::THETA], nu(s), robot.b_bar(input + td))
+                    };
+                    r = rk4_step(&mut f, t0, &r, h);
+                }
+            }
+        }
+        x.fixed_rows_mut::<RIGID_DIM>(0).copy_from(&r);
+        x[plant::ix::I_R] += 0.0;
+        x[plant::ix::I_L] += 0.0;
+        Ok(())
+    }
+}
+
+impl PlantStepper for Rk4Plant<false> {
+    const NAME: &'static str = "RK4";
+
+    #[inline(always)]
+    fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure> {
+        let (h, t, pl, m_bar, input) = (self.h, p.t, p.plant, p.m_bar, p.input);
+        match self.torques {
+            TorqueKind::None => {
+                let mut f = |_: f64, s: &PlantState| pl.derivative_with(m_bar, s, input, Vector2::zeros());
+                for j in 0..self.substeps {
+                    *x = rk4_step(&mut f, t + j as f64 * h, x, h);
+                }
+            }
+            TorqueKind::TimeOnly => {
+                let cache = &mut self.cache;
+                for j in 0..self.substeps {
+                    let t0 = t + j as f64 * h;
+                    let mut f = |ts: f64, s: &PlantState| {
+                        let td = Self::cached(cache, p, ts, t0, h, plant::nu(s));
+                        pl.derivative_with(m_bar, s, input, td)
+                    };
+                    *x = rk4_step(&mut f, t0, x, h);
+                }
+            }
+            TorqueKind::StateDependent => {
+                for j in 0..self.substeps {
+                    let t0 = t + j as f64 * h;
+                    let mut f = |ts: f64, s: &PlantState| {
+                        pl.derivative_with(m_bar, s, input, p.dist.torque(ts, t0, t0 + h, &pl.robot, plant::nu(s)))
+                    };
+                    *x = rk4_step(&mut f, t0, x, h);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The accuracy reference: adaptive Dormand–Prince steps over the whole control period, the
+/// disturbance windows gated on the period's bounds `[t_k, t_k + T_c)`. A collapsing step is a
+/// result (the run stops as diverged).
+#[derive(Clone, Copy, Debug)]
+pub struct DpPlant {
+    dp: DormandPrince,
+    torques: bool,
+}
+
+impl DpPlant {
+    /// A stepper with these settings; `torques`: whether the run has disturbance torques.
+    pub fn new(dp: DormandPrince, torques: TorqueKind) -> Self {
+        Self { dp, torques: torques != TorqueKind::None }
+    }
+}
+
+impl PlantStepper for DpPlant {
+    const NAME: &'static str = "Dormand-Prince";
+
+    fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure> {
+        let (t, t1, pl) = (p.t, p.t + p.dt, p.plant);
+        let f = |ts: f64, s: &PlantState| {
+            let td = if self.torques { p.dist.torque(ts, t, t1, &pl.robot, plant::nu(s)) } else { Vector2::zeros() };
+            pl.derivative_with(p.m_bar, s, p.input, td)
+        };
+        *x = self.dp.integrate(f, t, *x, t1)?.0;
+        Ok(())
     }
 }
 

@@ -20,7 +20,10 @@ pub enum AnyReference {
 }
 
 impl Reference for AnyReference {
-    #[inline]
+    // Always inlined into the run loop: as a call, its result came back through memory and
+    // the loop stalled reading it (store-to-load forwarding of a 16-byte load from 8-byte
+    // stores).
+    #[inline(always)]
     fn eval(&self, t: f64) -> RefPoint {
         match self {
             AnyReference::Line(r) => r.eval(t),

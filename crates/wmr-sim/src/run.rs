@@ -22,9 +22,9 @@
 //! on time alone (everything but `friction`) are cached by the exact stage time, since RK4's
 //! stages 2 and 3 share it. Nothing in the loop allocates (`tests/no_alloc.rs`).
 
-use crate::disturbance::Disturbances;
+use crate::disturbance::{Disturbances, TorqueKind};
 use crate::error::{InputError, InputIssue};
-use crate::integrate::rk4_step;
+use crate::integrate::{DpPlant, Period, PlantStepper, Rk4Plant};
 use crate::log::{Columns, LogRow};
 use crate::reference::AnyReference;
 use crate::scenario::{ControllerSpec, LoadedScenario, OpenLoopInput};
@@ -213,11 +213,7 @@ where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
 {
-    if setup.dormand_prince.is_some() {
-        simulate_impl::<C, S, E, true, true>(setup, controller, ky, sink)
-    } else {
-        simulate_impl::<C, S, E, true, false>(setup, controller, ky, sink)
-    }
+    with_stepper!(setup, st => simulate_impl::<C, S, E, true, _>(setup, controller, ky, sink, st))
 }
 
 /// Runs one controller on a setup without building log rows: exactly the same trajectory,
@@ -228,47 +224,65 @@ where
     C: Controller + ?Sized,
 {
     let sink = |_: &LogRow| Ok::<(), std::convert::Infallible>(());
-    let r = if setup.dormand_prince.is_some() {
-        simulate_impl::<C, _, std::convert::Infallible, false, true>(setup, controller, None, sink)
-    } else {
-        simulate_impl::<C, _, std::convert::Infallible, false, false>(setup, controller, None, sink)
-    };
+    let r = with_stepper!(setup, st => simulate_impl::<C, _, std::convert::Infallible, false, _>(setup, controller, None, sink, st));
     match r {
         Ok(s) => s,
         Err(e) => match e {},
     }
 }
 
-/// The run loop; `LOG = false` skips building the rows (and never calls `sink`); `DP = true`
-/// integrates with Dormand–Prince instead of RK4. Each instantiation is one self-contained
-/// function (not inlined into its caller): its speed does not depend on the caller, and the
-/// RK4 loop carries no trace of the adaptive path (which cost it 20 % when it was a run-time
-/// branch inside the loop).
+/// Evaluates `$body` with `$st` bound to the setup's plant stepper: Dormand–Prince when the
+/// scenario asks for it, else RK4 (on the five rigid-body states for ideal actuators).
+macro_rules! with_stepper {
+    ($setup:expr, $st:ident => $body:expr) => {{
+        let setup: &Setup = $setup;
+        let torques = TorqueKind::of(&setup.disturbances);
+        match (&setup.dormand_prince, &setup.plant.actuator) {
+            (Some(dp), _) => {
+                let $st = DpPlant::new(*dp, torques);
+                $body
+            }
+            (None, Actuator::Ideal) => {
+                let $st = Rk4Plant::<true>::new(setup.plant_step, setup.substeps, torques);
+                $body
+            }
+            (None, Actuator::Motor(_)) => {
+                let $st = Rk4Plant::<false>::new(setup.plant_step, setup.substeps, torques);
+                $body
+            }
+        }
+    }};
+}
+use with_stepper;
+
+/// The run loop; `LOG = false` skips building the rows (and never calls `sink`); `St` integrates
+/// the plant over each control period (RK4, or Dormand–Prince). Each instantiation is one
+/// self-contained function (not inlined into its caller): its speed does not depend on the
+/// caller, and the RK4 loop carries no trace of the adaptive path (which cost it 20 % when it
+/// was a run-time branch inside the loop) — keep the stepper a type parameter, not a value
+/// matched on inside the loop.
 #[inline(never)]
-fn simulate_impl<C, S, E, const LOG: bool, const DP: bool>(
+fn simulate_impl<C, S, E, const LOG: bool, St>(
     setup: &Setup,
     controller: &mut C,
     ky: Option<f64>,
     mut sink: S,
+    mut stepper: St,
 ) -> Result<RunSummary, E>
 where
     C: Controller + ?Sized,
     S: FnMut(&LogRow) -> Result<(), E>,
+    St: PlantStepper,
 {
     let dt = setup.control_period();
-    let h = setup.plant_step;
     let mut plant = setup.plant;
     let mut m_bar = plant.robot.m_bar();
     let mut dist = Disturbances::new(&setup.disturbances, setup.seed);
-    let has_torques = dist.has_torques();
     // Which per-tick disturbance steps can do anything: without events `apply_events` and
     // without sensor noise or delay `measure` are the identity, so they are skipped.
     use crate::disturbance::DisturbanceSpec as D;
     let has_events = setup.disturbances.iter().any(|d| matches!(d, D::VelocityJump { .. } | D::PoseJump { .. } | D::Payload { .. }));
     let has_measurement = setup.disturbances.iter().any(|d| matches!(d, D::SensorNoise { .. } | D::Delay { .. }));
-    // Friction is the only disturbance torque that depends on the state.
-    let torques_time_only = !setup.disturbances.iter().any(|d| matches!(d, D::Friction { .. }));
-    let mut torque_cache = (f64::NAN, f64::NAN, Vector2::zeros());
     let mut x = setup.initial;
     let ky = ky.unwrap_or(f64::NAN);
     let mut status = RunStatus::Completed;
@@ -322,92 +336,21 @@ where
         if k == setup.ticks {
             break;
         }
-        let p = &plant;
-        if let (true, Some(dp)) = (DP, &setup.dormand_prince) {
-            // The accuracy reference: adaptive steps over the whole control period, with the
-            // disturbance windows gated on the period's bounds. A collapsing step is a result.
-            let t1 = t + dt;
-            let f = |ts: f64, s: &PlantState| {
-                let td = if has_torques { dist.torque(ts, t, t1, &p.robot, plant::nu(s)) } else { Vector2::zeros() };
-                p.derivative(s, input, td)
-            };
-            match dp.integrate(f, t, x, t1) {
-                Ok((xn, _)) => x = xn,
-                Err(e) => {
-                    status = RunStatus::Diverged { t, cause: format!("Dormand-Prince integration failed: {e}"), state: x.into() };
-                    k += 1;
-                    break;
-                }
-            }
+        // Integrate the plant over [t, t + T_c) with the command held (one stepper call).
+        let period = Period { plant: &plant, m_bar, input, dist: &dist, t, dt };
+        if let Err(e) = stepper.advance(&period, &mut x) {
+            status = RunStatus::Diverged { t, cause: format!("{} integration failed: {e}", St::NAME), state: x.into() };
             k += 1;
-            continue;
-        }
-        // Two closures rather than a branch per stage: the common one (no disturbance torques)
-        // is small enough to be inlined into the RK4 step. Disturbance windows are gated with
-        // the step's bounds `[t0, t0 + h)` (see `Disturbances::torque`).
-        if has_torques && torques_time_only {
-            // Disturbance torques that depend on time alone: RK4's stages 2 and 3 share their
-            // time and step, so a one-entry cache keyed on the exact bits of (stage time, step
-            // start) returns the very value a fresh evaluation would.
-            let d = &dist;
-            for j in 0..setup.substeps {
-                let t0 = t + j as f64 * h;
-                let mut f = |ts: f64, s: &PlantState| {
-                    if ts.to_bits() != torque_cache.0.to_bits() || t0.to_bits() != torque_cache.1.to_bits() {
-                        torque_cache = (ts, t0, d.torque(ts, t0, t0 + h, &p.robot, plant::nu(s)));
-                    }
-                    derivative(p, m_bar, s, input, torque_cache.2)
-                };
-                x = rk4_step(&mut f, t0, &x, h);
-            }
-        } else if has_torques {
-            for j in 0..setup.substeps {
-                let t0 = t + j as f64 * h;
-                let mut f = |ts: f64, s: &PlantState| derivative(p, m_bar, s, input, dist.torque(ts, t0, t0 + h, &p.robot, plant::nu(s)));
-                x = rk4_step(&mut f, t0, &x, h);
-            }
-        } else {
-            let mut f = |_: f64, s: &PlantState| derivative(p, m_bar, s, input, Vector2::zeros());
-            for j in 0..setup.substeps {
-                x = rk4_step(&mut f, t + j as f64 * h, &x, h);
-            }
+            break;
         }
         k += 1;
     }
     Ok(RunSummary { status, ticks: k, final_state: x })
 }
 
-/// The plant's right-hand side [`Plant::derivative`], with the reduced inertia `M̄` of the true
-/// robot passed in (computed once per run, and again after a payload event) instead of being
-/// recomputed at every RK4 stage. For ideal actuators the arithmetic is that of
-/// `Plant::derivative` and `dynamics::acceleration` operation for operation, so the result is
-/// bitwise identical (checked by the tests below); DC motors use `Plant::derivative` itself.
-#[inline(always)]
-fn derivative(p: &Plant, m_bar: Vector2<f64>, s: &PlantState, input: Vector2<f64>, tau_d: Vector2<f64>) -> PlantState {
-    match p.actuator {
-        Actuator::Ideal => {
-            let r = &p.robot;
-            let n = plant::nu(s);
-            let q = kinematics::pose_rate(s[plant::ix::THETA], n);
-            let mut f = r.b_bar(input + tau_d) - r.coriolis(n[1], n);
-            // `friction_force` is exactly zero without friction, and `x − 0 = x` for every x.
-            if !r.friction.is_zero() {
-                f -= r.friction_force(n);
-            }
-            let mut d = PlantState::zeros();
-            d[plant::ix::X] = q[0];
-            d[plant::ix::Y] = q[1];
-            d[plant::ix::THETA] = q[2];
-            d[plant::ix::V] = f[0] / m_bar[0];
-            d[plant::ix::OMEGA] = f[1] / m_bar[1];
-            d
-        }
-        Actuator::Motor(_) => p.derivative(s, input, tau_d),
-    }
-}
-
 /// Turns the controller's command into the plant input: `(input, commanded torque, saturated)`.
-#[inline]
+/// Inlined into the run loop (as a call it cost a few per cent of a computed-torque step).
+#[inline(always)]
 fn actuator_input(setup: &Setup, plant: &Plant, out: &ControlOutput, nu_meas: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>, bool) {
     let cmd = out.command;
     match (&plant.actuator, cmd.kind) {
@@ -553,32 +496,57 @@ mod tests {
         assert!(cached.final_state.iter().all(|x| x.is_finite()));
     }
 
-    /// The hoisted right-hand side is `Plant::derivative` to the bit, for ideal actuators with
-    /// and without friction, any centre-of-mass offset and disturbance torques, and for motors.
+    /// The five-state RK4 path for ideal actuators (`Rk4Plant<true>`) gives the seven-state
+    /// path's runs to the bit — every logged row, the status and the final state (currents
+    /// included) — with no disturbance torques, time-only ones (cached), state-dependent ones
+    /// (friction), payload events, robot friction and a centre-of-mass offset, for every
+    /// controller kind; and so does `simulate_unlogged`.
     #[test]
-    fn hoisted_derivative_is_bitwise_plant_derivative() {
-        let mut g = wmr_core::rng::SplitMix64::new(11);
-        let robots = [
-            RobotParams::default(),
-            RobotParams { friction: Friction { viscous: 0.03, coulomb: 0.2, smoothing: 0.1 }, com_offset: -0.07, ..Default::default() },
-            crate::disturbance::add_payload(&RobotParams::default(), 7.5, 0.12, 0.03),
+    fn rigid_rk4_path_is_bitwise_the_seven_state_path() {
+        let cases = [
+            "",
+            "[[disturbance]]\nkind='torque_noise'\nstd=[0.3,0.2]\nbandwidth=8.0\n\
+             [[disturbance]]\nkind='torque_pulse'\namplitude=[0.5,-0.2]\nperiod=0.3\nwidth=0.1\n\
+             [[disturbance]]\nkind='payload'\ntime=0.3\nmass=4.0\noffset=0.1\n",
+            "[robot]\ncom_offset=-0.04\n[robot.friction]\nviscous=0.02\ncoulomb=0.05\n\
+             [[disturbance]]\nkind='friction'\nviscous=0.01\ncoulomb=0.03\n\
+             [[disturbance]]\nkind='torque_sine'\namplitude=[0.2,0.1]\nfrequency=1.5\n\
+             [[disturbance]]\nkind='velocity_jump'\ntime=0.5\ndelta=[0.2,-0.3]\n",
         ];
-        for robot in robots {
-            for actuator in [Actuator::Ideal, Actuator::Motor(DcMotor::default())] {
-                let p = Plant { robot, actuator };
-                for _ in 0..2000 {
-                    let mut s = PlantState::zeros();
-                    for x in s.iter_mut() {
-                        *x = g.uniform_in(-3.0, 3.0);
-                    }
-                    let input = Vector2::new(g.uniform_in(-5.0, 5.0), g.uniform_in(-5.0, 5.0));
-                    let td = Vector2::new(g.uniform_in(-1.0, 1.0), g.uniform_in(-1.0, 1.0));
-                    let a = p.derivative(&s, input, td);
-                    let b = derivative(&p, robot.m_bar(), &s, input, td);
-                    for i in 0..plant::STATE_DIM {
-                        assert_eq!(a[i].to_bits(), b[i].to_bits(), "state {i}: {} vs {}", a[i], b[i]);
-                    }
+        for (i, extra) in cases.iter().enumerate() {
+            let text = format!("name='r'\n[simulation]\nduration=1.0\nplant_step=0.0005\ncontrol_period=0.001\n{extra}");
+            let s = crate::scenario::parse(&text, "t", std::path::PathBuf::from(".")).unwrap();
+            let setup = Setup::new(&s).unwrap();
+            assert_eq!(setup.plant.actuator, Actuator::Ideal);
+            let torques = TorqueKind::of(&setup.disturbances);
+            for spec in s.controllers() {
+                let c = build_controller(&s, &spec).unwrap();
+                let ky = spec.kinematic().map(|k| k.ky);
+                let run = |rigid: bool| {
+                    let mut rows = Vec::new();
+                    let sink = |r: &LogRow| {
+                        rows.push(*r);
+                        Ok::<(), ()>(())
+                    };
+                    let (h, n) = (setup.plant_step, setup.substeps);
+                    let sum = if rigid {
+                        simulate_impl::<_, _, _, true, _>(&setup, &mut c.clone(), ky, sink, Rk4Plant::<true>::new(h, n, torques))
+                    } else {
+                        simulate_impl::<_, _, _, true, _>(&setup, &mut c.clone(), ky, sink, Rk4Plant::<false>::new(h, n, torques))
+                    };
+                    (sum.unwrap(), rows)
+                };
+                let (a, rows_a) = run(true);
+                let (b, rows_b) = run(false);
+                assert_eq!(a.status, RunStatus::Completed, "case {i} {}", spec.name());
+                assert_eq!(rows_a.len(), 1001);
+                for j in 0..plant::STATE_DIM {
+                    assert_eq!(a.final_state[j].to_bits(), b.final_state[j].to_bits(), "case {i}, state {j}");
                 }
+                for (ra, rb) in rows_a.iter().zip(&rows_b) {
+                    assert_eq!(format!("{ra:?}"), format!("{rb:?}"), "case {i} {} at t = {}", spec.name(), ra.t);
+                }
+                assert_eq!(simulate_unlogged(&setup, &mut c.clone()), a);
             }
         }
     }
