@@ -94,13 +94,57 @@ impl Reference for Line {
     #[inline]
     fn eval(&self, t: f64) -> RefPoint {
         let (s, c) = libm::sincos(self.heading);
-        RefPoint {
-            pose: Pose::new(self.start[0] + self.speed * t * c, self.start[1] + self.speed * t * s, crate::wrap_angle(self.heading)),
-            v: self.speed,
-            omega: 0.0,
-            v_dot: 0.0,
-            omega_dot: 0.0,
-        }
+        line_point(self, t, s, c, crate::wrap_angle(self.heading))
+    }
+}
+
+/// The line's point at `t` from its heading's `sin`, `cos` and wrapped value (the one formula
+/// of [`Line`] and [`PreparedLine`]).
+#[inline(always)]
+fn line_point(l: &Line, t: f64, s: f64, c: f64, theta: f64) -> RefPoint {
+    RefPoint {
+        pose: Pose::new(l.start[0] + l.speed * t * c, l.start[1] + l.speed * t * s, theta),
+        v: l.speed,
+        omega: 0.0,
+        v_dot: 0.0,
+        omega_dot: 0.0,
+    }
+}
+
+/// A [`Line`] with its heading's sine, cosine and wrapped value computed once, for a run loop
+/// that evaluates it at every tick: [`eval`](Reference::eval) returns exactly (bit for bit)
+/// what `Line::eval` returns, without the per-tick `sincos`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedLine {
+    line: Line,
+    sin: f64,
+    cos: f64,
+    theta: f64,
+}
+
+impl PreparedLine {
+    /// Prepares `line`.
+    pub fn new(line: Line) -> Self {
+        let (sin, cos) = libm::sincos(line.heading);
+        Self { line, sin, cos, theta: crate::wrap_angle(line.heading) }
+    }
+
+    /// The line.
+    pub fn line(&self) -> &Line {
+        &self.line
+    }
+}
+
+impl From<Line> for PreparedLine {
+    fn from(line: Line) -> Self {
+        Self::new(line)
+    }
+}
+
+impl Reference for PreparedLine {
+    #[inline(always)]
+    fn eval(&self, t: f64) -> RefPoint {
+        line_point(&self.line, t, self.sin, self.cos, self.theta)
     }
 }
 
@@ -201,6 +245,31 @@ mod tests {
             assert!((vd - p.v_dot).abs() < 1e-6, "v̇ at {t}: {vd} vs {}", p.v_dot);
             assert!((wd - p.omega_dot).abs() < 1e-6, "ω̇ at {t}: {wd} vs {}", p.omega_dot);
             t += 0.173;
+        }
+    }
+
+    #[test]
+    fn prepared_line_is_bitwise_line() {
+        for (i, heading) in
+            [0.0, -0.0, 0.785398, 2.5, -3.0, 7.0, -12.5, core::f64::consts::PI, -core::f64::consts::PI].into_iter().enumerate()
+        {
+            let l = Line { start: [1.0 + i as f64, -2.0], heading, speed: 0.7 };
+            let p = PreparedLine::new(l);
+            for k in 0..2000 {
+                let t = k as f64 * 0.013;
+                let (a, b) = (l.eval(t), p.eval(t));
+                for (x, y) in [
+                    (a.pose.x, b.pose.x),
+                    (a.pose.y, b.pose.y),
+                    (a.pose.theta, b.pose.theta),
+                    (a.v, b.v),
+                    (a.omega, b.omega),
+                    (a.v_dot, b.v_dot),
+                    (a.omega_dot, b.omega_dot),
+                ] {
+                    assert_eq!(x.to_bits(), y.to_bits(), "heading {heading}, t {t}");
+                }
+            }
         }
     }
 

@@ -2,13 +2,13 @@
 
 use crate::error::{InputError, InputIssue};
 use crate::scenario::{LoadedScenario, ReferenceSpec};
-use wmr_core::reference::{Circle, FigureEight, Line, RefPoint, Reference};
+use wmr_core::reference::{Circle, FigureEight, Line, PreparedLine, RefPoint, Reference};
 
 /// Any reference a scenario can name, dispatched statically (no virtual call per tick).
 #[derive(Clone, Debug)]
 pub enum AnyReference {
-    /// Straight line.
-    Line(Line),
+    /// Straight line (its heading's sine and cosine computed once).
+    Line(PreparedLine),
     /// Circle.
     Circle(Circle),
     /// Figure-eight.
@@ -46,7 +46,9 @@ pub fn waypoint_spline(points: &[[f64; 3]]) -> Result<crate::spline::WaypointSpl
 /// Builds the scenario's reference (reading its CSV, if any).
 pub fn build(s: &LoadedScenario) -> Result<AnyReference, InputError> {
     Ok(match &s.scenario.reference {
-        ReferenceSpec::Line { start, heading, speed } => AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }),
+        ReferenceSpec::Line { start, heading, speed } => {
+            AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }.into())
+        }
         ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => AnyReference::Circle(Circle {
             centre: *centre,
             radius: *radius,

@@ -186,7 +186,9 @@ pub struct RunSummary {
 /// (`x·0 = 0` exactly for finite `x`, NaN otherwise) and both speeds within their bounds.
 #[inline(always)]
 fn state_ok(s: &PlantState, setup: &Setup) -> bool {
-    let zero = s.iter().fold(0.0, |a, x| a + x * 0.0);
+    // A tree rather than a fold: independent products, scalar loads of the freshly stored state.
+    let z = |i: usize| s[i] * 0.0;
+    let zero = ((z(0) + z(1)) + (z(2) + z(3))) + ((z(4) + z(5)) + z(6));
     zero == 0.0 && s[plant::ix::V].abs() <= setup.max_speed && s[plant::ix::OMEGA].abs() <= setup.max_yaw_rate
 }
 
