@@ -46,11 +46,26 @@ impl SplitMix64 {
     }
 
     /// Standard normal by the Box–Muller transform (one value per call; the pair's second value
-    /// is discarded so the stream position depends only on the number of calls).
+    /// is discarded so the stream position depends only on the number of calls). Where many
+    /// values are drawn, [`normal_pair`](Self::normal_pair) gives two for the price of one.
     pub fn normal(&mut self) -> f64 {
         let u1 = 1.0 - self.uniform(); // (0, 1]
         let u2 = self.uniform();
         libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)
+    }
+
+    /// Two independent standard normals from two uniforms by the Box–Muller transform (Box &
+    /// Muller 1958): with `u₁ ∈ (0, 1]`, `u₂ ∈ [0, 1)`, `R = √(−2 ln u₁)`, `φ = 2π u₂`, the pair
+    /// `(R cos φ, R sin φ)` is exactly bivariate standard normal. One `ln`, one `sqrt` and one
+    /// `sincos` per two values. The first value is not the one [`normal`](Self::normal) would
+    /// return (that uses `cos` alone, which may differ in the last bit).
+    #[inline]
+    pub fn normal_pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.uniform(); // (0, 1]
+        let u2 = self.uniform();
+        let r = libm::sqrt(-2.0 * libm::log(u1));
+        let (s, c) = libm::sincos(2.0 * core::f64::consts::PI * u2);
+        (r * c, r * s)
     }
 }
 
@@ -75,6 +90,33 @@ mod tests {
         let var = s2 / n as f64 - mean * mean;
         assert!((mean - 0.5).abs() < 0.005, "mean {mean}");
         assert!((var - 1.0 / 12.0).abs() < 0.002, "var {var}");
+    }
+
+    /// Both values of a pair are standard normal and uncorrelated (means, variances, the
+    /// covariance, and the fourth moment 3 of a normal).
+    #[test]
+    fn normal_pair_moments_and_independence() {
+        let mut g = SplitMix64::new(42);
+        let n = 200_000;
+        let (mut s, mut s2, mut s4, mut sxy) = ([0.0; 2], [0.0; 2], [0.0; 2], 0.0);
+        for _ in 0..n {
+            let (a, b) = g.normal_pair();
+            for (i, x) in [a, b].into_iter().enumerate() {
+                s[i] += x;
+                s2[i] += x * x;
+                s4[i] += x * x * x * x;
+            }
+            sxy += a * b;
+        }
+        let nf = n as f64;
+        for i in 0..2 {
+            let mean = s[i] / nf;
+            let var = s2[i] / nf - mean * mean;
+            assert!(mean.abs() < 0.01, "value {i}: mean {mean}");
+            assert!((var - 1.0).abs() < 0.015, "value {i}: var {var}");
+            assert!((s4[i] / nf - 3.0).abs() < 0.1, "value {i}: fourth moment {}", s4[i] / nf);
+        }
+        assert!((sxy / nf).abs() < 0.01, "covariance {}", sxy / nf);
     }
 
     #[test]

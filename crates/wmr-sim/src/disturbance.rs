@@ -530,8 +530,26 @@ struct Noise {
     pose_std: [f64; 3],
     vel_std: [f64; 2],
     rng: SplitMix64,
+    /// The second value of the last Box–Muller pair, not used yet.
+    spare: Option<f64>,
     start: f64,
     end: f64,
+}
+
+impl Noise {
+    /// The next standard normal of this entry's stream: both values of each Box–Muller pair
+    /// ([`SplitMix64::normal_pair`]) are used, in order, across ticks (five per tick).
+    #[inline]
+    fn normal(&mut self) -> f64 {
+        match self.spare.take() {
+            Some(z) => z,
+            None => {
+                let (a, b) = self.rng.normal_pair();
+                self.spare = Some(b);
+                a
+            }
+        }
+    }
 }
 
 /// All disturbances of a run, ready to apply. Built once per run; allocates only when built.
@@ -590,7 +608,7 @@ impl Disturbances {
                 DisturbanceSpec::PoseJump { time, delta } => d.events.push(Event::Pose { time, delta }),
                 DisturbanceSpec::Payload { time, mass, offset, inertia } => d.events.push(Event::Payload { time, mass, offset, inertia }),
                 DisturbanceSpec::SensorNoise { pose_std, velocity_std, seed: own, start, end } => {
-                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), start, end })
+                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), spare: None, start, end })
                 }
                 DisturbanceSpec::Delay { ticks, start, end } => {
                     max_delay = max_delay.max(ticks);
@@ -660,11 +678,11 @@ impl Disturbances {
         let (mut p, mut n) = (pose, nu);
         for z in &mut self.noise {
             if in_window(t, z.start, z.end) {
-                p.x += z.pose_std[0] * z.rng.normal();
-                p.y += z.pose_std[1] * z.rng.normal();
-                p.theta += z.pose_std[2] * z.rng.normal();
-                n[0] += z.vel_std[0] * z.rng.normal();
-                n[1] += z.vel_std[1] * z.rng.normal();
+                p.x += z.pose_std[0] * z.normal();
+                p.y += z.pose_std[1] * z.normal();
+                p.theta += z.pose_std[2] * z.normal();
+                n[0] += z.vel_std[0] * z.normal();
+                n[1] += z.vel_std[1] * z.normal();
             }
         }
         if self.delays.is_empty() {
@@ -678,6 +696,147 @@ impl Disturbances {
         let k = self.delays.iter().filter(|(_, s, e)| in_window(t, *s, *e)).map(|(k, _, _)| *k as usize).max().unwrap_or(0);
         let idx = self.history.len().saturating_sub(1 + k);
         self.history[idx]
+    }
+}
+
+/// Plant steps between exact re-evaluations of the torque-noise phasors (at the first control
+/// tick at or after that many steps): bounds the rounding drift of the rotations.
+const NOISE_ANCHOR_STEPS: u64 = 64;
+
+/// The rotating phasors of one `torque_noise` term: per component `k`, `(sin, cos)` of
+/// `ω_k t + φ_k` for each wheel at the current grid time, and the rotation by `ω_k h/2`.
+#[derive(Clone, Debug, Default)]
+struct NoisePhasors {
+    /// `[sin_R, cos_R, sin_L, cos_L]` per component.
+    phase: Vec<[f64; 4]>,
+    /// `(cos δ_k, sin δ_k)`, `δ_k = ω_k h/2`.
+    rot: Vec<(f64, f64)>,
+}
+
+impl NoisePhasors {
+    /// `Σ_k sin(ω_k t + φ_k)` of each wheel at the current grid time.
+    #[inline]
+    fn sums(&self) -> Vector2<f64> {
+        let (mut r, mut l) = (0.0, 0.0);
+        for p in &self.phase {
+            r += p[0];
+            l += p[2];
+        }
+        Vector2::new(r, l)
+    }
+
+    /// Advances the grid time by `h/2`: `sin(a + δ) = sin a cos δ + cos a sin δ`,
+    /// `cos(a + δ) = cos a cos δ − sin a sin δ`.
+    #[inline]
+    fn rotate(&mut self) {
+        for (p, &(c, s)) in self.phase.iter_mut().zip(&self.rot) {
+            *p = [p[0] * c + p[1] * s, p[1] * c - p[0] * s, p[2] * c + p[3] * s, p[3] * c - p[2] * s];
+        }
+    }
+}
+
+/// The time-only disturbance torques of a run at the RK4 stage times of each plant step, for
+/// the fixed-step integrator: `stage_torques` gives the three values (at `t0`, `t0 + h/2`,
+/// `t0 + h` of the step `[t0, t0 + h)`, gated as [`Disturbances::torque`] gates them) at once.
+///
+/// Every term but `torque_noise` is evaluated exactly as [`Disturbances::torque`] evaluates it
+/// (same bits). Band-limited noise is evaluated on the run's half-step grid by rotating phasors:
+/// `sin(ω_k t + φ_k)` and `cos(ω_k t + φ_k)` are computed exactly (`sincos`) at a control tick,
+/// then advanced by the rotation `δ_k = ω_k h/2` per half step (two complex multiplications per
+/// component and plant step instead of three `sin` per component and wheel); the exact values are
+/// recomputed at the first tick at least [`NOISE_ANCHOR_STEPS`] plant steps after the last, so
+/// the rounding drift stays below ~1e-14 of the amplitude. The value at a stage time is thus the
+/// same multisine (same frequencies, phases, spectrum and variance), evaluated at the grid time
+/// `t_a + m h/2` rather than at the floating-point stage time, which differs from it by rounding
+/// only. Built by [`Disturbances::stage_torques`]; allocates only when built.
+#[derive(Clone, Debug, Default)]
+pub struct StageTorques {
+    noise: Vec<NoisePhasors>,
+    /// Plant steps since the phasors were last computed exactly; `None`: never.
+    since_anchor: Option<u64>,
+}
+
+impl Disturbances {
+    /// The stage-time evaluator of this run's time-only torques for plant step `h` (s).
+    pub fn stage_torques(&self, h: f64) -> StageTorques {
+        let noise = self
+            .torques
+            .iter()
+            .filter_map(|t| match t {
+                TorqueTerm::Noise { comps, .. } => Some(NoisePhasors {
+                    phase: vec![[0.0; 4]; comps.len()],
+                    rot: comps.iter().map(|&(w, _, _)| libm::sincos(w * (0.5 * h))).map(|(s, c)| (c, s)).collect(),
+                }),
+                _ => None,
+            })
+            .collect();
+        StageTorques { noise, since_anchor: None }
+    }
+}
+
+impl StageTorques {
+    /// Called at each control tick `t` before its plant steps: recomputes the noise phasors
+    /// exactly at `t` on the first tick and once [`NOISE_ANCHOR_STEPS`] steps have passed.
+    #[inline]
+    pub fn begin_period(&mut self, dist: &Disturbances, t: f64) {
+        if self.noise.is_empty() || self.since_anchor.is_some_and(|n| n < NOISE_ANCHOR_STEPS) {
+            return;
+        }
+        let mut i = 0;
+        for term in &dist.torques {
+            if let TorqueTerm::Noise { comps, .. } = term {
+                for (p, &(w, p_r, p_l)) in self.noise[i].phase.iter_mut().zip(comps) {
+                    let (sr, cr) = libm::sincos(w * t + p_r);
+                    let (sl, cl) = libm::sincos(w * t + p_l);
+                    *p = [sr, cr, sl, cl];
+                }
+                i += 1;
+            }
+        }
+        self.since_anchor = Some(0);
+    }
+
+    /// The time-only torques at the three stage times `t0`, `t0 + h/2`, `t0 + h` of the plant
+    /// step `[t0, t0 + h)` (N·m; the step's windows gated as in [`Disturbances::torque`]), and
+    /// advances the phasors to `t0 + h`. Steps must follow each other on the grid, each period
+    /// opened by [`begin_period`](Self::begin_period).
+    #[inline]
+    pub fn stage_torques(&mut self, dist: &Disturbances, t0: f64, h: f64, robot: &RobotParams) -> [Vector2<f64>; 3] {
+        let t1 = t0 + h;
+        let times = [t0, t0 + 0.5 * h, t0 + h];
+        let mut out = [Vector2::zeros(); 3];
+        let mut noise_sums = [Vector2::zeros(); 3];
+        let mut i = 0;
+        for term in &dist.torques {
+            match term {
+                TorqueTerm::Noise { std, comps, start, end } => {
+                    let ph = &mut self.noise[i];
+                    noise_sums[0] = ph.sums();
+                    ph.rotate();
+                    noise_sums[1] = ph.sums();
+                    ph.rotate();
+                    noise_sums[2] = ph.sums();
+                    i += 1;
+                    let k = (2.0 / comps.len() as f64).sqrt();
+                    for m in 0..3 {
+                        out[m] += if in_window(gate(times[m], t0, t1), *start, *end) {
+                            Vector2::new(std[0] * k * noise_sums[m][0], std[1] * k * noise_sums[m][1])
+                        } else {
+                            Vector2::zeros()
+                        };
+                    }
+                }
+                _ => {
+                    for m in 0..3 {
+                        out[m] += term.eval(times[m], gate(times[m], t0, t1), robot, Vector2::zeros());
+                    }
+                }
+            }
+        }
+        if let Some(n) = &mut self.since_anchor {
+            *n += 1;
+        }
+        out
     }
 }
 
@@ -715,6 +874,83 @@ mod tests {
         }
         let (sd0, sd1) = ((s0 / n as f64).sqrt(), (s1 / n as f64).sqrt());
         assert!((sd0 - 0.5).abs() < 0.03 && (sd1 - 0.2).abs() < 0.012, "{sd0} {sd1}");
+    }
+
+    /// The phasor evaluation of band-limited noise on the half-step grid is the multisine of
+    /// `Disturbances::torque` to rounding (over 20 s at h = 1 ms, two plant steps per tick, a
+    /// window opening mid-run, a sine term summed in), so it keeps the multisine's spectrum
+    /// and variance (`band_limited_noise_has_requested_std`): its sample variance over the run
+    /// is the direct evaluation's to 1e-9.
+    #[test]
+    fn stage_torque_noise_is_the_multisine_on_the_grid() {
+        let specs = [
+            DisturbanceSpec::TorqueNoise { std: [0.5, 0.2], bandwidth: 8.0, seed: Some(3), start: 0.0, end: f64::INFINITY },
+            DisturbanceSpec::TorqueNoise { std: [0.1, 0.3], bandwidth: 2.0, seed: Some(4), start: 5.0005, end: 9.0 },
+            DisturbanceSpec::TorqueSine { amplitude: [0.2, 0.1], frequency: 1.5, phase: 0.3, start: 0.0, end: f64::INFINITY },
+        ];
+        let d = Disturbances::new(&specs, 0);
+        let r = RobotParams::default();
+        let (h, n, ticks) = (0.001, 2u32, 10_000u64);
+        let dt = h * n as f64;
+        let mut g = d.stage_torques(h);
+        let (mut worst, mut s2, mut s2_direct) = (0.0f64, [0.0; 2], [0.0; 2]);
+        for k in 0..ticks {
+            let t = k as f64 * dt;
+            g.begin_period(&d, t);
+            for j in 0..n {
+                let t0 = t + j as f64 * h;
+                let v = g.stage_torques(&d, t0, h, &r);
+                for (m, ts) in [t0, t0 + 0.5 * h, t0 + h].into_iter().enumerate() {
+                    let exact = d.torque(ts, t0, t0 + h, &r, Vector2::zeros());
+                    worst = worst.max((v[m] - exact).amax());
+                    for w in 0..2 {
+                        s2[w] += v[m][w] * v[m][w];
+                        s2_direct[w] += exact[w] * exact[w];
+                    }
+                }
+            }
+        }
+        assert!(worst < 1e-11, "largest difference from the direct multisine {worst}");
+        for w in 0..2 {
+            assert!((s2[w] / s2_direct[w] - 1.0).abs() < 1e-9, "wheel {w}: {} vs {}", s2[w], s2_direct[w]);
+        }
+    }
+
+    /// Sensor noise uses both values of each Box–Muller pair, in order, across ticks; its
+    /// samples have the requested standard deviations and no correlation between channels.
+    #[test]
+    fn sensor_noise_uses_both_pair_values_and_has_requested_std() {
+        let std = [0.002, 0.003, 0.004, 0.005, 0.01];
+        let spec = DisturbanceSpec::SensorNoise {
+            pose_std: [std[0], std[1], std[2]],
+            velocity_std: [std[3], std[4]],
+            seed: Some(9),
+            start: 0.0,
+            end: f64::INFINITY,
+        };
+        let mut d = Disturbances::new(&[spec], 0);
+        let mut g = SplitMix64::new(9);
+        let mut expected = Vec::new();
+        let n = 40_000;
+        while expected.len() < 5 * n {
+            let (a, b) = g.normal_pair();
+            expected.extend([a, b]);
+        }
+        let (mut s2, mut cross) = ([0.0; 5], 0.0);
+        for k in 0..n {
+            let (p, v) = d.measure(k as f64, Pose::new(0.0, 0.0, 0.0), Vector2::zeros());
+            let z = [p.x, p.y, p.theta, v[0], v[1]];
+            for i in 0..5 {
+                assert_eq!(z[i].to_bits(), (std[i] * expected[5 * k + i]).to_bits(), "tick {k}, channel {i}");
+                s2[i] += (z[i] / std[i]).powi(2);
+            }
+            cross += z[0] / std[0] * z[1] / std[1];
+        }
+        for (i, s) in s2.iter().enumerate() {
+            let sd = (s / n as f64).sqrt();
+            assert!((sd - 1.0).abs() < 0.02, "channel {i}: {sd}");
+        }
+        assert!((cross / n as f64).abs() < 0.02);
     }
 
     #[test]

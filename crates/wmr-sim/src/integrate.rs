@@ -8,7 +8,7 @@
 //! step 5), one call per tick. [`Rk4Plant`] is the fixed-step RK4 of §8 (with a five-state path
 //! for ideal actuators), [`DpPlant`] the adaptive accuracy reference.
 
-use crate::disturbance::{Disturbances, TorqueKind};
+use crate::disturbance::{Disturbances, StageTorques, TorqueKind};
 use nalgebra::{SVector, Vector2};
 use wmr_core::plant::{self, Plant, PlantState, RigidState, RIGID_DIM};
 
@@ -22,10 +22,21 @@ pub fn rk4_step<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, h: f6
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {
-    let k1 = f(t, x);
-    let k2 = f(t + 0.5 * h, &(x + k1 * (0.5 * h)));
-    let k3 = f(t + 0.5 * h, &(x + k2 * (0.5 * h)));
-    let k4 = f(t + h, &(x + k3 * h));
+    rk4_step_at(&mut |_, ts, s: &SVector<f64, N>| f(ts, s), t, x, h)
+}
+
+/// [`rk4_step`] with the right-hand side told which of the step's three stage times it is
+/// evaluated at: `0` for `t` (k₁), `1` for `t + h/2` (k₂ and k₃), `2` for `t + h` (k₄). The
+/// arithmetic is that of `rk4_step` (which calls this).
+#[inline(always)]
+pub fn rk4_step_at<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, h: f64) -> SVector<f64, N>
+where
+    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
+{
+    let k1 = f(0, t, x);
+    let k2 = f(1, t + 0.5 * h, &(x + k1 * (0.5 * h)));
+    let k3 = f(1, t + 0.5 * h, &(x + k2 * (0.5 * h)));
+    let k4 = f(2, t + h, &(x + k3 * h));
     x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
 }
 
@@ -234,6 +245,9 @@ pub trait PlantStepper {
     /// The integrator's name, for a failure's message.
     const NAME: &'static str;
 
+    /// Called once before the run's first period, with the run's disturbances (may allocate).
+    fn start(&mut self, _dist: &Disturbances) {}
+
     /// Advances `x` from `p.t` to `p.t + p.dt`. On failure `x` is left as it was.
     fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure>;
 }
@@ -250,38 +264,31 @@ pub trait PlantStepper {
 /// Without disturbance torques the generalised input force `B̄(τ + 0)` is computed once per
 /// period instead of at every stage (the same value each time). Tested against `RIGID = false`.
 ///
-/// Disturbance torques that depend on time alone ([`TorqueKind::TimeOnly`]) are cached by the
-/// exact stage time and step start: RK4's stages 2 and 3 share them, and the cache returns the
-/// very value a fresh evaluation would.
+/// Disturbance torques that depend on time alone ([`TorqueKind::TimeOnly`]) are evaluated once
+/// per stage time ([`StageTorques`]: RK4's stages 2 and 3 share theirs), band-limited noise by
+/// rotating phasors on the half-step grid.
 #[derive(Clone, Debug)]
 pub struct Rk4Plant<const RIGID: bool> {
     h: f64,
     substeps: u32,
     torques: TorqueKind,
-    /// `(stage time, step start, torques)` of the last time-only evaluation.
-    cache: (f64, f64, Vector2<f64>),
+    grid: StageTorques,
 }
 
 impl<const RIGID: bool> Rk4Plant<RIGID> {
     /// A stepper with plant step `h` (s), `substeps` steps per control period, and the run's
     /// kind of disturbance torques.
     pub fn new(h: f64, substeps: u32, torques: TorqueKind) -> Self {
-        Self { h, substeps, torques, cache: (f64::NAN, f64::NAN, Vector2::zeros()) }
-    }
-
-    /// The time-only disturbance torques at stage time `ts` of the step starting at `t0`,
-    /// through the one-entry cache.
-    #[inline(always)]
-    fn cached(cache: &mut (f64, f64, Vector2<f64>), p: &Period<'_>, ts: f64, t0: f64, h: f64, nu: Vector2<f64>) -> Vector2<f64> {
-        if ts.to_bits() != cache.0.to_bits() || t0.to_bits() != cache.1.to_bits() {
-            *cache = (ts, t0, p.dist.torque(ts, t0, t0 + h, &p.plant.robot, nu));
-        }
-        cache.2
+        Self { h, substeps, torques, grid: StageTorques::default() }
     }
 }
 
 impl PlantStepper for Rk4Plant<true> {
     const NAME: &'static str = "RK4";
+
+    fn start(&mut self, dist: &Disturbances) {
+        self.grid = dist.stage_torques(self.h);
+    }
 
     #[inline(always)]
     fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure> {
@@ -298,14 +305,14 @@ impl PlantStepper for Rk4Plant<true> {
                 }
             }
             TorqueKind::TimeOnly => {
-                let cache = &mut self.cache;
+                self.grid.begin_period(p.dist, t);
                 for j in 0..self.substeps {
                     let t0 = t + j as f64 * h;
-                    let mut f = |ts: f64, s: &RigidState| {
-                        let td = Self::cached(cache, p, ts, t0, h, nu(s));
-                        plant::rigid_rate(robot, m_bar, s[plant::ix::THETA], nu(s), robot.b_bar(input + td))
+                    let td = self.grid.stage_torques(p.dist, t0, h, robot);
+                    let mut f = |i: usize, _: f64, s: &RigidState| {
+                        plant::rigid_rate(robot, m_bar, s[plant::ix::THETA], nu(s), robot.b_bar(input + td[i]))
                     };
-                    r = rk4_step(&mut f, t0, &r, h);
+                    r = rk4_step_at(&mut f, t0, &r, h);
                 }
             }
             TorqueKind::StateDependent => {
@@ -329,6 +336,10 @@ impl PlantStepper for Rk4Plant<true> {
 impl PlantStepper for Rk4Plant<false> {
     const NAME: &'static str = "RK4";
 
+    fn start(&mut self, dist: &Disturbances) {
+        self.grid = dist.stage_torques(self.h);
+    }
+
     #[inline(always)]
     fn advance(&mut self, p: &Period<'_>, x: &mut PlantState) -> Result<(), IntegrationFailure> {
         let (h, t, pl, m_bar, input) = (self.h, p.t, p.plant, p.m_bar, p.input);
@@ -340,14 +351,12 @@ impl PlantStepper for Rk4Plant<false> {
                 }
             }
             TorqueKind::TimeOnly => {
-                let cache = &mut self.cache;
+                self.grid.begin_period(p.dist, t);
                 for j in 0..self.substeps {
                     let t0 = t + j as f64 * h;
-                    let mut f = |ts: f64, s: &PlantState| {
-                        let td = Self::cached(cache, p, ts, t0, h, plant::nu(s));
-                        pl.derivative_with(m_bar, s, input, td)
-                    };
-                    *x = rk4_step(&mut f, t0, x, h);
+                    let td = self.grid.stage_torques(p.dist, t0, h, &pl.robot);
+                    let mut f = |i: usize, _: f64, s: &PlantState| pl.derivative_with(m_bar, s, input, td[i]);
+                    *x = rk4_step_at(&mut f, t0, x, h);
                 }
             }
             TorqueKind::StateDependent => {

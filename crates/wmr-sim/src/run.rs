@@ -280,6 +280,7 @@ where
     let mut plant = setup.plant;
     let mut m_bar = plant.robot.m_bar();
     let mut dist = Disturbances::new(&setup.disturbances, setup.seed);
+    stepper.start(&dist);
     // Which per-tick disturbance steps can do anything: without events `apply_events` and
     // without sensor noise or delay `measure` are the identity, so they are skipped.
     use crate::disturbance::DisturbanceSpec as D;
@@ -479,23 +480,35 @@ mod tests {
         (logged, rows)
     }
 
-    /// The cached time-only disturbance torques give the trajectory of fresh evaluations (a
-    /// zero friction entry, appended so the noise seeds keep their entry index, forces the
-    /// uncached path), and the unlogged run equals the logged one.
+    /// Time-only disturbance torques evaluated once per stage time (`StageTorques`) give the
+    /// trajectory of fresh evaluations at every stage to the bit (a zero friction entry,
+    /// appended so the seeds keep their entry index, forces the fresh-evaluation path), and
+    /// the unlogged run equals the logged one. With band-limited noise (rotating phasors on the
+    /// half-step grid instead of `sin` at each stage time) the two agree to rounding: the same
+    /// multisine.
     #[test]
-    fn torque_cache_and_unlogged_runs_are_exact() {
+    fn stage_torques_and_unlogged_runs_are_exact() {
         let base = "name='c'\n[simulation]\nduration=1.0\nplant_step=0.0005\ncontrol_period=0.001\n\
-                    [[disturbance]]\nkind='torque_noise'\nstd=[0.3,0.2]\nbandwidth=8.0\n\
+                    [[disturbance]]\nkind='torque_pulse'\namplitude=[0.4,-0.2]\nperiod=0.25\nwidth=0.1\nstart=0.1\n\
                     [[disturbance]]\nkind='torque_sine'\namplitude=[0.2,0.1]\nfrequency=1.5\n\
+                    [[disturbance]]\nkind='torque_step'\namplitude=[0.1,0.3]\nstart=0.4005\nend=0.7\n\
                     [[disturbance]]\nkind='payload'\ntime=0.3\nmass=4.0\n";
-        let (cached, rows) = final_state(base);
+        let friction = "[[disturbance]]\nkind='friction'\nviscous=0.0\ncoulomb=0.0\n";
+        let (staged, rows) = final_state(base);
         assert_eq!(rows, 1001);
-        let uncached = final_state(&format!("{base}[[disturbance]]\nkind='friction'\nviscous=0.0\ncoulomb=0.0\n")).0;
-        assert_eq!(cached.status, RunStatus::Completed);
+        let fresh = final_state(&format!("{base}{friction}")).0;
+        assert_eq!(staged.status, RunStatus::Completed);
         for i in 0..plant::STATE_DIM {
-            assert_eq!(cached.final_state[i].to_bits(), uncached.final_state[i].to_bits(), "state {i}");
+            assert_eq!(staged.final_state[i].to_bits(), fresh.final_state[i].to_bits(), "state {i}");
         }
-        assert!(cached.final_state.iter().all(|x| x.is_finite()));
+        let noisy = format!("{base}[[disturbance]]\nkind='torque_noise'\nstd=[0.3,0.2]\nbandwidth=8.0\n");
+        let (grid, direct) = (final_state(&noisy).0, final_state(&format!("{noisy}{friction}")).0);
+        assert!(grid.final_state.iter().all(|x| x.is_finite()));
+        for i in 0..plant::STATE_DIM {
+            let (a, b) = (grid.final_state[i], direct.final_state[i]);
+            assert!((a - b).abs() <= 1e-11 * (1.0 + b.abs()), "state {i}: {a} vs {b}");
+        }
+        assert!((grid.final_state - staged.final_state).norm() > 1e-6, "the noise acts");
     }
 
     /// The five-state RK4 path for ideal actuators (`Rk4Plant<true>`) gives the seven-state
