@@ -735,12 +735,38 @@ impl NoisePhasors {
     }
 }
 
+/// Whether `x.rem_euclid(period) < width` (`x ≥ 0`, `0 < width < period`): the pulse gate of
+/// [`TorqueTerm::eval`], decided exactly without an `fmod` per call. `anchor = (x_a, r_a)` holds
+/// an earlier argument and its exact remainder (`fmod` is exact); for `x ≥ x_a` less than a
+/// period later the real remainder is `r_a + (x − x_a)` unless it wraps, and the floating-point
+/// `r_a + (x − x_a)` is within `4·2⁻⁵³·period` of it. Outside a margin of `1e-12·period` around
+/// `width` and `period` that decides the comparison; inside it (or for `x < x_a`, or a
+/// non-finite anchor) the remainder is computed exactly and becomes the new anchor.
+#[inline]
+fn pulse_on(anchor: &mut (f64, f64), x: f64, period: f64, width: f64) -> bool {
+    let (xa, ra) = *anchor;
+    let d = x - xa;
+    let eps = 1e-12 * period;
+    if d >= 0.0 && d < period {
+        let r = ra + d;
+        if r + eps < width {
+            return true;
+        }
+        if r - eps >= width && r + eps < period {
+            return false;
+        }
+    }
+    let r = x.rem_euclid(period);
+    *anchor = (x, r);
+    r < width
+}
+
 /// The time-only disturbance torques of a run at the RK4 stage times of each plant step, for
 /// the fixed-step integrator: `stage_torques` gives the three values (at `t0`, `t0 + h/2`,
 /// `t0 + h` of the step `[t0, t0 + h)`, gated as [`Disturbances::torque`] gates them) at once.
 ///
 /// Every term but `torque_noise` is evaluated exactly as [`Disturbances::torque`] evaluates it
-/// (same bits). Band-limited noise is evaluated on the run's half-step grid by rotating phasors:
+/// (same bits; the pulse gate decided by [`pulse_on`], exactly). Band-limited noise is evaluated on the run's half-step grid by rotating phasors:
 /// `sin(ω_k t + φ_k)` and `cos(ω_k t + φ_k)` are computed exactly (`sincos`) at a control tick,
 /// then advanced by the rotation `δ_k = ω_k h/2` per half step (two complex multiplications per
 /// component and plant step instead of three `sin` per component and wheel); the exact values are
@@ -752,6 +778,8 @@ impl NoisePhasors {
 #[derive(Clone, Debug, Default)]
 pub struct StageTorques {
     noise: Vec<NoisePhasors>,
+    /// Per `torque_pulse` term, in order: an exact `(x, (x mod period))` from the last `fmod`.
+    pulses: Vec<(f64, f64)>,
     /// Plant steps since the phasors were last computed exactly; `None`: never.
     since_anchor: Option<u64>,
 }
@@ -770,7 +798,8 @@ impl Disturbances {
                 _ => None,
             })
             .collect();
-        StageTorques { noise, since_anchor: None }
+        let pulses = self.torques.iter().filter(|t| matches!(t, TorqueTerm::Pulse { .. })).map(|_| (f64::NAN, f64::NAN)).collect();
+        StageTorques { noise, pulses, since_anchor: None }
     }
 }
 
@@ -806,9 +835,18 @@ impl StageTorques {
         let times = [t0, t0 + 0.5 * h, t0 + h];
         let mut out = [Vector2::zeros(); 3];
         let mut noise_sums = [Vector2::zeros(); 3];
-        let mut i = 0;
+        let (mut i, mut q) = (0, 0);
         for term in &dist.torques {
             match term {
+                TorqueTerm::Pulse { a, period, width, start, end } => {
+                    let anchor = &mut self.pulses[q];
+                    q += 1;
+                    for m in 0..3 {
+                        let g = gate(times[m], t0, t1);
+                        out[m] +=
+                            if in_window(g, *start, *end) && pulse_on(anchor, g - start, *period, *width) { *a } else { Vector2::zeros() };
+                    }
+                }
                 TorqueTerm::Noise { std, comps, start, end } => {
                     let ph = &mut self.noise[i];
                     noise_sums[0] = ph.sums();
@@ -913,6 +951,36 @@ mod tests {
         assert!(worst < 1e-11, "largest difference from the direct multisine {worst}");
         for w in 0..2 {
             assert!((s2[w] / s2_direct[w] - 1.0).abs() < 1e-9, "wheel {w}: {} vs {}", s2[w], s2_direct[w]);
+        }
+    }
+
+    /// The anchored pulse gate decides `x.rem_euclid(period) < width` exactly: on dense grids
+    /// through many periods (steps that do and do not divide the period, edges hit exactly),
+    /// with jumps back and forward.
+    #[test]
+    fn pulse_gate_is_exact() {
+        let mut g = SplitMix64::new(5);
+        for (period, width) in [(4.0, 0.2), (0.3, 0.1), (1.0 / 3.0, 0.25), (0.001, 0.0004), (2.5, 2.4999999)] {
+            let mut anchor = (f64::NAN, f64::NAN);
+            for h in [1e-3, 5e-4, 1e-4 / 3.0, period / 8.0] {
+                let n = ((10.0 * period / h) as u64).min(200_000);
+                for k in 0..n {
+                    let t0 = k as f64 * h;
+                    for x in [t0, t0 + 0.5 * h, t0 + h * (1.0 - 1e-9)] {
+                        assert_eq!(pulse_on(&mut anchor, x, period, width), x.rem_euclid(period) < width, "x {x} P {period} W {width}");
+                    }
+                }
+            }
+            for _ in 0..20_000 {
+                let x = g.uniform_in(0.0, 20.0 * period);
+                assert_eq!(pulse_on(&mut anchor, x, period, width), x.rem_euclid(period) < width);
+                for edge in [width, period] {
+                    let e = (x / period).floor() * period + edge;
+                    for y in [e, f64::from_bits(e.to_bits() - 1), f64::from_bits(e.to_bits() + 1)] {
+                        assert_eq!(pulse_on(&mut anchor, y, period, width), y.rem_euclid(period) < width, "edge {y}");
+                    }
+                }
+            }
         }
     }
 
