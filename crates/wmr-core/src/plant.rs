@@ -208,7 +208,7 @@ mod tests {
             for actuator in [Actuator::Ideal, Actuator::Motor(motors[0]), Actuator::Motor(motors[1])] {
                 let p = Plant { robot, actuator };
                 for k in 0..2000 {
-                    let mut pick = |g: &mut SplitMix64, a: f64| {
+                    let pick = |g: &mut SplitMix64, a: f64| {
                         if k % 7 == 0 {
                             [0.0, -0.0][(g.next_u64() & 1) as usize]
                         } else {

@@ -251,7 +251,9 @@ mod tests {
     #[test]
     fn prepared_line_is_bitwise_line() {
         for (i, heading) in
-            [0.0, -0.0, 0.785398, 2.5, -3.0, 7.0, -12.5, core::f64::consts::PI, -core::f64::consts::PI].into_iter().enumerate()
+            [0.0, -0.0, 0.6, core::f64::consts::FRAC_PI_4, 2.5, -3.0, 7.0, -12.5, core::f64::consts::PI, -core::f64::consts::PI]
+                .into_iter()
+                .enumerate()
         {
             let l = Line { start: [1.0 + i as f64, -2.0], heading, speed: 0.7 };
             let p = PreparedLine::new(l);

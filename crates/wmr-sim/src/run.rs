@@ -462,7 +462,6 @@ pub fn build_controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<Any
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wmr_core::params::{Friction, RobotParams};
 
     fn final_state(text: &str) -> (RunSummary, u64) {
         let s = crate::scenario::parse(text, "t", std::path::PathBuf::from(".")).unwrap();
