@@ -18,9 +18,13 @@
 //! tests below check): [`simulate_unlogged`] runs the same loop without building log rows (they
 //! are outputs, never fed back); the true robot's `M̄` is computed once per run (and again after
 //! a payload event) instead of at every RK4 stage; the event, measurement and torque steps of
-//! the disturbances are skipped when the scenario has none; and disturbance torques that depend
-//! on time alone (everything but `friction`) are cached by the exact stage time, since RK4's
-//! stages 2 and 3 share it. Nothing in the loop allocates (`tests/no_alloc.rs`).
+//! the disturbances are skipped when the scenario has none; the plant is integrated by a
+//! monomorphised [`PlantStepper`] (RK4 on the five rigid-body states for ideal actuators,
+//! `integrate.rs`), which evaluates disturbance torques that depend on time alone once per
+//! stage time (RK4's stages 2 and 3 share it). Nothing in the loop allocates
+//! (`tests/no_alloc.rs`). Band-limited torque noise on the RK4 path is the one exception to
+//! "not a bit": it is evaluated by rotating phasors, equal to the direct multisine to rounding
+//! (`disturbance::StageTorques`).
 
 use crate::disturbance::{Disturbances, TorqueKind};
 use crate::error::{InputError, InputIssue};
