@@ -766,11 +766,11 @@ fn pulse_on(anchor: &mut (f64, f64), x: f64, period: f64, width: f64) -> bool {
 /// `t0 + h` of the step `[t0, t0 + h)`, gated as [`Disturbances::torque`] gates them) at once.
 ///
 /// Every term but `torque_noise` is evaluated exactly as [`Disturbances::torque`] evaluates it
-/// (same bits; the pulse gate decided by [`pulse_on`], exactly). Band-limited noise is evaluated on the run's half-step grid by rotating phasors:
+/// (same bits; the pulse gate decided by `pulse_on`, exactly). Band-limited noise is evaluated on the run's half-step grid by rotating phasors:
 /// `sin(ω_k t + φ_k)` and `cos(ω_k t + φ_k)` are computed exactly (`sincos`) at a control tick,
 /// then advanced by the rotation `δ_k = ω_k h/2` per half step (two complex multiplications per
 /// component and plant step instead of three `sin` per component and wheel); the exact values are
-/// recomputed at the first tick at least [`NOISE_ANCHOR_STEPS`] plant steps after the last, so
+/// recomputed at the first tick at least `NOISE_ANCHOR_STEPS` (64) plant steps after the last, so
 /// the rounding drift stays below ~1e-14 of the amplitude. The value at a stage time is thus the
 /// same multisine (same frequencies, phases, spectrum and variance), evaluated at the grid time
 /// `t_a + m h/2` rather than at the floating-point stage time, which differs from it by rounding
@@ -805,7 +805,7 @@ impl Disturbances {
 
 impl StageTorques {
     /// Called at each control tick `t` before its plant steps: recomputes the noise phasors
-    /// exactly at `t` on the first tick and once [`NOISE_ANCHOR_STEPS`] steps have passed.
+    /// exactly at `t` on the first tick and once `NOISE_ANCHOR_STEPS` (64) steps have passed.
     #[inline]
     pub fn begin_period(&mut self, dist: &Disturbances, t: f64) {
         if self.noise.is_empty() || self.since_anchor.is_some_and(|n| n < NOISE_ANCHOR_STEPS) {
