@@ -74,7 +74,9 @@ impl Setup {
 /// Builds the scenario's reference (reading its CSV, if any).
 pub fn reference(s: &LoadedScenario) -> Result<AnyReference, InputError> {
     Ok(match &s.scenario.reference {
-        ReferenceSpec::Line { start, heading, speed } => AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }),
+        ReferenceSpec::Line { start, heading, speed } => {
+            AnyReference::Line(Line { start: *start, heading: *heading, speed: *speed }.into())
+        }
         ReferenceSpec::Circle { centre, radius, speed, start_angle, clockwise } => AnyReference::Circle(Circle {
             centre: *centre,
             radius: *radius,

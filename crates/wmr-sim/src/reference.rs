@@ -1,14 +1,14 @@
 //! The references a run can follow, dispatched statically ([`crate::build::reference`] builds
 //! one from a scenario's `[reference]` section).
 
-use wmr_core::reference::{Circle, FigureEight, Line, RefPoint, Reference};
+use wmr_core::reference::{Circle, FigureEight, PreparedLine, RefPoint, Reference};
 
 /// Any reference a scenario can name, dispatched statically (no virtual call per tick).
 #[derive(Clone, Debug)]
 #[non_exhaustive]
 pub enum AnyReference {
-    /// Straight line.
-    Line(Line),
+    /// Straight line (its heading's sine and cosine computed once).
+    Line(PreparedLine),
     /// Circle.
     Circle(Circle),
     /// Figure-eight.
@@ -20,7 +20,10 @@ pub enum AnyReference {
 }
 
 impl Reference for AnyReference {
-    #[inline]
+    // Always inlined into the run loop: as a call, its result came back through memory and
+    // the loop stalled reading it (store-to-load forwarding of a 16-byte load from 8-byte
+    // stores).
+    #[inline(always)]
     fn eval(&self, t: f64) -> RefPoint {
         match self {
             AnyReference::Line(r) => r.eval(t),
