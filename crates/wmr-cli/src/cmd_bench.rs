@@ -18,7 +18,6 @@ use wmr_core::control::Controller;
 use wmr_sim::edit::{parse_table, scenario_table, set_value, KeyPath};
 use wmr_sim::metrics::MetricsAccumulator;
 use wmr_sim::registry::Registry;
-use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
 
 /// Arguments of `wmr bench`.
@@ -96,14 +95,14 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
             let t0 = Instant::now();
             let summary = if args.metrics {
                 let mut acc = MetricsAccumulator::new(settings);
-                let s = simulate(&p.setup, &mut c, observer, |row| {
+                let s = c.simulate(&p.setup, observer, |row| {
                     acc.push(row);
                     Ok::<(), std::convert::Infallible>(())
                 });
                 black_box(acc.finish());
                 s.unwrap_or_else(|e| match e {})
             } else {
-                simulate_unlogged(&p.setup, &mut c)
+                c.simulate_unlogged(&p.setup)
             };
             let dt = t0.elapsed().as_secs_f64();
             black_box(&summary);

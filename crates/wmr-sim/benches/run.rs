@@ -29,7 +29,7 @@ fn full_runs(c: &mut Criterion) {
             g.bench_function(format!("{}/unlogged", spec.name()), |b| {
                 b.iter(|| {
                     let mut c = ctrl.clone();
-                    black_box(simulate_unlogged(&p.setup, &mut c))
+                    black_box(c.simulate_unlogged(&p.setup))
                 })
             });
             if scenario == "line" {
@@ -39,7 +39,7 @@ fn full_runs(c: &mut Criterion) {
                     b.iter(|| {
                         let mut c = ctrl.clone();
                         let mut acc = MetricsAccumulator::new(settings);
-                        let s = simulate(&p.setup, &mut c, observer, |row| {
+                        let s = c.simulate(&p.setup, observer, |row| {
                             acc.push(row);
                             Ok::<(), ()>(())
                         });

@@ -221,3 +221,35 @@ pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyContro
 pub fn observer(s: &LoadedScenario, spec: &ControllerSpec) -> LyapunovObserver {
     LyapunovObserver::new(spec.lyapunov_ky(&s.registry))
 }
+
+impl AnyController {
+    /// [`crate::run::simulate`] with the controller's own type: the kind is dispatched once
+    /// per run, not once per tick, and each kind gets its own instantiation of the loop, into
+    /// which its `step` is inlined (the same trajectory, bit for bit, as simulating the enum).
+    pub fn simulate<S, E>(&mut self, setup: &Setup, observer: LyapunovObserver, sink: S) -> Result<crate::run::RunSummary, E>
+    where
+        S: FnMut(&crate::log::LogRow) -> Result<(), E>,
+    {
+        use crate::run::simulate;
+        match self {
+            AnyController::KinematicPd(c) => simulate(setup, c, observer, sink),
+            AnyController::ComputedTorque(c) => simulate(setup, c, observer, sink),
+            AnyController::Nn(c) => simulate(setup, &mut **c, observer, sink),
+            AnyController::OpenLoop(c) => simulate(setup, c, observer, sink),
+            AnyController::Custom(c) => simulate(setup, &mut **c, observer, sink),
+        }
+    }
+
+    /// [`crate::run::simulate_unlogged`] with the controller's own type (see
+    /// [`simulate`](Self::simulate)).
+    pub fn simulate_unlogged(&mut self, setup: &Setup) -> crate::run::RunSummary {
+        use crate::run::simulate_unlogged;
+        match self {
+            AnyController::KinematicPd(c) => simulate_unlogged(setup, c),
+            AnyController::ComputedTorque(c) => simulate_unlogged(setup, c),
+            AnyController::Nn(c) => simulate_unlogged(setup, &mut **c),
+            AnyController::OpenLoop(c) => simulate_unlogged(setup, c),
+            AnyController::Custom(c) => simulate_unlogged(setup, &mut **c),
+        }
+    }
+}

@@ -6,7 +6,7 @@ use crate::error::InputError;
 use crate::io::{sanitize, AtomicFile, OutputNames};
 use crate::log::{csv_header, write_csv_row, LogRow};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
-use crate::run::{simulate, RunStatus, Setup};
+use crate::run::{RunStatus, Setup};
 use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -247,7 +247,7 @@ fn run_one_impl(
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;
     let observer = crate::build::observer(&p.loaded, spec);
-    let summary = simulate(setup, &mut ctrl, observer, |row: &LogRow| {
+    let summary = ctrl.simulate(setup, observer, |row: &LogRow| {
         if row.t <= metrics_end {
             acc.push(row);
         }

@@ -103,7 +103,7 @@ impl KinematicLaw {
     }
 
     /// Evaluates the law (S-19) and its analytic derivative at a measured pose and velocity.
-    #[inline]
+    #[inline(always)]
     pub fn evaluate(&self, pose: &Pose, nu: Vector2<f64>, r: &RefPoint) -> KinematicOutput {
         let e = TrackingError::between(pose, &r.pose);
         let (s, c) = libm::sincos(e.theta);

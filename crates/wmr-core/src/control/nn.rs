@@ -82,19 +82,25 @@ impl NnWeights {
     /// into `z[..hidden]`, and returns `f̂ = Ŵᵀσ̂`.
     #[inline]
     pub fn forward(&self, x: &[f64; NN_INPUTS], sig: &mut [f64; MAX_HIDDEN + 1], z: &mut [f64; MAX_HIDDEN]) -> Vector2<f64> {
-        sig[0] = 1.0;
-        let mut f = Vector2::new(self.w[0][0], self.w[0][1]);
-        for j in 0..self.hidden {
-            let row = &self.v[j];
+        // Three passes (pre-activations, logistic, output) rather than one per unit: the same
+        // operations in the same order for every value, so the same bits, but the `exp` calls
+        // no longer wait for each other's dot products and divisions.
+        let n = self.hidden.min(MAX_HIDDEN);
+        for (zj, row) in z[..n].iter_mut().zip(&self.v[..n]) {
             let mut a = 0.0;
             for i in 0..NN_INPUTS {
                 a += row[i] * x[i];
             }
-            z[j] = a;
-            let s = logistic(a);
-            sig[j + 1] = s;
-            f[0] += self.w[j + 1][0] * s;
-            f[1] += self.w[j + 1][1] * s;
+            *zj = a;
+        }
+        sig[0] = 1.0;
+        for (s, zj) in sig[1..=n].iter_mut().zip(&z[..n]) {
+            *s = logistic(*zj);
+        }
+        let mut f = Vector2::new(self.w[0][0], self.w[0][1]);
+        for (w, s) in self.w[1..=n].iter().zip(&sig[1..=n]) {
+            f[0] += w[0] * s;
+            f[1] += w[1] * s;
         }
         f
     }
@@ -298,12 +304,17 @@ impl Controller for NnController {
         let n = nw.hidden;
         let fw = g.f * dt;
         let leak_w = 1.0 - g.kappa * g.f * ec_norm * dt;
-        let (mut w2_new, mut v2_new) = (0.0, 0.0);
+        // The squared norms, accumulated per output (Ŵ) and per input (V̂): independent
+        // chains the CPU overlaps, where one running sum over all entries was a chain of
+        // 9 N_h + 2 dependent additions on the step's critical path. (The sums differ from a
+        // single running sum in the last bits.)
+        let mut w2_acc = [0.0; 2];
+        let mut v2_acc = [0.0; NN_INPUTS];
         // Bias row: σ̂₀ = 1, σ̂′₀ = 0.
         for o in 0..2 {
             let w = leak_w * nw.w[0][o] + fw * e_c[o];
             nw.w[0][o] = w;
-            w2_new += w * w;
+            w2_acc[o] += w * w;
         }
         for j in 0..n {
             let s = sig[j + 1];
@@ -314,19 +325,22 @@ impl Controller for NnController {
             for o in 0..2 {
                 let w = leak_w * nw.w[j + 1][o] + fw * a * e_c[o];
                 nw.w[j + 1][o] = w;
-                w2_new += w * w;
+                w2_acc[o] += w * w;
             }
         }
         let gv = g.g * dt;
         let leak_v = 1.0 - g.kappa * g.g * ec_norm * dt;
+        // `G T_c x_i`, once per input rather than once per weight (the same product, so the
+        // same bits).
+        let gx = x.map(|xi| gv * xi);
         for (row, bj) in nw.v.iter_mut().zip(b.iter()).take(n) {
-            for (vji, xi) in row.iter_mut().zip(&x) {
-                let v = leak_v * *vji + gv * xi * bj;
+            for ((vji, gxi), acc) in row.iter_mut().zip(&gx).zip(v2_acc.iter_mut()) {
+                let v = leak_v * *vji + gxi * bj;
                 *vji = v;
-                v2_new += v * v;
+                *acc += v * v;
             }
         }
-        self.norms2 = [w2_new, v2_new];
+        self.norms2 = [w2_acc[0] + w2_acc[1], v2_acc.iter().sum()];
         Command::Torque(tau)
     }
 

@@ -98,7 +98,9 @@ impl KinematicPd {
 }
 
 impl Controller for KinematicPd {
-    #[inline]
+    // Inlined into the run loop: the input then never goes through memory (as a call it
+    // cost ~3 % of a computed-torque step).
+    #[inline(always)]
     fn step(&mut self, input: &ControlInput) -> Command {
         self.last = self.law.evaluate(&input.pose, input.nu, &input.reference);
         Command::Torque(self.wheels.torque(self.last.v_c, input.nu, input.dt))
