@@ -9,7 +9,6 @@ use std::hint::black_box;
 use std::time::Duration;
 use wmr_sim::edit::{parse_table, scenario_table, set_value, KeyPath, TomlValue};
 use wmr_sim::metrics::MetricsAccumulator;
-use wmr_sim::run::{simulate, simulate_unlogged};
 use wmr_sim::runner::Prepared;
 
 fn prepared(name: &str) -> Prepared {

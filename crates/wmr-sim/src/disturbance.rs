@@ -17,7 +17,7 @@ use std::collections::VecDeque;
 use wmr_core::kinematics::{self, Pose};
 use wmr_core::params::{Friction, RobotParams};
 use wmr_core::plant::{ix, PlantState};
-use wmr_core::rng::SplitMix64;
+use wmr_core::rng::{SplitMix64, Ziggurat};
 
 fn inf() -> f64 {
     f64::INFINITY
@@ -530,25 +530,23 @@ struct Noise {
     pose_std: [f64; 3],
     vel_std: [f64; 2],
     rng: SplitMix64,
-    /// The second value of the last Box–Muller pair, not used yet.
-    spare: Option<f64>,
     start: f64,
     end: f64,
 }
 
+/// The ziggurat's tables, computed once per process.
+fn ziggurat() -> &'static Ziggurat {
+    static TABLES: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
+    TABLES.get_or_init(Ziggurat::new)
+}
+
 impl Noise {
-    /// The next standard normal of this entry's stream: both values of each Box–Muller pair
-    /// ([`SplitMix64::normal_pair`]) are used, in order, across ticks (five per tick).
+    /// The next standard normal of this entry's stream, by the ziggurat method ([`Ziggurat`]:
+    /// one 64-bit draw and a compare for most values, where Box–Muller spent a `ln`, a `sqrt`
+    /// and a `sincos` per pair).
     #[inline]
     fn normal(&mut self) -> f64 {
-        match self.spare.take() {
-            Some(z) => z,
-            None => {
-                let (a, b) = self.rng.normal_pair();
-                self.spare = Some(b);
-                a
-            }
-        }
+        ziggurat().sample(&mut self.rng)
     }
 }
 
@@ -608,7 +606,7 @@ impl Disturbances {
                 DisturbanceSpec::PoseJump { time, delta } => d.events.push(Event::Pose { time, delta }),
                 DisturbanceSpec::Payload { time, mass, offset, inertia } => d.events.push(Event::Payload { time, mass, offset, inertia }),
                 DisturbanceSpec::SensorNoise { pose_std, velocity_std, seed: own, start, end } => {
-                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), spare: None, start, end })
+                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), start, end })
                 }
                 DisturbanceSpec::Delay { ticks, start, end } => {
                     max_delay = max_delay.max(ticks);
@@ -984,10 +982,10 @@ mod tests {
         }
     }
 
-    /// Sensor noise uses both values of each Box–Muller pair, in order, across ticks; its
+    /// Sensor noise draws its entry's stream of ziggurat normals, in order, five per tick; its
     /// samples have the requested standard deviations and no correlation between channels.
     #[test]
-    fn sensor_noise_uses_both_pair_values_and_has_requested_std() {
+    fn sensor_noise_draws_its_stream_and_has_requested_std() {
         let std = [0.002, 0.003, 0.004, 0.005, 0.01];
         let spec = DisturbanceSpec::SensorNoise {
             pose_std: [std[0], std[1], std[2]],
@@ -1000,9 +998,9 @@ mod tests {
         let mut g = SplitMix64::new(9);
         let mut expected = Vec::new();
         let n = 40_000;
+        let zig = Ziggurat::new();
         while expected.len() < 5 * n {
-            let (a, b) = g.normal_pair();
-            expected.extend([a, b]);
+            expected.push(zig.sample(&mut g));
         }
         let (mut s2, mut cross) = ([0.0; 5], 0.0);
         for k in 0..n {
