@@ -236,21 +236,20 @@ fn signal_of<'s>(s: &Series<'_>, name: &str) -> Option<impl Fn(&LogRow) -> f64 +
 
 /// One panel of a signal `name`, one line per series that publishes it.
 fn signal_panel(y_desc: &str, series: &[(Series, Rgb)], name: &str) -> Panel {
-    let lines = series
-        .iter()
-        .filter_map(|(s, c)| {
-            let y = signal_of(s, name)?;
-            Some(Line {
-                controller: Some(s.controller.to_string()),
-                label: Some(printable(style::label(s.controller), 60)),
-                colour: *c,
-                dash: Dash::Solid,
-                segments: data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, y),
-            })
-        })
-        .filter(|l| !l.segments.is_empty())
-        .collect();
+    let lines =
+        series.iter().filter_map(|(s, c)| Some(series_line(s, *c, signal_of(s, name)?))).filter(|l| !l.segments.is_empty()).collect();
     Panel { y_desc: y_desc.to_string(), lines, markers: Vec::new(), y_scale: YScale::Linear }
+}
+
+/// The solid, labelled line of `y(t)` of one series.
+fn series_line(s: &Series<'_>, colour: Rgb, y: impl Fn(&LogRow) -> f64) -> Line {
+    Line {
+        controller: Some(s.controller.to_string()),
+        label: Some(printable(style::label(s.controller), 60)),
+        colour,
+        dash: Dash::Solid,
+        segments: data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, y),
+    }
 }
 
 /// The signals of the signals figure: every name some series publishes that is not one of the
@@ -267,17 +266,7 @@ fn other_signals<'a>(series: &[(Series<'a>, Rgb)]) -> Vec<&'a Signal> {
 
 /// One panel of `y(t)` per series.
 fn time_panel(y_desc: &str, series: &[(Series, Rgb)], y: Extract) -> Panel {
-    let lines = series
-        .iter()
-        .map(|(s, c)| Line {
-            controller: Some(s.controller.to_string()),
-            label: Some(printable(style::label(s.controller), 60)),
-            colour: *c,
-            dash: Dash::Solid,
-            segments: data::time_series(s.rows, MAX_POINTS_PER_SERIES, |r| r.t, y),
-        })
-        .filter(|l| !l.segments.is_empty())
-        .collect();
+    let lines = series.iter().map(|(s, c)| series_line(s, *c, y)).filter(|l| !l.segments.is_empty()).collect();
     Panel { y_desc: y_desc.to_string(), lines, markers: Vec::new(), y_scale: YScale::Linear }
 }
 

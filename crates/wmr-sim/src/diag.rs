@@ -1236,58 +1236,49 @@ macro_rules! tagged_enum {
             )*
         }
 
-        impl<'de> ::serde::Deserialize<'de> for $name {
-            fn deserialize<D: ::serde::Deserializer<'de>>(d: D) -> ::core::result::Result<Self, D::Error> {
-                #[derive(::serde::Deserialize)]
-                #[serde(rename_all = "snake_case", deny_unknown_fields)]
-                enum Shadow {
-                    $(
-                        $(#[$vmeta])*
-                        $variant {
-                            $(
-                                $(#[$fmeta])*
-                                $field: $fty,
-                            )*
-                        },
-                    )*
-                }
-                let shadow: Shadow = $crate::diag::deserialize_tagged(d)?;
-                Ok(match shadow {
-                    $( Shadow::$variant { $($field),* } => $name::$variant { $($field),* }, )*
-                })
+        // One private externally tagged copy of the enum, for both entry points.
+        const _: () = {
+            #[derive(::serde::Deserialize)]
+            #[serde(rename_all = "snake_case", deny_unknown_fields)]
+            enum Shadow {
+                $(
+                    $(#[$vmeta])*
+                    $variant {
+                        $(
+                            $(#[$fmeta])*
+                            $field: $fty,
+                        )*
+                    },
+                )*
             }
-        }
 
-        impl $name {
-            /// Deserialises an entry whose `kind` may also name something other than a variant
-            /// (see [`deserialize_tagged_or`](crate::diag::deserialize_tagged_or)).
-            #[allow(dead_code)]
-            pub(crate) fn deserialize_or<'de, D, U>(d: D) -> ::core::result::Result<::core::result::Result<Self, (String, U)>, D::Error>
-            where
-                D: ::serde::Deserializer<'de>,
-                U: ::serde::Deserialize<'de>,
-            {
-                #[derive(::serde::Deserialize)]
-                #[serde(rename_all = "snake_case", deny_unknown_fields)]
-                enum Shadow {
-                    $(
-                        $(#[$vmeta])*
-                        $variant {
-                            $(
-                                $(#[$fmeta])*
-                                $field: $fty,
-                            )*
-                        },
-                    )*
-                }
-                Ok(match $crate::diag::deserialize_tagged_or::<D, Shadow, U>(d)? {
-                    Ok(shadow) => Ok(match shadow {
+            impl From<Shadow> for $name {
+                fn from(shadow: Shadow) -> Self {
+                    match shadow {
                         $( Shadow::$variant { $($field),* } => $name::$variant { $($field),* }, )*
-                    }),
-                    Err(other) => Err(other),
-                })
+                    }
+                }
             }
-        }
+
+            impl<'de> ::serde::Deserialize<'de> for $name {
+                fn deserialize<D: ::serde::Deserializer<'de>>(d: D) -> ::core::result::Result<Self, D::Error> {
+                    $crate::diag::deserialize_tagged::<D, Shadow>(d).map(Self::from)
+                }
+            }
+
+            impl $name {
+                /// Deserialises an entry whose `kind` may also name something other than a
+                /// variant (see [`deserialize_tagged_or`](crate::diag::deserialize_tagged_or)).
+                #[allow(dead_code)]
+                pub(crate) fn deserialize_or<'de, D, U>(d: D) -> ::core::result::Result<::core::result::Result<Self, (String, U)>, D::Error>
+                where
+                    D: ::serde::Deserializer<'de>,
+                    U: ::serde::Deserialize<'de>,
+                {
+                    Ok($crate::diag::deserialize_tagged_or::<D, Shadow, U>(d)?.map(Self::from))
+                }
+            }
+        };
     };
 }
 pub(crate) use tagged_enum;
