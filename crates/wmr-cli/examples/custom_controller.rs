@@ -211,7 +211,9 @@ k = [20.0, 5.0]
 fn main() -> std::process::ExitCode {
     let registry = registry();
     let mut args: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    let is_command = args.get(1).and_then(|a| a.to_str()).is_some_and(|a| !a.is_empty() && !a.contains(['/', '\\', '.']));
+    const COMMANDS: [&str; 13] =
+        ["run", "compare", "train", "bench", "sweep", "tune", "scenario", "controller", "help", "--help", "-h", "--version", "-V"];
+    let is_command = args.get(1).and_then(|a| a.to_str()).is_some_and(|a| COMMANDS.contains(&a));
     if !is_command {
         // `custom_controller [OUT_DIR]`: the comparison, into OUT_DIR (default
         // target/custom_controller).
