@@ -195,6 +195,10 @@ fn table_rows(res: &ScenarioResult) -> Vec<Vec<String>> {
                     v.push(format!("diverged at t = {t:.3} s: {cause}"));
                     v.extend(std::iter::repeat_n(String::new(), HEADERS.len() - 1));
                 }
+                other => {
+                    v.push(other.to_string());
+                    v.extend(std::iter::repeat_n(String::new(), HEADERS.len() - 1));
+                }
             }
             v
         })
@@ -242,6 +246,7 @@ fn write_metrics(out: &Path, results: &[ScenarioResult]) -> Result<(), CliError>
                 RunStatus::Diverged { t, cause, state } => {
                     serde_json::json!({"status": "diverged", "t": t, "cause": cause, "state": state})
                 }
+                other => serde_json::json!({"status": other.label(), "message": other.to_string()}),
             };
             json.push(serde_json::json!({"scenario": name, "controller": r.name, "kind": r.kind, "status": status, "metrics": r.metrics}));
         }

@@ -108,6 +108,7 @@ enum ScenarioAction {
 
 /// What a command returns: success, a failed run, or bad input.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Outcome {
     /// Everything ran.
     Ok,

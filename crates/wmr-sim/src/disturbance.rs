@@ -33,6 +33,7 @@ crate::diag::tagged_enum! {
 /// One `[[disturbance]]` entry, selected by `kind`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[non_exhaustive]
 pub enum DisturbanceSpec {
     /// Constant wheel torques `amplitude` (N·m, `[right, left]`) over `[start, end)`.
     TorqueStep {

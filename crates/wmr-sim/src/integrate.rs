@@ -76,6 +76,7 @@ impl Default for DormandPrince {
 
 /// Why an adaptive integration stopped early.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IntegrationFailure {
     /// The step size fell below `h_min` (stiffness or a singularity near `t`).
     #[error("step size collapsed to {h:e} s at t = {t} s")]

@@ -92,6 +92,7 @@ impl Setup {
 
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum RunStatus {
     /// All ticks ran.
     Completed,
