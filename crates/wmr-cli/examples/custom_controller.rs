@@ -222,7 +222,7 @@ fn main() -> std::process::ExitCode {
             eprintln!("error: {}: {e}", out.display());
             return std::process::ExitCode::from(2);
         }
-        args = ["custom_controller", "compare", "--quiet", "--force", "--out"].map(Into::into).to_vec();
+        args = ["custom_controller", "compare", "--force", "--out"].map(Into::into).to_vec();
         args.push(out.join("report").into());
         args.push(out.join("smc_vs_study.toml").into());
         let code = wmr_cli::main_from(args, &registry);
