@@ -133,7 +133,7 @@ impl Prepared {
     /// Plant steps of one controller's run: ticks × plant steps per tick (the nominal count
     /// with Dormand–Prince), the unit of [`crate::work`].
     pub fn plant_steps(&self) -> u64 {
-        self.setup.ticks.saturating_mul(u64::from(self.setup.substeps))
+        crate::work::plant_steps(&self.loaded.scenario.simulation)
     }
 
     /// Refuses (with the estimate) running every controller of this scenario once when that is
