@@ -163,7 +163,8 @@ pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyContro
     let b = match spec {
         ControllerSpec::Builtin(b) => b,
         ControllerSpec::Custom(c) => {
-            let index = s.controllers().iter().position(|x| x == spec).unwrap_or(0);
+            // Registered kinds come only from the file's own list (the default set is built in).
+            let index = s.scenario.controllers.iter().position(|x| x == spec).unwrap_or(0);
             let built = s.registry.build(&c.kind, &c.params, &context(s)).map_err(|e| {
                 InputError::one(&s.origin, InputIssue { key: format!("controller[{index}].params"), value: None, expected: e, line: None })
             })?;
@@ -230,26 +231,12 @@ impl AnyController {
     where
         S: FnMut(&crate::log::LogRow) -> Result<(), E>,
     {
-        use crate::run::simulate;
-        match self {
-            AnyController::KinematicPd(c) => simulate(setup, c, observer, sink),
-            AnyController::ComputedTorque(c) => simulate(setup, c, observer, sink),
-            AnyController::Nn(c) => simulate(setup, &mut **c, observer, sink),
-            AnyController::OpenLoop(c) => simulate(setup, c, observer, sink),
-            AnyController::Custom(c) => simulate(setup, &mut **c, observer, sink),
-        }
+        dispatch!(self, c => crate::run::simulate(setup, c, observer, sink))
     }
 
     /// [`crate::run::simulate_unlogged`] with the controller's own type (see
     /// [`simulate`](Self::simulate)).
     pub fn simulate_unlogged(&mut self, setup: &Setup) -> crate::run::RunSummary {
-        use crate::run::simulate_unlogged;
-        match self {
-            AnyController::KinematicPd(c) => simulate_unlogged(setup, c),
-            AnyController::ComputedTorque(c) => simulate_unlogged(setup, c),
-            AnyController::Nn(c) => simulate_unlogged(setup, &mut **c),
-            AnyController::OpenLoop(c) => simulate_unlogged(setup, c),
-            AnyController::Custom(c) => simulate_unlogged(setup, &mut **c),
-        }
+        dispatch!(self, c => crate::run::simulate_unlogged(setup, c))
     }
 }

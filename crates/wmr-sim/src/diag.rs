@@ -431,9 +431,7 @@ impl<'t> Document<'t> {
                 (written.map(|w| w.0), format!("{what} (found {found} elements)"))
             }
             Kind::UnknownVariant { variant, expected } => {
-                let hint = suggest(variant, expected).map_or(String::new(), |s| format!(" (did you mean \"{s}\"?)"));
-                let list: Vec<String> = expected.iter().map(|v| format!("\"{v}\"")).collect();
-                (Some(written.map_or_else(|| format!("{variant:?}"), |w| w.0)), format!("one of {}{hint}", list.join(", ")))
+                (Some(written.map_or_else(|| format!("{variant:?}"), |w| w.0)), one_of(variant, expected))
             }
             Kind::UnknownField { field, expected } => {
                 let hint = suggest(field, expected).map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
@@ -1309,6 +1307,14 @@ fn distance(a: &str, b: &str) -> usize {
         }
     }
     d[a.len()][b.len()]
+}
+
+/// The expectation for a name that is not one of `valid` (a kind, a variant): `one of "a", "b"`,
+/// with the nearest valid name suggested (`(did you mean "a"?)`).
+pub fn one_of(typed: &str, valid: &[&str]) -> String {
+    let hint = suggest(typed, valid).map_or(String::new(), |s| format!(" (did you mean \"{s}\"?)"));
+    let list: Vec<String> = valid.iter().map(|v| format!("\"{v}\"")).collect();
+    format!("one of {}{hint}", list.join(", "))
 }
 
 /// The valid name nearest to `typed`: within an edit distance of a third of its length (at

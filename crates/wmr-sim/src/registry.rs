@@ -301,9 +301,7 @@ impl Registry {
     /// The issue of a `kind` that is not registered: the list of kinds and the nearest one.
     pub(crate) fn unknown_kind(&self, kind: &str, key: &str) -> InputIssue {
         let names: Vec<&str> = self.kinds().iter().map(|(k, _)| *k).collect();
-        let hint = crate::diag::suggest(kind, &names).map_or(String::new(), |s| format!(" (did you mean \"{s}\"?)"));
-        let list: Vec<String> = names.iter().map(|v| format!("\"{v}\"")).collect();
-        InputIssue::new(key, format!("\"{}\"", crate::diag::printable(kind)), format!("one of {}{hint}", list.join(", ")))
+        InputIssue::new(key, format!("\"{}\"", crate::diag::printable(kind)), crate::diag::one_of(kind, &names))
     }
 
     /// Builds the controller of a registered kind's entry (whose parameters were checked).

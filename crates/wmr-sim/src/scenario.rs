@@ -602,8 +602,19 @@ pub fn parse_with(text: &str, origin: &str, base_dir: PathBuf, registry: &Regist
 /// — exactly as [`parse_with`] validates a file, without lines: `[model]` resolved over
 /// `[robot]`, every value checked (all problems together), warnings collected.
 pub fn from_scenario(scenario: Scenario, origin: &str, base_dir: PathBuf, registry: &Registry) -> Result<LoadedScenario, InputError> {
+    let model = resolve_model(&scenario).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+    from_resolved(scenario, model, origin, base_dir, registry)
+}
+
+/// [`from_scenario`] once `[model]` is resolved over `[robot]`: validation and warnings.
+fn from_resolved(
+    scenario: Scenario,
+    (model, model_motors): (RobotParams, Option<DcMotor>),
+    origin: &str,
+    base_dir: PathBuf,
+    registry: &Registry,
+) -> Result<LoadedScenario, InputError> {
     let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues };
-    let (model, model_motors) = resolve_model(&scenario).map_err(invalid)?;
     let mut loaded = LoadedScenario {
         scenario,
         model,
@@ -627,9 +638,10 @@ pub fn from_scenario(scenario: Scenario, origin: &str, base_dir: PathBuf, regist
 /// it written out and read as a document, for a message that names the key (issues carry no
 /// lines: a table has none).
 pub fn from_table(table: &toml::Table, origin: &str, base_dir: PathBuf, registry: &Registry) -> Result<LoadedScenario, InputError> {
-    let typed = Scenario::deserialize(toml::Value::Table(table.clone())).ok().filter(|s| s.model.is_none() || resolve_model(s).is_ok());
+    // `[model]` resolved once: a table whose overrides do not resolve takes the text route too.
+    let typed = Scenario::deserialize(toml::Value::Table(table.clone())).ok().and_then(|s| resolve_model(&s).ok().map(|m| (s, m)));
     let loaded = match typed {
-        Some(scenario) => from_scenario(scenario, origin, base_dir, registry),
+        Some((scenario, model)) => from_resolved(scenario, model, origin, base_dir, registry),
         None => {
             let text = toml::to_string(table).map_err(|e| InputError::Builtin { file: origin.to_string(), message: e.to_string() })?;
             parse_with(&text, origin, base_dir, registry)

@@ -207,6 +207,16 @@ pub fn sig(x: f64) -> String {
     }
 }
 
+/// `a` against `b` in words: `12.3 % lower` or `4.5 % higher`.
+fn relative(a: f64, b: f64) -> String {
+    let pct = 100.0 * (a - b) / b;
+    if pct <= 0.0 {
+        format!("{:.1} % lower", -pct)
+    } else {
+        format!("{pct:.1} % higher")
+    }
+}
+
 fn find<'a>(runs: &'a [RunRecord], kind: &str) -> Option<&'a RunRecord> {
     runs.iter().find(|r| r.kind == kind && r.status == crate::run::RunStatus::Completed)
 }
@@ -242,8 +252,7 @@ pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
         let mismatch = res.scenario.scenario.robot != res.scenario.model
             || res.scenario.scenario.motors != res.scenario.model_motors
             || !res.scenario.scenario.disturbances.is_empty();
-        let pct = 100.0 * (a - b) / b;
-        let rel = if pct <= 0.0 { format!("NN {:.1} % lower", -pct) } else { format!("NN {pct:.1} % higher") };
+        let rel = format!("NN {}", relative(a, b));
         let line = format!("{name}: NN {} m vs computed torque {} m ({rel})", sig(a), sig(b));
         if mismatch {
             c1.push((a < b, line.clone()));
@@ -305,8 +314,7 @@ fn registered_verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
                 let run = res.runs.iter().find(|r| r.name == name && r.status == crate::run::RunStatus::Completed);
                 match (run.and_then(headline), find(&res.runs, "computed_torque").and_then(headline)) {
                     (Some(a), Some(b)) => {
-                        let pct = 100.0 * (a - b) / b;
-                        let rel = if pct <= 0.0 { format!("{:.1} % lower", -pct) } else { format!("{pct:.1} % higher") };
+                        let rel = relative(a, b);
                         let sc = &res.scenario.scenario.name;
                         items.push((a <= b, format!("{sc}: {name} {} m vs computed torque {} m ({rel})", sig(a), sig(b))));
                     }

@@ -397,6 +397,18 @@ fn full_issues(text: &str) -> Vec<Located> {
     }
 }
 
+/// The one issue of a scenario `name = "x"` plus `section`: it names `key` at `line` and its
+/// message contains `expected`; returns the message.
+fn one_issue(section: &str, key: &str, line: (usize, usize), expected: &str) -> String {
+    let text = format!("name = \"x\"\n{section}");
+    let found = full_issues(&text);
+    assert_eq!(found.len(), 1, "{text}\n{found:?}");
+    let (k, l, msg) = found.into_iter().next().unwrap();
+    assert_eq!((k.as_str(), l), (key, Some(line)), "{text}\n{msg}");
+    assert!(msg.contains(expected), "{text}\n{msg}");
+    msg
+}
+
 /// Item 7: serde reads the first N elements of a fixed-size array and TOML's deserializer never
 /// looked at the rest, so `pose = [0, -0.5, 0.5, 99, "junk", true]` ran with the first three.
 /// Every fixed-size array of a scenario file is covered by one mechanism (the diagnostics
@@ -436,12 +448,8 @@ fn extra_array_elements_are_an_error() {
         ("[[disturbance]]\nkind = 'sensor_noise'\nvelocity_std = [0, 0, 0]\n", "disturbance[0].velocity_std", (4, 1), "[m/s, rad/s]"),
     ];
     for (section, key, line, expected) in cases {
-        let text = format!("name = \"x\"\n{section}");
-        let found = full_issues(&text);
-        assert_eq!(found.len(), 1, "{text}\n{found:?}");
-        let (k, l, msg) = &found[0];
-        assert_eq!((k.as_str(), *l), (*key, Some(*line)), "{text}\n{msg}");
-        assert!(msg.contains(&format!("key `{key}` = [")) && msg.contains(expected), "{text}\n{msg}");
+        let msg = one_issue(section, key, *line, expected);
+        assert!(msg.contains(&format!("key `{key}` = [")), "{section}\n{msg}");
     }
     // Every extra array is reported, not only the first; too few elements name the key too.
     let text = "name = \"x\"\n[initial]\npose = [0, 0, 0, 0]\nvelocity = [0]\n";
@@ -494,12 +502,7 @@ fn errors_in_model_sections_name_their_full_key_and_line() {
         ("[model]\nwheel_radius = -0.1\n", "model.wheel_radius", (3, 1), "= -0.1: expected a finite number > 0"),
     ];
     for (section, key, line, expected) in cases {
-        let text = format!("name = \"x\"\n{section}");
-        let found = full_issues(&text);
-        assert_eq!(found.len(), 1, "{text}\n{found:?}");
-        let (k, l, msg) = &found[0];
-        assert_eq!((k.as_str(), *l), (*key, Some(*line)), "{text}\n{msg}");
-        assert!(msg.contains(expected), "{text}\n{msg}");
+        one_issue(section, key, *line, expected);
     }
 }
 
