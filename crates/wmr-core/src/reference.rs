@@ -7,6 +7,7 @@
 //! ```text
 //! v_r = √(ẋ² + ẏ²)            θ_r = atan2(ẏ, ẋ)          v̇_r = (ẋẍ + ẏÿ)/v_r
 //! ω_r = (ẋÿ − ẏẍ)/v_r²        ω̇_r = (ẋy⃛ − ẏx⃛)/v_r² − 2(ẋÿ − ẏẍ)(ẋẍ + ẏÿ)/v_r⁴
+//! v̈_r = (ẍ² + ÿ² + ẋx⃛ + ẏy⃛)/v_r − (ẋẍ + ẏÿ)²/v_r³
 //! ```
 //!
 //! Waypoint splines and sampled CSV poses, which need storage, live in `wmr-sim`.
@@ -26,6 +27,9 @@ pub struct RefPoint {
     pub v_dot: f64,
     /// `ω̇_r`, rad/s².
     pub omega_dot: f64,
+    /// `v̈_r`, m/s³: with the fields above it gives the curve's jerk, which laws that
+    /// linearise the position outputs need (dynamic feedback linearisation).
+    pub v_ddot: f64,
 }
 
 /// Anything that gives a reference at time `t` (s).
@@ -75,6 +79,7 @@ impl FlatOutput {
             omega: cross / v2,
             v_dot: dot / v,
             omega_dot: (xd * yddd - yd * xddd) / v2 - 2.0 * cross * dot / (v2 * v2),
+            v_ddot: (xdd * xdd + ydd * ydd + xd * xddd + yd * yddd) / v - dot * dot / (v2 * v),
         }
     }
 }
@@ -108,6 +113,7 @@ fn line_point(l: &Line, t: f64, s: f64, c: f64, theta: f64) -> RefPoint {
         omega: 0.0,
         v_dot: 0.0,
         omega_dot: 0.0,
+        v_ddot: 0.0,
     }
 }
 
@@ -238,12 +244,14 @@ mod tests {
             let thd = wrap_angle(a.pose.theta - b.pose.theta) / (2.0 * h);
             let vd = (a.v - b.v) / (2.0 * h);
             let wd = (a.omega - b.omega) / (2.0 * h);
+            let vdd = (a.v_dot - b.v_dot) / (2.0 * h);
             let (s, c) = libm::sincos(p.pose.theta);
             assert!((xd - p.v * c).abs() < 1e-6, "ẋ at {t}");
             assert!((yd - p.v * s).abs() < 1e-6, "ẏ at {t}");
             assert!((thd - p.omega).abs() < 1e-6, "θ̇ at {t}: {thd} vs {}", p.omega);
             assert!((vd - p.v_dot).abs() < 1e-6, "v̇ at {t}: {vd} vs {}", p.v_dot);
             assert!((wd - p.omega_dot).abs() < 1e-6, "ω̇ at {t}: {wd} vs {}", p.omega_dot);
+            assert!((vdd - p.v_ddot).abs() < 1e-6, "v̈ at {t}: {vdd} vs {}", p.v_ddot);
             t += 0.173;
         }
     }
@@ -268,6 +276,7 @@ mod tests {
                     (a.omega, b.omega),
                     (a.v_dot, b.v_dot),
                     (a.omega_dot, b.omega_dot),
+                    (a.v_ddot, b.v_ddot),
                 ] {
                     assert_eq!(x.to_bits(), y.to_bits(), "heading {heading}, t {t}");
                 }

@@ -144,6 +144,10 @@ impl Controller for AnyController {
     fn read_signals(&self, out: &mut [f64]) {
         dispatch!(self, c => c.read_signals(out))
     }
+    #[inline]
+    fn fault(&self) -> Option<&'static str> {
+        dispatch!(self, c => c.fault())
+    }
 }
 
 /// The context a registered kind builds its controller in.

@@ -25,6 +25,7 @@ pub mod edit;
 pub mod error;
 pub mod integrate;
 pub mod io;
+pub mod kinds;
 pub mod log;
 pub mod metrics;
 pub mod open_loop;

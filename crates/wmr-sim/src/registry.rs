@@ -2,8 +2,10 @@
 //! `[[controller]]` entries.
 //!
 //! [`Registry::builtin`] holds the seed study's kinds (`kinematic_pd`, `computed_torque`, `nn`)
-//! and `open_loop`; their parameters are the entry's own keys (`kinematic`, `gains`, `network`,
-//! `path`; `docs/scenarios.md`). A user's crate adds its own kind with
+//! and `open_loop`, whose parameters are the entry's own keys (`kinematic`, `gains`, `network`,
+//! `path`; `docs/scenarios.md`), and the library's trackers of [`crate::kinds`]
+//! (`computed_torque_pi`, …, `mpc`), registered kinds like a user's, with
+//! `[controller.params]`. A user's crate adds its own kind with
 //! [`Registry::register`]: a [`ControllerKind`] names the kind, deserialises its parameter
 //! table `[controller.params]` into a typed struct (with `validate()`,
 //! [`wmr_core::params::Validate`]) and builds the controller from it. A scenario loaded with
@@ -250,15 +252,31 @@ pub enum RegistryError {
 
 /// The controller kinds a scenario may name. Cheap to clone (shared); a loaded scenario keeps
 /// the registry it was parsed with.
-#[derive(Clone, Default)]
+#[derive(Clone)]
 pub struct Registry {
     custom: Arc<BTreeMap<&'static str, Arc<dyn ErasedKind>>>,
 }
 
+impl Default for Registry {
+    /// [`Registry::builtin`].
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
 impl Registry {
-    /// The built-in kinds only ([`BUILTIN_KINDS`]).
+    /// Every kind that ships with wmr: the seed's ([`BUILTIN_KINDS`], whose parameters are the
+    /// entry's own keys) and the library's trackers ([`crate::kinds::LIBRARY_KINDS`], registered
+    /// kinds with `[controller.params]`).
     pub fn builtin() -> Self {
-        Self::default()
+        static LIBRARY: std::sync::OnceLock<Registry> = std::sync::OnceLock::new();
+        LIBRARY
+            .get_or_init(|| {
+                let mut r = Registry { custom: Arc::default() };
+                crate::kinds::register(&mut r);
+                r
+            })
+            .clone()
     }
 
     /// Adds a kind. Refused when its name is taken (a built-in kind or one registered before)

@@ -9,7 +9,9 @@
 //! 2. evaluate the reference at `t_k`;
 //! 3. compute the command and hold it over `[t_k, t_k + T_c)` (torques through the nominal
 //!    inverse motor model when the plant has DC motors; torque limit if configured);
-//! 4. the controller advances its own state one tick (inside [`Controller::step`]);
+//! 4. the controller advances its own state one tick (inside [`Controller::step`]); a controller
+//!    that reports a [fault](Controller::fault) (a failed solve) stops the run with status
+//!    `diverged` and the cause `controller fault: …`, before the tick is logged;
 //! 5. log row k (true state at `t_k`, the command of step 3), then integrate the plant n steps
 //!    of classic RK4 with the held command and the disturbance torques evaluated at each RK4
 //!    stage time (not after the last tick `k = N`).
@@ -96,7 +98,8 @@ impl Setup {
 pub enum RunStatus {
     /// All ticks ran.
     Completed,
-    /// The run was stopped: the true state became non-finite or left the physical bounds.
+    /// The run was stopped: the true state became non-finite or left the physical bounds, or
+    /// the controller reported a fault (`cause` starts with `controller fault:`).
     Diverged {
         /// Tick time at which divergence was detected, s.
         t: f64,
@@ -268,6 +271,10 @@ where
         let (pose, nu) = if has_measurement { dist.measure(t, true_pose, true_nu) } else { (true_pose, true_nu) };
         let reference = setup.reference.eval(t);
         let command = controller.step(&ControlInput { t, dt, pose, nu, reference });
+        if let Some(cause) = controller.fault() {
+            status = RunStatus::Diverged { t, cause: format!("controller fault: {cause}"), state: x.into() };
+            break;
+        }
         let (input, torque_cmd, saturated) = actuator_input(setup, &plant, command, nu, &mut velocity_loop, dt);
         if LOG && k.is_multiple_of(setup.log_every) {
             let act = plant.actuate(&x, input);

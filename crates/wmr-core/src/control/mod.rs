@@ -10,6 +10,10 @@
 //!
 //! The seed study's three controllers are one module each ([`pd`], [`computed_torque`],
 //! [`nn`], after the seed's Figs. 2, 3 and 6), built on the kinematic law of [`kinematic`].
+//! The trackers of the wider field are one module each too: computed torque with integral
+//! action ([`computed_torque_pi`]), adaptive computed torque ([`adaptive_ct`]), dynamic feedback
+//! linearisation ([`feedback_linearization`]), sliding mode ([`sliding_mode`]) and RAMSETE
+//! ([`ramsete`]); the MPC, which needs a QP solver (and so `std`), lives in `wmr-sim`.
 //! Their gains are typed structs with `validate()` ([`crate::params::Validate`]), as is what a
 //! model-based controller believes about the robot ([`crate::params::RobotParams`]).
 //!
@@ -77,10 +81,15 @@
 //! `wmr-sim`'s registry (`wmr_sim::registry`) and call `wmr_cli::main_with(registry)`;
 //! `crates/wmr-cli/examples/custom_controller.rs` is the worked example.
 
+pub mod adaptive_ct;
 pub mod computed_torque;
+pub mod computed_torque_pi;
+pub mod feedback_linearization;
 pub mod kinematic;
 pub mod nn;
 pub mod pd;
+pub mod ramsete;
+pub mod sliding_mode;
 
 use crate::kinematics::Pose;
 use crate::reference::RefPoint;
@@ -180,6 +189,15 @@ pub trait Controller {
     fn read_signals(&self, out: &mut [f64]) {
         let _ = out;
     }
+
+    /// A fault of the last step that makes its command meaningless (an optimiser that failed
+    /// to solve, a singular model), in words; checked by the run loop after every step. A
+    /// faulted run stops and is reported like a divergence (when, the true state, this cause),
+    /// never continued with a made-up command. Default: never.
+    #[inline]
+    fn fault(&self) -> Option<&'static str> {
+        None
+    }
 }
 
 impl<C: Controller + ?Sized> Controller for &mut C {
@@ -198,6 +216,10 @@ impl<C: Controller + ?Sized> Controller for &mut C {
     }
     fn read_signals(&self, out: &mut [f64]) {
         (**self).read_signals(out)
+    }
+    #[inline]
+    fn fault(&self) -> Option<&'static str> {
+        (**self).fault()
     }
 }
 
@@ -218,5 +240,9 @@ impl<C: Controller + ?Sized> Controller for std::boxed::Box<C> {
     }
     fn read_signals(&self, out: &mut [f64]) {
         (**self).read_signals(out)
+    }
+    #[inline]
+    fn fault(&self) -> Option<&'static str> {
+        (**self).fault()
     }
 }

@@ -1,0 +1,3 @@
+//! Adaptive backstepping computed torque (Fukao, Nakagawa & Adachi 2000).
+//!
+//! (Being written.)

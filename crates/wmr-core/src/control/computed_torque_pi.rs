@@ -1,0 +1,3 @@
+//! Backstepping computed torque with integral action on the velocity error.
+//!
+//! (Being written.)

@@ -1,0 +1,3 @@
+//! Dynamic feedback linearisation of the unicycle (Oriolo, De Luca & Vendittelli 2002).
+//!
+//! (Being written.)

@@ -1,0 +1,3 @@
+//! The RAMSETE nonlinear unicycle tracking law (as in WPILib).
+//!
+//! (Being written.)

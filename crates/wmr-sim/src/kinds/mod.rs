@@ -1,0 +1,38 @@
+//! The trackers of the wider field, beyond the seed's three: each a controller kind registered
+//! in [`Registry::builtin`](crate::registry::Registry::builtin), with its gains in the entry's
+//! `[controller.params]` (docs/scenarios.md) and its equations and sources in docs/model.md.
+//!
+//! | kind | level | law |
+//! |---|---|---|
+//! | `computed_torque_pi` | torque | seed computed torque + integral action on `e_c` |
+//! | `adaptive_computed_torque` | torque | backstepping with online estimates of the dynamic parameters |
+//! | `dynamic_feedback_linearization` | torque | Oriolo, De Luca & Vendittelli 2002 on the flat outputs |
+//! | `sliding_mode` | torque | sliding surfaces with a boundary layer (Yang & Kim 1999) |
+//! | `ramsete` | velocity | the RAMSETE law (b, ζ) with the PD wheel loops |
+//! | `mpc` | velocity | linear time-varying MPC on the error dynamics, a QP per tick (clarabel) |
+//!
+//! The laws themselves are in `wmr_core::control` (no_std), except the MPC, whose QP solver
+//! needs `std` ([`mpc`]). Each file here is the kind's glue: parameters, validation, build.
+
+pub mod adaptive_ct;
+pub mod computed_torque_pi;
+pub mod feedback_linearization;
+pub mod mpc;
+pub mod ramsete;
+pub mod sliding_mode;
+
+use crate::registry::Registry;
+
+/// The library's kinds, in the order they run and appear in legends (after the seed's three).
+pub const LIBRARY_KINDS: [&str; 6] =
+    ["computed_torque_pi", "adaptive_computed_torque", "dynamic_feedback_linearization", "sliding_mode", "ramsete", "mpc"];
+
+/// Registers every library kind (called once, by [`Registry::builtin`]).
+pub(crate) fn register(r: &mut Registry) {
+    computed_torque_pi::register(r);
+    adaptive_ct::register(r);
+    feedback_linearization::register(r);
+    sliding_mode::register(r);
+    ramsete::register(r);
+    mpc::register(r);
+}

@@ -1,0 +1,4 @@
+//! The `sliding_mode` controller kind (being written).
+
+/// Registers the kind.
+pub(super) fn register(_: &mut crate::registry::Registry) {}
