@@ -1,14 +1,17 @@
 //! `wmr bench`: closed-loop steps per second of each controller on one core.
 //!
-//! Each controller of the scenario runs the whole scenario (default: the built-in `line`, 20 s
-//! at 1 kHz) on the calling thread, repeated until `--min-time` has passed. Without `--metrics`
+//! Each controller of the scenario — every kind of the registry with its default parameters
+//! when the scenario lists none, as the built-in `line` (the default) does — runs the whole
+//! scenario (20 s at 1 kHz by default) on the calling thread, repeated until `--min-time` has passed. Without `--metrics`
 //! nothing consumes the log rows, so none are built ([`wmr_sim::run::simulate_unlogged`]); with
 //! it every row goes through the streaming metrics, as in a sweep. One line per controller:
 //!
-//! `bench NAME steps_per_s=… best_steps_per_s=… ticks=… runs=… wall_s=… scenario=… actuators=… metrics=…`
+//! `bench NAME steps_per_s=… best_steps_per_s=… us_per_step=… ticks=… runs=… wall_s=… scenario=… actuators=… metrics=…`
 //!
 //! `steps_per_s` is the mean over the runs (control ticks; at 1 kHz with h = T_c one tick is one
-//! RK4 plant step), `best_steps_per_s` that of the fastest run.
+//! RK4 plant step), `best_steps_per_s` that of the fastest run, `us_per_step` the mean wall time
+//! of one closed-loop tick in µs (controller, plant and, with `--metrics`, the row's metrics: for
+//! the `mpc` kind, essentially its QP solve).
 
 use crate::{show, CliError, Outcome};
 use std::hint::black_box;
@@ -57,7 +60,10 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let loaded = show::warned(wmr_sim::scenario::load_any_with(&args.scenario, registry)?);
     let mut table = scenario_table(&loaded)?;
     set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
-    let loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone(), &loaded.registry)?;
+    let mut loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone(), &loaded.registry)?;
+    if loaded.scenario.controllers.is_empty() {
+        loaded.scenario.controllers = wmr_sim::scenario::ControllerSpec::every_kind(&loaded.registry);
+    }
     let name = show::name(&loaded.scenario.name).into_owned();
     let p = Prepared::new(loaded)?;
     let names: Vec<&str> = p.controllers.iter().map(|(s, _)| s.name()).collect();
@@ -116,9 +122,10 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
         let wall = start.elapsed().as_secs_f64();
         bar.inc(1);
         bar.suspend(|| println!(
-            "bench {} steps_per_s={:.0} best_steps_per_s={best:.0} ticks={} runs={runs} wall_s={wall:.4} scenario={name} actuators={actuators} metrics={}",
+            "bench {} steps_per_s={:.0} best_steps_per_s={best:.0} us_per_step={:.3} ticks={} runs={runs} wall_s={wall:.4} scenario={name} actuators={actuators} metrics={}",
             show::name(spec.name()),
             ticks_total as f64 / wall,
+            1e6 * wall / ticks_total as f64,
             p.setup.ticks,
             if args.metrics { "on" } else { "off" }
         ));

@@ -260,12 +260,15 @@ fn bench_prints_one_machine_readable_line_per_controller() {
     let d = tmpdir("bench");
     let out = ok(&wmr(&["bench", "--duration", "0.2", "--min-time", "0"], &d));
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 3, "{out}");
-    for (l, name) in lines.iter().zip(["kinematic_pd", "computed_torque", "nn"]) {
+    // The built-in `line` lists no controllers: every kind is timed, the seed's first.
+    let kinds: Vec<&str> = ["kinematic_pd", "computed_torque", "nn"].into_iter().chain(wmr_sim::kinds::LIBRARY_KINDS).collect();
+    assert_eq!(lines.len(), kinds.len(), "{out}");
+    for (l, name) in lines.iter().zip(kinds) {
         let w: Vec<&str> = l.split_whitespace().collect();
         assert_eq!(&w[..2], ["bench", name], "{l}");
         let sps: f64 = w.iter().find_map(|x| x.strip_prefix("steps_per_s=")).and_then(|v| v.parse().ok()).unwrap();
-        assert!(sps > 0.0, "{l}");
+        let us: f64 = w.iter().find_map(|x| x.strip_prefix("us_per_step=")).and_then(|v| v.parse().ok()).unwrap();
+        assert!(sps > 0.0 && (us * 1e-6 * sps - 1.0).abs() < 0.01, "{l}");
         assert!(l.contains("ticks=200 ") && l.contains("metrics=off"), "{l}");
     }
     let out = ok(&wmr(&["bench", "motors", "--duration", "0.1", "--min-time", "0", "--controllers", "nn", "--metrics"], &d));

@@ -457,6 +457,21 @@ impl ControllerSpec {
         ]
     }
 
+    /// Every closed-loop kind of `registry` with its default parameters: the seed's three
+    /// ([`study_set`](Self::study_set)), the library's trackers in the order of
+    /// [`crate::kinds::LIBRARY_KINDS`], then any other registered kind by name (what
+    /// `wmr bench` times when a scenario lists no controllers).
+    pub fn every_kind(registry: &Registry) -> Vec<ControllerSpec> {
+        let library = crate::kinds::LIBRARY_KINDS;
+        let others = registry.kinds().into_iter().map(|(k, _)| k).filter(|k| !library.contains(k));
+        let registered = library.into_iter().chain(others);
+        let custom = registered.filter_map(|kind| {
+            let params = registry.default_params(kind)?;
+            Some(ControllerSpec::Custom(CustomSpec { kind: kind.to_string(), name: None, params }))
+        });
+        Self::study_set().into_iter().chain(custom).collect()
+    }
+
     /// The `kind` as written in files.
     pub fn kind(&self) -> &str {
         match self {
