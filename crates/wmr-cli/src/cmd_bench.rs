@@ -58,10 +58,11 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
         return Err(format!("--min-time {}: expected a finite number of seconds >= 0", args.min_time).into());
     }
     let loaded = show::warned(wmr_sim::scenario::load_any_with(&args.scenario, registry)?);
+    let lists_controllers = !loaded.scenario.controllers.is_empty();
     let mut table = scenario_table(&loaded)?;
     set_value(&mut table, &KeyPath::parse("simulation.duration")?, toml_float(args.duration))?;
     let mut loaded = parse_table(&table, &loaded.origin, &loaded.base_dir.clone(), &loaded.registry)?;
-    if loaded.scenario.controllers.is_empty() {
+    if !lists_controllers {
         loaded.scenario.controllers = wmr_sim::scenario::ControllerSpec::every_kind(&loaded.registry);
     }
     let name = show::name(&loaded.scenario.name).into_owned();

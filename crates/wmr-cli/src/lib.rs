@@ -179,8 +179,10 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
             None => Err(format!("no built-in scenario `{name}` (see `wmr scenario list`)").into()),
         },
         Command::Controller { action: ControllerAction::List } => {
-            for (kind, desc) in registry.kinds() {
-                println!("{kind:<16} {desc}");
+            let kinds = registry.kinds();
+            let width = kinds.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+            for (kind, desc) in kinds {
+                println!("{kind:<width$}  {desc}");
             }
             Ok(Outcome::Ok)
         }

@@ -60,12 +60,12 @@ fn registered_kind_goes_through_compare_to_the_report() {
     // Its own log, with its signals as the last columns, and its figures.
     let log = std::fs::read_to_string(out.join("runs/smc_vs_study_integral_smc.csv")).unwrap();
     assert!(log.lines().next().unwrap().ends_with(",smc_s_v_mps,smc_s_omega_radps"), "{}", log.lines().next().unwrap());
-    assert!(out.join("figures/smc_vs_study_signals.svg").is_file());
+    assert!(out.join("figures/smc_vs_study_signals_integral_smc.svg").is_file());
     let svg = std::fs::read_to_string(out.join("figures/smc_vs_study_trajectory.svg")).unwrap();
     assert!(svg.contains("integral_smc"), "the trajectory figure has no line labelled integral_smc");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("integral_smc (registered kind `integral_smc`) tracks at least as well as computed torque"), "no verdict row");
-    assert!(html.contains("controller signals"), "the report lacks the signals figure");
+    assert!(html.contains("integral_smc signals"), "the report lacks its signals figure");
 }
 
 #[test]

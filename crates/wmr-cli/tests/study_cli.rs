@@ -39,7 +39,8 @@ fn compare_on_builtin_defaults_writes_everything() {
     let out = dir.join("out");
     assert!(out.join("report.html").is_file());
     for s in ["study_line", "study_eight", "study_disturbed"] {
-        for c in ["kinematic_pd", "computed_torque", "nn"] {
+        let library = wmr_sim::kinds::LIBRARY_KINDS;
+        for c in ["kinematic_pd", "computed_torque", "nn"].into_iter().chain(library) {
             assert!(out.join(format!("runs/{s}_{c}.csv")).is_file(), "{s}_{c}.csv");
             assert!(stdout.lines().any(|l| l.starts_with(s) && l.contains(c) && l.contains("completed")), "table lacks {s} {c}:\n{stdout}");
         }
@@ -48,13 +49,18 @@ fn compare_on_builtin_defaults_writes_everything() {
                 assert!(out.join(format!("figures/{s}_{f}.{ext}")).is_file(), "{s}_{f}.{ext}");
             }
         }
+        // Each library tracker has its own figure of its signals.
+        for c in library {
+            assert!(out.join(format!("figures/{s}_signals_{c}.png")).is_file(), "{s}_signals_{c}.png");
+        }
     }
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 10, "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 3 * 9, "{csv}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
-    assert_eq!(json.as_array().map(Vec::len), Some(9));
+    assert_eq!(json.as_array().map(Vec::len), Some(3 * 9));
     assert!(json[0]["metrics"]["pos_rms_m"].is_number());
-    assert_eq!(stdout.matches("REPRODUCED").count(), 2, "{stdout}");
+    // The seed's two claims and one row per library tracker.
+    assert_eq!(stdout.matches("REPRODUCED").count(), 2 + 6, "{stdout}");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("study_disturbed") && !html.contains("http://") && !html.contains("https://"), "report must be self-contained");
 }

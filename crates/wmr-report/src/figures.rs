@@ -55,9 +55,9 @@ pub enum FigureKind {
     Torques,
     /// The kinematic Lyapunov function V₁ (logarithmic axis when it spans two decades).
     Lyapunov,
-    /// Every signal the controllers publish other than the NN controller's (a sliding
-    /// surface, a solver status …), one panel per signal name; only drawn when some series has
-    /// such signals.
+    /// Every signal a controller publishes other than the NN controller's (a sliding surface,
+    /// a solver status …), one panel per signal: one figure per controller that has such
+    /// signals, `{stem}_{controller}` (e.g. `circle_signals_mpc.png`).
     Signals,
 }
 
@@ -129,7 +129,7 @@ impl FigureKind {
                 "Kinematic Lyapunov function V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y (m²); logarithmic axis when it spans two decades or more."
             }
             FigureKind::Signals => {
-                "The controllers' own published signals (other than the NN weights), one panel per signal, each line a controller that publishes it."
+                "The controller's own published signals (other than the NN weights), one panel per signal."
             }
         }
     }
@@ -162,16 +162,30 @@ pub fn write_figures(dir: &Path, scenario: &str, series: &[Series]) -> Result<Ve
     let colours = style::colours(series.iter().map(|s| s.controller));
     let coloured: Vec<(Series, Rgb)> = series.iter().copied().zip(colours).collect();
     let mut out = Vec::new();
-    for kind in FigureKind::ALL {
-        let Some((spec, drawn)) = build(kind, scenario, &coloured) else {
-            continue;
-        };
-        let stem = file_stem(scenario, kind);
+    let mut write = |kind: FigureKind, stem: String, spec: Spec, drawn: Vec<String>| -> Result<(), ReportError> {
         let svg_path = dir.join(format!("{stem}.svg"));
         let png_path = dir.join(format!("{stem}.png"));
         write_atomic(&svg_path, render_svg(&spec, &svg_path)?.as_bytes())?;
         write_atomic(&png_path, &render_png(&spec, &png_path)?)?;
         out.push(Figure { kind, svg: svg_path, png: png_path, title: spec.title, series: drawn });
+        Ok(())
+    };
+    for kind in FigureKind::ALL {
+        if kind == FigureKind::Signals {
+            // One figure per controller: each has its own signals (a figure of every signal of
+            // nine controllers would be dozens of panels tall).
+            for one in &coloured {
+                if let Some((mut spec, drawn)) = build(kind, scenario, std::slice::from_ref(one)) {
+                    let name = one.0.controller;
+                    spec.title = format!("{} — {} signals", printable(scenario, 80), printable(style::label(name), 60));
+                    write(kind, format!("{}_{}", file_stem(scenario, kind), wmr_sim::io::sanitize(name)), spec, drawn)?;
+                }
+            }
+            continue;
+        }
+        if let Some((spec, drawn)) = build(kind, scenario, &coloured) {
+            write(kind, file_stem(scenario, kind), spec, drawn)?;
+        }
     }
     Ok(out)
 }

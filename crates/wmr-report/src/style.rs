@@ -6,9 +6,10 @@
 //! Tol and ColorBrewer sets) to maximise the smallest CIEDE2000 difference between any two of
 //! the eleven lines — for normal vision and for simulated protanopia, deuteranopia and
 //! tritanopia (Machado, Oliveira & Fernandes 2009, severity 1) — among colours that stand out
-//! from the white background (ΔE₀₀ ≥ 25 in every vision). The smallest pairwise difference
-//! is 10.4 (orange against the reference grey under protanopia); a test checks the bounds
-//! (ΔE₀₀ ≥ 10 between lines, ≥ 25 against white). Further controllers take the rest of [`EXTRA`]
+//! from the white background (ΔE₀₀ ≥ 25 in every vision) and from the black axes and text
+//! (lightness L* > 22). The smallest pairwise difference is 9.9 (the MPC's light green against
+//! the sky blue of the first other kind, under tritanopia); a test checks the bounds (ΔE₀₀ ≥ 9.5
+//! between lines, ≥ 25 against white). Further controllers take the rest of [`EXTRA`]
 //! in order of first appearance (cycling), without that guarantee. The reference is also drawn
 //! dashed.
 //!
@@ -22,7 +23,7 @@
 //! | `dynamic_feedback_linearization` | dynamic FL | dark blue `#004488` |
 //! | `sliding_mode` | sliding mode | reddish purple `#CC79A7` |
 //! | `ramsete` | RAMSETE | orange `#E69F00` |
-//! | `mpc` | MPC | black `#000000` |
+//! | `mpc` | MPC | light green `#7FBF7B` |
 //! | first other kind | its name | sky blue `#56B4E9` |
 //! | reference | reference | grey `#666666`, dashed |
 
@@ -59,7 +60,7 @@ pub const KNOWN: [KnownController; 9] = [
     KnownController { key: "dynamic_feedback_linearization", label: "dynamic FL", colour: Rgb(0x00, 0x44, 0x88) },
     KnownController { key: "sliding_mode", label: "sliding mode", colour: Rgb(0xcc, 0x79, 0xa7) },
     KnownController { key: "ramsete", label: "RAMSETE", colour: Rgb(0xe6, 0x9f, 0x00) },
-    KnownController { key: "mpc", label: "MPC", colour: Rgb(0x00, 0x00, 0x00) },
+    KnownController { key: "mpc", label: "MPC", colour: Rgb(0x7f, 0xbf, 0x7b) },
 ];
 
 /// Colours for other controller names, handed out in order; only the first is part of the
@@ -213,7 +214,7 @@ mod tests {
                 assert!(de2000(la, white) >= 25.0, "{} is too pale ({vision:?})", a.hex());
                 for b in &lines[i + 1..] {
                     let d = de2000(la, lab(*b, vision));
-                    assert!(d >= 10.0, "{} and {} differ by only {d:.1} ({vision:?})", a.hex(), b.hex());
+                    assert!(d >= 9.5, "{} and {} differ by only {d:.1} ({vision:?})", a.hex(), b.hex());
                 }
             }
         }

@@ -88,8 +88,8 @@ fn report_has_every_section_and_is_self_contained() {
     }
     // 2 scenarios × 6 figures, all embedded.
     assert_eq!(html.matches("<img loading=\"lazy\"").count(), 12);
-    // Same colours as the figures.
-    for k in style::KNOWN {
+    // Same colours as the figures (the fixture runs the seed's three controllers).
+    for k in &style::KNOWN[..3] {
         assert!(html.contains(&format!("\"color\":\"{}\"", k.colour.hex())), "{}", k.key);
     }
     // Nothing is fetched: no external URLs, scripts or stylesheets.
@@ -275,8 +275,9 @@ fn chromium_plays_the_report_without_errors() {
     let inked = img.count_not([255, 255, 255], 0, 0, img.width, img.height);
     assert!(inked > img.width * img.height / 100, "screenshot nearly blank: {inked} non-white pixels");
     assert!(img.distinct_colours(0, 0, img.width, img.height) > 50);
-    // The canvas shows the robots' trails in their colours (canvas lines are antialiased).
-    for k in style::KNOWN {
+    // The canvas shows the robots' trails in their colours (canvas lines are antialiased; the
+    // fixture runs the seed's three controllers).
+    for k in &style::KNOWN[..3] {
         let n = img.count_near([k.colour.0, k.colour.1, k.colour.2], 24);
         assert!(n > 30, "{} ({}) not visible in the playback: {n} pixels", k.key, k.colour.hex());
     }

@@ -371,6 +371,7 @@ mod tests {
             let t = scenario_table(&s).unwrap();
             let back = parse_table(&t, "x", Path::new("."), &Registry::builtin()).unwrap();
             assert_eq!(back.controllers(), s.controllers(), "{name}");
+            assert_eq!(scenario_table(&back).unwrap(), t, "{name}: not a fixed point");
             let mut a = s.scenario.clone();
             a.controllers = s.controllers();
             assert_eq!(back.scenario, a, "{name}");

@@ -300,10 +300,15 @@ impl Registry {
         BUILTIN_KINDS.iter().any(|(k, _)| *k == kind) || self.custom.contains_key(kind)
     }
 
-    /// Every kind with its description: the built-in ones first, then the registered ones by
-    /// name.
+    /// Every kind with its description: the seed's built-in ones first, then the library's
+    /// trackers in the order of [`crate::kinds::LIBRARY_KINDS`], then any other registered kind
+    /// by name.
     pub fn kinds(&self) -> Vec<(&'static str, &'static str)> {
-        BUILTIN_KINDS.iter().copied().chain(self.custom.values().map(|k| (k.kind(), k.description()))).collect()
+        let library = crate::kinds::LIBRARY_KINDS;
+        let rank = |k: &str| library.iter().position(|l| *l == k).unwrap_or(library.len());
+        let mut registered: Vec<_> = self.custom.values().map(|k| (k.kind(), k.description())).collect();
+        registered.sort_by_key(|(k, _)| (rank(k), *k));
+        BUILTIN_KINDS.iter().copied().chain(registered).collect()
     }
 
     /// The problems of a registered kind's entry `prefix` (`controller[2]`): an unknown kind

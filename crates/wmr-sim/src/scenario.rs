@@ -462,10 +462,7 @@ impl ControllerSpec {
     /// [`crate::kinds::LIBRARY_KINDS`], then any other registered kind by name (what
     /// `wmr bench` times when a scenario lists no controllers).
     pub fn every_kind(registry: &Registry) -> Vec<ControllerSpec> {
-        let library = crate::kinds::LIBRARY_KINDS;
-        let others = registry.kinds().into_iter().map(|(k, _)| k).filter(|k| !library.contains(k));
-        let registered = library.into_iter().chain(others);
-        let custom = registered.filter_map(|kind| {
+        let custom = registry.kinds().into_iter().filter_map(|(kind, _)| {
             let params = registry.default_params(kind)?;
             Some(ControllerSpec::Custom(CustomSpec { kind: kind.to_string(), name: None, params }))
         });
@@ -642,6 +639,17 @@ fn from_resolved(
     let issues = loaded.validate();
     if !issues.is_empty() {
         return Err(invalid(issues));
+    }
+    // A registered kind's parameters, completed with the kind's defaults: the loaded scenario
+    // says what runs, whether it came from text, a table or a builder (and writing it out and
+    // reading it back changes nothing).
+    for c in &mut loaded.scenario.controllers {
+        if let ControllerSpec::Custom(c) = c {
+            if let Some(mut params) = registry.default_params(&c.kind) {
+                merge(&mut params, std::mem::take(&mut c.params));
+                c.params = params;
+            }
+        }
     }
     loaded.warnings = loaded.lint();
     Ok(loaded)

@@ -605,6 +605,10 @@ fn tagged_entries_parse_the_same_through_toml() {
     for (name, text) in scenario::BUILTIN {
         let ours = parse(text).unwrap().scenario;
         let theirs: scenario::Scenario = toml::from_str(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // Loading completes registered kinds' parameters with their defaults; so does
+        // `from_scenario`.
+        let registry = wmr_sim::registry::Registry::builtin();
+        let theirs = scenario::from_scenario(theirs, name, PathBuf::from("."), &registry).unwrap().scenario;
         assert_eq!(ours, theirs, "{name}");
         let back: scenario::Scenario = toml::from_str(&toml::to_string(&ours).unwrap()).unwrap();
         assert_eq!(back, ours, "{name}");

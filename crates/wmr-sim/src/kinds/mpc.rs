@@ -138,7 +138,7 @@ impl Validate for MpcParams {
 }
 
 /// The code of a clarabel status, as published in the signal `mpc_status` (table in
-/// docs/fragments/mpc.md): 0 unsolved (no solve yet), 1 solved, 2 primal infeasible, 3 dual
+/// docs/model.md §7, `mpc`): 0 unsolved (no solve yet), 1 solved, 2 primal infeasible, 3 dual
 /// infeasible, 4 almost solved, 5 almost primal infeasible, 6 almost dual infeasible, 7 max
 /// iterations, 8 max time, 9 numerical error, 10 insufficient progress, 11 callback
 /// terminated, 12 solver setup failed (not a clarabel status).

@@ -5,9 +5,11 @@
 use std::path::PathBuf;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 
-/// The TOML of built-in scenario `name` (`line`, `circle`, `figure_eight`, …).
+/// The TOML of built-in scenario `name` (`line`, `circle`, `figure_eight`, …) without its
+/// controller list (the study scenarios list theirs last), so that a test appends its own.
 pub fn builtin_text(name: &str) -> &'static str {
-    wmr_sim::scenario::BUILTIN.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no built-in {name}")).1
+    let full = wmr_sim::scenario::BUILTIN.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no built-in {name}")).1;
+    full.find("\n[[controller]]").map_or(full, |i| &full[..i])
 }
 
 /// Every run of a scenario's text, with all rows kept.
@@ -16,9 +18,10 @@ pub fn run_text(text: &str) -> Vec<RunRecord> {
     Prepared::new(s).unwrap_or_else(|e| panic!("{e}")).run_all(&RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).unwrap()
 }
 
-/// Built-in scenario `name` (exact model: its `[model]` is its `[robot]`) run with only the
-/// controller `entry` (one `[[controller]]` table, e.g. `"[[controller]]\nkind = \"ramsete\"\n"`),
-/// after appending `extra` TOML (other tables) before it.
+/// Built-in scenario `name` (`line`, `circle`, `figure_eight`: exact model, its `[model]` is
+/// its `[robot]`) run with only the controller `entry` (one `[[controller]]` table, e.g.
+/// `"[[controller]]\nkind = \"ramsete\"\n"`) instead of the scenario's own list, after
+/// appending `extra` TOML (other tables) before it.
 pub fn run_builtin(name: &str, extra: &str, entry: &str) -> RunRecord {
     let text = format!("{}\n{extra}\n{entry}", builtin_text(name));
     let mut runs = run_text(&text);
