@@ -151,3 +151,54 @@ fn parameter_problems_are_located_like_any_key() {
     let e = wmr_sim::scenario::load(&s).unwrap_err().to_string();
     assert!(e.contains("key `controller[2].kind` = \"integral_smc\": expected one of \"kinematic_pd\""), "{e}");
 }
+
+/// The library's trackers are registered kinds of the plain `wmr` binary: each runs through
+/// `run` (its log with its signals), and a parameter of each can be swept and tuned.
+#[test]
+fn library_kinds_go_through_run_sweep_and_tune() {
+    let d = tmpdir("library");
+    let builtin = |args: &[&str]| {
+        run_from(std::iter::once("wmr").chain(args.iter().copied()), &wmr_sim::registry::Registry::builtin()).map_err(|e| e.to_string())
+    };
+    // One parameter of each kind (its path below `params`) and a value to try.
+    let params = [
+        ("computed_torque_pi", "gains.ki[0]", "16.0"),
+        ("adaptive_computed_torque", "gains.k4[0]", "8.0"),
+        ("dynamic_feedback_linearization", "kp[0]", "3.0"),
+        ("sliding_mode", "p[0]", "4.0"),
+        ("ramsete", "zeta", "0.8"),
+        ("mpc", "horizon", "8"),
+    ];
+    assert_eq!(params.map(|p| p.0), wmr_sim::kinds::LIBRARY_KINDS);
+    let mut text = String::from("name = 'lib'\n[simulation]\nduration = 2.0\n[initial]\npose = [0.0, -0.2, 0.3]\n[reference]\nkind = 'line'\n");
+    for (kind, _, _) in params {
+        text.push_str(&format!("[[controller]]\nkind = '{kind}'\n"));
+    }
+    let s = d.join("lib.toml");
+    std::fs::write(&s, &text).unwrap();
+    let out = d.join("run");
+    assert_eq!(builtin(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]), Ok(Outcome::Ok));
+    for (kind, _, _) in params {
+        let log = std::fs::read_to_string(out.join(format!("lib_{kind}.csv"))).unwrap();
+        assert_eq!(log.lines().count(), 1 + 2001, "{kind}");
+    }
+    let mut sweep = format!("base = '{}'\n", s.display());
+    for (i, (_, key, value)) in params.iter().enumerate() {
+        sweep.push_str(&format!("[[axis]]\nkey = 'controller[{i}].params.{key}'\nvalues = [{value}]\n"));
+    }
+    std::fs::write(d.join("s.toml"), sweep).unwrap();
+    let sw = d.join("sw");
+    assert_eq!(builtin(&["sweep", d.join("s.toml").to_str().unwrap(), "--out", sw.to_str().unwrap(), "-q"]), Ok(Outcome::Ok));
+    let runs = std::fs::read_to_string(sw.join("runs.csv")).unwrap();
+    for (kind, _, _) in params {
+        assert_eq!(runs.lines().filter(|l| l.contains(&format!(",{kind},")) && l.contains(",completed,")).count(), 1, "{kind}: {runs}");
+    }
+    let tune = format!(
+        "scenarios = ['{}']\ncontroller = 'ramsete'\nobjective = 'pos_iae_m_s'\nmax_evals = 4\n[[gain]]\nkey = 'params.zeta'\nstart = 0.7\n",
+        s.display()
+    );
+    std::fs::write(d.join("t.toml"), tune).unwrap();
+    let best = d.join("best.toml");
+    assert_eq!(builtin(&["tune", d.join("t.toml").to_str().unwrap(), "--out", best.to_str().unwrap(), "-q"]), Ok(Outcome::Ok));
+    assert!(std::fs::read_to_string(&best).unwrap().contains("kind = \"ramsete\""));
+}
