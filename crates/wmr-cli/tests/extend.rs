@@ -170,7 +170,8 @@ fn library_kinds_go_through_run_sweep_and_tune() {
         ("mpc", "horizon", "8"),
     ];
     assert_eq!(params.map(|p| p.0), wmr_sim::kinds::LIBRARY_KINDS);
-    let mut text = String::from("name = 'lib'\n[simulation]\nduration = 2.0\n[initial]\npose = [0.0, -0.2, 0.3]\n[reference]\nkind = 'line'\n");
+    let mut text =
+        String::from("name = 'lib'\n[simulation]\nduration = 2.0\n[initial]\npose = [0.0, -0.2, 0.3]\n[reference]\nkind = 'line'\n");
     for (kind, _, _) in params {
         text.push_str(&format!("[[controller]]\nkind = '{kind}'\n"));
     }

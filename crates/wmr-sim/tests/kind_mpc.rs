@@ -162,3 +162,36 @@ fn measure_per_tick_cost() {
         1e6 * (t_mpc - t_pd) / n as f64
     );
 }
+
+/// A controller reset after a run runs the next one exactly as a fresh copy does (the solver,
+/// which keeps the scaling of its first tick's data, is set up again): a run from another start
+/// after a reset gives the fresh controller's rows bit for bit.
+#[test]
+fn reset_gives_a_fresh_controllers_run() {
+    use wmr_core::control::Controller;
+    let load = |pose: &str| {
+        let text = builtin_text("line").replace("duration = 20.0", "duration = 2.0").replace("pose = [0.0, -0.5, 0.5236]", pose);
+        assert!(text.contains(pose));
+        let s = wmr_sim::scenario::parse(&format!("{text}\n{}", entry("")), "t.toml", std::path::PathBuf::from(".")).unwrap();
+        let c = wmr_sim::build::controller(&s, &s.controllers()[0]).unwrap();
+        (wmr_sim::run::Setup::new(&s).unwrap(), c)
+    };
+    let rows = |setup: &wmr_sim::run::Setup, c: &mut wmr_sim::build::AnyController| {
+        let mut out = Vec::new();
+        c.simulate(setup, wmr_sim::run::LyapunovObserver::none(), |r| {
+            out.push(format!("{r:?}"));
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        out
+    };
+    let (far, mut used) = load("pose = [-1.0, 2.0, -2.0]");
+    let (near, fresh) = load("pose = [0.0, -0.05, 0.05]");
+    rows(&far, &mut used);
+    used.reset();
+    let again = rows(&near, &mut used);
+    let expected = rows(&near, &mut fresh.clone());
+    assert_eq!(again.len(), 2001);
+    let first_diff = again.iter().zip(&expected).position(|(a, b)| a != b);
+    assert!(first_diff.is_none(), "the reset controller's run differs from a fresh one's at row {first_diff:?}");
+}

@@ -489,7 +489,10 @@ impl Controller for Mpc {
     }
 
     fn reset(&mut self) {
-        // The solver stays: every tick overwrites all of its data.
+        // The solver goes too: it keeps the equilibration (scaling) of the data of its first
+        // tick, so a reused one would not give a fresh controller's bits. The next tick sets up
+        // a new one.
+        self.solver = None;
         self.prev = None;
         self.v_c = Vector2::zeros();
         self.u0 = Vector2::zeros();
