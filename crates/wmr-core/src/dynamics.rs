@@ -41,6 +41,15 @@ pub fn generalised_force(p: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, nu_
     Vector2::new(m[0] * nu_dot[0], m[1] * nu_dot[1]) + p.coriolis(nu[1], w) + p.friction_force(nu)
 }
 
+/// The computed-torque map `τ = B̄⁻¹[M̄ a + V̄(ω)ν + F̄(ν)]` of the model `p`: the wheel torques
+/// that give the body acceleration `a` at the measured `nu` (S-23). The torque stage of every
+/// computed-torque design here (the seed's, with integral action, feedback linearisation,
+/// sliding mode), with `a` its auxiliary input.
+#[inline(always)]
+pub fn computed_torque(p: &RobotParams, nu: Vector2<f64>, a: Vector2<f64>) -> Vector2<f64> {
+    p.b_bar_inv(generalised_force(p, nu, nu, a))
+}
+
 /// Mechanical power delivered by the wheel torques, `τᵀ φ̇ = (B̄τ)ᵀ ν`, W. With no friction and no
 /// disturbance, `dE/dt` equals it exactly (V̄ is skew-symmetric and does no work).
 #[inline]

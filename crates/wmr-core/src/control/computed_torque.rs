@@ -66,9 +66,8 @@ impl Controller for ComputedTorque {
     fn step(&mut self, input: &ControlInput) -> Command {
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let u = k.v_c_dot + self.k4.component_mul(&(k.v_c - input.nu));
-        let tau_bar = crate::dynamics::generalised_force(&self.model, input.nu, input.nu, u);
         self.last = k;
-        Command::Torque(self.model.b_bar_inv(tau_bar))
+        Command::Torque(crate::dynamics::computed_torque(&self.model, input.nu, u))
     }
 
     fn reset(&mut self) {

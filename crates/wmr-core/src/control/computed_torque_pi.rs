@@ -150,8 +150,7 @@ impl Controller for ComputedTorquePi {
         let k4 = Vector2::from(g.k4);
         let ki = Vector2::from(g.ki);
         let u = k.v_c_dot + k4.component_mul(&e_c) + ki.component_mul(&self.z);
-        let tau_bar = crate::dynamics::generalised_force(&self.model, input.nu, input.nu, u);
-        let tau = self.model.b_bar_inv(tau_bar);
+        let tau = crate::dynamics::computed_torque(&self.model, input.nu, u);
         if !(tau[0].is_finite() && tau[1].is_finite()) {
             self.fault = Some("computed_torque_pi: non-finite torque (non-finite measurement or reference)");
             return Command::Torque(tau);

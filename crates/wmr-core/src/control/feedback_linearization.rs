@@ -247,7 +247,7 @@ impl Controller for DynamicFeedbackLinearization {
         }
         let o = self.gains.evaluate(&input.pose, input.nu, &input.reference, self.xi);
         let a = o.v_c_dot + Vector2::from(self.gains.k4).component_mul(&(o.v_c - input.nu));
-        let tau = self.model.b_bar_inv(crate::dynamics::generalised_force(&self.model, input.nu, input.nu, a));
+        let tau = crate::dynamics::computed_torque(&self.model, input.nu, a);
         self.xi = self.gains.advance_xi(self.xi, o.xi_dot, input.dt);
         self.last = o;
         if !(tau[0].is_finite() && tau[1].is_finite() && self.xi.is_finite()) {

@@ -129,14 +129,15 @@ impl crate::params::Validate for KinematicLaw {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::kinematics::pose_rate;
     use crate::reference::{Circle, FigureEight, Reference};
     use proptest::prelude::*;
 
-    /// Integrates the unicycle `q̇ = S(q) ν` with ν held over `[t, t+h]`, exactly (arc).
-    fn unicycle_step(p: &Pose, nu: Vector2<f64>, h: f64) -> Pose {
+    /// Integrates the unicycle `q̇ = S(q) ν` with ν held over `[t, t+h]`, exactly (arc); shared
+    /// by the tests of the kinematic-level laws.
+    pub(crate) fn unicycle_step(p: &Pose, nu: Vector2<f64>, h: f64) -> Pose {
         let (v, w) = (nu[0], nu[1]);
         if w.abs() < 1e-9 {
             let q = pose_rate(p.theta, nu);

@@ -171,19 +171,8 @@ impl super::Controller for Ramsete {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::pose_rate;
+    use crate::control::kinematic::tests::unicycle_step;
     use crate::reference::{Circle, FigureEight, Line, Reference};
-
-    /// Integrates the unicycle `q̇ = S(q) ν` with ν held over `[t, t+h]`, exactly (an arc).
-    fn unicycle_step(p: &Pose, nu: Vector2<f64>, h: f64) -> Pose {
-        let (v, w) = (nu[0], nu[1]);
-        if w.abs() < 1e-9 {
-            let q = pose_rate(p.theta, nu);
-            return Pose::new(p.x + q[0] * h, p.y + q[1] * h, p.theta + w * h);
-        }
-        let th = p.theta + w * h;
-        Pose::new(p.x + (v / w) * (libm::sin(th) - libm::sin(p.theta)), p.y - (v / w) * (libm::cos(th) - libm::cos(p.theta)), th)
-    }
 
     #[test]
     fn sinc_is_exact_near_zero_and_continuous_at_the_switch() {

@@ -162,7 +162,7 @@ impl SlidingMode {
 impl Controller for SlidingMode {
     fn step(&mut self, input: &ControlInput) -> Command {
         let o = self.gains.evaluate(&input.pose, input.nu, &input.reference);
-        let tau = self.model.b_bar_inv(crate::dynamics::generalised_force(&self.model, input.nu, input.nu, o.accel));
+        let tau = crate::dynamics::computed_torque(&self.model, input.nu, o.accel);
         if !(tau[0].is_finite() && tau[1].is_finite()) {
             self.fault = Some("sliding mode: non-finite command");
         }

@@ -30,16 +30,6 @@ pub struct AdaptiveCtParams {
     pub gains: AdaptiveGains,
 }
 
-/// `kinematic.` + the kinematic law's key (a `'static` key for [`Violation`]).
-fn kinematic_key(k: &'static str) -> &'static str {
-    match k {
-        "kx" => "kinematic.kx",
-        "ky" => "kinematic.ky",
-        "ktheta" => "kinematic.ktheta",
-        other => other,
-    }
-}
-
 fn gains_key(k: &'static str) -> &'static str {
     const KEYS: [(&str, &str); 18] = [
         ("k4[0]", "gains.k4[0]"),
@@ -66,7 +56,7 @@ fn gains_key(k: &'static str) -> &'static str {
 
 impl Validate for AdaptiveCtParams {
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
-        self.kinematic.validate(&mut |v: Violation| report(Violation { key: kinematic_key(v.key), ..v }));
+        self.kinematic.validate(&mut |v: Violation| report(Violation { key: super::kinematic_key(v.key), ..v }));
         self.gains.validate(&mut |v: Violation| report(Violation { key: gains_key(v.key), ..v }));
     }
 }

@@ -29,16 +29,6 @@ pub struct CtPiParams {
     pub gains: CtPiGains,
 }
 
-/// `kinematic.` + the kinematic law's key (a `'static` key for [`Violation`]).
-fn kinematic_key(k: &'static str) -> &'static str {
-    match k {
-        "kx" => "kinematic.kx",
-        "ky" => "kinematic.ky",
-        "ktheta" => "kinematic.ktheta",
-        other => other,
-    }
-}
-
 fn gains_key(k: &'static str) -> &'static str {
     match k {
         "k4[0]" => "gains.k4[0]",
@@ -55,7 +45,7 @@ fn gains_key(k: &'static str) -> &'static str {
 
 impl Validate for CtPiParams {
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
-        self.kinematic.validate(&mut |v: Violation| report(Violation { key: kinematic_key(v.key), ..v }));
+        self.kinematic.validate(&mut |v: Violation| report(Violation { key: super::kinematic_key(v.key), ..v }));
         self.gains.validate(&mut |v: Violation| report(Violation { key: gains_key(v.key), ..v }));
     }
 }

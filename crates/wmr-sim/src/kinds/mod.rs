@@ -23,6 +23,18 @@ pub mod sliding_mode;
 
 use crate::registry::Registry;
 
+/// `kinematic.` + a key of Kanayama's law (`wmr_core::control::KinematicLaw`), for the kinds
+/// whose parameters nest it as `params.kinematic` (a `'static` key for
+/// [`wmr_core::params::Violation`]).
+pub(crate) fn kinematic_key(k: &'static str) -> &'static str {
+    match k {
+        "kx" => "kinematic.kx",
+        "ky" => "kinematic.ky",
+        "ktheta" => "kinematic.ktheta",
+        other => other,
+    }
+}
+
 /// The library's kinds, in the order they run and appear in legends (after the seed's three).
 pub const LIBRARY_KINDS: [&str; 6] =
     ["computed_torque_pi", "adaptive_computed_torque", "dynamic_feedback_linearization", "sliding_mode", "ramsete", "mpc"];
