@@ -325,6 +325,7 @@ fn write_report(
             runs,
             figures,
             series,
+            ..Default::default()
         });
     }
     let rep = report::Report {
@@ -336,9 +337,19 @@ fn write_report(
         ),
         verdicts: verdicts
             .iter()
-            .map(|v| report::Verdict { claim: v.claim.clone(), reproduced: v.reproduced, evidence: v.evidence.clone() })
+            .map(|v| report::Verdict {
+                claim: v.claim.clone(),
+                outcome: match v.reproduced {
+                    Some(true) => report::Outcome::Reproduced,
+                    Some(false) => report::Outcome::Refuted,
+                    None => report::Outcome::Inconclusive,
+                },
+                evidence: v.evidence.clone(),
+                ..Default::default()
+            })
             .collect(),
         scenarios,
+        ..Default::default()
     };
     report::write_report(&out.join("report.html"), &rep)?;
     Ok(())

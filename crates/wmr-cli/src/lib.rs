@@ -28,6 +28,7 @@ use wmr_sim::registry::Registry;
 
 mod cmd_bench;
 mod cmd_compare;
+mod cmd_identify;
 mod cmd_run;
 mod cmd_sweep;
 mod cmd_train;
@@ -71,6 +72,8 @@ enum Command {
     Compare(cmd_compare::Args),
     /// Train the NN inverse model offline from excitation runs or logged CSVs.
     Train(cmd_train::Args),
+    /// Identify the robot's dynamic parameters (m, I, m_c d, wheel friction) from logged runs.
+    Identify(cmd_identify::Args),
     /// Closed-loop steps per second of each controller on one core.
     Bench(cmd_bench::Args),
     /// Monte-Carlo and grid sweeps over scenario keys.
@@ -161,6 +164,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
         }
         Command::Compare(a) => cmd_compare::main(a, registry),
         Command::Train(a) => cmd_train::main(a, registry),
+        Command::Identify(a) => cmd_identify::main(a, registry),
         Command::Bench(a) => cmd_bench::main(a, registry),
         Command::Sweep(a) => cmd_sweep::main(a, registry),
         Command::Tune(a) => cmd_tune::main(a, registry),

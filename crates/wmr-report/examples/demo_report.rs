@@ -13,7 +13,7 @@ mod common;
 
 use std::path::PathBuf;
 use std::time::Instant;
-use wmr_report::{write_figures, write_report, LogRow, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict};
+use wmr_report::{write_figures, write_report, LogRow, Outcome, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict};
 
 fn rms(rows: &[LogRow], f: impl Fn(&LogRow) -> f64) -> f64 {
     (rows.iter().map(|r| f(r).powi(2)).sum::<f64>() / rows.len().max(1) as f64).sqrt()
@@ -58,8 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         summary: "Three made-up runs converging onto a circle of radius 1.5 m; they exercise the report, not the controllers.".into(),
         verdicts: vec![Verdict {
             claim: "The NN inverse-model controller tracks with the smallest lateral error".into(),
-            reproduced: Some(nn_best),
+            outcome: if nn_best { Outcome::Reproduced } else { Outcome::Refuted },
             evidence: format!("RMS e_y: kinematic + PD {:.4} m, backstepping CT {:.4} m, NN {:.4} m", rms_ey[0], rms_ey[1], rms_ey[2]),
+            ..Default::default()
         }],
         scenarios: vec![ScenarioReport {
             name: "circle".into(),
@@ -74,6 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             series,
             ..Default::default()
         }],
+        ..Default::default()
     };
     let start = Instant::now();
     let path = out.join("report.html");

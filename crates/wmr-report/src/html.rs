@@ -7,6 +7,7 @@
 //! All text that comes from the caller is HTML-escaped.
 
 use crate::figures::Figure;
+use crate::study::{Outcome, Verdict};
 use crate::style::{self, Rgb};
 use crate::{write_atomic, ReportError, Series};
 use std::fmt::Write as _;
@@ -31,8 +32,10 @@ pub struct Report<'a> {
     pub title: String,
     /// A paragraph under the heading (plain text; blank lines separate paragraphs).
     pub summary: String,
-    /// The claims of the seed paper and whether this study reproduced them.
+    /// The claims of the seed paper and their outcomes.
     pub verdicts: Vec<Verdict>,
+    /// The accuracy-against-effort figure of every scenario ([`crate::write_pareto`]).
+    pub pareto: Option<Figure>,
     /// One section per scenario.
     pub scenarios: Vec<ScenarioReport<'a>>,
 }
@@ -57,6 +60,12 @@ pub struct ScenarioReport<'a> {
     pub figures: Vec<Figure>,
     /// The logs, for the playback (positions only are embedded).
     pub series: Vec<Series<'a>>,
+    /// Statistics across the replicates (one row per controller; computed by the caller).
+    pub population: Table,
+    /// Box plots across the replicates ([`crate::write_boxplots`]).
+    pub boxplots: Option<Figure>,
+    /// Each controller's error at the common effort budget (computed by the caller).
+    pub budget: Table,
 }
 
 /// A parameter whose value differs between the simulated robot and the controllers' model.
@@ -102,18 +111,6 @@ pub struct RunStatus {
     pub level: StatusLevel,
     /// What happened, e.g. `completed, 120 000 ticks`.
     pub message: String,
-}
-
-/// A claim and whether the study reproduced it (decided by the caller; the report only shows
-/// it).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Verdict {
-    /// The claim, e.g. `the NN controller rejects the torque disturbance better`.
-    pub claim: String,
-    /// `Some(true)` reproduced, `Some(false)` not reproduced, `None` not decided.
-    pub reproduced: Option<bool>,
-    /// The numbers behind the verdict.
-    pub evidence: String,
 }
 
 /// Writes the report to `path` atomically (`path.tmp`, then renamed), creating the parent
@@ -220,10 +217,10 @@ fn verdicts(h: &mut String, verdicts: &[Verdict]) {
     }
     h.push_str("<table class=\"verdicts\">\n<thead><tr><th>Claim</th><th>Reproduced</th><th>Evidence</th></tr></thead>\n<tbody>\n");
     for v in verdicts {
-        let (class, text) = match v.reproduced {
-            Some(true) => ("yes", "✓ yes"),
-            Some(false) => ("no", "✗ no"),
-            None => ("undecided", "– undecided"),
+        let (class, text) = match v.outcome {
+            Outcome::Reproduced => ("yes", "✓ reproduced"),
+            Outcome::Refuted => ("no", "✗ refuted"),
+            _ => ("undecided", "– inconclusive"),
         };
         let _ = writeln!(h, "<tr><td>{}</td><td class=\"verdict {class}\">{text}</td><td>{}</td></tr>", esc(&v.claim), esc(&v.evidence));
     }

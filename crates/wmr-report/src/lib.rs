@@ -43,6 +43,7 @@
 mod data;
 mod figures;
 mod html;
+mod study;
 pub mod style;
 
 #[cfg(test)]
@@ -51,7 +52,8 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 pub use figures::{write_figures, Figure, FigureKind, MAX_POINTS_PER_SERIES};
-pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, Verdict, PLAYBACK_HZ};
+pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
+pub use study::{write_boxplots, write_pareto, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict};
 pub use wmr_sim::log::LogRow;
 
 /// The log of one controller's run in a scenario.

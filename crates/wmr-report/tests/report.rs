@@ -7,7 +7,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use wmr_report::style;
 use wmr_report::{
-    render_report, write_figures, write_report, Difference, LogRow, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
+    render_report, write_figures, write_report, Difference, LogRow, Outcome, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table,
+    Verdict,
 };
 
 const HOSTILE: &str = "<script>alert(1)</script>";
@@ -31,14 +32,20 @@ fn scenario<'a>(name: &str, dir: &Path, runs: &'a [(&'static str, Vec<LogRow>)])
         ],
         figures,
         series,
+        ..Default::default()
     }
 }
 
 fn verdicts() -> Vec<Verdict> {
     vec![
-        Verdict { claim: "NN tracks better than backstepping".into(), reproduced: Some(true), evidence: "RMS e_y 0.01 vs 0.02 m".into() },
-        Verdict { claim: "NN rejects disturbances".into(), reproduced: Some(false), evidence: "no".into() },
-        Verdict { claim: "weights settle".into(), reproduced: None, evidence: "not run".into() },
+        Verdict {
+            claim: "NN tracks better than backstepping".into(),
+            outcome: Outcome::Reproduced,
+            evidence: "RMS e_y 0.01 vs 0.02 m".into(),
+            ..Default::default()
+        },
+        Verdict { claim: "NN rejects disturbances".into(), outcome: Outcome::Refuted, evidence: "no".into(), ..Default::default() },
+        Verdict { claim: "weights settle".into(), outcome: Outcome::Inconclusive, evidence: "not run".into(), ..Default::default() },
     ]
 }
 
@@ -51,6 +58,7 @@ fn report_has_every_section_and_is_self_contained() {
         summary: "Synthetic data.".into(),
         verdicts: verdicts(),
         scenarios: vec![scenario("circle", dir.path(), &runs), scenario("circle_2", dir.path(), &runs)],
+        ..Default::default()
     };
     let path = dir.path().join("report.html");
     write_report(&path, &report).unwrap();
@@ -116,8 +124,14 @@ fn text_from_scenarios_is_escaped() {
     let report = Report {
         title: HOSTILE.into(),
         summary: HOSTILE.into(),
-        verdicts: vec![Verdict { claim: HOSTILE.into(), reproduced: None, evidence: "<img src=x onerror=alert(4)>".into() }],
+        verdicts: vec![Verdict {
+            claim: HOSTILE.into(),
+            outcome: Outcome::Inconclusive,
+            evidence: "<img src=x onerror=alert(4)>".into(),
+            ..Default::default()
+        }],
         scenarios: vec![sc],
+        ..Default::default()
     };
     let html = render_report(&report, Some(dir.path())).unwrap();
     assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));

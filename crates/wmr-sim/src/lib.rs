@@ -23,6 +23,7 @@ pub mod diag;
 pub mod disturbance;
 pub mod edit;
 pub mod error;
+pub mod identify;
 pub mod integrate;
 pub mod io;
 pub mod kinds;
