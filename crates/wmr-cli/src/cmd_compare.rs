@@ -1,17 +1,21 @@
-//! `wmr compare`: the seed study — offline training of the NN, every scenario with every
-//! controller, metrics, figures, verdicts and a self-contained HTML report.
+//! `wmr compare`: the seed study — offline training of the NN, each scenario as a population of
+//! paired replicates with every controller, the baselines and ablations, gain sweeps of accuracy
+//! against effort, three-outcome verdicts, figures and a self-contained HTML report.
 
 use crate::{progress, show, CliError, Outcome};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use wmr_report as report;
+use wmr_sim::experiment::{self, ScenarioStudy, StudySettings};
 use wmr_sim::io::{check_out_dir, csv_field, write_atomic, OutDir};
 use wmr_sim::metrics::Metrics;
+use wmr_sim::population;
 use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario::{self, LoadedScenario};
+use wmr_sim::stats::Describe;
 use wmr_sim::study::{self, ScenarioResult};
 
 /// Arguments of `wmr compare`.
@@ -44,14 +48,42 @@ pub struct Args {
     /// Skip figures and the HTML report (CSV and metrics only).
     #[arg(long)]
     no_figures: bool,
+    /// Replicates per scenario (at least 2): each draws the start pose, the disturbance times
+    /// and sizes and the noise seed (docs/study.md).
+    #[arg(long, default_value_t = 20)]
+    replicates: u64,
+    /// Master seed of the replicates' draws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Replicates per point of the gain sweeps (accuracy against effort; 0: no sweeps).
+    #[arg(long, default_value_t = 3)]
+    sweep_replicates: u64,
+    /// Leave out the study's extra rows (computed torque with an identified model, the NN's
+    /// ablations and claim-2 variants).
+    #[arg(long)]
+    no_extra_rows: bool,
 }
 
 /// Rows kept per run for figures and the playback (the CSV has them all).
 const KEEP_ROWS: usize = 20_000;
 
 pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
+    let started = std::time::Instant::now();
     let names: Vec<String> =
         if a.scenarios.is_empty() { scenario::STUDY.iter().map(|s| s.to_string()).collect() } else { a.scenarios.clone() };
+    if a.replicates < 2 {
+        return Err(format!("--replicates {}: expected at least 2 (a paired interval needs two replicates)", a.replicates).into());
+    }
+    if i64::try_from(a.seed).is_err() {
+        return Err(format!("--seed {}: expected a seed below 2^63", a.seed).into());
+    }
+    let settings = StudySettings {
+        replicates: a.replicates,
+        seed: a.seed,
+        sweep_replicates: a.sweep_replicates,
+        extra_rows: !a.no_extra_rows,
+        ..StudySettings::default()
+    };
     // All input is read and checked before anything is trained, run or written.
     let mut loaded: Vec<LoadedScenario> = Vec::new();
     for n in &names {
@@ -63,64 +95,55 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     for s in &loaded {
         let p = Prepared::new(s.clone())?;
         p.check_log_size(a.allow_large_logs)?;
-        steps = steps.saturating_add(p.plant_steps().saturating_mul(p.controllers.len() as u64));
-        runs += p.controllers.len() as u64;
+        let rows = p.controllers.len() as u64 + if settings.extra_rows { experiment::EXTRA_ROWS.len() as u64 } else { 0 };
+        let sweeps = settings.sweep_replicates.min(settings.replicates) * settings.gain_scales.len() as u64 * p.controllers.len() as u64;
+        let n = p.controllers.len() as u64 + settings.replicates * rows + sweeps;
+        steps = steps.saturating_add(p.plant_steps().saturating_mul(n));
+        runs += n;
     }
     wmr_sim::work::check_plant_steps(
         "wmr compare",
         steps,
-        &format!("{runs} runs of {} scenarios", loaded.len()),
-        "shorten the scenarios' simulation.duration",
+        &format!("{runs} runs of {} scenarios ({} replicates each, gain sweeps)", loaded.len(), settings.replicates),
+        "lower --replicates or --sweep-replicates, or shorten the scenarios' simulation.duration",
         a.allow_long,
     )?;
     check_out_dir(&a.out, a.force)?;
 
-    let settings = study::study_train_settings();
-    let mut trained_notes = Vec::new();
-    for s in loaded.iter_mut() {
-        if study::needs_training(s) {
-            let quiet = a.quiet;
-            let on_wait = |p: &Path| {
-                if !quiet {
-                    eprintln!("waiting for another wmr process that is training {} ...", p.display());
-                }
-            };
-            let t = study::trained_weights(s, &settings, &a.cache, a.retrain, &on_wait)?;
-            let note = match &t.report {
-                Some(r) => format!(
-                    "NN trained offline for the robot of {} on {} samples of excitation runs: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m) -> {}",
-                    s.scenario.name,
-                    r.n_train,
-                    r.validation_rmse[0],
-                    r.validation_rmse[1],
-                    r.untrained_validation_rmse[0],
-                    r.untrained_validation_rmse[1],
-                    t.path.display()
-                ),
-                None => format!("NN: cached offline-trained weights {} (for the robot of {})", t.path.display(), s.scenario.name),
-            };
-            if !trained_notes.contains(&note) {
-                if !a.quiet {
-                    eprintln!("{}", show::text(&note));
-                }
-                trained_notes.push(note);
-            }
-            study::use_trained(s, &t);
+    let quiet = a.quiet;
+    let on_wait = |p: &Path| {
+        if !quiet {
+            eprintln!("waiting for another wmr process that is training {} ...", p.display());
+        }
+    };
+    let studied = experiment::prepare(loaded, &settings, &a.cache, a.retrain, &on_wait)?;
+    let notes: Vec<String> = studied.iter().flat_map(|s| s.notes.iter().cloned()).collect();
+    if !a.quiet {
+        for n in &notes {
+            eprintln!("{}", show::text(n));
         }
     }
-    let prepared: Vec<Prepared> = loaded.into_iter().map(Prepared::new).collect::<Result<_, _>>()?;
+    // The scenarios as written, one logged run per controller: the figures and the playback.
+    let showcase: Vec<Prepared> = studied
+        .iter()
+        .map(|s| {
+            let mut l = s.main.clone();
+            l.scenario.controllers.retain(|c| experiment::role_of(c.name()) == population::Role::Scenario);
+            Prepared::new(l)
+        })
+        .collect::<Result<_, _>>()?;
 
     let mut out_dir = OutDir::prepare(&a.out, a.force)?;
     let runs_dir = out_dir.subdir("runs")?;
-    let jobs: Vec<(usize, usize)> = prepared.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
-    let bar = progress::bar(jobs.len() as u64, "runs", a.quiet);
+    let jobs: Vec<(usize, usize)> = showcase.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
     let opts = RunOptions { csv_dir: Some(runs_dir.clone()), keep_rows: Some(KEEP_ROWS) };
-    // RAYON_NUM_THREADS (else every core), at most the runs there are and the documented cap.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(crate::threads::resolve(None, jobs.len() as u64, "runs", a.quiet)).build()?;
+    // RAYON_NUM_THREADS (else every core), at most the documented cap.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(crate::threads::resolve(None, u64::MAX, "runs", a.quiet)).build()?;
+    let bar = progress::bar(jobs.len() as u64, "runs", a.quiet);
     let records: Vec<RunRecord> = pool.install(|| {
         jobs.par_iter()
             .map(|&(i, j)| {
-                let r = prepared[i].run(j, &opts);
+                let r = showcase[i].run(j, &opts);
                 bar.inc(1);
                 r
             })
@@ -128,32 +151,38 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     })?;
     bar.finish_and_clear();
     let mut it = records.into_iter();
-    let results: Vec<ScenarioResult> = prepared
+    let results: Vec<ScenarioResult> = showcase
         .iter()
         .map(|p| ScenarioResult { scenario: p.loaded.clone(), runs: it.by_ref().take(p.controllers.len()).collect() })
         .collect();
 
+    // The populations and the gain sweeps.
+    let bar = progress::bar(0, "replicate points", a.quiet);
+    let on_progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let studies = pool.install(|| experiment::run(&studied, &settings, &on_progress))?;
+    bar.finish_and_clear();
+    let verdicts = experiment::verdicts(&studies, &settings);
+
     write_metrics(&a.out, &results)?;
-    let verdicts = study::verdicts(&results);
+    write_population(&a.out, &studies)?;
+    write_atomic(&a.out.join("verdicts.json"), serde_json::to_string_pretty(&verdicts)?.as_bytes())?;
     if !a.quiet {
-        print_table(&results);
+        print_population(&studies, &settings);
         println!();
         for v in &verdicts {
-            let mark = match v.reproduced {
-                Some(true) => "REPRODUCED",
-                Some(false) => "NOT REPRODUCED",
-                None => "UNDECIDED",
-            };
-            println!("[{mark}] {}\n    {}", v.claim, show::name(&v.evidence));
+            println!("[{}] {}\n    {}", v.outcome.label().to_uppercase(), v.claim, show::name(&v.evidence.summary));
         }
     }
     if !a.no_figures {
         let fig_dir = out_dir.subdir("figures")?;
-        write_report(&a.out, &fig_dir, &results, &verdicts, &trained_notes)?;
+        write_report(&a.out, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
     }
     out_dir.keep();
     if !a.quiet {
-        println!("\nwrote {}", a.out.display());
+        println!("\nwrote {} in {:.1} s", a.out.display(), started.elapsed().as_secs_f64());
     }
     let failed = results.iter().flat_map(|r| &r.runs).any(|r| matches!(r.status, RunStatus::Diverged { .. }));
     for r in results.iter().flat_map(|r| r.runs.iter().map(move |x| (r, x))) {
@@ -162,6 +191,147 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         }
     }
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
+}
+
+/// The box-plot metrics: `(metric, label, log scale)`.
+const BOX_METRICS: [(&str, &str, bool); 4] = [
+    (experiment::HEADLINE, "RMS position error after the transient [m]", true),
+    ("pos_max_m", "largest position error [m]", false),
+    (experiment::EFFORT, "control effort ∫‖τ‖²dt [N²m²s]", true),
+    ("torque_peak_Nm", "peak wheel torque [N·m]", false),
+];
+
+/// `replicates.csv` (every run of every replicate), `statistics.csv`/`.json` (per scenario,
+/// controller and metric) and `pareto.csv` (the gain sweeps).
+fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliError> {
+    let mut csv = Vec::new();
+    writeln!(csv, "scenario,replicate,seed,controller,kind,role,status,{},message", Metrics::CSV_HEADER)?;
+    for st in studies {
+        let name = csv_field(&st.scenario.scenario.name);
+        for a in &st.arms {
+            let role = serde_json::to_value(a.role)?.as_str().unwrap_or_default().to_string();
+            for (i, r) in a.rows.iter().enumerate() {
+                write!(csv, "{name},{i},{},{},{},{role},{},", r.seed, csv_field(&a.name), csv_field(&a.kind), r.status.label())?;
+                match &r.metrics {
+                    Some(m) => m.write_csv_row(&mut csv)?,
+                    None => write!(csv, "{}", ",".repeat(Metrics::NAMES.len() - 1))?,
+                }
+                writeln!(csv, ",{}", csv_field(&r.message))?;
+            }
+        }
+    }
+    write_atomic(&out.join("replicates.csv"), &csv)?;
+    let mut csv = Vec::new();
+    writeln!(csv, "scenario,controller,role,metric,n,mean,std,median,p5,p95,min,max")?;
+    let mut json = Vec::new();
+    for st in studies {
+        for (a, metric, d) in experiment::statistics(st) {
+            let role = serde_json::to_value(a.role)?;
+            let name = &st.scenario.scenario.name;
+            match d {
+                Some(d) => writeln!(
+                    csv,
+                    "{},{},{},{metric},{},{},{},{},{},{},{},{}",
+                    csv_field(name),
+                    csv_field(&a.name),
+                    role.as_str().unwrap_or_default(),
+                    d.n,
+                    d.mean,
+                    d.std,
+                    d.median,
+                    d.p5,
+                    d.p95,
+                    d.min,
+                    d.max
+                )?,
+                None => {
+                    writeln!(csv, "{},{},{},{metric},0,,,,,,,", csv_field(name), csv_field(&a.name), role.as_str().unwrap_or_default())?
+                }
+            }
+            json.push(serde_json::json!({"scenario": name, "controller": a.name, "role": role, "metric": metric, "stats": d}));
+        }
+    }
+    write_atomic(&out.join("statistics.csv"), &csv)?;
+    write_atomic(&out.join("statistics.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
+    let mut csv = Vec::new();
+    writeln!(csv, "scenario,controller,kind,gain_scale,effort_N2m2_s,error_m,completed,replicates")?;
+    for st in studies {
+        for f in &st.fronts {
+            for p in &f.points {
+                writeln!(
+                    csv,
+                    "{},{},{},{},{},{},{},{}",
+                    csv_field(&st.scenario.scenario.name),
+                    csv_field(&f.controller),
+                    f.kind,
+                    p.gain_scale,
+                    p.effort,
+                    p.error,
+                    p.completed,
+                    p.replicates
+                )?;
+            }
+        }
+    }
+    write_atomic(&out.join("pareto.csv"), &csv)?;
+    Ok(())
+}
+
+/// The population table: per scenario and controller, the headline metric over the replicates.
+fn population_rows(st: &ScenarioStudy) -> Vec<Vec<String>> {
+    st.arms
+        .iter()
+        .map(|a| {
+            let role = serde_json::to_value(a.role).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+            let mut v = vec![a.name.clone(), role, format!("{}/{} completed", a.completed(), a.rows.len())];
+            match Describe::of(&a.values(experiment::HEADLINE)) {
+                Some(d) => v.extend([study::sig(d.mean), study::sig(d.std), study::sig(d.median), study::sig(d.p5), study::sig(d.p95)]),
+                None => v.extend(std::iter::repeat_n("-".to_string(), 5)),
+            }
+            v.push(Describe::of(&a.values(experiment::EFFORT)).map_or("-".into(), |d| format!("{:.1}", d.mean)));
+            v
+        })
+        .collect()
+}
+
+const POPULATION_HEADERS: [&str; 9] =
+    ["controller", "role", "runs", "mean [m]", "std [m]", "median [m]", "p5 [m]", "p95 [m]", "effort mean [N2m2s]"];
+
+fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
+    println!(
+        "RMS position error after the transient over {} replicates per scenario (master seed {}); effort = ∫‖τ‖²dt",
+        settings.replicates, settings.seed
+    );
+    let mut all: Vec<Vec<String>> = Vec::new();
+    let mut head = vec!["scenario".to_string()];
+    head.extend(POPULATION_HEADERS.iter().map(|s| s.to_string()));
+    all.push(head);
+    for st in studies {
+        for r in population_rows(st) {
+            let mut line = vec![show::name(&st.scenario.scenario.name).into_owned()];
+            line.extend(r.iter().map(|c| show::name(c).into_owned()));
+            all.push(line);
+        }
+    }
+    print_aligned(&all, 4);
+}
+
+/// Prints rows as columns: the first `left` left-aligned, the others right-aligned; a rule
+/// under the header.
+fn print_aligned(all: &[Vec<String>], left: usize) {
+    let ncol = all[0].len();
+    let widths: Vec<usize> = (0..ncol).map(|c| all.iter().map(|r| r.get(c).map_or(0, |s| s.chars().count())).max().unwrap_or(0)).collect();
+    for (i, r) in all.iter().enumerate() {
+        let cells: Vec<String> = r
+            .iter()
+            .enumerate()
+            .map(|(c, s)| if c < left { format!("{s:<w$}", w = widths[c]) } else { format!("{s:>w$}", w = widths[c]) })
+            .collect();
+        println!("{}", cells.join("  ").trim_end());
+        if i == 0 {
+            println!("{}", widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
+        }
+    }
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {
@@ -203,33 +373,6 @@ fn table_rows(res: &ScenarioResult) -> Vec<Vec<String>> {
             v
         })
         .collect()
-}
-
-fn print_table(results: &[ScenarioResult]) {
-    let mut all: Vec<Vec<String>> = Vec::new();
-    let mut head = vec!["scenario".to_string(), "controller".into(), "status".into()];
-    head.extend(HEADERS.iter().map(|s| s.to_string()));
-    all.push(head);
-    for res in results {
-        for r in table_rows(res) {
-            let mut line = vec![show::name(&res.scenario.scenario.name).into_owned()];
-            line.extend(r.iter().map(|c| show::name(c).into_owned()));
-            all.push(line);
-        }
-    }
-    let ncol = all[0].len();
-    let widths: Vec<usize> = (0..ncol).map(|c| all.iter().map(|r| r.get(c).map_or(0, |s| s.chars().count())).max().unwrap_or(0)).collect();
-    for (i, r) in all.iter().enumerate() {
-        let cells: Vec<String> = r
-            .iter()
-            .enumerate()
-            .map(|(c, s)| if c < 3 { format!("{s:<w$}", w = widths[c]) } else { format!("{s:>w$}", w = widths[c]) })
-            .collect();
-        println!("{}", cells.join("  ").trim_end());
-        if i == 0 {
-            println!("{}", widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
-        }
-    }
 }
 
 fn write_metrics(out: &Path, results: &[ScenarioResult]) -> Result<(), CliError> {
@@ -297,14 +440,18 @@ fn write_report(
     out: &Path,
     fig_dir: &Path,
     results: &[ScenarioResult],
-    verdicts: &[study::Verdict],
+    studies: &[ScenarioStudy],
+    verdicts: &[experiment::Verdict],
+    settings: &StudySettings,
     notes: &[String],
 ) -> Result<(), CliError> {
     let mut scenarios = Vec::new();
-    for res in results {
+    let mut panels = Vec::new();
+    for (res, st) in results.iter().zip(studies) {
+        let name = &res.scenario.scenario.name;
         let series: Vec<report::Series> =
             res.runs.iter().map(|r| report::Series { controller: &r.name, rows: &r.rows, signals: &r.signals }).collect();
-        let figures = report::write_figures(fig_dir, &res.scenario.scenario.name, &series)?;
+        let figures = report::write_figures(fig_dir, name, &series)?;
         let mut headers = vec!["controller".to_string(), "status".into()];
         headers.extend(HEADERS.iter().map(|s| s.to_string()));
         let runs = res
@@ -316,8 +463,52 @@ fn write_report(
                 message: r.status.to_string(),
             })
             .collect();
+        let samples: Vec<report::MetricSamples> = BOX_METRICS
+            .iter()
+            .map(|(m, label, log)| report::MetricSamples {
+                label: label.to_string(),
+                log_scale: *log,
+                groups: st.arms.iter().map(|a| (a.name.clone(), a.values(m))).collect(),
+            })
+            .collect();
+        let boxplots = report::write_boxplots(fig_dir, name, &samples)?;
+        let budget = experiment::budget(st, settings);
+        panels.push(report::ParetoPanel {
+            scenario: name.clone(),
+            fronts: st
+                .fronts
+                .iter()
+                .map(|f| report::Front {
+                    controller: f.controller.clone(),
+                    points: f
+                        .points
+                        .iter()
+                        .filter(|p| p.completed == p.replicates && p.completed > 0)
+                        .map(|p| report::ParetoPoint { effort: p.effort, error: p.error, gain_scale: p.gain_scale })
+                        .collect(),
+                })
+                .collect(),
+            budget,
+        });
+        let budget_rows = match budget {
+            None => Vec::new(),
+            Some(b) => st
+                .fronts
+                .iter()
+                .map(|f| {
+                    let own = f.points.iter().find(|p| p.gain_scale == 1.0);
+                    vec![
+                        f.controller.clone(),
+                        format!("{b:.1}"),
+                        f.error_at(b).map_or("not reached".into(), study::sig),
+                        own.map_or("-".into(), |p| format!("{:.1}", p.effort)),
+                        own.map_or("-".into(), |p| study::sig(p.error)),
+                    ]
+                })
+                .collect(),
+        };
         scenarios.push(report::ScenarioReport {
-            name: res.scenario.scenario.name.clone(),
+            name: name.clone(),
             description: res.scenario.scenario.description.clone(),
             parameters: toml::to_string(&res.scenario.scenario).unwrap_or_default(),
             differences: differences(&res.scenario),
@@ -325,32 +516,113 @@ fn write_report(
             runs,
             figures,
             series,
-            ..Default::default()
+            population: report::Table { headers: POPULATION_HEADERS.iter().map(|s| s.to_string()).collect(), rows: population_rows(st) },
+            boxplots,
+            budget: report::Table {
+                headers: ["controller", "budget [N2m2s]", "error at budget [m]", "own effort [N2m2s]", "own error [m]"]
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect(),
+                rows: budget_rows,
+            },
         });
     }
+    let pareto = report::write_pareto(fig_dir, &panels)?;
     let rep = report::Report {
-        title: "wmr: NN inverse-model vs backstepping computed torque vs kinematic + PD".into(),
-        summary: format!(
-            "Each scenario is run with every controller on a robot that differs from the controllers' nominal model as listed. \
-             Metrics are defined in docs/metrics.md; 'after transient' excludes the first 20 % of each run. {}",
-            notes.join(" ")
-        ),
+        title: title(results),
+        summary: summary(studies, settings, notes),
         verdicts: verdicts
             .iter()
             .map(|v| report::Verdict {
                 claim: v.claim.clone(),
-                outcome: match v.reproduced {
-                    Some(true) => report::Outcome::Reproduced,
-                    Some(false) => report::Outcome::Refuted,
-                    None => report::Outcome::Inconclusive,
-                },
-                evidence: v.evidence.clone(),
-                ..Default::default()
+                outcome: outcome(v.outcome),
+                evidence: v.evidence.summary.clone(),
+                setup: v.setup.clone(),
+                comparisons: v
+                    .evidence
+                    .comparisons
+                    .iter()
+                    .map(|c| {
+                        let i = c.interval;
+                        report::Comparison {
+                            scenario: c.scenario.clone(),
+                            subject: c.subject.clone(),
+                            opponent: c.opponent.clone(),
+                            subject_mean: i.map_or(f64::NAN, |i| i.mean_a),
+                            opponent_mean: i.map_or(f64::NAN, |i| i.mean_b),
+                            diff_mean: i.map_or(f64::NAN, |i| i.diff),
+                            ci_low: i.map_or(f64::NAN, |i| i.low),
+                            ci_high: i.map_or(f64::NAN, |i| i.high),
+                            confidence: i.map_or(v.evidence.confidence_each, |i| i.confidence),
+                            margin: c.margin,
+                            n: i.map_or(0, |i| i.n),
+                            outcome: outcome(c.outcome),
+                            matched_effort: c.matched_effort.as_ref().map_or(String::new(), |m| match m.opponent_error {
+                                Some(e) => format!(
+                                    "{}: at {:.1} N²m²s {} {} m vs {} m",
+                                    m.result,
+                                    m.budget,
+                                    c.subject,
+                                    study::sig(m.subject_error),
+                                    study::sig(e)
+                                ),
+                                None => {
+                                    format!("{} ({} N²m²s is outside {}'s gain sweep)", m.result, format!("{:.1}", m.budget), c.opponent)
+                                }
+                            }),
+                        }
+                    })
+                    .collect(),
             })
             .collect(),
         scenarios,
-        ..Default::default()
+        pareto,
     };
     report::write_report(&out.join("report.html"), &rep)?;
     Ok(())
+}
+
+fn outcome(o: wmr_sim::stats::Outcome) -> report::Outcome {
+    match o {
+        wmr_sim::stats::Outcome::Reproduced => report::Outcome::Reproduced,
+        wmr_sim::stats::Outcome::Refuted => report::Outcome::Refuted,
+        _ => report::Outcome::Inconclusive,
+    }
+}
+
+/// The page title from the controllers that ran: the first three by their labels, and how
+/// many more.
+fn title(results: &[ScenarioResult]) -> String {
+    let mut names: Vec<&str> = Vec::new();
+    for r in results.iter().flat_map(|r| &r.runs) {
+        if !names.contains(&r.name.as_str()) {
+            names.push(&r.name);
+        }
+    }
+    let labels: Vec<&str> = names.iter().map(|n| report::style::label(n)).collect();
+    match labels.len() {
+        0 => "wmr: no controllers ran".into(),
+        1..=3 => format!("wmr: {}", labels.join(" vs ")),
+        n => format!("wmr: {} and {} other trackers", labels[..3].join(" vs "), n - 3),
+    }
+}
+
+/// The report's header: what was run, on which robots and models, from the scenarios as run.
+fn summary(studies: &[ScenarioStudy], settings: &StudySettings, notes: &[String]) -> String {
+    let scen: Vec<String> =
+        studies.iter().map(|s| format!("{}: {}.", s.scenario.scenario.name, experiment::scenario_setup(&s.scenario))).collect();
+    format!(
+        "Each scenario is a population of {} replicates (master seed {}) that draw the start pose, the disturbance times and sizes and \
+         the noise seed; every controller runs on the same replicates (a paired design). {}\n\n\
+         A claim counts only where the paired {} % interval of the difference (Student t, Bonferroni over the claim's comparisons) clears \
+         a margin of max({} mm, {} % of the opponent's mean). Metrics are defined in docs/metrics.md; 'after transient' excludes the first 20 % of each run; \
+         the figures show the scenarios as written (one run each).\n\n{}",
+        settings.replicates,
+        settings.seed,
+        scen.join(" "),
+        100.0 * settings.confidence,
+        1e3 * settings.margin.absolute,
+        100.0 * settings.margin.relative,
+        notes.join(" ")
+    )
 }

@@ -1,5 +1,6 @@
-//! The seed study: offline training of the NN on excitation runs, then every scenario run with
-//! every controller, and the verdicts on the seed's two conclusions computed from the metrics.
+//! The seed study's inputs: offline training of the NN on excitation runs (cached), the
+//! scenarios' output names, and one run of every controller of a scenario as written (the
+//! figures). The population study and the verdicts are in [`crate::experiment`].
 //!
 //! **Training data are kept apart from the test scenarios**: the excitation runs
 //! ([`EXCITATION`]) use other references (a tight clockwise circle, a slalom with speed changes,
@@ -186,18 +187,6 @@ pub struct ScenarioResult {
     pub runs: Vec<RunRecord>,
 }
 
-/// A verdict on one of the seed's conclusions, computed from the metrics.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Verdict {
-    /// The seed's claim, in its words (abridged).
-    pub claim: String,
-    /// Whether the runs reproduce it (None: the runs cannot decide, e.g. a controller is missing
-    /// or diverged).
-    pub reproduced: Option<bool>,
-    /// The numbers behind the verdict.
-    pub evidence: String,
-}
-
 /// A length with 3 significant digits (scientific below 1 mm, so small errors do not read as 0).
 pub fn sig(x: f64) -> String {
     if x != 0.0 && x.abs() < 1e-3 {
@@ -207,132 +196,9 @@ pub fn sig(x: f64) -> String {
     }
 }
 
-/// `a` against `b` in words: `12.3 % lower` or `4.5 % higher`.
-fn relative(a: f64, b: f64) -> String {
-    let pct = 100.0 * (a - b) / b;
-    if pct <= 0.0 {
-        format!("{:.1} % lower", -pct)
-    } else {
-        format!("{pct:.1} % higher")
-    }
-}
-
-fn find<'a>(runs: &'a [RunRecord], kind: &str) -> Option<&'a RunRecord> {
-    runs.iter().find(|r| r.kind == kind && r.status == crate::run::RunStatus::Completed)
-}
-
 /// The RMS position error after the transient, the study's headline number.
 pub fn headline(r: &RunRecord) -> Option<f64> {
     r.metrics.pos_rms_after_transient_m
-}
-
-/// The seed's two conclusions (Section IX), judged on the results:
-///
-/// 1. "This controller can deal with unmodeled bounded disturbances and unstructured
-///    unmodeled dynamics": reproduced if, on every scenario with disturbances or model error,
-///    the NN's RMS position error after the transient is below computed torque's.
-/// 2. "No knowledge of the system dynamics and parameters is needed": reproduced if the NN —
-///    which knows only the geometry — tracks at least as well as computed torque, which is
-///    given the nominal dynamic model, on every scenario (RMS after the transient), so the
-///    missing model knowledge costs nothing.
-pub fn verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
-    let mut c1 = Vec::new();
-    let mut c2 = Vec::new();
-    let mut undecided = false;
-    for res in results {
-        let name = &res.scenario.scenario.name;
-        let (Some(nn), Some(ct)) = (find(&res.runs, "nn"), find(&res.runs, "computed_torque")) else {
-            undecided = true;
-            continue;
-        };
-        let (Some(a), Some(b)) = (headline(nn), headline(ct)) else {
-            undecided = true;
-            continue;
-        };
-        let mismatch = res.scenario.scenario.robot != res.scenario.model
-            || res.scenario.scenario.motors != res.scenario.model_motors
-            || !res.scenario.scenario.disturbances.is_empty();
-        let rel = format!("NN {}", relative(a, b));
-        let line = format!("{name}: NN {} m vs computed torque {} m ({rel})", sig(a), sig(b));
-        if mismatch {
-            c1.push((a < b, line.clone()));
-        }
-        c2.push((a <= b, line));
-    }
-    let judge = |items: &[(bool, String)]| -> Option<bool> {
-        if items.is_empty() || undecided {
-            None
-        } else {
-            Some(items.iter().all(|(ok, _)| *ok))
-        }
-    };
-    let join = |items: &[(bool, String)]| {
-        if items.is_empty() {
-            "no scenario can decide (needs completed nn and computed_torque runs)".to_string()
-        } else {
-            items.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>().join("; ")
-        }
-    };
-    let mut out = vec![
-        Verdict {
-            claim: "1. The NN controller deals with unmodelled bounded disturbances and unstructured unmodelled dynamics \
-                    (lower tracking error than computed torque where the robot differs from the model or is disturbed)"
-                .into(),
-            reproduced: judge(&c1),
-            evidence: format!("RMS position error after the transient — {}", join(&c1)),
-        },
-        Verdict {
-            claim: "2. No knowledge of the system dynamics and parameters is needed (the NN, knowing only the geometry, \
-                    tracks at least as well as computed torque with the nominal model)"
-                .into(),
-            reproduced: judge(&c2),
-            evidence: format!("RMS position error after the transient — {}", join(&c2)),
-        },
-    ];
-    out.extend(registered_verdicts(results));
-    out
-}
-
-/// One row per controller entry of a registered (not built-in) kind: does it track at least as
-/// well as computed torque — the study's model-based baseline — on every scenario that runs
-/// both (RMS position error after the transient)? Undecided when a scenario runs it but not
-/// both to completion.
-fn registered_verdicts(results: &[ScenarioResult]) -> Vec<Verdict> {
-    let builtin = |k: &str| crate::registry::BUILTIN_KINDS.iter().any(|(b, _)| *b == k);
-    let mut names: Vec<(&str, &str)> = Vec::new();
-    for r in results.iter().flat_map(|res| &res.runs) {
-        if !builtin(&r.kind) && !names.contains(&(r.name.as_str(), r.kind.as_str())) {
-            names.push((&r.name, &r.kind));
-        }
-    }
-    names
-        .into_iter()
-        .map(|(name, kind)| {
-            let mut items = Vec::new();
-            let mut undecided = false;
-            for res in results.iter().filter(|res| res.runs.iter().any(|r| r.name == name)) {
-                let run = res.runs.iter().find(|r| r.name == name && r.status == crate::run::RunStatus::Completed);
-                match (run.and_then(headline), find(&res.runs, "computed_torque").and_then(headline)) {
-                    (Some(a), Some(b)) => {
-                        let rel = relative(a, b);
-                        let sc = &res.scenario.scenario.name;
-                        items.push((a <= b, format!("{sc}: {name} {} m vs computed torque {} m ({rel})", sig(a), sig(b))));
-                    }
-                    _ => undecided = true,
-                }
-            }
-            let evidence = if items.is_empty() {
-                "no scenario can decide (needs completed runs of both)".to_string()
-            } else {
-                items.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>().join("; ")
-            };
-            Verdict {
-                claim: format!("{name} (registered kind `{kind}`) tracks at least as well as computed torque with the nominal model"),
-                reproduced: if undecided || items.is_empty() { None } else { Some(items.iter().all(|(ok, _)| *ok)) },
-                evidence: format!("RMS position error after the transient — {evidence}"),
-            }
-        })
-        .collect()
 }
 
 /// Checks, before anything runs, that every output file of a comparison of `scenarios` is

@@ -1,11 +1,10 @@
-//! The study pipeline: offline training helps the NN, and verdicts follow the metrics.
+//! The study pipeline: offline training helps the NN, and trained weights are cached by robot.
 
 use std::path::PathBuf;
-use wmr_sim::metrics::{Metrics, MetricsSettings};
-use wmr_sim::run::RunStatus;
-use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
+
+use wmr_sim::runner::{Prepared, RunOptions};
 use wmr_sim::scenario;
-use wmr_sim::study::{self, ScenarioResult};
+use wmr_sim::study;
 
 fn cache_dir(tag: &str) -> PathBuf {
     std::env::temp_dir().join(format!("wmr-study-{tag}-{}", std::process::id()))
@@ -69,50 +68,6 @@ fn trained_start_has_smaller_peak_transient_error_than_random_start() {
     let (t, r) = (recs[0].metrics.pos_max_m, recs[1].metrics.pos_max_m);
     assert!(t < r, "peak position error: trained start {t:.4} m, random start {r:.4} m");
     eprintln!("peak position error: trained start {t:.4} m, random start {r:.4} m");
-}
-
-fn record(kind: &'static str, rms: f64) -> RunRecord {
-    let mut metrics = Metrics::from_rows(MetricsSettings::new(1e-3, 1.0), std::iter::empty());
-    metrics.pos_rms_after_transient_m = Some(rms);
-    RunRecord {
-        name: kind.into(),
-        kind: kind.into(),
-        signals: Vec::new(),
-        status: RunStatus::Completed,
-        metrics,
-        rows: Vec::new(),
-        csv: None,
-    }
-}
-
-/// The verdicts are computed from the metrics: flipping the numbers flips the verdict.
-#[test]
-fn verdicts_follow_the_metrics() {
-    let s = scenario::builtin("study_line").unwrap().unwrap(); // robot ≠ model
-    let result =
-        |nn: f64, ct: f64| vec![ScenarioResult { scenario: s.clone(), runs: vec![record("computed_torque", ct), record("nn", nn)] }];
-    let v = study::verdicts(&result(0.01, 0.02));
-    assert_eq!(v.len(), 2);
-    assert_eq!(v[0].reproduced, Some(true));
-    assert_eq!(v[1].reproduced, Some(true));
-    assert!(
-        v[0].evidence.contains("0.0100") && v[0].evidence.contains("0.0200") && v[0].evidence.contains("50.0 % lower"),
-        "{}",
-        v[0].evidence
-    );
-    let v = study::verdicts(&result(0.03, 0.02));
-    assert_eq!(v[0].reproduced, Some(false));
-    assert_eq!(v[1].reproduced, Some(false));
-    // A diverged NN run cannot decide.
-    let mut r = result(0.01, 0.02);
-    r[0].runs[1].status = RunStatus::Diverged { t: 1.0, cause: "test".into(), state: [0.0; 7] };
-    assert_eq!(study::verdicts(&r)[0].reproduced, None);
-    // Without model error or disturbances, conclusion 1 has nothing to judge.
-    let exact = scenario::builtin("line").unwrap().unwrap();
-    let r = vec![ScenarioResult { scenario: exact, runs: vec![record("computed_torque", 0.02), record("nn", 0.01)] }];
-    let v = study::verdicts(&r);
-    assert_eq!(v[0].reproduced, None);
-    assert_eq!(v[1].reproduced, Some(true));
 }
 
 /// Cached weights are reused (same key), and the key changes with the robot.

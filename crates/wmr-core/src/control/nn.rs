@@ -143,12 +143,15 @@ pub struct NnGains {
     /// = M̄ K₄ of the default robot with K₄ = 10/s, so the linear part matches computed torque.
     pub kv: [f64; 2],
     /// `F`: learning rate of Ŵ (scalar), units of Ŵ per (unit of σ̂ · m/s · s). Default 50.
-    /// Larger learns faster but, with Euler updates, `F T_c ‖σ̂‖²/M̄` must stay ≪ 1.
+    /// Larger learns faster but, with Euler updates, `F T_c ‖σ̂‖²/M̄` must stay ≪ 1. 0 freezes
+    /// Ŵ (with `g = 0`: no online learning, the offline weights only — an ablation).
     pub f: f64,
-    /// `G`: learning rate of V̂ (scalar). Default 5.
+    /// `G`: learning rate of V̂ (scalar). Default 5. 0 freezes V̂.
     pub g: f64,
     /// `κ`: e-modification (leakage) rate, dimensionless (per unit ‖e_c‖). Default 0.1. Keeps
-    /// weights bounded without persistent excitation; larger forgets faster.
+    /// weights bounded without persistent excitation; larger forgets faster. 0 turns the
+    /// e-modification off (plain gradient tuning laws — an ablation; Fierro & Lewis need κ > 0
+    /// for their boundedness proof).
     pub kappa: f64,
     /// `K_Z`: robustifying gain on `(‖Ẑ‖_F + Z_B) e_c`, (N·s/m per unit weight norm). Default 0.1.
     pub kz: f64,
@@ -163,13 +166,13 @@ impl Default for NnGains {
 }
 
 impl crate::params::Validate for NnGains {
-    /// Reports every out-of-range gain (all must be finite; F, G, κ, K_v > 0; K_Z, Z_B ≥ 0).
+    /// Reports every out-of-range gain (all must be finite; K_v > 0; F, G, κ, K_Z, Z_B ≥ 0).
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("kv[0]", self.kv[0], report);
         check_positive("kv[1]", self.kv[1], report);
-        check_positive("f", self.f, report);
-        check_positive("g", self.g, report);
-        check_positive("kappa", self.kappa, report);
+        crate::params::check_non_negative("f", self.f, report);
+        crate::params::check_non_negative("g", self.g, report);
+        crate::params::check_non_negative("kappa", self.kappa, report);
         crate::params::check_non_negative("kz", self.kz, report);
         crate::params::check_non_negative("zb", self.zb, report);
     }

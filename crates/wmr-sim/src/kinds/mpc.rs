@@ -85,6 +85,12 @@ pub struct MpcParams {
     /// Interior-point iteration limit per solve (≥ 1); reaching it is a controller fault.
     /// Default 50.
     pub max_iter: u32,
+    /// Solve the QP on every `solve_every`-th control tick (≥ 1) and hold its first input `u₁`
+    /// in between, the feed-forward `(v_r cos e_θ, ω_r)` still updated every tick; the rate
+    /// bounds' first step is then `solve_every · T_c`. Default 1 (every tick). The study runs
+    /// the MPC at 50 Hz (`solve_every = 20` at 1 kHz) to keep `wmr compare` under a minute
+    /// (docs/study.md gives the measured cost in accuracy).
+    pub solve_every: u32,
     /// Publish the wall-clock time of each solve as the signal `mpc_solve_time_s`. Off by
     /// default: a time makes the output differ between runs of the same scenario and seed.
     pub log_solve_time: bool,
@@ -103,6 +109,7 @@ impl Default for MpcParams {
             a_max: None,
             alpha_max: None,
             max_iter: 50,
+            solve_every: 1,
             log_solve_time: false,
         }
     }
@@ -133,6 +140,9 @@ impl Validate for MpcParams {
         }
         if self.max_iter == 0 {
             report(Violation { key: "max_iter", value: 0.0, expected: "a whole number >= 1" });
+        }
+        if self.solve_every == 0 {
+            report(Violation { key: "solve_every", value: 0.0, expected: "a whole number >= 1" });
         }
     }
 }
@@ -223,6 +233,9 @@ pub struct Mpc {
     cost: f64,
     solve_time: f64,
     fault: Option<&'static str>,
+    /// Control ticks since the last reset (the QP is solved when it is a multiple of
+    /// `solve_every`).
+    tick: u64,
 }
 
 impl Clone for Mpc {
@@ -247,6 +260,7 @@ impl Clone for Mpc {
             cost: self.cost,
             solve_time: self.solve_time,
             fault: self.fault,
+            tick: self.tick,
         }
     }
 }
@@ -306,7 +320,7 @@ impl Mpc {
         let a_mat = CscMatrix::new_from_triplets(row, nu, ri, ci, vi);
         Self {
             p: p.clone(),
-            dt,
+            dt: dt * f64::from(p.solve_every.max(1)),
             gamma: vec![0.0; 3 * n * nu],
             free: vec![0.0; 3 * n],
             weights,
@@ -323,6 +337,7 @@ impl Mpc {
             cost: 0.0,
             solve_time: 0.0,
             fault: None,
+            tick: 0,
         }
     }
 
@@ -447,6 +462,13 @@ impl Controller for Mpc {
     fn step(&mut self, input: &ControlInput) -> Command {
         let r = &input.reference;
         let e0 = TrackingError::between(&input.pose, &r.pose);
+        let solve = self.tick % u64::from(self.p.solve_every.max(1)) == 0;
+        self.tick += 1;
+        if !solve {
+            // Between solves: the held feedback u₁ on this tick's feed-forward.
+            self.v_c = Vector2::new(r.v * libm::cos(e0.theta) - self.u0[0], r.omega - self.u0[1]);
+            return Command::Velocity(self.v_c);
+        }
         self.build_qp(&e0, input);
         if let Some(s) = self.solver.as_mut() {
             // Same sparsity pattern, presolve off, zeros kept: these cannot fail.
@@ -501,6 +523,7 @@ impl Controller for Mpc {
         self.cost = 0.0;
         self.solve_time = 0.0;
         self.fault = None;
+        self.tick = 0;
     }
 
     fn velocity_command(&self) -> Option<Vector2<f64>> {

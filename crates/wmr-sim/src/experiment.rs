@@ -1,0 +1,819 @@
+//! The population study behind `wmr compare`: each scenario becomes a population of paired
+//! replicates ([`crate::population`]); the fair baselines and the NN's ablations are added as
+//! rows; every controller family is swept over its gains to trace error against effort; and each
+//! claim of the seed is decided with three outcomes from paired confidence intervals and a
+//! practical-significance margin ([`crate::stats`]).
+//!
+//! **Rows added to a scenario** that lists an `nn` and a `computed_torque` entry
+//! (docs/study.md):
+//!
+//! | row | what it is |
+//! |---|---|
+//! | `computed_torque_identified` | computed torque with the `[model]` that [`crate::identify`] fits to the excitation logs the NN trains on |
+//! | `nn_untrained` | the NN with Ŵ = 0 and V̂ random (no training data) — claim 2, and the "online only" ablation |
+//! | `nn_other_robot` | the NN with offline weights trained on excitation runs of the *nominal* robot (the controllers' `[model]`), not the true one — claim 2 |
+//! | `nn_offline_only` | the trained NN with `f = g = 0`: no online update |
+//! | `nn_no_robust` | the trained NN with `kz = 0`: no robustifying term |
+//! | `nn_no_emod` | the trained NN with `kappa = 0`: no e-modification |
+//!
+//! **The headline metric** is the RMS position error after the transient
+//! (`pos_rms_after_transient_m`, docs/metrics.md); the effort is `torque_effort_N2m2_s`.
+
+use crate::error::{InputError, InputIssue};
+use crate::identify::Identification;
+use crate::population::{self, Arm, Front, Role};
+use crate::scenario::{BuiltinSpec, ControllerSpec, LoadedScenario};
+use crate::stats::{self, Claim, Describe, Margin, Outcome, PairedInterval};
+use crate::study::{self, StudyError};
+use crate::sweep::{PointResult, Sweep};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+
+/// The headline metric.
+pub const HEADLINE: &str = "pos_rms_after_transient_m";
+/// The effort metric.
+pub const EFFORT: &str = "torque_effort_N2m2_s";
+
+/// The names of the rows the study adds, in order.
+pub const EXTRA_ROWS: [&str; 6] =
+    ["computed_torque_identified", "nn_untrained", "nn_other_robot", "nn_offline_only", "nn_no_robust", "nn_no_emod"];
+
+/// Settings of the population study.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StudySettings {
+    /// Replicates per scenario (≥ 2). Default 20.
+    pub replicates: u64,
+    /// Master seed of the replicates' draws (< 2⁶³). Default 1.
+    pub seed: u64,
+    /// Practical-significance margin. Default max(1 mm, 10 % of the opponent's mean).
+    pub margin: Margin,
+    /// Family-wise confidence of each claim. Default 0.95.
+    pub confidence: f64,
+    /// Gain factors of the effort sweeps besides 1. Default 0.25, 0.5, 2, 4.
+    pub gain_scales: Vec<f64>,
+    /// Replicates of each gain-sweep point (the first ones of the population; 0: no sweeps).
+    /// Default 3.
+    pub sweep_replicates: u64,
+    /// Add the baselines and ablations of the module docs. Default true.
+    pub extra_rows: bool,
+}
+
+impl Default for StudySettings {
+    fn default() -> Self {
+        Self {
+            replicates: 20,
+            seed: 1,
+            margin: Margin::default(),
+            confidence: 0.95,
+            gain_scales: vec![0.25, 0.5, 2.0, 4.0],
+            sweep_replicates: 3,
+            extra_rows: true,
+        }
+    }
+}
+
+/// A scenario made ready for the study: NN weights filled in, extra rows added.
+#[derive(Clone, Debug)]
+pub struct StudyScenario {
+    /// The scenario with its rows (those of the file, then the extra NN rows).
+    pub main: LoadedScenario,
+    /// The identification and the scenario that runs `computed_torque_identified` with it.
+    pub identified: Option<(Identification, LoadedScenario)>,
+    /// What was done to prepare it (training, identification), for the report.
+    pub notes: Vec<String>,
+}
+
+fn input_error(origin: &str, key: &str, expected: String) -> InputError {
+    InputError::one(origin, InputIssue { key: key.into(), value: None, expected, line: None })
+}
+
+fn nn_spec(s: &LoadedScenario) -> Option<ControllerSpec> {
+    s.controllers().into_iter().find(|c| c.kind() == "nn")
+}
+
+fn with_name(spec: &ControllerSpec, name: &str, edit: impl FnOnce(&mut BuiltinSpec)) -> ControllerSpec {
+    let mut spec = spec.clone();
+    if let ControllerSpec::Builtin(b) = &mut spec {
+        match b {
+            BuiltinSpec::KinematicPd { name: n, .. }
+            | BuiltinSpec::ComputedTorque { name: n, .. }
+            | BuiltinSpec::Nn { name: n, .. }
+            | BuiltinSpec::OpenLoop { name: n, .. } => *n = Some(name.to_string()),
+        }
+        edit(b);
+    }
+    spec
+}
+
+/// The true robot of a scenario replaced by its nominal model (the robot the controllers
+/// believe they have), for training the `nn_other_robot` row.
+pub fn nominal_robot(s: &LoadedScenario) -> LoadedScenario {
+    let mut t = s.clone();
+    t.scenario.robot = s.model;
+    t.scenario.motors = s.model_motors;
+    t.scenario.model = None;
+    t
+}
+
+/// Whether the robot differs from the model, or disturbances act (what claim 1 is about).
+pub fn has_mismatch(s: &LoadedScenario) -> bool {
+    s.scenario.robot != s.model || s.scenario.motors != s.model_motors || !s.scenario.disturbances.is_empty()
+}
+
+/// Runs the excitation runs of `s`'s true robot and identifies its parameters from their logs.
+pub fn identify_robot(s: &LoadedScenario) -> Result<Identification, String> {
+    if s.scenario.motors.is_some() {
+        return Err("identification needs ideal actuators (the scenario has [motors])".into());
+    }
+    let runs = study::excitation_for(s).map_err(|e| e.to_string())?;
+    let mut logs = Vec::new();
+    for r in &runs {
+        let p = crate::runner::Prepared::new(r.clone()).map_err(|e| e.to_string())?;
+        let rec = p.run(0, &crate::runner::RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) }).map_err(|e| e.to_string())?;
+        logs.push(rec.rows);
+    }
+    let refs: Vec<&[crate::log::LogRow]> = logs.iter().map(Vec::as_slice).collect();
+    crate::identify::fit(&refs, &s.model).map_err(|e| e.to_string())
+}
+
+/// Prepares the scenarios of a study: trains the NN for each true robot (and for the nominal
+/// robot, for `nn_other_robot`) through the cache in `cache_dir`, identifies the model for
+/// `computed_torque_identified`, and adds the extra rows (when `settings.extra_rows`).
+pub fn prepare(
+    loaded: Vec<LoadedScenario>,
+    settings: &StudySettings,
+    cache_dir: &Path,
+    retrain: bool,
+    on_wait: &dyn Fn(&Path),
+) -> Result<Vec<StudyScenario>, StudyError> {
+    let train = study::study_train_settings();
+    let mut out = Vec::new();
+    for mut s in loaded {
+        let mut notes = Vec::new();
+        if study::needs_training(&s) {
+            let t = study::trained_weights(&s, &train, cache_dir, retrain, on_wait)?;
+            notes.push(training_note(&s, &t, "the true robot"));
+            study::use_trained(&mut s, &t);
+        }
+        let mut identified = None;
+        let has_ct = s.controllers().iter().any(|c| c.kind() == "computed_torque");
+        if settings.extra_rows {
+            let names: Vec<String> = s.controllers().iter().map(|c| c.name().to_string()).collect();
+            let taken = |n: &str| names.iter().any(|x| x == n);
+            if let Some(nn) = nn_spec(&s) {
+                let mut specs = s.controllers();
+                let other = nominal_robot(&s);
+                let t = study::trained_weights(&other, &train, cache_dir, retrain, on_wait)?;
+                notes.push(training_note(&s, &t, "the nominal robot (the controllers' [model])"));
+                let other_path = std::path::absolute(&t.path).unwrap_or(t.path.clone());
+                let mut extra = vec![
+                    with_name(&nn, "nn_untrained", |b| {
+                        if let BuiltinSpec::Nn { network, .. } = b {
+                            network.weights = None;
+                        }
+                    }),
+                    with_name(&nn, "nn_other_robot", |b| {
+                        if let BuiltinSpec::Nn { network, .. } = b {
+                            network.weights = Some(other_path.clone());
+                            network.hidden = t.weights.hidden;
+                        }
+                    }),
+                ];
+                let ablate = |name: &str, f: fn(&mut wmr_core::control::nn::NnGains)| {
+                    with_name(&nn, name, |b| {
+                        if let BuiltinSpec::Nn { gains, .. } = b {
+                            f(gains);
+                        }
+                    })
+                };
+                extra.push(ablate("nn_offline_only", |g| {
+                    g.f = 0.0;
+                    g.g = 0.0;
+                }));
+                extra.push(ablate("nn_no_robust", |g| g.kz = 0.0));
+                extra.push(ablate("nn_no_emod", |g| g.kappa = 0.0));
+                for e in extra {
+                    if taken(e.name()) {
+                        notes.push(format!(
+                            "{}: a controller is already named {}; the study's row of that name is left out",
+                            s.scenario.name,
+                            e.name()
+                        ));
+                    } else {
+                        specs.push(e);
+                    }
+                }
+                s.scenario.controllers = specs;
+            }
+            if has_ct && !taken("computed_torque_identified") {
+                match identify_robot(&s) {
+                    Ok(id) => {
+                        let scenario = identified_scenario(&s, &id)?;
+                        notes.push(identification_note(&s, &id));
+                        identified = Some((id, scenario));
+                    }
+                    Err(e) => notes.push(format!("{}: computed torque with an identified model left out: {e}", s.scenario.name)),
+                }
+            }
+        }
+        out.push(StudyScenario { main: s, identified, notes });
+    }
+    Ok(out)
+}
+
+fn training_note(s: &LoadedScenario, t: &study::Trained, robot: &str) -> String {
+    match &t.report {
+        Some(r) => format!(
+            "{}: NN trained offline on {} samples of excitation runs of {robot}: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m)",
+            s.scenario.name, r.n_train, r.validation_rmse[0], r.validation_rmse[1], r.untrained_validation_rmse[0], r.untrained_validation_rmse[1]
+        ),
+        None => format!("{}: NN weights for {robot} from the cache ({})", s.scenario.name, t.path.display()),
+    }
+}
+
+fn identification_note(s: &LoadedScenario, id: &Identification) -> String {
+    let m = &id.model;
+    format!(
+        "{}: model identified from {} samples of the excitation runs (the NN's training data): platform_mass {:.3} kg, com_offset {:.4} m, \
+         platform_inertia {:.4} kg m^2, friction viscous {:.4} N m s/rad, coulomb {:.4} N m (true: {:.3}, {:.4}, {:.4}, {:.4}, {:.4})",
+        s.scenario.name,
+        id.samples,
+        m.platform_mass,
+        m.com_offset,
+        m.platform_inertia,
+        m.friction.viscous,
+        m.friction.coulomb,
+        s.scenario.robot.platform_mass,
+        s.scenario.robot.com_offset,
+        s.scenario.robot.platform_inertia,
+        s.scenario.robot.friction.viscous,
+        s.scenario.robot.friction.coulomb
+    )
+}
+
+/// The scenario that runs `computed_torque_identified`: `s` with the identified `[model]` and
+/// only its `computed_torque` entry, renamed.
+fn identified_scenario(s: &LoadedScenario, id: &Identification) -> Result<LoadedScenario, InputError> {
+    let mut t = crate::edit::scenario_table(s)?;
+    let model = toml::Table::try_from(id.model).map_err(|e| input_error(&s.origin, "model", format!("an identified model ({e})")))?;
+    t.insert("model".into(), toml::Value::Table(model));
+    let ct = s
+        .controllers()
+        .into_iter()
+        .find(|c| c.kind() == "computed_torque")
+        .map(|c| with_name(&c, "computed_torque_identified", |_| {}))
+        .ok_or_else(|| input_error(&s.origin, "controller", "a computed_torque entry".into()))?;
+    let ct = toml::Value::try_from(&ct).map_err(|e| input_error(&s.origin, "controller", e.to_string()))?;
+    t.insert("controller".into(), toml::Value::Array(vec![ct]));
+    crate::edit::parse_table(&t, &format!("{} (identified model)", s.origin), &s.base_dir, &s.registry)
+}
+
+/// The role of a row by its name.
+pub fn role_of(name: &str) -> Role {
+    match name {
+        "computed_torque_identified" => Role::Identified,
+        "nn_untrained" | "nn_other_robot" => Role::Claim2,
+        "nn_offline_only" | "nn_no_robust" | "nn_no_emod" => Role::Ablation,
+        _ => Role::Scenario,
+    }
+}
+
+/// One scenario's population, fronts and the scenario as run.
+#[derive(Clone, Debug)]
+pub struct ScenarioStudy {
+    /// The scenario with its rows.
+    pub scenario: LoadedScenario,
+    /// The population sweep (its axes name the drawn parts).
+    pub sweep: Sweep,
+    /// The points of the population (rows of the scenario's controllers).
+    pub points: Vec<PointResult>,
+    /// One arm per row, the identified-model row included.
+    pub arms: Vec<Arm>,
+    /// One gain sweep per controller family with knobs.
+    pub fronts: Vec<Front>,
+    /// The identification behind `computed_torque_identified`, if it ran.
+    pub identification: Option<Identification>,
+}
+
+impl ScenarioStudy {
+    /// The arm named `name`.
+    pub fn arm(&self, name: &str) -> Option<&Arm> {
+        self.arms.iter().find(|a| a.name == name)
+    }
+
+    /// The front of the controller named `name`.
+    pub fn front(&self, name: &str) -> Option<&Front> {
+        self.fronts.iter().find(|f| f.controller == name)
+    }
+}
+
+/// A job of the study: one point of one sweep.
+struct Job {
+    sweep: usize,
+    point: u64,
+}
+
+/// Runs the populations and gain sweeps of `prepared` on the current rayon pool; `progress` is
+/// called with (points done, points in all).
+pub fn run(
+    prepared: &[StudyScenario],
+    settings: &StudySettings,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<Vec<ScenarioStudy>, StudyError> {
+    if settings.replicates < 2 {
+        return Err(StudyError::from(input_error(
+            "wmr compare",
+            "replicates",
+            format!("at least 2 replicates (got {})", settings.replicates),
+        )));
+    }
+    // Sweeps: per scenario the population, the identified row, then one per (family, scale).
+    struct Planned {
+        scenario: usize,
+        what: Planned2,
+        sweep: Sweep,
+    }
+    enum Planned2 {
+        Population,
+        Identified,
+        Front { controller: String, scale: f64 },
+    }
+    let mut plan: Vec<Planned> = Vec::new();
+    for (k, p) in prepared.iter().enumerate() {
+        plan.push(Planned {
+            scenario: k,
+            what: Planned2::Population,
+            sweep: population::sweep(&p.main, settings.replicates, settings.seed, None)?,
+        });
+        if let Some((_, s)) = &p.identified {
+            plan.push(Planned {
+                scenario: k,
+                what: Planned2::Identified,
+                sweep: population::sweep(s, settings.replicates, settings.seed, None)?,
+            });
+        }
+        let r = settings.sweep_replicates.min(settings.replicates);
+        if r == 0 {
+            continue;
+        }
+        let table = crate::edit::scenario_table(&p.main)?;
+        for (j, c) in p.main.controllers().iter().enumerate() {
+            if role_of(c.name()) != Role::Scenario || population::gain_knobs(c.kind()).is_none() {
+                continue;
+            }
+            for &scale in &settings.gain_scales {
+                let Some(t) = population::scaled_gains(&table, j, c.kind(), scale) else { continue };
+                let names = [c.name().to_string()];
+                let sweep = population::sweep_of_table(&t, &p.main, r, settings.seed, Some(&names))?;
+                plan.push(Planned { scenario: k, what: Planned2::Front { controller: c.name().to_string(), scale }, sweep });
+            }
+        }
+    }
+    let jobs: Vec<Job> =
+        plan.iter().enumerate().flat_map(|(i, p)| (0..p.sweep.points()).map(move |point| Job { sweep: i, point })).collect();
+    let total = jobs.len() as u64;
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let results: Vec<PointResult> = jobs
+        .par_iter()
+        .map(|j| {
+            let r = plan[j.sweep].sweep.run_point(j.point);
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(n, total);
+            r
+        })
+        .collect();
+    // Regroup by sweep (jobs are in sweep order, points in index order).
+    let mut by_sweep: Vec<Vec<PointResult>> = plan.iter().map(|_| Vec::new()).collect();
+    for (j, r) in jobs.iter().zip(results) {
+        by_sweep[j.sweep].push(r);
+    }
+    let mut out: Vec<ScenarioStudy> = Vec::new();
+    for (k, p) in prepared.iter().enumerate() {
+        let mut arms = Vec::new();
+        let mut points = Vec::new();
+        let mut sweep = None;
+        let mut fronts: Vec<Front> = Vec::new();
+        for (pl, pts) in plan.iter().zip(&by_sweep).filter(|(pl, _)| pl.scenario == k) {
+            match &pl.what {
+                Planned2::Population => {
+                    arms.extend(population::arms(&pl.sweep, pts, &role_of));
+                    points = pts.clone();
+                    sweep = Some(pl.sweep.clone());
+                }
+                Planned2::Identified => arms.extend(population::arms(&pl.sweep, pts, &role_of)),
+                Planned2::Front { controller, scale } => {
+                    let rows: Vec<_> = pts.iter().flat_map(|p| p.rows.iter().cloned()).collect();
+                    let kind = p.main.controllers().iter().find(|c| c.name() == controller).map_or(String::new(), |c| c.kind().to_string());
+                    let point = population::front_point(*scale, &rows, HEADLINE);
+                    match fronts.iter_mut().find(|f| &f.controller == controller) {
+                        Some(f) => f.points.push(point),
+                        None => fronts.push(Front { controller: controller.clone(), kind, points: vec![point] }),
+                    }
+                }
+            }
+        }
+        // Scale 1 is the population's first replicates.
+        let r = settings.sweep_replicates.min(settings.replicates) as usize;
+        for f in &mut fronts {
+            if let Some(a) = arms.iter().find(|a| a.name == f.controller) {
+                f.points.push(population::front_point(1.0, &a.rows[..r.min(a.rows.len())], HEADLINE));
+            }
+            f.points.sort_by(|a, b| a.gain_scale.total_cmp(&b.gain_scale));
+        }
+        let Some(sweep) = sweep else { continue };
+        out.push(ScenarioStudy {
+            scenario: p.main.clone(),
+            sweep,
+            points,
+            arms,
+            fronts,
+            identification: p.identified.as_ref().map(|(id, _)| id.clone()),
+        });
+    }
+    Ok(out)
+}
+
+/// At matched effort: the opponent's error interpolated on its gain sweep at the subject's
+/// effort, against the subject's error (both means of the sweeps' replicates).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MatchedEffort {
+    /// The subject's mean effort (the budget), N²m²s.
+    pub budget: f64,
+    /// The subject's mean error there, m.
+    pub subject_error: f64,
+    /// The opponent's error at the budget (`None`: its sweep does not reach it).
+    pub opponent_error: Option<f64>,
+    /// `holds` (the subject is lower by more than the margin), `reversed` (higher by more
+    /// than the margin), `within the margin`, or `not reached`.
+    pub result: String,
+    /// Replicates behind each mean.
+    pub replicates: usize,
+}
+
+/// One paired comparison of a claim.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Scenario.
+    pub scenario: String,
+    /// The controller the claim is about.
+    pub subject: String,
+    /// The controller it is compared with.
+    pub opponent: String,
+    /// What is asserted of `subject − opponent`.
+    pub claim: Claim,
+    /// Metric compared.
+    pub metric: &'static str,
+    /// The paired interval (`None`: fewer than two replicates completed for both).
+    pub interval: Option<PairedInterval>,
+    /// The margin, m.
+    pub margin: f64,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// At matched effort, where both have gain sweeps.
+    pub matched_effort: Option<MatchedEffort>,
+}
+
+/// A claim, its outcome and its evidence.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
+    /// Short identifier (`claim_1`, `claim_2_untrained`, `claim_2_other_robot`, or
+    /// `kind_NAME`).
+    pub id: String,
+    /// The claim.
+    pub claim: String,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// The numbers.
+    pub evidence: Evidence,
+    /// What the controllers were given and how the experiment was set up.
+    pub setup: String,
+}
+
+/// The numbers behind a verdict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Evidence {
+    /// A paragraph summing them up.
+    pub summary: String,
+    /// Replicates per scenario.
+    pub replicates: u64,
+    /// The margin rule.
+    pub margin: Margin,
+    /// Family-wise confidence of the claim.
+    pub confidence: f64,
+    /// Confidence of each comparison's interval (Bonferroni).
+    pub confidence_each: f64,
+    /// Every comparison.
+    pub comparisons: Vec<Comparison>,
+}
+
+/// A length with 3 significant digits (scientific below 1 mm).
+pub fn sig(x: f64) -> String {
+    study::sig(x)
+}
+
+/// The paired comparison of `subject − opponent` on the headline metric at `confidence`, with
+/// the margin of `settings` and, where the opponent has a gain sweep, at matched effort. `None`
+/// when either row is missing.
+pub fn comparison(
+    st: &ScenarioStudy,
+    subject: &str,
+    opponent: &str,
+    claim: Claim,
+    settings: &StudySettings,
+    confidence: f64,
+) -> Option<Comparison> {
+    let (a, b) = (st.arm(subject)?, st.arm(opponent)?);
+    let interval = stats::paired_t(&a.values(HEADLINE), &b.values(HEADLINE), confidence);
+    let margin = settings.margin.of(interval.map_or(f64::NAN, |i| i.mean_b));
+    let outcome = interval.map_or(Outcome::Inconclusive, |i| stats::decide(i.low, i.high, margin, claim));
+    Some(Comparison {
+        scenario: st.scenario.scenario.name.clone(),
+        subject: subject.into(),
+        opponent: opponent.into(),
+        claim,
+        metric: HEADLINE,
+        interval,
+        margin,
+        outcome,
+        matched_effort: matched_effort(st, a, opponent, settings),
+    })
+}
+
+fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &StudySettings) -> Option<MatchedEffort> {
+    let front = st.front(opponent)?;
+    let r = (settings.sweep_replicates.min(settings.replicates) as usize).min(subject.rows.len());
+    let p = population::front_point(1.0, &subject.rows[..r], HEADLINE);
+    if p.completed < r || r == 0 {
+        return None;
+    }
+    let opp = front.error_at(p.effort);
+    let result = match opp {
+        None => "not reached".to_string(),
+        Some(e) => {
+            let m = settings.margin.of(e);
+            if p.error < e - m {
+                "holds".into()
+            } else if p.error > e + m {
+                "reversed".into()
+            } else {
+                "within the margin".into()
+            }
+        }
+    };
+    Some(MatchedEffort { budget: p.effort, subject_error: p.error, opponent_error: opp, result, replicates: r })
+}
+
+fn describe_comparison(c: &Comparison) -> String {
+    match &c.interval {
+        None => format!("{} vs {} on {}: no interval (runs missing or diverged)", c.subject, c.opponent, c.scenario),
+        Some(i) => format!(
+            "{} vs {} on {}: {} vs {} m, difference {} m, CI [{}, {}], margin {} -> {}",
+            c.subject,
+            c.opponent,
+            c.scenario,
+            sig(i.mean_a),
+            sig(i.mean_b),
+            sig(i.diff),
+            sig(i.low),
+            sig(i.high),
+            sig(c.margin),
+            c.outcome.label()
+        ),
+    }
+}
+
+fn tally(comps: &[Comparison]) -> String {
+    let count = |o: Outcome| comps.iter().filter(|c| c.outcome == o).count();
+    let list = |o: Outcome| {
+        let v: Vec<String> = comps.iter().filter(|c| c.outcome == o).map(|c| format!("{} on {}", c.opponent, c.scenario)).collect();
+        if v.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", v.join(", "))
+        }
+    };
+    let mut s = format!(
+        "{} comparisons: reproduced {}, refuted {}{}, inconclusive {}{}.",
+        comps.len(),
+        count(Outcome::Reproduced),
+        count(Outcome::Refuted),
+        list(Outcome::Refuted),
+        count(Outcome::Inconclusive),
+        list(Outcome::Inconclusive)
+    );
+    let me: Vec<&MatchedEffort> = comps.iter().filter_map(|c| c.matched_effort.as_ref()).collect();
+    if !me.is_empty() {
+        let n = |w: &str| me.iter().filter(|m| m.result == w).count();
+        s.push_str(&format!(
+            " At matched effort (gain sweeps, means of {} replicates, no interval): the subject's advantage holds in {}, is reversed in {}, within the margin in {}, not reached in {} of {}.",
+            me[0].replicates,
+            n("holds"),
+            n("reversed"),
+            n("within the margin"),
+            n("not reached"),
+            me.len()
+        ));
+    }
+    s
+}
+
+/// How the NN of a scenario was set up, in words, from the values used.
+fn nn_setup(s: &LoadedScenario) -> String {
+    let Some(ControllerSpec::Builtin(BuiltinSpec::Nn { gains, network, .. })) = nn_spec(s) else {
+        return String::new();
+    };
+    let m = &s.model;
+    format!(
+        "The NN is given the geometry (wheel radius {} m, half track {} m, for B̄) and K_v = ({}, {}) (by default M̄K₄ of the nominal model); \
+         `nn` starts from offline weights trained on excitation runs of the true robot (data of the true dynamics); `nn_untrained` starts from Ŵ = 0 \
+         and V̂ uniform in ±{} (no training data); `nn_other_robot` starts from weights trained on excitation runs of the nominal robot \
+         (platform_mass {} kg, friction viscous {} / coulomb {}). Computed torque is given the nominal model (platform_mass {} kg, com_offset {} m, \
+         platform_inertia {} kg m², friction viscous {} / coulomb {}).",
+        m.wheel_radius,
+        m.half_track,
+        gains.kv[0],
+        gains.kv[1],
+        network.init_scale,
+        m.platform_mass,
+        m.friction.viscous,
+        m.friction.coulomb,
+        m.platform_mass,
+        m.com_offset,
+        m.platform_inertia,
+        m.friction.viscous,
+        m.friction.coulomb
+    )
+}
+
+fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> String {
+    let parts: Vec<String> = studies.iter().map(|s| format!("{} ({})", s.scenario.scenario.name, scenario_setup(&s.scenario))).collect();
+    format!(
+        "{} replicates per scenario (master seed {}), drawing the start pose, disturbance times and sizes and the noise seed (docs/study.md); \
+         the same draws for every controller. Scenarios: {}.",
+        settings.replicates,
+        settings.seed,
+        parts.join("; ")
+    )
+}
+
+/// What differs between a scenario's robot and its model, and its disturbances, in words.
+pub fn scenario_setup(s: &LoadedScenario) -> String {
+    let (r, m) = (&s.scenario.robot, &s.model);
+    let mut diffs = Vec::new();
+    let mut add = |name: &str, a: f64, b: f64, unit: &str| {
+        if a != b {
+            diffs.push(format!("{name} {a} {unit} (model {b})"));
+        }
+    };
+    add("platform_mass", r.platform_mass, m.platform_mass, "kg");
+    add("com_offset", r.com_offset, m.com_offset, "m");
+    add("platform_inertia", r.platform_inertia, m.platform_inertia, "kg m²");
+    add("friction.viscous", r.friction.viscous, m.friction.viscous, "N m s/rad");
+    add("friction.coulomb", r.friction.coulomb, m.friction.coulomb, "N m");
+    add("wheel_radius", r.wheel_radius, m.wheel_radius, "m");
+    add("half_track", r.half_track, m.half_track, "m");
+    add("wheel_mass", r.wheel_mass, m.wheel_mass, "kg");
+    add("wheel_spin_inertia", r.wheel_spin_inertia, m.wheel_spin_inertia, "kg m²");
+    let model = if s.scenario.robot == s.model && s.scenario.motors == s.model_motors {
+        "exact model (the controllers' model is the true robot)".to_string()
+    } else if diffs.is_empty() {
+        "model error in the motors".to_string()
+    } else {
+        format!("model error: {}", diffs.join(", "))
+    };
+    let n = s.scenario.disturbances.len();
+    let dist = if n == 0 { "no disturbances".to_string() } else { format!("{n} disturbance{}", if n == 1 { "" } else { "s" }) };
+    format!("{model}; {dist}")
+}
+
+/// The verdicts on the seed's claims (module docs of [`crate::stats`] for the rules).
+pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    let base_setup = population_setup(studies, settings);
+    let nn_words = studies.iter().map(|s| nn_setup(&s.scenario)).find(|t| !t.is_empty()).unwrap_or_default();
+    // Claim 1: the NN against every other (non-NN-variant) row, on every scenario with model
+    // error or disturbances.
+    let mut pairs = Vec::new();
+    for st in studies.iter().filter(|s| has_mismatch(&s.scenario)) {
+        if st.arm("nn").is_none() {
+            continue;
+        }
+        for a in st.arms.iter().filter(|a| a.name != "nn" && matches!(a.role, Role::Scenario | Role::Identified) && a.kind != "nn") {
+            pairs.push((st, a.name.clone()));
+        }
+    }
+    let each = stats::bonferroni(settings.confidence, pairs.len());
+    let comps: Vec<Comparison> = pairs.iter().filter_map(|(st, o)| comparison(st, "nn", o, Claim::Lower, settings, each)).collect();
+    let mismatch: Vec<&str> = studies.iter().filter(|s| has_mismatch(&s.scenario)).map(|s| s.scenario.scenario.name.as_str()).collect();
+    let summary = if comps.is_empty() {
+        if mismatch.is_empty() {
+            "No scenario has model error or disturbances, so the claim has nothing to be judged on.".to_string()
+        } else {
+            "No scenario with model error or disturbances runs an `nn` row and another controller.".to_string()
+        }
+    } else {
+        tally(&comps)
+    };
+    out.push(Verdict {
+        id: "claim_1".into(),
+        claim: "1. The NN controller deals with unmodelled bounded disturbances and unstructured unmodelled dynamics: \
+                its tracking error is lower than every other controller's, by more than the margin, wherever the robot \
+                differs from the model or is disturbed"
+            .into(),
+        outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
+        evidence: evidence(summary, comps, settings, each),
+        setup: format!("{base_setup} Judged on: {}. {nn_words}", if mismatch.is_empty() { "none".into() } else { mismatch.join(", ") }),
+    });
+    // Claim 2: NNs that start without the true robot's training against computed torque.
+    for (id, row, words) in [
+        ("claim_2_untrained", "nn_untrained", "an NN without any training (Ŵ = 0)"),
+        ("claim_2_other_robot", "nn_other_robot", "an NN trained offline on the nominal robot, not the true one"),
+    ] {
+        let pairs: Vec<&ScenarioStudy> = studies.iter().filter(|s| s.arm(row).is_some() && s.arm("computed_torque").is_some()).collect();
+        let each = stats::bonferroni(settings.confidence, pairs.len());
+        let comps: Vec<Comparison> =
+            pairs.iter().filter_map(|st| comparison(st, row, "computed_torque", Claim::NotHigher, settings, each)).collect();
+        let summary = if comps.is_empty() { format!("No scenario runs both `{row}` and `computed_torque`.") } else { tally(&comps) };
+        out.push(Verdict {
+            id: id.into(),
+            claim: format!(
+                "2. No knowledge of the system dynamics and parameters is needed: {words} tracks at least as well as computed torque \
+                 given the nominal model (its error is not higher by more than the margin), on every scenario"
+            ),
+            outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
+            evidence: evidence(summary, comps, settings, each),
+            setup: format!("{base_setup} {nn_words}"),
+        });
+    }
+    // Registered kinds of users (not the library's, which claim 1 covers): at least as good as
+    // computed torque with the nominal model.
+    let builtin = |k: &str| crate::registry::BUILTIN_KINDS.iter().any(|(b, _)| *b == k) || crate::kinds::LIBRARY_KINDS.contains(&k);
+    let mut names: Vec<(String, String)> = Vec::new();
+    for a in studies.iter().flat_map(|s| &s.arms) {
+        if !builtin(&a.kind) && !names.iter().any(|(n, _)| n == &a.name) {
+            names.push((a.name.clone(), a.kind.clone()));
+        }
+    }
+    for (name, kind) in names {
+        let pairs: Vec<&ScenarioStudy> = studies.iter().filter(|s| s.arm(&name).is_some() && s.arm("computed_torque").is_some()).collect();
+        let each = stats::bonferroni(settings.confidence, pairs.len());
+        let comps: Vec<Comparison> =
+            pairs.iter().filter_map(|st| comparison(st, &name, "computed_torque", Claim::NotHigher, settings, each)).collect();
+        let summary = if comps.is_empty() { "No scenario runs both.".to_string() } else { tally(&comps) };
+        out.push(Verdict {
+            id: format!("kind_{name}"),
+            claim: format!("{name} (registered kind `{kind}`) tracks at least as well as computed torque with the nominal model"),
+            outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
+            evidence: evidence(summary, comps, settings, each),
+            setup: base_setup.clone(),
+        });
+    }
+    out
+}
+
+fn evidence(summary: String, comparisons: Vec<Comparison>, settings: &StudySettings, each: f64) -> Evidence {
+    let mut s = summary;
+    for c in &comparisons {
+        s.push(' ');
+        s.push_str(&describe_comparison(c));
+        s.push(';');
+    }
+    let s = s.trim_end_matches(';').to_string();
+    Evidence {
+        summary: s,
+        replicates: settings.replicates,
+        margin: settings.margin,
+        confidence: settings.confidence,
+        confidence_each: each,
+        comparisons,
+    }
+}
+
+/// Descriptive statistics of every metric of every arm (`(arm, metric, stats)`).
+pub fn statistics(st: &ScenarioStudy) -> Vec<(&Arm, &'static str, Option<Describe>)> {
+    let mut out = Vec::new();
+    for a in &st.arms {
+        for name in crate::metrics::Metrics::NAMES {
+            out.push((a, name, Describe::of(&a.values(name))));
+        }
+    }
+    out
+}
+
+/// The common effort budget of a scenario: the `nn` row's mean effort over the sweeps'
+/// replicates, else the median of the families' own (gain 1) efforts. `None` without sweeps.
+pub fn budget(st: &ScenarioStudy, settings: &StudySettings) -> Option<f64> {
+    let r = settings.sweep_replicates.min(settings.replicates) as usize;
+    if r == 0 || st.fronts.is_empty() {
+        return None;
+    }
+    if let Some(a) = st.arm("nn") {
+        let p = population::front_point(1.0, &a.rows[..r.min(a.rows.len())], HEADLINE);
+        if p.completed == r && p.effort.is_finite() {
+            return Some(p.effort);
+        }
+    }
+    let own: Vec<f64> = st.fronts.iter().filter_map(|f| f.points.iter().find(|p| p.gain_scale == 1.0)).map(|p| p.effort).collect();
+    Describe::of(&own).map(|d| d.median)
+}

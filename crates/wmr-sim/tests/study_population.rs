@@ -1,0 +1,101 @@
+//! The population study's verdicts: a difference below the margin is inconclusive, a false
+//! claim is refuted, and the default study's outcomes do not depend on the master seed.
+
+use std::path::PathBuf;
+use wmr_sim::experiment::{self, StudySettings};
+use wmr_sim::scenario::{self, LoadedScenario};
+use wmr_sim::stats::{Claim, Outcome};
+
+fn cache_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wmr-population-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A built-in scenario with only the named controllers (and optionally the model made exact).
+fn scenario_with(name: &str, controllers: &[&str], exact: bool) -> LoadedScenario {
+    let s = scenario::builtin(name).unwrap().unwrap();
+    let mut t = wmr_sim::edit::scenario_table(&s).unwrap();
+    if exact {
+        t.remove("model");
+    }
+    let list = t["controller"].as_array().unwrap().iter().filter(|c| controllers.contains(&c["kind"].as_str().unwrap())).cloned().collect();
+    t.insert("controller".into(), toml::Value::Array(list));
+    wmr_sim::edit::parse_table(&t, name, &s.base_dir, &s.registry).unwrap()
+}
+
+fn study(scenarios: Vec<LoadedScenario>, settings: &StudySettings, tag: &str) -> Vec<experiment::ScenarioStudy> {
+    let cache = cache_dir(tag);
+    let prepared = experiment::prepare(scenarios, settings, &cache, false, &|_| {}).unwrap();
+    let out = experiment::run(&prepared, settings, &|_, _| {}).unwrap();
+    let _ = std::fs::remove_dir_all(&cache);
+    out
+}
+
+/// On the line the NN and CT + integral both remove the friction offset: they differ by a few
+/// micrometres, far below the 1 mm margin, with a tight interval — inconclusive, not a win.
+#[test]
+fn a_difference_below_the_margin_is_inconclusive() {
+    let settings = StudySettings { replicates: 4, sweep_replicates: 0, extra_rows: false, ..StudySettings::default() };
+    let st = study(vec![scenario_with("study_line", &["nn", "computed_torque_pi", "computed_torque"], false)], &settings, "margin");
+    let c = experiment::comparison(&st[0], "nn", "computed_torque_pi", Claim::Lower, &settings, 0.95).unwrap();
+    let i = c.interval.unwrap();
+    assert!(i.high - i.low < c.margin && i.diff.abs() < c.margin, "{c:?}");
+    assert_eq!(c.outcome, Outcome::Inconclusive, "{c:?}");
+    // Against plain computed torque (a 2 cm friction offset) the same numbers decide.
+    let c = experiment::comparison(&st[0], "nn", "computed_torque", Claim::Lower, &settings, 0.95).unwrap();
+    assert_eq!(c.outcome, Outcome::Reproduced, "{c:?}");
+    let v = experiment::verdicts(&st, &settings);
+    assert_eq!(v[0].id, "claim_1");
+    assert_eq!(v[0].outcome, Outcome::Inconclusive, "one inconclusive comparison leaves claim 1 undecided: {:?}", v[0].evidence.summary);
+}
+
+/// With the exact model on the figure-eight and no disturbance, computed torque tracks far
+/// better than the NN: "the NN tracks at least as well" is refuted, and claim 1 has no scenario
+/// with model error to be judged on.
+#[test]
+fn a_false_claim_is_refuted() {
+    let settings = StudySettings { replicates: 3, sweep_replicates: 0, ..StudySettings::default() };
+    let st = study(vec![scenario_with("study_eight", &["nn", "computed_torque"], true)], &settings, "exact");
+    assert!(!experiment::has_mismatch(&st[0].scenario));
+    let c = experiment::comparison(&st[0], "nn", "computed_torque", Claim::NotHigher, &settings, 0.95).unwrap();
+    let i = c.interval.unwrap();
+    assert!(i.mean_b < 1e-4 && i.mean_a > 2e-3, "CT exact {} m, NN {} m", i.mean_b, i.mean_a);
+    assert_eq!(c.outcome, Outcome::Refuted, "{c:?}");
+    let v = experiment::verdicts(&st, &settings);
+    let by_id = |id: &str| v.iter().find(|x| x.id == id).unwrap();
+    assert_eq!(by_id("claim_1").outcome, Outcome::Inconclusive);
+    assert!(by_id("claim_1").evidence.summary.contains("nothing to be judged"), "{}", by_id("claim_1").evidence.summary);
+    // The nominal robot is the true one here, so the NN trained on it is the trained NN.
+    assert_eq!(by_id("claim_2_other_robot").outcome, Outcome::Refuted, "{:?}", by_id("claim_2_other_robot").evidence.summary);
+    assert!(by_id("claim_2_other_robot").setup.contains("exact model"), "{}", by_id("claim_2_other_robot").setup);
+}
+
+/// The default study (three scenarios, every controller, the extra rows, 20 replicates) gives
+/// the same outcome for every claim with another master seed; the replicates really differ.
+#[test]
+fn default_outcomes_are_stable_across_master_seeds() {
+    // The gain sweeps do not enter the outcomes; they are left out to halve the test's time.
+    let run = |seed: u64| {
+        let settings = StudySettings { seed, sweep_replicates: 0, ..StudySettings::default() };
+        let scenarios = scenario::STUDY.iter().map(|n| scenario::builtin(n).unwrap().unwrap()).collect();
+        let st = study(scenarios, &settings, &format!("seed{seed}"));
+        (experiment::verdicts(&st, &settings), st)
+    };
+    let (a, sa) = run(1);
+    let (b, sb) = run(2);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.outcome, y.outcome, "{}: {} vs {}", x.id, x.evidence.summary, y.evidence.summary);
+        assert_eq!(x.evidence.comparisons.len(), y.evidence.comparisons.len());
+    }
+    assert_ne!(sa[2].points[0].params, sb[2].points[0].params, "the master seed must change the draws");
+    let agree = a
+        .iter()
+        .flat_map(|v| &v.evidence.comparisons)
+        .zip(b.iter().flat_map(|v| &v.evidence.comparisons))
+        .filter(|(x, y)| x.outcome == y.outcome)
+        .count();
+    let all = a.iter().map(|v| v.evidence.comparisons.len()).sum::<usize>();
+    assert!(agree * 10 >= all * 9, "only {agree} of {all} comparisons agree between seeds");
+}
