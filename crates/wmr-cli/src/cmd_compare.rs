@@ -314,6 +314,24 @@ fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
         }
     }
     print_aligned(&all, 4);
+    for st in studies {
+        for a in &st.arms {
+            let failed: Vec<(usize, &wmr_sim::sweep::RunRow)> =
+                a.rows.iter().enumerate().filter(|(_, r)| r.status != wmr_sim::sweep::RowStatus::Completed).collect();
+            if let Some((i, first)) = failed.first() {
+                println!(
+                    "{} on {}: {} of {} replicates did not complete (first, replicate {}: {} {})",
+                    show::name(&a.name),
+                    show::name(&st.scenario.scenario.name),
+                    failed.len(),
+                    a.rows.len(),
+                    i,
+                    first.status.label(),
+                    show::name(&first.message)
+                );
+            }
+        }
+    }
 }
 
 /// Prints rows as columns: the first `left` left-aligned, the others right-aligned; a rule

@@ -266,7 +266,9 @@ fn force_does_not_disable_the_log_size_guard() {
         let err = with("huge.toml", &["--force"]);
         assert!(err.contains("GB") && err.contains("--allow-large-logs"), "{cmd:?}: {err}");
         let err = with("huge.toml", &["--force", "--allow-large-logs"]);
-        assert!(!err.contains("GB") && err.contains("6.00e10 plant steps") && err.contains("--allow-long"), "{cmd:?}: {err}");
+        // `run` is one run per controller; `compare` adds its replicates and gain sweeps.
+        let steps = if cmd[0] == "run" { "6.00e10 plant steps" } else { "plant steps" };
+        assert!(!err.contains("GB") && err.contains(steps) && err.contains("--allow-long"), "{cmd:?}: {err}");
         // Small logs, long run: only the work estimate.
         let err = with("sparse.toml", &["--force"]);
         assert!(err.contains("plant steps") && err.contains("--allow-long"), "{cmd:?}: {err}");

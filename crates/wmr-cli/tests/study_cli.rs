@@ -59,8 +59,38 @@ fn compare_on_builtin_defaults_writes_everything() {
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().map(Vec::len), Some(3 * 9));
     assert!(json[0]["metrics"]["pos_rms_m"].is_number());
-    // The seed's two claims and one row per library tracker.
-    assert_eq!(stdout.matches("REPRODUCED").count(), 2 + 6, "{stdout}");
+    // Claim 1 and claim 2 (untrained, trained on the nominal robot), each with one of the
+    // three outcomes, in verdicts.json with their evidence and setup.
+    let verdicts: Vec<&str> = stdout.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(verdicts.len(), 3, "{stdout}");
+    assert!(verdicts.iter().all(|l| ["[REPRODUCED]", "[REFUTED]", "[INCONCLUSIVE]"].iter().any(|w| l.starts_with(w))), "{verdicts:?}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("verdicts.json")).unwrap()).unwrap();
+    let v = v.as_array().unwrap();
+    assert_eq!(v.len(), 3);
+    for x in v {
+        assert!(["reproduced", "refuted", "inconclusive"].contains(&x["outcome"].as_str().unwrap()), "{x}");
+        assert!(x["claim"].is_string() && x["setup"].as_str().unwrap().contains("replicates"), "{x}");
+        let c = &x["evidence"]["comparisons"][0];
+        for k in ["subject", "opponent", "margin", "outcome"] {
+            assert!(!c[k].is_null(), "{k} missing in {c}");
+        }
+        for k in ["n", "mean_a", "mean_b", "low", "high", "confidence"] {
+            assert!(c["interval"][k].is_number(), "{k} missing in {c}");
+        }
+        assert_eq!(x["evidence"]["replicates"], 20);
+    }
+    // Claim 1 compares the NN with every other controller, the identified-model CT included.
+    let c1: Vec<&str> = v[0]["evidence"]["comparisons"].as_array().unwrap().iter().map(|c| c["opponent"].as_str().unwrap()).collect();
+    assert!(c1.contains(&"kinematic_pd") && c1.contains(&"mpc") && c1.contains(&"computed_torque_identified"), "{c1:?}");
+    // The population: every replicate of every row, statistics, the gain sweeps and their figures.
+    let rep = std::fs::read_to_string(out.join("replicates.csv")).unwrap();
+    assert_eq!(rep.lines().count(), 1 + 3 * 20 * (9 + 6), "replicates.csv rows");
+    for f in ["statistics.csv", "statistics.json", "pareto.csv", "figures/pareto.svg", "figures/pareto.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    for s in ["study_line", "study_eight", "study_disturbed"] {
+        assert!(out.join(format!("figures/{s}_boxplots.svg")).is_file(), "{s} box plots");
+    }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("study_disturbed") && !html.contains("http://") && !html.contains("https://"), "report must be self-contained");
 }
@@ -189,5 +219,32 @@ fn compare_output_is_identical_on_1_and_2_threads() {
     assert!(a.len() >= 8);
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{} differs from {}", x.display(), y.display());
+    }
+}
+
+/// The report's header and title are generated from the scenarios and controllers as run: with
+/// the model made exact the header says so, and without an NN the title does not name one.
+#[test]
+fn report_header_follows_the_setup() {
+    let dir = tmpdir("header");
+    let body = "[simulation]\nduration = 6.0\n[robot]\nplatform_mass = 25.0\n[initial]\npose = [0.0, -0.3, 0.0]\n\
+                [[controller]]\nkind = 'kinematic_pd'\n[[controller]]\nkind = 'computed_torque'\n";
+    std::fs::write(dir.join("wrong.toml"), format!("name = 'wrong'\n{body}[model]\nplatform_mass = 17.0\n")).unwrap();
+    std::fs::write(dir.join("exact.toml"), format!("name = 'exact'\n{body}")).unwrap();
+    let html = |file: &str| {
+        let out = format!("out_{file}");
+        let o = wmr(&["compare", &format!("{file}.toml"), "--out", &out, "--replicates", "2", "--sweep-replicates", "0", "-q"], &dir);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(dir.join(out).join("report.html")).unwrap()
+    };
+    let wrong = html("wrong");
+    assert!(wrong.contains("wrong: model error: platform_mass 25 kg (model 17)"), "header lacks the model error");
+    assert!(!wrong.contains("exact model"));
+    let exact = html("exact");
+    assert!(exact.contains("exact: exact model"), "header lacks the exact model");
+    assert!(!exact.contains("exact: model error") && !exact.contains("differs from the controllers"), "the header claims a model error");
+    for h in [&wrong, &exact] {
+        let title = &h[h.find("<title>").unwrap()..h.find("</title>").unwrap()];
+        assert!(title.contains("kinematic + PD vs backstepping CT") && !title.contains("NN"), "{title}");
     }
 }
