@@ -26,6 +26,23 @@
 //! | `mpc` | MPC | light green `#7FBF7B` |
 //! | first other kind | its name | sky blue `#56B4E9` |
 //! | reference | reference | grey `#666666`, dashed |
+//!
+//! The population study adds baselines and ablations as rows of its own ([`VARIANTS`]): the
+//! identified-model computed torque in a light brown, and the NN's variants in blues and
+//! violets, related to the NN's blue. They are not in the set above. Chosen by the same greedy
+//! search restricted to those hues, they keep ΔE₀₀ ≥ 7.9 against every other line of the
+//! sixteen (the eleven above and each other) in all four visions, and ≥ 25 against white; a
+//! test checks ΔE₀₀ ≥ 7.5 and ≥ 25. That is less than the 9.5 of the tested set: when they
+//! share a figure with the others, tell them apart by the legend order and labels too.
+//!
+//! | key | legend label | colour |
+//! |---|---|---|
+//! | `computed_torque_identified` | CT (identified model) | light brown `#AA7755` |
+//! | `nn_untrained` | NN untrained | periwinkle `#8877FF` |
+//! | `nn_other_robot` | NN trained on nominal robot | muted purple `#775588` |
+//! | `nn_offline_only` | NN offline only | pure blue `#0000EE` |
+//! | `nn_no_robust` | NN no robust term | violet `#9922FF` |
+//! | `nn_no_emod` | NN no e-mod | indigo `#3300AA` |
 
 /// An sRGB colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -63,6 +80,17 @@ pub const KNOWN: [KnownController; 9] = [
     KnownController { key: "mpc", label: "MPC", colour: Rgb(0x7f, 0xbf, 0x7b) },
 ];
 
+/// The population study's baselines and NN ablations: fixed labels and colours outside the
+/// colour-blind-tested set of [`KNOWN`] (module docs).
+pub const VARIANTS: [KnownController; 6] = [
+    KnownController { key: "computed_torque_identified", label: "CT (identified model)", colour: Rgb(0xaa, 0x77, 0x55) },
+    KnownController { key: "nn_untrained", label: "NN untrained", colour: Rgb(0x88, 0x77, 0xff) },
+    KnownController { key: "nn_other_robot", label: "NN trained on nominal robot", colour: Rgb(0x77, 0x55, 0x88) },
+    KnownController { key: "nn_offline_only", label: "NN offline only", colour: Rgb(0x00, 0x00, 0xee) },
+    KnownController { key: "nn_no_robust", label: "NN no robust term", colour: Rgb(0x99, 0x22, 0xff) },
+    KnownController { key: "nn_no_emod", label: "NN no e-mod", colour: Rgb(0x33, 0x00, 0xaa) },
+];
+
 /// Colours for other controller names, handed out in order; only the first is part of the
 /// tested colour-blind-safe set (module docs).
 pub const EXTRA: [Rgb; 6] = [
@@ -78,16 +106,17 @@ pub const EXTRA: [Rgb; 6] = [
 pub const REFERENCE: Rgb = Rgb(0x66, 0x66, 0x66);
 
 fn known(name: &str) -> Option<&'static KnownController> {
-    KNOWN.iter().find(|k| k.key == name)
+    KNOWN.iter().chain(VARIANTS.iter()).find(|k| k.key == name)
 }
 
-/// The legend label of a controller: the fixed label of a known key, else the name itself.
+/// The legend label of a controller: the fixed label of a key of [`KNOWN`] or [`VARIANTS`],
+/// else the name itself.
 pub fn label(controller: &str) -> &str {
     known(controller).map_or(controller, |k| k.label)
 }
 
-/// The colour of each controller of a series list, in the same order: fixed for the known
-/// keys, [`EXTRA`] in order of first appearance for the others (a repeated name keeps its
+/// The colour of each controller of a series list, in the same order: fixed for the keys of
+/// [`KNOWN`] and [`VARIANTS`], [`EXTRA`] in order of first appearance for the others (a repeated name keeps its
 /// colour).
 pub fn colours<'n>(controllers: impl IntoIterator<Item = &'n str>) -> Vec<Rgb> {
     let mut unknown: Vec<&str> = Vec::new();
@@ -124,9 +153,17 @@ mod tests {
     fn unknown_controllers_get_distinct_colours_in_order() {
         let c = colours(["a", "b", "a", "c"]);
         assert_eq!(c, vec![EXTRA[0], EXTRA[1], EXTRA[0], EXTRA[2]]);
-        let all: Vec<Rgb> = KNOWN.iter().map(|k| k.colour).chain([REFERENCE]).collect();
+        let all: Vec<Rgb> = KNOWN.iter().chain(&VARIANTS).map(|k| k.colour).chain([REFERENCE]).collect();
         assert!(EXTRA.iter().all(|e| !all.contains(e)));
+        let mut keys: Vec<&str> = KNOWN.iter().chain(&VARIANTS).map(|k| k.key).collect();
+        keys.dedup();
+        assert_eq!(keys.len(), 15, "a key is listed twice");
     }
+
+    // Machado, Oliveira & Fernandes (2009), severity 1.0, linear RGB.
+    const PROTAN: [[f64; 3]; 3] = [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216], [-0.003882, -0.048116, 1.051998]];
+    const DEUTAN: [[f64; 3]; 3] = [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413], [-0.011820, 0.042940, 0.968881]];
+    const TRITAN: [[f64; 3]; 3] = [[1.255528, -0.076749, -0.178779], [-0.078411, 0.930809, 0.147602], [0.004733, 0.691367, 0.303900]];
 
     /// sRGB → CIELAB (D65) of the colour as seen with `vision`: `None` for normal vision, else
     /// a Machado et al. (2009) severity-1 simulation matrix applied in linear RGB.
@@ -196,10 +233,6 @@ mod tests {
     /// dichromacies, and every line stands out from the white background.
     #[test]
     fn ten_controllers_are_distinguishable_for_colour_blind_readers() {
-        // Machado, Oliveira & Fernandes (2009), severity 1.0, linear RGB.
-        const PROTAN: [[f64; 3]; 3] = [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216], [-0.003882, -0.048116, 1.051998]];
-        const DEUTAN: [[f64; 3]; 3] = [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413], [-0.011820, 0.042940, 0.968881]];
-        const TRITAN: [[f64; 3]; 3] = [[1.255528, -0.076749, -0.178779], [-0.078411, 0.930809, 0.147602], [0.004733, 0.691367, 0.303900]];
         // The CIEDE2000 implementation against Sharma et al.'s published test pair 1.
         assert!((de2000([50.0, 2.6772, -79.7751], [50.0, 0.0, -82.7485]) - 2.0425).abs() < 1e-4);
         let mut names: Vec<&str> = KNOWN.iter().map(|k| k.key).collect();
@@ -220,10 +253,33 @@ mod tests {
         }
     }
 
+    /// The study's variants stay apart from every other fixed line and from each other (by
+    /// less than the tested set: ΔE₀₀ ≥ 7.5, module docs), and from white.
+    #[test]
+    fn variants_are_distinguishable_by_a_smaller_margin() {
+        let lines: Vec<Rgb> = KNOWN.iter().map(|k| k.colour).chain([EXTRA[0], REFERENCE]).collect();
+        let mut min = f64::INFINITY;
+        for vision in [None, Some(&PROTAN), Some(&DEUTAN), Some(&TRITAN)] {
+            let white = lab(Rgb(255, 255, 255), vision);
+            for (i, v) in VARIANTS.iter().enumerate() {
+                let lv = lab(v.colour, vision);
+                assert!(de2000(lv, white) >= 25.0, "{} is too pale ({vision:?})", v.key);
+                for o in lines.iter().chain(VARIANTS[i + 1..].iter().map(|k| &k.colour)) {
+                    let d = de2000(lv, lab(*o, vision));
+                    min = min.min(d);
+                    assert!(d >= 7.5, "{} and {} differ by only {d:.1} ({vision:?})", v.key, o.hex());
+                }
+            }
+        }
+        assert!(min < 8.5, "the documented smallest difference (7.9) is out of date: {min:.1}");
+    }
+
     #[test]
     fn labels_and_hex() {
         assert_eq!(label("nn"), "NN inverse model");
         assert_eq!(label("mine"), "mine");
+        assert_eq!(label("nn_no_emod"), "NN no e-mod");
+        assert_eq!(colours(["nn_untrained"]), vec![VARIANTS[1].colour]);
         assert_eq!(Rgb(0, 0x72, 0xb2).hex(), "#0072b2");
     }
 }
