@@ -93,6 +93,51 @@ pub(crate) fn path<R>(rows: &[R], budget: usize, xy: impl Fn(&R) -> (f64, f64)) 
     b.finish()
 }
 
+/// The parts of polylines with `lo ≤ y ≤ hi`: each piece that leaves the band ends at the
+/// point where it crosses the edge (linear interpolation), and a new segment starts where it
+/// comes back, so nothing is drawn outside a fitted axis and no line runs along its edge.
+pub(crate) fn clip_y(segments: &Segments, lo: f64, hi: f64) -> Segments {
+    let mut b = Builder::default();
+    let inside = |y: f64| (lo..=hi).contains(&y);
+    // The point of p→q at height `edge`.
+    let cross = |p: (f64, f64), q: (f64, f64), edge: f64| {
+        let a = (edge - p.1) / (q.1 - p.1);
+        (p.0 + a * (q.0 - p.0), edge)
+    };
+    for seg in segments {
+        for (k, &q) in seg.iter().enumerate() {
+            let Some(&p) = k.checked_sub(1).and_then(|j| seg.get(j)) else {
+                if inside(q.1) {
+                    b.push(q);
+                }
+                continue;
+            };
+            match (inside(p.1), inside(q.1)) {
+                (true, true) => b.push(q),
+                (true, false) => {
+                    b.push(cross(p, q, if q.1 > hi { hi } else { lo }));
+                    b.gap();
+                }
+                (false, true) => {
+                    b.push(cross(p, q, if p.1 > hi { hi } else { lo }));
+                    b.push(q);
+                }
+                (false, false) => {
+                    // Straight through the band from one side to the other.
+                    if (p.1 > hi && q.1 < lo) || (p.1 < lo && q.1 > hi) {
+                        let (e1, e2) = if p.1 > hi { (hi, lo) } else { (lo, hi) };
+                        b.push(cross(p, q, e1));
+                        b.push(cross(p, q, e2));
+                        b.gap();
+                    }
+                }
+            }
+        }
+        b.gap();
+    }
+    b.finish()
+}
+
 /// `(min, max)` of the finite values, or `None`.
 pub(crate) fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     values.filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
@@ -155,6 +200,18 @@ mod tests {
         assert_eq!(*s.last().unwrap().last().unwrap(), (10_000.0, -10_000.0));
         let s = path(&rows, 100_000, |r| if *r == 5.0 { (f64::NAN, 0.0) } else { (*r, 0.0) });
         assert_eq!(s.len(), 2);
+    }
+
+    #[test]
+    fn clipping_keeps_the_band_and_cuts_at_its_edges() {
+        // A triangle wave 0 → 4 → 0 → −4 → 0 clipped to [−1, 1].
+        let seg = vec![(0.0, 0.0), (4.0, 4.0), (8.0, 0.0), (12.0, -4.0), (16.0, 0.0)];
+        let c = clip_y(&vec![seg], -1.0, 1.0);
+        assert_eq!(c, vec![vec![(0.0, 0.0), (1.0, 1.0)], vec![(7.0, 1.0), (8.0, 0.0), (9.0, -1.0)], vec![(15.0, -1.0), (16.0, 0.0)]]);
+        assert!(c.iter().flatten().all(|p| (-1.0..=1.0).contains(&p.1)));
+        // A jump across the whole band keeps the part inside it.
+        assert_eq!(clip_y(&vec![vec![(0.0, 3.0), (1.0, -3.0)]], -1.0, 1.0), vec![vec![(1.0 / 3.0, 1.0), (2.0 / 3.0, -1.0)]]);
+        assert!(clip_y(&vec![vec![(0.0, 5.0), (1.0, 6.0)]], -1.0, 1.0).is_empty());
     }
 
     #[test]

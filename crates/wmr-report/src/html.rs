@@ -7,7 +7,7 @@
 //! All text that comes from the caller is HTML-escaped.
 
 use crate::figures::Figure;
-use crate::study::{Outcome, Verdict};
+use crate::study::{Comparison, Outcome, Verdict};
 use crate::style::{self, Rgb};
 use crate::{write_atomic, ReportError, Series};
 use std::fmt::Write as _;
@@ -145,6 +145,11 @@ pub fn render_report(report: &Report, report_dir: Option<&Path>) -> Result<Strin
     contents(&mut h, report);
     h.push_str("</header>\n<main>\n");
     verdicts(&mut h, &report.verdicts);
+    if let Some(f) = &report.pareto {
+        h.push_str("<section id=\"pareto\">\n<h2>Accuracy against effort</h2>\n");
+        figure(&mut h, "pareto", f, report_dir)?;
+        h.push_str("</section>\n");
+    }
     playback_section(&mut h, report);
     for (i, sc) in report.scenarios.iter().enumerate() {
         scenario(&mut h, i, sc, report_dir)?;
@@ -177,6 +182,44 @@ const ERROR_HOOK: &str = r#"<script>
 </script>
 "#;
 
+/// A number for a table or a caption: four significant digits in fixed point
+/// (`0.02360`, `12.35`, `1234`), and three significant digits in scientific notation when its
+/// magnitude is below 10⁻³ or at least 10⁵ (`1.90e-7`, `2.35e5`), so a sub-millimetre length
+/// never shows as `0.0000`. Zero is `0`; NaN is `n/a`, infinities `inf` / `-inf`.
+///
+/// ```
+/// use wmr_report::format_number;
+/// assert_eq!(format_number(1.9e-7), "1.90e-7");
+/// assert_eq!(format_number(0.0236), "0.02360");
+/// assert_eq!(format_number(-12.345), "-12.35");
+/// assert_eq!(format_number(0.0), "0");
+/// assert_eq!(format_number(f64::NAN), "n/a");
+/// ```
+pub fn format_number(v: f64) -> String {
+    if v.is_nan() {
+        return "n/a".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    // Rounding can carry into a new digit (9.9996 → 10.000): one decimal fewer then.
+    let digits = s.chars().filter(char::is_ascii_digit).skip_while(|c| *c == '0').count();
+    if digits > 4 && decimals > 0 {
+        let d = decimals - 1;
+        return format!("{v:.d$}");
+    }
+    s
+}
+
 /// HTML-escapes text for element content and quoted attribute values.
 pub(crate) fn esc(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
@@ -202,11 +245,24 @@ fn paragraphs(h: &mut String, text: &str) {
 }
 
 fn contents(h: &mut String, report: &Report) {
-    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n<li><a href=\"#playback-section\">Playback</a></li>\n");
+    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n");
+    if report.pareto.is_some() {
+        h.push_str("<li><a href=\"#pareto\">Accuracy against effort</a></li>\n");
+    }
+    h.push_str("<li><a href=\"#playback-section\">Playback</a></li>\n");
     for (i, sc) in report.scenarios.iter().enumerate() {
         let _ = writeln!(h, "<li><a href=\"#scenario-{i}\">Scenario: {}</a></li>", esc(&sc.name));
     }
     h.push_str("<li><a href=\"#colour-key\">Colour key</a></li>\n</ol></nav>\n");
+}
+
+/// The class and the text of an outcome: a symbol and the word, so colour is not the only cue.
+fn outcome_cell(o: Outcome) -> (&'static str, &'static str) {
+    match o {
+        Outcome::Reproduced => ("reproduced", "✓ reproduced"),
+        Outcome::Refuted => ("refuted", "✗ refuted"),
+        _ => ("inconclusive", "? inconclusive"),
+    }
 }
 
 fn verdicts(h: &mut String, verdicts: &[Verdict]) {
@@ -215,16 +271,75 @@ fn verdicts(h: &mut String, verdicts: &[Verdict]) {
         h.push_str("<p class=\"muted\">No verdicts were given.</p>\n</section>\n");
         return;
     }
-    h.push_str("<table class=\"verdicts\">\n<thead><tr><th>Claim</th><th>Reproduced</th><th>Evidence</th></tr></thead>\n<tbody>\n");
-    for v in verdicts {
-        let (class, text) = match v.outcome {
-            Outcome::Reproduced => ("yes", "✓ reproduced"),
-            Outcome::Refuted => ("no", "✗ refuted"),
-            _ => ("undecided", "– inconclusive"),
-        };
-        let _ = writeln!(h, "<tr><td>{}</td><td class=\"verdict {class}\">{text}</td><td>{}</td></tr>", esc(&v.claim), esc(&v.evidence));
+    h.push_str(
+        "<p class=\"muted\">Each claim is <b>reproduced</b> when the confidence interval of the paired difference lies beyond \
+         the practical-significance margin on the claim's side, <b>refuted</b> when it lies beyond the margin on the other side, \
+         and <b>inconclusive</b> otherwise.</p>\n",
+    );
+    h.push_str("<table class=\"verdicts\">\n<thead><tr><th>Claim</th><th>Outcome</th><th>Evidence and setup</th></tr></thead>\n<tbody>\n");
+    for (k, v) in verdicts.iter().enumerate() {
+        let (class, text) = outcome_cell(v.outcome);
+        let _ = write!(h, "<tr id=\"verdict-{k}\"><td>{}</td><td class=\"verdict {class}\">{text}</td><td>", esc(&v.claim));
+        paragraphs(h, &v.evidence);
+        if !v.setup.trim().is_empty() {
+            h.push_str("<div class=\"setup\"><b>Setup.</b> ");
+            paragraphs(h, &v.setup);
+            h.push_str("</div>");
+        }
+        h.push_str("</td></tr>\n");
+        if !v.comparisons.is_empty() {
+            h.push_str("<tr class=\"comparisons\"><td colspan=\"3\">");
+            comparisons(h, &v.comparisons);
+            h.push_str("</td></tr>\n");
+        }
     }
     h.push_str("</tbody>\n</table>\n</section>\n");
+}
+
+/// A verdict's paired comparisons, collapsed, with a count of each outcome in the summary.
+fn comparisons(h: &mut String, cs: &[Comparison]) {
+    let count = |o: Outcome| cs.iter().filter(|c| c.outcome == o).count();
+    let _ = writeln!(
+        h,
+        "<details><summary>{} paired comparison{}: {} reproduced, {} refuted, {} inconclusive</summary>",
+        cs.len(),
+        if cs.len() == 1 { "" } else { "s" },
+        count(Outcome::Reproduced),
+        count(Outcome::Refuted),
+        count(Outcome::Inconclusive)
+    );
+    h.push_str(
+        "<table class=\"comparison\">\n<thead><tr><th>Scenario</th><th>Subject</th><th>Opponent</th><th>Subject mean</th>\
+         <th>Opponent mean</th><th>Mean difference</th><th>Confidence interval</th><th>Margin</th><th>n</th><th>Outcome</th>\
+         <th>At matched effort</th></tr></thead>\n<tbody>\n",
+    );
+    for c in cs {
+        let (class, text) = outcome_cell(c.outcome);
+        let n = |v: f64| format!("<td class=\"num\">{}</td>", esc(&format_number(v)));
+        let conf = if c.confidence.is_finite() && c.confidence > 0.0 {
+            format!("{} %: ", format_number(100.0 * c.confidence).trim_end_matches('0').trim_end_matches('.'))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td>{}{}{}<td class=\"num\">{}[{}, {}]</td>{}<td class=\"num\">{}</td>\
+             <td class=\"verdict {class}\">{text}</td><td>{}</td></tr>",
+            esc(&c.scenario),
+            esc(style::label(&c.subject)),
+            esc(style::label(&c.opponent)),
+            n(c.subject_mean),
+            n(c.opponent_mean),
+            n(c.diff_mean),
+            esc(&conf),
+            esc(&format_number(c.ci_low)),
+            esc(&format_number(c.ci_high)),
+            n(c.margin),
+            c.n,
+            esc(&c.matched_effort)
+        );
+    }
+    h.push_str("</tbody>\n</table>\n</details>\n");
 }
 
 fn playback_section(h: &mut String, report: &Report) {
@@ -242,13 +357,22 @@ fn playback_section(h: &mut String, report: &Report) {
     h.push_str("</select></label>\n");
     h.push_str("<input id=\"scrub\" type=\"range\" min=\"0\" max=\"0\" step=\"0.01\" value=\"0\" aria-label=\"time\">\n");
     h.push_str(
+        "<span class=\"zoom\"><button id=\"zoom-out\" type=\"button\" aria-label=\"zoom out\">−</button>\
+         <span id=\"zoom-level\" data-zoom=\"1\">1×</span>\
+         <button id=\"zoom-in\" type=\"button\" aria-label=\"zoom in\">+</button>\
+         <button id=\"zoom-fit\" type=\"button\">Fit</button></span>\n",
+    );
+    h.push_str("<label>Follow <select id=\"follow\"><option value=\"\">nothing</option></select></label>\n");
+    h.push_str(
         "<span class=\"readout\"><span id=\"time\" data-t=\"0\">0.00 s</span> / <span id=\"duration\">0.00 s</span></span>\n</div>\n",
     );
     h.push_str("<div class=\"stage\"><canvas id=\"playback\" width=\"960\" height=\"600\">The playback needs a browser with canvas support.</canvas></div>\n");
     h.push_str("<div id=\"playback-legend\" class=\"legend\"></div>\n");
     h.push_str(
         "<p class=\"muted\">Point A of each robot (triangle, pointing along its heading) with its trail; the reference path is \
-         dashed and the hollow circle is the reference point at the current time. Drag the slider to scrub.</p>\n</section>\n",
+         dashed and the hollow circle is the reference point at the current time. Drag the slider to scrub. Zoom with the \
+         buttons or the mouse wheel (around the pointer), drag to pan, and pick a robot under <i>Follow</i> to keep the view \
+         centred on it; <i>Fit</i> shows everything again.</p>\n</section>\n",
     );
 }
 
@@ -308,6 +432,18 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
         table(h, "metrics", &sc.metrics.headers, &sc.metrics.rows);
     }
 
+    if !(sc.population.headers.is_empty() && sc.population.rows.is_empty()) {
+        h.push_str("<h3>Across the replicates</h3>\n");
+        table(h, "population", &sc.population.headers, &sc.population.rows);
+    }
+    if let Some(f) = &sc.boxplots {
+        figure(h, &i.to_string(), f, report_dir)?;
+    }
+    if !(sc.budget.headers.is_empty() && sc.budget.rows.is_empty()) {
+        h.push_str("<h3>At the common effort budget</h3>\n");
+        table(h, "budget", &sc.budget.headers, &sc.budget.rows);
+    }
+
     h.push_str("<h3>Robot vs model</h3>\n");
     if sc.differences.is_empty() {
         h.push_str("<p class=\"muted\">The controllers' model is the simulated robot.</p>\n");
@@ -326,19 +462,22 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
         h.push_str("<p class=\"muted\">No figures.</p>\n");
     }
     for f in &sc.figures {
-        figure(h, i, f, report_dir)?;
+        figure(h, &i.to_string(), f, report_dir)?;
     }
     h.push_str("</section>\n");
     Ok(())
 }
 
-fn figure(h: &mut String, i: usize, f: &Figure, report_dir: Option<&Path>) -> Result<(), ReportError> {
+fn figure(h: &mut String, i: &str, f: &Figure, report_dir: Option<&Path>) -> Result<(), ReportError> {
     let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure { path: f.svg.clone(), source })?;
     let _ = writeln!(h, "<figure id=\"fig-{i}-{}\">", f.kind.slug());
     let _ = write!(h, "<img loading=\"lazy\" alt=\"{}\" src=\"data:image/svg+xml;base64,", esc(&f.title));
     base64(h, &svg);
     h.push_str("\">\n<figcaption>");
     let _ = write!(h, "<b>{}.</b> {}", esc(&f.title), esc(f.kind.description()));
+    for note in &f.notes {
+        let _ = write!(h, " {}.", esc(note.trim_end_matches('.')));
+    }
     if let Some(seed) = f.kind.seed_figures() {
         let _ = write!(h, " <span class=\"muted\">(seed {seed})</span>");
     }
@@ -373,7 +512,7 @@ fn relative_href(dir: &Path, file: &Path) -> Option<String> {
 
 fn colour_key(h: &mut String) {
     h.push_str("<section id=\"colour-key\">\n<h2>Colour key</h2>\n<ul class=\"legend\">\n");
-    for k in style::KNOWN {
+    for k in style::KNOWN.iter().chain(&style::VARIANTS) {
         let _ = writeln!(
             h,
             "<li><span class=\"swatch\" style=\"background:{}\"></span>{} <code>{}</code></li>",
@@ -385,7 +524,9 @@ fn colour_key(h: &mut String) {
     let _ =
         writeln!(h, "<li><span class=\"swatch dashed\" style=\"border-color:{}\"></span>reference (dashed)</li>", style::REFERENCE.hex());
     h.push_str(
-        "</ul>\n<p class=\"muted\">Other controllers take further colours in the order they appear in a scenario.</p>\n</section>\n",
+        "</ul>\n<p class=\"muted\">The first nine and the first other controller are chosen to stay apart for colour-blind \
+         readers; the study's six variants (CT with an identified model, the NN ablations) by a smaller margin. Other controllers take \
+         further colours in the order they appear in a scenario.</p>\n</section>\n",
     );
 }
 
@@ -550,6 +691,33 @@ mod tests {
         let mut s = String::new();
         json_str(&mut s, "</script><!--\"\\\n\u{2028}");
         assert_eq!(s, r#""\u003c/script\u003e\u003c!--\"\\\n\u2028""#);
+    }
+
+    #[test]
+    fn numbers_for_tables_never_round_to_zero() {
+        for (v, want) in [
+            (1.9e-7, "1.90e-7"),
+            (-2.0e-6, "-2.00e-6"),
+            (9.996e-4, "1.00e-3"),
+            (1e-3, "0.001000"),
+            (0.0236, "0.02360"),
+            (9.9996, "10.00"),
+            (12.345, "12.35"),
+            (99999.0, "99999"),
+            (123456.0, "1.23e5"),
+            (0.0, "0"),
+            (f64::NAN, "n/a"),
+            (f64::INFINITY, "inf"),
+        ] {
+            assert_eq!(format_number(v), want, "{v}");
+        }
+        // Any non-zero value keeps at least three significant digits.
+        for k in -12..8 {
+            let v = 1.2345 * 10f64.powi(k);
+            let s = format_number(v);
+            let back: f64 = s.parse().unwrap();
+            assert!((back - v).abs() <= 0.005 * v, "{v} -> {s}");
+        }
     }
 
     #[test]

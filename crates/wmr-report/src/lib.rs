@@ -8,9 +8,16 @@
 //!   torques, the Lyapunov function V₁, and every other signal a controller publishes. Each figure is written twice, as SVG and as PNG. The
 //!   PNGs render their text with a font embedded in this crate (a subset of DejaVu Sans, see
 //!   `assets/README.md`), so they look the same on a machine with no fonts installed.
-//! - [`write_report`] writes one HTML file with no external resources: verdicts, per-scenario
+//!   The error, torque and trajectory figures also show the steady state after the transient
+//!   (zoom panels, a log-scale error norm, torque axes fitted to the steady state, an
+//!   error-magnified x–y panel; [`FigureOptions`]).
+//! - [`write_boxplots`] and [`write_pareto`] draw the population study's figures: metrics across
+//!   replicates as box plots, and tracking error against control effort over gain sweeps.
+//! - [`write_report`] writes one HTML file with no external resources: verdicts with their
+//!   outcomes and paired comparisons, the Pareto figure, per-scenario
 //!   parameters, robot-vs-model differences, metrics, run statuses, the figures (SVG embedded as
-//!   `data:` images) and an animated playback of all robots on the x–y plane.
+//!   `data:` images) and an animated playback of all robots on the x–y plane, with zoom and
+//!   follow.
 //!
 //! A controller keeps its colour in every figure and in the playback ([`style`]). Everything
 //! taken from a scenario — names, descriptions, parameters, table cells — is escaped, so a
@@ -51,9 +58,13 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
-pub use figures::{write_figures, Figure, FigureKind, MAX_POINTS_PER_SERIES};
-pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
-pub use study::{write_boxplots, write_pareto, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict};
+pub use figures::{write_figures, write_figures_with, Figure, FigureKind, FigureOptions, MAX_POINTS_PER_SERIES};
+pub use html::{
+    format_number, render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ,
+};
+pub use study::{
+    pareto_optimal, write_boxplots, write_pareto, BoxStats, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict,
+};
 pub use wmr_sim::log::LogRow;
 
 /// The log of one controller's run in a scenario.

@@ -1,7 +1,8 @@
 /* wmr report: playback of every controller's robot on the x–y plane.
  * No dependencies and no network. Data: the JSON block #wmr-data (see html.rs).
- * Controls: #scenario, #play, #speed, #scrub; readout: #time (its data-t attribute holds the
- * time in seconds). With the URL hash #autotest the page tests itself and writes the result
+ * Controls: #scenario, #play, #speed, #scrub, #zoom-in, #zoom-out, #zoom-fit, #follow, the mouse
+ * wheel (zoom around the pointer) and dragging (pan) on the canvas; readouts: #time (its data-t
+ * attribute holds the time in seconds) and #zoom-level (data-zoom: the zoom factor). With the URL hash #autotest the page tests itself and writes the result
  * into #selftest (first word PASS or FAIL). */
 (function () {
   'use strict';
@@ -15,6 +16,8 @@
   var durationOut = $('duration');
   var scenSel = $('scenario');
   var legend = $('playback-legend');
+  var zoomIn = $('zoom-in'), zoomOut = $('zoom-out'), zoomFit = $('zoom-fit'), zoomText = $('zoom-level');
+  var followSel = $('follow');
   var dataEl = $('wmr-data');
   var scenarios = [];
   try {
@@ -24,7 +27,12 @@
   }
   var ctx = canvas && canvas.getContext ? canvas.getContext('2d') : null;
 
-  var st = { sc: null, view: null, t: 0, t0: 0, t1: 0, playing: false, last: 0, gen: 0 };
+  /* view: the scenario's extent; zoom: factor on the fitted scale; centre: the panned centre
+   * (null: the extent's); follow: index of the robot the view is centred on (-1: none);
+   * shown: the centre and scale of the last frame drawn. */
+  var ZOOM_MIN = 0.5, ZOOM_MAX = 1e5;
+  var st = { sc: null, view: null, t: 0, t0: 0, t1: 0, playing: false, last: 0, gen: 0,
+             zoom: 1, centre: null, follow: -1, shown: null, drag: null };
 
   function finite(v) { return typeof v === 'number' && isFinite(v); }
 
@@ -104,9 +112,9 @@
 
   function draw() {
     if (!ctx || !st.sc) return;
-    var size = cssSize(), W = size.w, H = size.h, m = 36, v = st.view;
-    var s = Math.min((W - 2 * m) / (v.x1 - v.x0), (H - 2 * m) / (v.y1 - v.y0));
-    var cx = 0.5 * (v.x0 + v.x1), cy = 0.5 * (v.y0 + v.y1);
+    var size = cssSize(), W = size.w, H = size.h, m = 36;
+    var view = currentView(W, H, m), s = view.s, cx = view.cx, cy = view.cy;
+    st.shown = view;
     var px = function (x) { return W / 2 + (x - cx) * s; };
     var py = function (y) { return H / 2 - (y - cy) * s; };
     ctx.clearRect(0, 0, W, H);
@@ -190,6 +198,62 @@
     }
   }
 
+  /* Centre and scale (pixels per metre) of the view: the fitted scale times the zoom; centred
+   * on the followed robot at the current time, else on the panned centre, else the extent's. */
+  function currentView(W, H, m) {
+    var v = st.view;
+    var s = st.zoom * Math.min((W - 2 * m) / (v.x1 - v.x0), (H - 2 * m) / (v.y1 - v.y0));
+    var c = st.centre || { x: 0.5 * (v.x0 + v.x1), y: 0.5 * (v.y0 + v.y1) };
+    if (st.follow >= 0 && st.sc.robots[st.follow]) {
+      var now = stateAt(st.sc.robots[st.follow], st.t);
+      if (now) c = { x: now.x, y: now.y };
+    }
+    return { cx: c.x, cy: c.y, s: s, w: W, h: H };
+  }
+
+  function showZoom() {
+    if (!zoomText) return;
+    var z = st.zoom, txt = z >= 100 ? z.toFixed(0) : z >= 10 ? z.toFixed(1) : z.toFixed(2).replace(/\.?0+$/, '');
+    zoomText.textContent = txt + '×';
+    zoomText.setAttribute('data-zoom', String(z));
+  }
+
+  /* Multiplies the zoom by f, keeping the point under the canvas pixel (ax, ay) in place
+   * (the centre when no anchor is given, or while following a robot). */
+  function zoomBy(f, ax, ay) {
+    if (!st.sc || !finite(f) || f <= 0) return;
+    var z = Math.min(ZOOM_MAX, Math.max(ZOOM_MIN, st.zoom * f));
+    var v = st.shown || currentView(cssSize().w, cssSize().h, 36);
+    if (st.follow < 0 && finite(ax) && finite(ay)) {
+      var wx = v.cx + (ax - v.w / 2) / v.s, wy = v.cy - (ay - v.h / 2) / v.s, s2 = v.s * z / st.zoom;
+      st.centre = { x: wx - (ax - v.w / 2) / s2, y: wy + (ay - v.h / 2) / s2 };
+    }
+    st.zoom = z;
+    showZoom();
+    draw();
+  }
+
+  function setFollow(i) {
+    st.follow = st.sc && st.sc.robots[i] ? i : -1;
+    if (followSel) followSel.value = st.follow >= 0 ? String(st.follow) : '';
+    if (st.follow < 0 && st.shown) st.centre = { x: st.shown.cx, y: st.shown.cy };
+    draw();
+  }
+
+  function fit() {
+    st.zoom = 1;
+    st.centre = null;
+    setFollow(-1);
+    st.centre = null;
+    showZoom();
+    draw();
+  }
+
+  function canvasPoint(ev) {
+    var r = canvas.getBoundingClientRect();
+    return { x: ev.clientX - r.left, y: ev.clientY - r.top };
+  }
+
   function setTime(t) {
     if (!finite(t)) t = st.t0;
     t = Math.min(Math.max(t, st.t0), st.t1);
@@ -257,12 +321,26 @@
     };
     if (st.sc.ref) item('#666666', 'reference', true);
     st.sc.robots.forEach(function (r) { item(r.color, r.label); });
+    if (followSel) {
+      while (followSel.options.length > 1) followSel.remove(1);
+      st.sc.robots.forEach(function (r, i) {
+        var o = document.createElement('option');
+        o.value = String(i);
+        o.textContent = r.label;
+        followSel.appendChild(o);
+      });
+    }
   }
 
   function selectScenario(i) {
     pause();
     st.sc = scenarios[i] || scenarios[0];
     st.view = extent(st.sc);
+    st.zoom = 1;
+    st.centre = null;
+    st.follow = -1;
+    st.shown = null;
+    showZoom();
     st.t0 = st.view.t0;
     st.t1 = st.view.t1;
     scrub.min = String(st.t0);
@@ -274,6 +352,40 @@
 
   function readTime() { return parseFloat(timeOut.getAttribute('data-t')); }
 
+  function readZoom() { return zoomText ? parseFloat(zoomText.getAttribute('data-zoom')) : NaN; }
+
+  /* Zoom buttons, the mouse wheel around the pointer, following a robot, and Fit. */
+  function viewChecks(t, check) {
+    check = check || viewChecks.check;
+    zoomIn.click();
+    check('zoom-in button doubles the zoom', Math.abs(readZoom() - 2) < 1e-9, 'zoom ' + readZoom());
+    zoomOut.click();
+    check('zoom-out button halves it', Math.abs(readZoom() - 1) < 1e-9, 'zoom ' + readZoom());
+    var r = canvas.getBoundingClientRect();
+    var ax = r.left + 0.25 * r.width, ay = r.top + 0.25 * r.height;
+    var before = st.shown, wx = before.cx + (ax - r.left - before.w / 2) / before.s;
+    var ev = new WheelEvent('wheel', { deltaY: -240, clientX: ax, clientY: ay, bubbles: true, cancelable: true });
+    canvas.dispatchEvent(ev);
+    var after = st.shown, wx2 = after.cx + (ax - r.left - after.w / 2) / after.s;
+    check('mouse wheel zooms in', readZoom() > 1.2 && ev.defaultPrevented, 'zoom ' + readZoom());
+    /* within 1.5 px (a relayout may change the canvas width by a pixel); without the anchor the
+     * point would move by (1 − 1/zoom) of its distance from the centre, here ~100 px */
+    check('wheel zoom keeps the point under the pointer', Math.abs(wx2 - wx) * after.s < 1.5,
+      wx + ' -> ' + wx2 + ' m, ' + (Math.abs(wx2 - wx) * after.s).toFixed(2) + ' px');
+    followSel.value = '0';
+    followSel.dispatchEvent(new Event('change'));
+    setTime(t);
+    var now = stateAt(st.sc.robots[0], st.t);
+    check('follow centres the view on the robot', now && Math.abs(st.shown.cx - now.x) < 1e-9 && Math.abs(st.shown.cy - now.y) < 1e-9,
+      now ? 'centre ' + st.shown.cx + ',' + st.shown.cy + ' robot ' + now.x + ',' + now.y : 'robot has no position');
+    setTime(st.t0 + 0.9 * (st.t1 - st.t0));
+    now = stateAt(st.sc.robots[0], st.t);
+    check('follow keeps following as time moves', now && Math.abs(st.shown.cx - now.x) < 1e-9, '');
+    zoomFit.click();
+    check('Fit resets zoom and follow', readZoom() === 1 && st.follow === -1 && followSel.value === '', 'zoom ' + readZoom());
+    setTime(t);
+  }
+
   function selftest() {
     var out = $('selftest');
     var errs = window.__wmrErrors || [];
@@ -282,6 +394,7 @@
       lines.push((cond ? 'ok   ' : 'FAIL ') + name + (detail ? ' (' + detail + ')' : ''));
       if (!cond) ok = false;
     };
+    viewChecks.check = check;
     var finish = function () {
       check('no console errors', errs.length === 0, errs.join(' | '));
       out.textContent = (ok ? 'PASS' : 'FAIL') + ' t=' + readTime().toFixed(2) + '\n' + lines.join('\n');
@@ -313,6 +426,7 @@
         pause();
         speedSel.value = '1';
         setTime(mid);
+        viewChecks(mid);
         finish();
       }, 500);
     }, 1000);
@@ -327,6 +441,32 @@
   playBtn.addEventListener('click', function () { if (st.playing) pause(); else play(); });
   scrub.addEventListener('input', function () { setTime(parseFloat(scrub.value)); });
   scenSel.addEventListener('change', function () { selectScenario(parseInt(scenSel.value, 10) || 0); });
+  if (zoomIn) zoomIn.addEventListener('click', function () { zoomBy(2); });
+  if (zoomOut) zoomOut.addEventListener('click', function () { zoomBy(0.5); });
+  if (zoomFit) zoomFit.addEventListener('click', fit);
+  if (followSel) followSel.addEventListener('change', function () { setFollow(followSel.value === '' ? -1 : parseInt(followSel.value, 10)); });
+  canvas.addEventListener('wheel', function (ev) {
+    ev.preventDefault();
+    var p = canvasPoint(ev);
+    /* deltaY of one wheel notch is about 100 (pixels) or 3 (lines): a notch zooms by about 1.35 */
+    var d = ev.deltaMode === 1 ? 33 * ev.deltaY : ev.deltaMode === 2 ? 300 * ev.deltaY : ev.deltaY;
+    zoomBy(Math.exp(-0.003 * Math.max(-300, Math.min(300, d))), p.x, p.y);
+  }, { passive: false });
+  canvas.addEventListener('pointerdown', function (ev) {
+    if (!st.shown) return;
+    st.drag = { x: ev.clientX, y: ev.clientY, cx: st.shown.cx, cy: st.shown.cy, s: st.shown.s };
+    if (canvas.setPointerCapture) canvas.setPointerCapture(ev.pointerId);
+  });
+  canvas.addEventListener('pointermove', function (ev) {
+    var d = st.drag;
+    if (!d) return;
+    if (st.follow >= 0 && Math.abs(ev.clientX - d.x) + Math.abs(ev.clientY - d.y) > 3) setFollow(-1);
+    st.centre = { x: d.cx - (ev.clientX - d.x) / d.s, y: d.cy + (ev.clientY - d.y) / d.s };
+    draw();
+  });
+  var endDrag = function () { st.drag = null; };
+  canvas.addEventListener('pointerup', endDrag);
+  canvas.addEventListener('pointercancel', endDrag);
   window.addEventListener('resize', resize);
   selectScenario(0);
   resize();

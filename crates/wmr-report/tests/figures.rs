@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 use wmr_report::style::{self, Rgb};
-use wmr_report::{file_stem, write_figures, Figure, FigureKind, LogRow, Series, MAX_POINTS_PER_SERIES};
+use wmr_report::{file_stem, write_figures, write_figures_with, Figure, FigureKind, FigureOptions, LogRow, Series, MAX_POINTS_PER_SERIES};
 
 const WHITE: [u8; 3] = [255, 255, 255];
 
@@ -95,10 +95,15 @@ fn svgs_parse_with_one_line_per_series_and_panel_and_a_legend() {
     let dir = tempfile::tempdir().unwrap();
     let figs = write_figures(dir.path(), "circle", &series(&runs)).unwrap();
     // Panels per figure; each controller has one polyline per panel plus its legend swatch.
+    // The fixture's kinematic + PD is still 0.15 m off after the transient (the first 4 s),
+    // visible at full scale: the trajectory gets no magnified panel. Velocity errors: two
+    // panels and their zooms after the transient; posture errors: three and the log norm.
     let panels = |k: FigureKind| match k {
         FigureKind::Trajectory | FigureKind::Lyapunov => 1,
-        FigureKind::VelocityErrors | FigureKind::Torques => 2,
-        FigureKind::PostureErrors | FigureKind::NnWeights => 3,
+        FigureKind::VelocityErrors | FigureKind::PostureErrors => 4,
+        FigureKind::NnWeights => 3,
+        // Two fitted panels (lines cut where they leave the fitted axis) and the transient.
+        FigureKind::Torques => 3,
         other => panic!("{other:?} is not drawn for the study's controllers"),
     };
     for f in &figs {
@@ -110,8 +115,8 @@ fn svgs_parse_with_one_line_per_series_and_panel_and_a_legend() {
         let colours = style::colours(f.series.iter().map(String::as_str));
         for (c, colour) in f.series.iter().zip(colours) {
             let n = strokes.get(&colour.hex()).copied().unwrap_or(0);
-            if f.kind == FigureKind::NnWeights {
-                // ‖V̂‖ is dashed: many short polylines.
+            if matches!(f.kind, FigureKind::NnWeights | FigureKind::Torques) {
+                // ‖V̂‖ and the transient's τ_L are dashed: many short polylines.
                 assert!(n > panels(f.kind) + 1, "{name}: {c}: {n}");
             } else {
                 assert_eq!(n, panels(f.kind) + 1, "{name}: {c}: {strokes:?}");
@@ -216,7 +221,7 @@ fn gaps_open_loop_runs_and_missing_nn_data() {
     let k = by_kind(&figs);
     let unknown = style::EXTRA[0].hex();
     assert_eq!(polyline_points(&k[&FigureKind::Trajectory].svg, &unknown).len(), 1 + 2);
-    assert_eq!(polyline_points(&k[&FigureKind::PostureErrors].svg, &unknown).len(), 1 + 3 * 2);
+    assert_eq!(polyline_points(&k[&FigureKind::PostureErrors].svg, &unknown).len(), 1 + 4 * 2);
 }
 
 #[test]
@@ -278,4 +283,106 @@ fn unknown_controllers_get_palette_colours_in_order() {
     }
     let (_, texts) = svg_summary(&traj.svg);
     assert!(texts.iter().any(|t| t == "mine") && texts.iter().any(|t| t == "yours") && texts.iter().any(|t| t == "NN inverse model"));
+}
+
+/// The y-axis tick labels of an SVG's panels, top to bottom, split where the labels' y pixel
+/// jumps back up (a new panel).
+fn texts_with_y(path: &Path) -> Vec<(String, f64, f64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    doc.descendants()
+        .filter(|n| n.tag_name().name() == "text")
+        .map(|n| {
+            let x = n.attribute("x").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+            let y = n.attribute("y").and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+            (n.text().unwrap_or("").trim().to_string(), x, y)
+        })
+        .collect()
+}
+
+#[test]
+fn steady_state_views_zoom_log_and_magnify() {
+    // One robot converging fast (errors ~1e-6 m after the transient): at full scale its path
+    // lies on the reference, so the trajectory gets an "error ×k" panel.
+    let runs = vec![("nn", common::circle_run(30.0, 100.0, 0.9, true)), ("computed_torque", common::circle_run(30.0, 100.0, 0.7, false))];
+    let dir = tempfile::tempdir().unwrap();
+    let figs = write_figures(dir.path(), "fast", &series(&runs)).unwrap();
+    let k = by_kind(&figs);
+    let traj = k[&FigureKind::Trajectory];
+    let note = traj.notes.iter().find(|n| n.starts_with("error ×")).unwrap_or_else(|| panic!("no magnification: {:?}", traj.notes));
+    let factor: f64 = note["error ×".len()..].split(':').next().unwrap().parse().unwrap();
+    // The largest steady-state error (t ≥ 6 s, 20 % of 30 s), from the logs.
+    let max_err = runs
+        .iter()
+        .flat_map(|(_, rows)| rows.iter().filter(|r| r.t >= 6.0))
+        .map(|r| (r.pose[0] - r.ref_pose[0]).hypot(r.pose[1] - r.ref_pose[1]))
+        .fold(0.0, f64::max);
+    let size = 2.0 * common::RADIUS;
+    // k·e is at most 5 % of the path's size and more than 2 % (a 1-2-5 step below 5 %).
+    assert!(factor * max_err <= 0.05 * size * (1.0 + 1e-9) && factor * max_err > 0.02 * size, "k = {factor}, e = {max_err}");
+    let first_digit = factor / 10f64.powf(factor.log10().floor());
+    assert!([1.0, 2.0, 5.0].iter().any(|d| (first_digit - d).abs() < 1e-9), "k = {factor}");
+    // Both panels draw each robot: one polyline each plus the legend swatch.
+    let nn_colour = style::colours(["nn"])[0].hex();
+    assert_eq!(polyline_points(&traj.svg, &nn_colour).len(), 3);
+    let (_, texts) = svg_summary(&traj.svg);
+    assert!(texts.iter().any(|t| t == "y [m], error magnified"), "{texts:?}");
+
+    // Posture errors: the log panel of ‖(e_x, e_y)‖ with the transient's end marked.
+    let (_, texts) = svg_summary(&k[&FigureKind::PostureErrors].svg);
+    for want in ["‖(e_x, e_y)‖ [m], log", "transient end"] {
+        assert!(texts.iter().any(|t| t == want), "missing {want:?}");
+    }
+    // Its ticks are powers of ten spanning the decades the error falls through.
+    let ticks: Vec<String> = texts.iter().filter(|t| t.starts_with("10")).cloned().collect();
+    assert!(ticks.len() >= 3, "{ticks:?}");
+
+    // Velocity errors: zoom panels after the transient, whose own time axis starts there.
+    let vel = k[&FigureKind::VelocityErrors];
+    assert!(vel.notes.iter().any(|n| n.contains("t ≥ 6.000 s")), "{:?}", vel.notes);
+    let (_, texts) = svg_summary(&vel.svg);
+    assert!(texts.iter().any(|t| t == "e_v [m/s], zoom") && texts.iter().any(|t| t == "e_ω [rad/s], zoom"));
+    // A zoomed axis has tick labels only from 6 s on: count "0" ticks per panel (only the
+    // two full panels start at t = 0).
+    let zeros = texts_with_y(&vel.svg).iter().filter(|(t, _, _)| t == "0").count();
+    assert!(zeros >= 2, "{zeros}");
+
+    // Torques: the big start is off the fitted axis, said so, and drawn on its own panel.
+    let tq = k[&FigureKind::Torques];
+    assert!(tq.notes.iter().any(|n| n.starts_with("τ_R axis fitted to t ≥ 6.000 s")), "{:?}", tq.notes);
+    assert!(tq.notes.iter().any(|n| n.contains("at full range")), "{:?}", tq.notes);
+}
+
+#[test]
+fn fitted_torque_axes_hold_the_steady_state_and_clip_the_rest() {
+    let runs = vec![("computed_torque", common::circle_run(30.0, 100.0, 0.7, false))];
+    let dir = tempfile::tempdir().unwrap();
+    let figs = write_figures(dir.path(), "tq", &series(&runs)).unwrap();
+    let tq = by_kind(&figs)[&FigureKind::Torques];
+    let colour = style::colours(["computed_torque"])[0].hex();
+    let lines = polyline_points(&tq.svg, &colour);
+    // The first panel's solid lines (below the legend, above the second panel) stay inside
+    // its plotting area: below the note drawn over the panel. (Unclipped, they would be
+    // pinned to the panel's top edge, over the note.)
+    let text = texts_with_y(&tq.svg);
+    let note_y = text.iter().find(|(t, _, _)| t.starts_with("τ_R axis fitted")).unwrap().2;
+    let next = text.iter().find(|(t, _, _)| t == "τ_L [N·m]").unwrap();
+    let top_of_next_panel = next.2 - 150.0;
+    let legend_y = text.iter().find(|(t, _, _)| t == "backstepping CT").unwrap().2;
+    let first: Vec<&(f64, f64)> = lines.iter().flatten().filter(|p| p.1 > legend_y + 5.0 && p.1 < top_of_next_panel).collect();
+    assert!(!first.is_empty());
+    let lo = first.iter().fold(f64::MAX, |a, p| a.min(p.1));
+    assert!(lo > note_y + 5.0, "a line reaches y = {lo} px, the note is at {note_y} px");
+}
+
+#[test]
+fn transient_option_moves_the_zoom() {
+    let runs = common::study(20.0, 100.0);
+    let dir = tempfile::tempdir().unwrap();
+    let figs = write_figures_with(dir.path(), "opt", &series(&runs), &FigureOptions { transient: Some(10.0) }).unwrap();
+    let vel = by_kind(&figs)[&FigureKind::VelocityErrors];
+    assert!(vel.notes.iter().any(|n| n.contains("t ≥ 10.00 s")), "{:?}", vel.notes);
+    // No transient: no zoom panels, no fitted torques.
+    let figs = write_figures_with(dir.path(), "none", &series(&runs), &FigureOptions { transient: Some(0.0) }).unwrap();
+    assert!(figs.iter().all(|f| f.notes.iter().all(|n| !n.contains("zoom") && !n.contains("fitted"))));
 }

@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use wmr_report::style;
 use wmr_report::{
-    render_report, write_figures, write_report, Difference, LogRow, Outcome, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table,
-    Verdict,
+    render_report, write_boxplots, write_figures, write_pareto, write_report, Comparison, Difference, Front, LogRow, MetricSamples,
+    Outcome, ParetoPanel, ParetoPoint, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
 };
 
 const HOSTILE: &str = "<script>alert(1)</script>";
@@ -36,13 +36,37 @@ fn scenario<'a>(name: &str, dir: &Path, runs: &'a [(&'static str, Vec<LogRow>)])
     }
 }
 
+fn comparison(opponent: &str, subject_mean: f64, opponent_mean: f64, outcome: Outcome) -> Comparison {
+    let d = subject_mean - opponent_mean;
+    Comparison {
+        scenario: "circle".into(),
+        subject: "nn".into(),
+        opponent: opponent.into(),
+        subject_mean,
+        opponent_mean,
+        diff_mean: d,
+        ci_low: (1.2 * d).min(0.8 * d),
+        ci_high: (1.2 * d).max(0.8 * d),
+        confidence: 0.95,
+        margin: 1e-3,
+        n: 20,
+        outcome,
+        matched_effort: "holds at 60 N²m²s".into(),
+    }
+}
+
 fn verdicts() -> Vec<Verdict> {
     vec![
         Verdict {
             claim: "NN tracks better than backstepping".into(),
             outcome: Outcome::Reproduced,
             evidence: "RMS e_y 0.01 vs 0.02 m".into(),
-            ..Default::default()
+            setup: "20 replicates, paired".into(),
+            comparisons: vec![
+                comparison("computed_torque", 0.01, 0.02, Outcome::Reproduced),
+                comparison("kinematic_pd", 1.9e-7, 2.0e-6, Outcome::Inconclusive),
+                comparison("nn_untrained", 0.05, 0.01, Outcome::Refuted),
+            ],
         },
         Verdict { claim: "NN rejects disturbances".into(), outcome: Outcome::Refuted, evidence: "no".into(), ..Default::default() },
         Verdict { claim: "weights settle".into(), outcome: Outcome::Inconclusive, evidence: "not run".into(), ..Default::default() },
@@ -53,12 +77,14 @@ fn verdicts() -> Vec<Verdict> {
 fn report_has_every_section_and_is_self_contained() {
     let runs = common::study(20.0, 100.0);
     let dir = tempfile::tempdir().unwrap();
+    let mut first = scenario("circle", dir.path(), &runs);
+    study_parts(&mut first, dir.path());
     let report = Report {
         title: "wmr study".into(),
         summary: "Synthetic data.".into(),
         verdicts: verdicts(),
-        scenarios: vec![scenario("circle", dir.path(), &runs), scenario("circle_2", dir.path(), &runs)],
-        ..Default::default()
+        pareto: pareto(dir.path(), "circle"),
+        scenarios: vec![first, scenario("circle_2", dir.path(), &runs)],
     };
     let path = dir.path().join("report.html");
     write_report(&path, &report).unwrap();
@@ -67,9 +93,33 @@ fn report_has_every_section_and_is_self_contained() {
     for needle in [
         "<title>wmr study</title>",
         "id=\"verdicts\"",
-        "✓ yes",
-        "✗ no",
-        "– undecided",
+        "<td class=\"verdict reproduced\">✓ reproduced</td>",
+        "<td class=\"verdict refuted\">✗ refuted</td>",
+        "<td class=\"verdict inconclusive\">? inconclusive</td>",
+        "<b>Setup.</b>",
+        "20 replicates, paired",
+        "<details><summary>3 paired comparisons: 1 reproduced, 1 refuted, 1 inconclusive</summary>",
+        // The comparison rows: labels, means, difference, interval, margin, n, outcome, effort.
+        "<td>circle</td><td>NN inverse model</td><td>backstepping CT</td><td class=\"num\">0.01000</td><td class=\"num\">0.02000</td>\
+         <td class=\"num\">-0.01000</td><td class=\"num\">95 %: [-0.01200, -0.008000]</td><td class=\"num\">0.001000</td><td class=\"num\">20</td>\
+         <td class=\"verdict reproduced\">✓ reproduced</td><td>holds at 60 N²m²s</td>",
+        // Sub-millimetre means in scientific notation, never 0.0000.
+        "<td class=\"num\">1.90e-7</td><td class=\"num\">2.00e-6</td><td class=\"num\">-1.81e-6</td><td class=\"num\">95 %: [-2.17e-6, -1.45e-6]</td>",
+        "<td>NN untrained</td>",
+        "<h3>Across the replicates</h3>",
+        "<th>mean [m]</th>",
+        "<h3>At the common effort budget</h3>",
+        "<th>error at 60 N²m²s [m]</th>",
+        "id=\"fig-0-boxplots\"",
+        "id=\"pareto\"",
+        "<a href=\"#pareto\">Accuracy against effort</a>",
+        "id=\"fig-pareto-pareto\"",
+        "href=\"pareto.svg\"",
+        "id=\"zoom-in\"",
+        "id=\"zoom-out\"",
+        "id=\"zoom-fit\"",
+        "id=\"follow\"",
+        "<code>nn_no_emod</code>",
         "id=\"scenario-0\"",
         "id=\"scenario-1\"",
         "Scenario: circle_2",
@@ -94,8 +144,14 @@ fn report_has_every_section_and_is_self_contained() {
     for speed in ["0.5", "1", "2", "5", "10"] {
         assert!(html.contains(&format!("<option value=\"{speed}\"")), "speed {speed}");
     }
-    // 2 scenarios × 6 figures, all embedded.
-    assert_eq!(html.matches("<img loading=\"lazy\"").count(), 12);
+    // 2 scenarios × 6 figures, the box plots and the Pareto figure, all embedded.
+    assert_eq!(html.matches("<img loading=\"lazy\"").count(), 12 + 2);
+    // The Pareto section comes before the playback and the scenarios.
+    assert!(html.find("id=\"pareto\"").unwrap() < html.find("id=\"playback-section\"").unwrap());
+    // Each outcome word appears in the verdict table.
+    for o in [Outcome::Reproduced, Outcome::Refuted, Outcome::Inconclusive] {
+        assert!(html.contains(&format!("class=\"verdict {}\"", o.label())), "{o:?}");
+    }
     // Same colours as the figures (the fixture runs the seed's three controllers).
     for k in &style::KNOWN[..3] {
         assert!(html.contains(&format!("\"color\":\"{}\"", k.colour.hex())), "{}", k.key);
@@ -105,6 +161,41 @@ fn report_has_every_section_and_is_self_contained() {
         assert!(!html.contains(bad), "found {bad:?}");
     }
     assert!(html.contains("Content-Security-Policy"));
+}
+
+/// The population parts of a scenario: a statistics table, box plots and the budget table.
+fn study_parts(sc: &mut ScenarioReport, dir: &Path) {
+    sc.population = Table {
+        headers: ["controller", "mean [m]", "CI low [m]", "CI high [m]"].map(String::from).to_vec(),
+        rows: vec![vec!["nn".into(), "0.01000".into(), "0.009000".into(), "0.01100".into()]],
+    };
+    let metric = MetricSamples {
+        label: "RMS error [m]".into(),
+        log_scale: false,
+        groups: vec![("nn".into(), vec![0.01, 0.012, 0.011]), ("computed_torque".into(), vec![0.02, 0.021, 0.019])],
+    };
+    sc.boxplots = write_boxplots(dir, &sc.name, &[metric]).unwrap();
+    sc.budget = Table {
+        headers: ["controller", "error at 60 N²m²s [m]"].map(String::from).to_vec(),
+        rows: vec![vec!["nn".into(), "0.01200".into()]],
+    };
+}
+
+fn pareto(dir: &Path, scenario: &str) -> Option<wmr_report::Figure> {
+    let front = |c: &str| Front {
+        controller: c.into(),
+        points: [0.5, 1.0, 2.0].into_iter().map(|g| ParetoPoint { effort: 40.0 * g, error: 0.01 / g, gain_scale: g }).collect(),
+    };
+    write_pareto(
+        dir,
+        &[ParetoPanel {
+            scenario: scenario.into(),
+            fronts: vec![front("nn"), front("computed_torque")],
+            budget: Some(60.0),
+            ..Default::default()
+        }],
+    )
+    .unwrap()
 }
 
 #[test]
@@ -121,6 +212,14 @@ fn text_from_scenarios_is_escaped() {
     sc.runs[1].controller = HOSTILE.into();
     let hostile_rows = runs[0].1.clone();
     sc.series.push(Series { controller: "</script><script>alert(3)</script>", rows: &hostile_rows, signals: &[] });
+    study_parts(&mut sc, dir.path());
+    sc.population.headers.push(HOSTILE.into());
+    sc.population.rows[0].push("<img src=x onerror=alert(5)>".into());
+    sc.budget.rows[0][0] = HOSTILE.into();
+    let mut c = comparison(HOSTILE, 1.0, 2.0, Outcome::Refuted);
+    c.scenario = "</td></tr></table><script>alert(6)</script>".into();
+    c.subject = HOSTILE.into();
+    c.matched_effort = "<img src=x onerror=alert(7)>".into();
     let report = Report {
         title: HOSTILE.into(),
         summary: HOSTILE.into(),
@@ -128,14 +227,15 @@ fn text_from_scenarios_is_escaped() {
             claim: HOSTILE.into(),
             outcome: Outcome::Inconclusive,
             evidence: "<img src=x onerror=alert(4)>".into(),
-            ..Default::default()
+            setup: "</details><script>alert(8)</script>".into(),
+            comparisons: vec![c],
         }],
+        pareto: pareto(dir.path(), HOSTILE),
         scenarios: vec![sc],
-        ..Default::default()
     };
     let html = render_report(&report, Some(dir.path())).unwrap();
     assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
-    for raw in ["<script>alert", "<img src=x", "</pre><script>", "<b>r</b>"] {
+    for raw in ["<script>alert", "<img src=x", "</pre><script>", "<b>r</b>", "</td></tr></table><script>", "</details><script>"] {
         assert!(!html.contains(raw), "raw {raw:?} in output");
     }
     // The playback JSON escapes '<' so the data block cannot close its script element.
