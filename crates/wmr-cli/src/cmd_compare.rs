@@ -507,6 +507,7 @@ fn write_report(
                 })
                 .collect(),
             budget,
+            error_label: "RMS position error after the transient [m]".into(),
         });
         let budget_rows = match budget {
             None => Vec::new(),
@@ -518,9 +519,9 @@ fn write_report(
                     vec![
                         f.controller.clone(),
                         format!("{b:.1}"),
-                        f.error_at(b).map_or("not reached".into(), study::sig),
+                        f.error_at(b).map_or("not reached".into(), report::format_number),
                         own.map_or("-".into(), |p| format!("{:.1}", p.effort)),
-                        own.map_or("-".into(), |p| study::sig(p.error)),
+                        own.map_or("-".into(), |p| report::format_number(p.error)),
                     ]
                 })
                 .collect(),
@@ -553,7 +554,7 @@ fn write_report(
             .iter()
             .map(|v| report::Verdict {
                 claim: v.claim.clone(),
-                outcome: outcome(v.outcome),
+                outcome: v.outcome,
                 evidence: v.evidence.summary.clone(),
                 setup: v.setup.clone(),
                 comparisons: v
@@ -574,7 +575,7 @@ fn write_report(
                             confidence: i.map_or(v.evidence.confidence_each, |i| i.confidence),
                             margin: c.margin,
                             n: i.map_or(0, |i| i.n),
-                            outcome: outcome(c.outcome),
+                            outcome: c.outcome,
                             matched_effort: c.matched_effort.as_ref().map_or(String::new(), |m| match m.opponent_error {
                                 Some(e) => format!(
                                     "{}: at {:.1} N²m²s {} {} m vs {} m",
@@ -598,14 +599,6 @@ fn write_report(
     };
     report::write_report(&out.join("report.html"), &rep)?;
     Ok(())
-}
-
-fn outcome(o: wmr_sim::stats::Outcome) -> report::Outcome {
-    match o {
-        wmr_sim::stats::Outcome::Reproduced => report::Outcome::Reproduced,
-        wmr_sim::stats::Outcome::Refuted => report::Outcome::Refuted,
-        _ => report::Outcome::Inconclusive,
-    }
 }
 
 /// The page title from the controllers that ran: the first three by their labels, and how

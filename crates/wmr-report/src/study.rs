@@ -12,30 +12,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::fs;
 use std::path::Path;
 
-/// The outcome of a claim or of one comparison: decided from a paired confidence interval and
-/// a practical-significance margin by the caller.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum Outcome {
-    /// The interval lies beyond the margin on the claim's side.
-    Reproduced,
-    /// The interval lies beyond the margin on the other side.
-    Refuted,
-    /// Neither: the interval overlaps the margin (or a run is missing).
-    #[default]
-    Inconclusive,
-}
-
-impl Outcome {
-    /// `reproduced`, `refuted` or `inconclusive` (the words of `verdicts.json`).
-    pub fn label(self) -> &'static str {
-        match self {
-            Outcome::Reproduced => "reproduced",
-            Outcome::Refuted => "refuted",
-            Outcome::Inconclusive => "inconclusive",
-        }
-    }
-}
+/// The outcome of a claim or of one comparison, decided by the caller from a paired confidence
+/// interval and a practical-significance margin ([`wmr_sim::stats::decide`]).
+pub use wmr_sim::stats::Outcome;
 
 /// One paired comparison behind a verdict: `subject − opponent` of a metric over the same
 /// replicates.
