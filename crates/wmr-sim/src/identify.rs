@@ -341,13 +341,13 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
     model.platform_mass = mc;
     model.com_offset = d;
     model.platform_inertia = ic;
-    if !(mc > 0.0) {
+    if mc.is_nan() || mc <= 0.0 {
         warnings.push(format!(
             "the derived platform mass m_c = m − 2 m_w = {} kg is not positive: the model is not physical (check wheel_mass and the logs)",
             sig(mc)
         ));
     }
-    if !(ic > 0.0) {
+    if ic.is_nan() || ic <= 0.0 {
         warnings.push(format!(
             "the derived platform inertia I_c = I − m_c d² − 2 m_w L² − 2 I_m = {} kg m² is not positive: the model is not physical (check the wheel inertias and the logs)",
             sig(ic)
@@ -418,7 +418,7 @@ fn check_inputs(geometry: &RobotParams, settings: &IdentifySettings) -> Result<(
     if settings.min_blocks < 2 {
         return bad("min_blocks", settings.min_blocks as f64, "an integer >= 2");
     }
-    if !(settings.max_condition > 1.0) {
+    if settings.max_condition.is_nan() || settings.max_condition <= 1.0 {
         return bad("max_condition", settings.max_condition, "a number > 1");
     }
     Ok(())
@@ -479,8 +479,8 @@ impl Regression {
                 let dt = b.t - a.t;
                 let mut tau = [0.0; 2];
                 for p in w.windows(2) {
-                    for e in 0..2 {
-                        tau[e] += p[0].torque[e] * (p[1].t - p[0].t) / dt;
+                    for (acc, held) in tau.iter_mut().zip(p[0].torque) {
+                        *acc += held * (p[1].t - p[0].t) / dt;
                     }
                 }
                 let (vd, wd) = ((b.nu[0] - a.nu[0]) / dt, (b.nu[1] - a.nu[1]) / dt);
@@ -508,7 +508,7 @@ impl Regression {
     fn solve(&self, max_condition: f64) -> Result<Solution, IdentifyError> {
         let norms: Vec<f64> = (0..N_THETA).map(|j| self.x.column(j).norm()).collect();
         let scale_max = norms.iter().copied().fold(0.0, f64::max);
-        let zero: Vec<usize> = (0..N_THETA).filter(|&j| !(norms[j] > 1e-12 * scale_max.max(f64::MIN_POSITIVE))).collect();
+        let zero: Vec<usize> = (0..N_THETA).filter(|&j| norms[j].is_nan() || norms[j] <= 1e-12 * scale_max.max(f64::MIN_POSITIVE)).collect();
         if !zero.is_empty() {
             let parameters: Vec<String> = zero.iter().map(|&j| THETA_NAMES[j].to_string()).collect();
             let needs: Vec<&str> = zero.iter().map(|&j| THETA_NEEDS[j]).collect();
@@ -519,8 +519,8 @@ impl Regression {
             });
         }
         let mut xs = self.x.clone();
-        for j in 0..N_THETA {
-            xs.column_mut(j).scale_mut(1.0 / norms[j]);
+        for (j, norm) in norms.iter().enumerate() {
+            xs.column_mut(j).scale_mut(1.0 / norm);
         }
         let qr = xs.qr();
         let mut qty = self.y.clone();
@@ -531,7 +531,7 @@ impl Regression {
         let s = svd.singular_values;
         let (smax, smin) = (s.max(), s.min());
         let condition = if smin > 0.0 { smax / smin } else { f64::INFINITY };
-        if !(condition <= max_condition) {
+        if condition.is_nan() || condition > max_condition {
             // The right singular vectors of the small singular values span the directions the
             // logs do not determine; name the parameters with large components there.
             let vt = svd.v_t.expect("asked for V");

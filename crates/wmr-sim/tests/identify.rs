@@ -142,7 +142,7 @@ fn intervals_are_calibrated_under_autocorrelated_noise() {
     for rep in 0..60u64 {
         let mut g = SplitMix64::new(1000 + rep);
         // Smooth velocities: sums of sinusoids with random phases.
-        let ph: Vec<f64> = (0..6).map(|_| g.uniform_in(0.0, 6.283)).collect();
+        let ph: Vec<f64> = (0..6).map(|_| g.uniform_in(0.0, std::f64::consts::TAU)).collect();
         let nu = |t: f64| {
             [
                 0.5 + 0.4 * (0.7 * t + ph[0]).sin() + 0.2 * (1.9 * t + ph[1]).sin() + 0.1 * (3.1 * t + ph[2]).sin(),
