@@ -197,7 +197,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
 const BOX_METRICS: [(&str, &str, bool); 4] = [
     (experiment::HEADLINE, "RMS position error after the transient [m]", true),
     ("pos_max_m", "largest position error [m]", false),
-    (experiment::EFFORT, "control effort ∫‖τ‖²dt [N²m²s]", true),
+    (experiment::EFFORT, "control effort Σ‖τ‖²·Δt [N²·m²·s]", true),
     ("torque_peak_Nm", "peak wheel torque [N·m]", false),
 ];
 
@@ -212,9 +212,14 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
             let role = serde_json::to_value(a.role)?.as_str().unwrap_or_default().to_string();
             for (i, r) in a.rows.iter().enumerate() {
                 write!(csv, "{name},{i},{},{},{},{role},{},", r.seed, csv_field(&a.name), csv_field(&a.kind), r.status.label())?;
-                match &r.metrics {
-                    Some(m) => m.write_csv_row(&mut csv)?,
-                    None => write!(csv, "{}", ",".repeat(Metrics::NAMES.len() - 1))?,
+                let values = r.metrics.map(|m| m.fields().map(|(_, v)| v));
+                for k in 0..Metrics::NAMES.len() {
+                    if k > 0 {
+                        csv.push(b',');
+                    }
+                    if let Some(x) = values.and_then(|v| v[k]) {
+                        write!(csv, "{x}")?;
+                    }
                 }
                 writeln!(csv, ",{}", csv_field(&r.message))?;
             }

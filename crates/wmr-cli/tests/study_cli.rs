@@ -248,3 +248,35 @@ fn report_header_follows_the_setup() {
         assert!(title.contains("kinematic + PD vs backstepping CT") && !title.contains("NN"), "{title}");
     }
 }
+
+/// The population's files are the same bytes whatever the thread count.
+#[test]
+fn population_files_do_not_depend_on_threads() {
+    let dir = tmpdir("threads");
+    std::fs::write(
+        dir.join("short.toml"),
+        "name = 'short'\n[simulation]\nduration = 4.0\n[robot]\nplatform_mass = 22.0\n[model]\nplatform_mass = 17.0\n\
+         [initial]\npose = [0.0, -0.3, 0.2]\n[[disturbance]]\nkind = 'torque_noise'\nstd = [0.2, 0.2]\nbandwidth = 5.0\n\
+         [[controller]]\nkind = 'kinematic_pd'\n[[controller]]\nkind = 'computed_torque'\n",
+    )
+    .unwrap();
+    let files = |threads: &str| {
+        let out = format!("out{threads}");
+        let o = Command::new(env!("CARGO_BIN_EXE_wmr"))
+            .args(["compare", "short.toml", "--out", &out, "--replicates", "6", "--sweep-replicates", "2", "--no-figures", "-q"])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        ["replicates.csv", "statistics.csv", "pareto.csv", "verdicts.json"].map(|f| std::fs::read(dir.join(&out).join(f)).unwrap())
+    };
+    let (one, two) = (files("1"), files("2"));
+    assert!(one == two, "outputs differ between 1 and 2 threads");
+    let rep = String::from_utf8(one[0].clone()).unwrap();
+    // kinematic_pd, computed_torque and computed torque with the identified model.
+    assert_eq!(rep.lines().count(), 1 + 6 * 3);
+    // The replicates differ from each other (noise seed and start pose are drawn).
+    let seeds: std::collections::HashSet<&str> = rep.lines().skip(1).map(|l| l.split(',').nth(2).unwrap()).collect();
+    assert_eq!(seeds.len(), 6);
+}

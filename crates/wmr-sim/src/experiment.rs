@@ -564,7 +564,8 @@ fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &
     Some(MatchedEffort { budget: p.effort, subject_error: p.error, opponent_error: opp, result, replicates: r })
 }
 
-fn describe_comparison(c: &Comparison) -> String {
+/// One comparison in words: means, difference, interval, margin and outcome.
+pub fn describe_comparison(c: &Comparison) -> String {
     match &c.interval {
         None => format!("{} vs {} on {}: no interval (runs missing or diverged)", c.subject, c.opponent, c.scenario),
         Some(i) => format!(
@@ -728,7 +729,7 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
     // Claim 2: NNs that start without the true robot's training against computed torque.
     for (id, row, words) in [
         ("claim_2_untrained", "nn_untrained", "an NN without any training (Ŵ = 0)"),
-        ("claim_2_other_robot", "nn_other_robot", "an NN trained offline on the nominal robot, not the true one"),
+        ("claim_2_other_robot", "nn_other_robot", "an NN trained offline on the nominal robot (not on the true one)"),
     ] {
         let pairs: Vec<&ScenarioStudy> = studies.iter().filter(|s| s.arm(row).is_some() && s.arm("computed_torque").is_some()).collect();
         let each = stats::bonferroni(settings.confidence, pairs.len());
@@ -773,15 +774,8 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
 }
 
 fn evidence(summary: String, comparisons: Vec<Comparison>, settings: &StudySettings, each: f64) -> Evidence {
-    let mut s = summary;
-    for c in &comparisons {
-        s.push(' ');
-        s.push_str(&describe_comparison(c));
-        s.push(';');
-    }
-    let s = s.trim_end_matches(';').to_string();
     Evidence {
-        summary: s,
+        summary,
         replicates: settings.replicates,
         margin: settings.margin,
         confidence: settings.confidence,

@@ -508,7 +508,8 @@ impl Regression {
     fn solve(&self, max_condition: f64) -> Result<Solution, IdentifyError> {
         let norms: Vec<f64> = (0..N_THETA).map(|j| self.x.column(j).norm()).collect();
         let scale_max = norms.iter().copied().fold(0.0, f64::max);
-        let zero: Vec<usize> = (0..N_THETA).filter(|&j| norms[j].is_nan() || norms[j] <= 1e-12 * scale_max.max(f64::MIN_POSITIVE)).collect();
+        let zero: Vec<usize> =
+            (0..N_THETA).filter(|&j| norms[j].is_nan() || norms[j] <= 1e-12 * scale_max.max(f64::MIN_POSITIVE)).collect();
         if !zero.is_empty() {
             let parameters: Vec<String> = zero.iter().map(|&j| THETA_NAMES[j].to_string()).collect();
             let needs: Vec<&str> = zero.iter().map(|&j| THETA_NEEDS[j]).collect();
@@ -597,27 +598,12 @@ impl Regression {
 }
 
 /// `t_{0.975, df}`, the two-sided 95 % critical value of Student's t with `df` degrees of
-/// freedom: exact (6 decimals) for `df ≤ 30`, the Cornish–Fisher expansion (Abramowitz &
-/// Stegun 26.7.5, error below 1e-6 there) above.
+/// freedom ([`crate::stats::t_quantile`]; infinite for `df = 0`).
 pub fn t975(df: usize) -> f64 {
-    const TABLE: [f64; 30] = [
-        12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157, 2.228139, 2.200985, 2.178813, 2.160369,
-        2.144787, 2.131450, 2.119905, 2.109816, 2.100922, 2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529,
-        2.051831, 2.048407, 2.045230, 2.042272,
-    ];
     if df == 0 {
         return f64::INFINITY;
     }
-    if df <= 30 {
-        return TABLE[df - 1];
-    }
-    let z: f64 = 1.959_963_984_540_054;
-    let n = df as f64;
-    let (z3, z5, z7, z9) = (z.powi(3), z.powi(5), z.powi(7), z.powi(9));
-    z + (z3 + z) / (4.0 * n)
-        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * n * n)
-        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * n.powi(3))
-        + (79.0 * z9 + 776.0 * z7 + 1482.0 * z5 - 1920.0 * z3 - 945.0 * z) / (92160.0 * n.powi(4))
+    crate::stats::t_quantile(0.975, df as f64)
 }
 
 /// Four significant figures, for messages (exponent form below 1e-3 and from 1e6).
@@ -779,12 +765,6 @@ mod tests {
         for (df, t) in [(40, 2.021075), (60, 2.000298), (120, 1.979930), (100000, 1.959987)] {
             assert!((t975(df) - t).abs() < 2e-6, "df {df}: {} vs {t}", t975(df));
         }
-        // The expansion continues the table smoothly at df 30.
-        let cf = {
-            let z: f64 = 1.959_963_984_540_054;
-            let n = 30.0f64;
-            z + (z.powi(3) + z) / (4.0 * n) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * n * n)
-        };
-        assert!((cf - t975(30)).abs() < 1e-3);
+        assert_eq!(t975(0), f64::INFINITY);
     }
 }
