@@ -591,7 +591,7 @@ fn write_report(
                                     study::sig(e)
                                 ),
                                 None => {
-                                    format!("{} ({} N²m²s is outside {}'s gain sweep)", m.result, format!("{:.1}", m.budget), c.opponent)
+                                    format!("{} ({:.1} N²m²s is outside {}'s gain sweep)", m.result, m.budget, c.opponent)
                                 }
                             }),
                         }

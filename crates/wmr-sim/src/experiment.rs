@@ -50,7 +50,7 @@ pub struct StudySettings {
     pub margin: Margin,
     /// Family-wise confidence of each claim. Default 0.95.
     pub confidence: f64,
-    /// Gain factors of the effort sweeps besides 1. Default 0.25, 0.5, 2, 4.
+    /// Gain factors of the effort sweeps besides 1. Default 0.25, 0.5, 2, 4, 8.
     pub gain_scales: Vec<f64>,
     /// Replicates of each gain-sweep point (the first ones of the population; 0: no sweeps).
     /// Default 3.
@@ -66,7 +66,7 @@ impl Default for StudySettings {
             seed: 1,
             margin: Margin::default(),
             confidence: 0.95,
-            gain_scales: vec![0.25, 0.5, 2.0, 4.0],
+            gain_scales: vec![0.25, 0.5, 2.0, 4.0, 8.0],
             sweep_replicates: 3,
             extra_rows: true,
         }

@@ -295,7 +295,7 @@ impl Front {
         let mut pts: Vec<&FrontPoint> =
             self.points.iter().filter(|p| p.completed == p.replicates && p.effort > 0.0 && p.error > 0.0 && p.effort.is_finite()).collect();
         pts.sort_by(|a, b| a.effort.total_cmp(&b.effort));
-        if !(budget > 0.0) {
+        if budget.is_nan() || budget <= 0.0 {
             return None;
         }
         // The best (lowest-error) interpolation among the bracketing segments: the front is the

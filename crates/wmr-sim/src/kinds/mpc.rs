@@ -462,7 +462,7 @@ impl Controller for Mpc {
     fn step(&mut self, input: &ControlInput) -> Command {
         let r = &input.reference;
         let e0 = TrackingError::between(&input.pose, &r.pose);
-        let solve = self.tick % u64::from(self.p.solve_every.max(1)) == 0;
+        let solve = self.tick.is_multiple_of(u64::from(self.p.solve_every.max(1)));
         self.tick += 1;
         if !solve {
             // Between solves: the held feedback u₁ on this tick's feed-forward.
