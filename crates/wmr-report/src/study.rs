@@ -175,12 +175,7 @@ impl BoxStats {
             return None;
         }
         v.sort_by(f64::total_cmp);
-        let q = |p: f64| {
-            let h = (v.len() - 1) as f64 * p;
-            let lo = h.floor() as usize;
-            let hi = (lo + 1).min(v.len() - 1);
-            v[lo] + (h - lo as f64) * (v[hi] - v[lo])
-        };
+        let q = |p: f64| wmr_sim::stats::quantile(&v, p);
         let quartiles = [q(0.25), q(0.5), q(0.75)];
         let iqr = quartiles[2] - quartiles[0];
         let (fence_lo, fence_hi) = (quartiles[0] - 1.5 * iqr, quartiles[2] + 1.5 * iqr);

@@ -4,8 +4,9 @@
 //! claim of the seed is decided with three outcomes from paired confidence intervals and a
 //! practical-significance margin ([`crate::stats`]).
 //!
-//! **Rows added to a scenario** that lists an `nn` and a `computed_torque` entry
-//! (docs/study.md):
+//! **Rows added to a scenario** (docs/study.md): the NN rows when it lists an `nn` entry (they
+//! are copies of it), `computed_torque_identified` when it lists a `computed_torque` entry and
+//! has ideal actuators; a row whose name the scenario already uses is left out, with a note.
 //!
 //! | row | what it is |
 //! |---|---|

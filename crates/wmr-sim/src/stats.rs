@@ -143,8 +143,10 @@ impl Describe {
     }
 }
 
-/// The `q` quantile of sorted values (Hyndman & Fan definition 7).
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+/// The `q` quantile (0 ≤ q ≤ 1) of non-empty sorted values: linear interpolation between order
+/// statistics, `x[h]` at `h = (n − 1) q` (Hyndman & Fan 1996 definition 7; R's and NumPy's
+/// default).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     let h = (sorted.len() - 1) as f64 * q;
     let lo = h.floor() as usize;
     let hi = (lo + 1).min(sorted.len() - 1);
