@@ -15,7 +15,7 @@ use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario::{self, LoadedScenario};
-use wmr_sim::stats::Describe;
+use wmr_sim::stats::{self, Describe};
 use wmr_sim::study::{self, ScenarioResult};
 
 /// Arguments of `wmr compare`.
@@ -117,7 +117,12 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         }
     };
     let studied = experiment::prepare(loaded, &settings, &a.cache, a.retrain, &on_wait)?;
-    let notes: Vec<String> = studied.iter().flat_map(|s| s.notes.iter().cloned()).collect();
+    let mut notes: Vec<String> = Vec::new();
+    for n in studied.iter().flat_map(|s| &s.notes) {
+        if !notes.contains(n) {
+            notes.push(n.clone());
+        }
+    }
     if !a.quiet {
         for n in &notes {
             eprintln!("{}", show::text(n));
@@ -257,6 +262,22 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
         }
     }
     write_atomic(&out.join("statistics.csv"), &csv)?;
+    let mut csv = Vec::new();
+    writeln!(csv, "scenario,controller,reference,metric,n,mean_diff,std_diff,ci95_low,ci95_high,controller_lower")?;
+    for st in studies {
+        let Some(reference) = experiment::reference_row(st) else { continue };
+        for metric in Metrics::NAMES {
+            for (a, i) in experiment::differences(st, reference, metric) {
+                let head =
+                    format!("{},{},{},{metric}", csv_field(&st.scenario.scenario.name), csv_field(&a.name), csv_field(&reference.name));
+                match i {
+                    Some(i) => writeln!(csv, "{head},{},{},{},{},{},{}", i.n, i.diff, i.std_diff, i.low, i.high, i.a_lower)?,
+                    None => writeln!(csv, "{head},0,,,,,")?,
+                }
+            }
+        }
+    }
+    write_atomic(&out.join("differences.csv"), &csv)?;
     write_atomic(&out.join("statistics.json"), serde_json::to_string_pretty(&json)?.as_bytes())?;
     let mut csv = Vec::new();
     writeln!(csv, "scenario,controller,kind,gain_scale,effort_N2m2_s,error_m,completed,replicates")?;
@@ -284,6 +305,7 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
 
 /// The population table: per scenario and controller, the headline metric over the replicates.
 fn population_rows(st: &ScenarioStudy) -> Vec<Vec<String>> {
+    let reference = experiment::reference_row(st);
     st.arms
         .iter()
         .map(|a| {
@@ -294,6 +316,11 @@ fn population_rows(st: &ScenarioStudy) -> Vec<Vec<String>> {
                 None => v.extend(std::iter::repeat_n("-".to_string(), 5)),
             }
             v.push(Describe::of(&a.values(experiment::EFFORT)).map_or("-".into(), |d| format!("{:.1}", d.mean)));
+            v.push(match reference.filter(|r| r.name != a.name) {
+                None => "-".into(),
+                Some(r) => stats::paired_t(&a.values(experiment::HEADLINE), &r.values(experiment::HEADLINE), 0.95)
+                    .map_or("-".into(), |i| format!("[{}, {}]", study::sig(i.low), study::sig(i.high))),
+            });
             v
         })
         .collect()
@@ -301,6 +328,15 @@ fn population_rows(st: &ScenarioStudy) -> Vec<Vec<String>> {
 
 const POPULATION_HEADERS: [&str; 9] =
     ["controller", "role", "runs", "mean [m]", "std [m]", "median [m]", "p5 [m]", "p95 [m]", "effort mean [N2m2s]"];
+
+/// The population table's headers; the last column is the paired difference to the
+/// scenario's reference row ([`experiment::reference_row`]).
+fn population_headers(st: &ScenarioStudy) -> Vec<String> {
+    let mut h: Vec<String> = POPULATION_HEADERS.iter().map(|s| s.to_string()).collect();
+    let r = experiment::reference_row(st).map_or("-".to_string(), |r| r.name.clone());
+    h.push(format!("minus {r}: 95 % CI [m]"));
+    h
+}
 
 fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
     println!(
@@ -310,6 +346,12 @@ fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
     let mut all: Vec<Vec<String>> = Vec::new();
     let mut head = vec!["scenario".to_string()];
     head.extend(POPULATION_HEADERS.iter().map(|s| s.to_string()));
+    let refs: Vec<&str> = studies.iter().filter_map(|s| experiment::reference_row(s).map(|r| r.name.as_str())).collect();
+    let same = refs.windows(2).all(|w| w[0] == w[1]);
+    head.push(match refs.first() {
+        Some(r) if same => format!("minus {r}: 95 % CI [m]"),
+        _ => "minus the reference row (nn, else computed_torque): 95 % CI [m]".into(),
+    });
     all.push(head);
     for st in studies {
         for r in population_rows(st) {
@@ -540,7 +582,7 @@ fn write_report(
             runs,
             figures,
             series,
-            population: report::Table { headers: POPULATION_HEADERS.iter().map(|s| s.to_string()).collect(), rows: population_rows(st) },
+            population: report::Table { headers: population_headers(st), rows: population_rows(st) },
             boxplots,
             budget: report::Table {
                 headers: ["controller", "budget [N2m2s]", "error at budget [m]", "own effort [N2m2s]", "own error [m]"]
@@ -625,8 +667,8 @@ fn title(results: &[ScenarioResult]) -> String {
 
 /// The report's header: what was run, on which robots and models, from the scenarios as run.
 fn summary(studies: &[ScenarioStudy], settings: &StudySettings, notes: &[String]) -> String {
-    let scen: Vec<String> =
-        studies.iter().map(|s| format!("{}: {}.", s.scenario.scenario.name, experiment::scenario_setup(&s.scenario))).collect();
+    let scenarios: Vec<&LoadedScenario> = studies.iter().map(|s| &s.scenario).collect();
+    let scen: Vec<String> = experiment::grouped_setups(&scenarios).into_iter().map(|g| format!("{g}.")).collect();
     format!(
         "Each scenario is a population of {} replicates (master seed {}) that draw the start pose, the disturbance times and sizes and \
          the noise seed; every controller runs on the same replicates (a paired design). {}\n\n\

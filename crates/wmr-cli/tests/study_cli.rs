@@ -85,7 +85,7 @@ fn compare_on_builtin_defaults_writes_everything() {
     // The population: every replicate of every row, statistics, the gain sweeps and their figures.
     let rep = std::fs::read_to_string(out.join("replicates.csv")).unwrap();
     assert_eq!(rep.lines().count(), 1 + 3 * 20 * (9 + 6), "replicates.csv rows");
-    for f in ["statistics.csv", "statistics.json", "pareto.csv", "figures/pareto.svg", "figures/pareto.png"] {
+    for f in ["statistics.csv", "statistics.json", "differences.csv", "pareto.csv", "figures/pareto.svg", "figures/pareto.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
     for s in ["study_line", "study_eight", "study_disturbed"] {
@@ -238,11 +238,11 @@ fn report_header_follows_the_setup() {
         std::fs::read_to_string(dir.join(out).join("report.html")).unwrap()
     };
     let wrong = html("wrong");
-    assert!(wrong.contains("wrong: model error: platform_mass 25 kg (model 17)"), "header lacks the model error");
+    assert!(wrong.contains("wrong (model error: platform_mass 25 kg (model 17)"), "header lacks the model error");
     assert!(!wrong.contains("exact model"));
     let exact = html("exact");
-    assert!(exact.contains("exact: exact model"), "header lacks the exact model");
-    assert!(!exact.contains("exact: model error") && !exact.contains("differs from the controllers"), "the header claims a model error");
+    assert!(exact.contains("exact (exact model"), "header lacks the exact model");
+    assert!(!exact.contains("exact (model error") && !exact.contains("differs from the controllers"), "the header claims a model error");
     for h in [&wrong, &exact] {
         let title = &h[h.find("<title>").unwrap()..h.find("</title>").unwrap()];
         assert!(title.contains("kinematic + PD vs backstepping CT") && !title.contains("NN"), "{title}");

@@ -154,7 +154,7 @@ pub fn prepare(
         let mut notes = Vec::new();
         if study::needs_training(&s) {
             let t = study::trained_weights(&s, &train, cache_dir, retrain, on_wait)?;
-            notes.push(training_note(&s, &t, "the true robot"));
+            notes.push(training_note(&t, "the true robot"));
             study::use_trained(&mut s, &t);
         }
         let mut identified = None;
@@ -166,7 +166,7 @@ pub fn prepare(
                 let mut specs = s.controllers();
                 let other = nominal_robot(&s);
                 let t = study::trained_weights(&other, &train, cache_dir, retrain, on_wait)?;
-                notes.push(training_note(&s, &t, "the nominal robot (the controllers' [model])"));
+                notes.push(training_note(&t, "the nominal robot (the controllers' [model])"));
                 let other_path = std::path::absolute(&t.path).unwrap_or(t.path.clone());
                 let mut extra = vec![
                     with_name(&nn, "nn_untrained", |b| {
@@ -223,33 +223,32 @@ pub fn prepare(
     Ok(out)
 }
 
-fn training_note(s: &LoadedScenario, t: &study::Trained, robot: &str) -> String {
+fn training_note(t: &study::Trained, robot: &str) -> String {
     match &t.report {
         Some(r) => format!(
-            "{}: NN trained offline on {} samples of excitation runs of {robot}: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m)",
-            s.scenario.name, r.n_train, r.validation_rmse[0], r.validation_rmse[1], r.untrained_validation_rmse[0], r.untrained_validation_rmse[1]
+            "NN trained offline on {} samples of excitation runs of {robot}: held-out RMSE {:.3} N / {:.3} N m (untrained {:.3} N / {:.3} N m).",
+            r.n_train, r.validation_rmse[0], r.validation_rmse[1], r.untrained_validation_rmse[0], r.untrained_validation_rmse[1]
         ),
-        None => format!("{}: NN weights for {robot} from the cache ({})", s.scenario.name, t.path.display()),
+        None => format!("NN weights for {robot} from the cache ({}).", t.path.display()),
     }
 }
 
 fn identification_note(s: &LoadedScenario, id: &Identification) -> String {
-    let m = &id.model;
+    let (m, r) = (&id.model, &s.scenario.robot);
     format!(
-        "{}: model identified from {} samples of the excitation runs (the NN's training data): platform_mass {:.3} kg, com_offset {:.4} m, \
-         platform_inertia {:.4} kg m^2, friction viscous {:.4} N m s/rad, coulomb {:.4} N m (true: {:.3}, {:.4}, {:.4}, {:.4}, {:.4})",
-        s.scenario.name,
+        "Model identified from {} samples of the excitation runs (the NN's training data): platform_mass {:.3} kg, com_offset {:.4} m, \
+         platform_inertia {:.4} kg m^2, friction viscous {:.4} N m s/rad, coulomb {:.4} N m (true robot: {}, {}, {}, {}, {}).",
         id.samples,
         m.platform_mass,
         m.com_offset,
         m.platform_inertia,
         m.friction.viscous,
         m.friction.coulomb,
-        s.scenario.robot.platform_mass,
-        s.scenario.robot.com_offset,
-        s.scenario.robot.platform_inertia,
-        s.scenario.robot.friction.viscous,
-        s.scenario.robot.friction.coulomb
+        r.platform_mass,
+        r.com_offset,
+        r.platform_inertia,
+        r.friction.viscous,
+        r.friction.coulomb
     )
 }
 
@@ -649,7 +648,8 @@ fn nn_setup(s: &LoadedScenario) -> String {
 }
 
 fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> String {
-    let parts: Vec<String> = studies.iter().map(|s| format!("{} ({})", s.scenario.scenario.name, scenario_setup(&s.scenario))).collect();
+    let scenarios: Vec<&LoadedScenario> = studies.iter().map(|s| &s.scenario).collect();
+    let parts = grouped_setups(&scenarios);
     format!(
         "{} replicates per scenario (master seed {}), drawing the start pose, disturbance times and sizes and the noise seed (docs/study.md); \
          the same draws for every controller. Scenarios: {}.",
@@ -657,6 +657,20 @@ fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> Stri
         settings.seed,
         parts.join("; ")
     )
+}
+
+/// [`scenario_setup`] of each scenario, scenarios with the same text grouped:
+/// `"a, b (exact model; no disturbances)"`, in order of first appearance.
+pub fn grouped_setups(scenarios: &[&LoadedScenario]) -> Vec<String> {
+    let mut groups: Vec<(Vec<&str>, String)> = Vec::new();
+    for s in scenarios {
+        let text = scenario_setup(s);
+        match groups.iter_mut().find(|(_, t)| *t == text) {
+            Some((names, _)) => names.push(&s.scenario.name),
+            None => groups.push((vec![&s.scenario.name], text)),
+        }
+    }
+    groups.into_iter().map(|(names, text)| format!("{} ({text})", names.join(", "))).collect()
 }
 
 /// What differs between a scenario's robot and its model, and its disturbances, in words.
@@ -811,4 +825,18 @@ pub fn budget(st: &ScenarioStudy, settings: &StudySettings) -> Option<f64> {
     }
     let own: Vec<f64> = st.fronts.iter().filter_map(|f| f.points.iter().find(|p| p.gain_scale == 1.0)).map(|p| p.effort).collect();
     Describe::of(&own).map(|d| d.median)
+}
+
+/// The row the population's paired differences are taken against: `nn` when the scenario runs
+/// it (the seed's subject), else `computed_torque`, else the first row.
+pub fn reference_row(st: &ScenarioStudy) -> Option<&Arm> {
+    st.arm("nn").or_else(|| st.arm("computed_torque")).or_else(|| st.arms.first())
+}
+
+/// For every other row, the paired 95 % interval of `row − reference` of metric `name` over the
+/// replicates (one comparison each, no multiplicity correction; `None` with fewer than two
+/// completed pairs).
+pub fn differences<'a>(st: &'a ScenarioStudy, reference: &Arm, name: &str) -> Vec<(&'a Arm, Option<PairedInterval>)> {
+    let r = reference.values(name);
+    st.arms.iter().filter(|a| a.name != reference.name).map(|a| (a, stats::paired_t(&a.values(name), &r, 0.95))).collect()
 }
