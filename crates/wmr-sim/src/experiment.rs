@@ -150,11 +150,19 @@ pub fn prepare(
 ) -> Result<Vec<StudyScenario>, StudyError> {
     let train = study::study_train_settings();
     let mut out = Vec::new();
+    // Each weight file is described once (the first scenario that needs it trains or loads it).
+    let mut seen: Vec<std::path::PathBuf> = Vec::new();
+    let mut note_once = |t: &study::Trained, robot: &str, notes: &mut Vec<String>| {
+        if !seen.contains(&t.path) {
+            seen.push(t.path.clone());
+            notes.push(training_note(t, robot));
+        }
+    };
     for mut s in loaded {
         let mut notes = Vec::new();
         if study::needs_training(&s) {
             let t = study::trained_weights(&s, &train, cache_dir, retrain, on_wait)?;
-            notes.push(training_note(&t, "the true robot"));
+            note_once(&t, "the true robot", &mut notes);
             study::use_trained(&mut s, &t);
         }
         let mut identified = None;
@@ -166,7 +174,7 @@ pub fn prepare(
                 let mut specs = s.controllers();
                 let other = nominal_robot(&s);
                 let t = study::trained_weights(&other, &train, cache_dir, retrain, on_wait)?;
-                notes.push(training_note(&t, "the nominal robot (the controllers' [model])"));
+                note_once(&t, "the nominal robot (the controllers' [model])", &mut notes);
                 let other_path = std::path::absolute(&t.path).unwrap_or(t.path.clone());
                 let mut extra = vec![
                     with_name(&nn, "nn_untrained", |b| {
@@ -625,26 +633,36 @@ fn nn_setup(s: &LoadedScenario) -> String {
         return String::new();
     };
     let m = &s.model;
-    format!(
+    let has = |n: &str| s.controllers().iter().any(|c| c.name() == n);
+    let mut t = format!(
         "The NN is given the geometry (wheel radius {} m, half track {} m, for B̄) and K_v = ({}, {}) (by default M̄K₄ of the nominal model); \
-         `nn` starts from offline weights trained on excitation runs of the true robot (data of the true dynamics); `nn_untrained` starts from Ŵ = 0 \
-         and V̂ uniform in ±{} (no training data); `nn_other_robot` starts from weights trained on excitation runs of the nominal robot \
-         (platform_mass {} kg, friction viscous {} / coulomb {}). Computed torque is given the nominal model (platform_mass {} kg, com_offset {} m, \
-         platform_inertia {} kg m², friction viscous {} / coulomb {}).",
+         `nn` starts from {}.",
         m.wheel_radius,
         m.half_track,
         gains.kv[0],
         gains.kv[1],
-        network.init_scale,
-        m.platform_mass,
-        m.friction.viscous,
-        m.friction.coulomb,
-        m.platform_mass,
-        m.com_offset,
-        m.platform_inertia,
-        m.friction.viscous,
-        m.friction.coulomb
-    )
+        match &network.weights {
+            Some(p) => format!(
+                "the offline weights {} (which `wmr compare` trains on excitation runs of the true robot — data of the true dynamics — when the scenario names none)",
+                p.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned())
+            ),
+            None => format!("Ŵ = 0 and V̂ uniform in ±{}", network.init_scale),
+        }
+    );
+    if has("nn_untrained") {
+        t.push_str(&format!(" `nn_untrained` starts from Ŵ = 0 and V̂ uniform in ±{} (no training data).", network.init_scale));
+    }
+    if has("nn_other_robot") {
+        t.push_str(&format!(
+            " `nn_other_robot` starts from weights trained on excitation runs of the nominal robot (platform_mass {} kg, friction viscous {} / coulomb {}).",
+            m.platform_mass, m.friction.viscous, m.friction.coulomb
+        ));
+    }
+    t.push_str(&format!(
+        " Computed torque is given the nominal model (platform_mass {} kg, com_offset {} m, platform_inertia {} kg m², friction viscous {} / coulomb {}).",
+        m.platform_mass, m.com_offset, m.platform_inertia, m.friction.viscous, m.friction.coulomb
+    ));
+    t
 }
 
 fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> String {
