@@ -214,7 +214,7 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
     for st in studies {
         let name = csv_field(&st.scenario.scenario.name);
         for a in &st.arms {
-            let role = serde_json::to_value(a.role)?.as_str().unwrap_or_default().to_string();
+            let role = a.role.label();
             for (i, r) in a.rows.iter().enumerate() {
                 write!(csv, "{name},{i},{},{},{},{role},{},", r.seed, csv_field(&a.name), csv_field(&a.kind), r.status.label())?;
                 let values = r.metrics.map(|m| m.fields().map(|(_, v)| v));
@@ -236,7 +236,7 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
     let mut json = Vec::new();
     for st in studies {
         for (a, metric, d) in experiment::statistics(st) {
-            let role = serde_json::to_value(a.role)?;
+            let role = a.role.label();
             let name = &st.scenario.scenario.name;
             match d {
                 Some(d) => writeln!(
@@ -244,7 +244,7 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
                     "{},{},{},{metric},{},{},{},{},{},{},{},{}",
                     csv_field(name),
                     csv_field(&a.name),
-                    role.as_str().unwrap_or_default(),
+                    role,
                     d.n,
                     d.mean,
                     d.std,
@@ -254,9 +254,7 @@ fn write_population(out: &Path, studies: &[ScenarioStudy]) -> Result<(), CliErro
                     d.min,
                     d.max
                 )?,
-                None => {
-                    writeln!(csv, "{},{},{},{metric},0,,,,,,,", csv_field(name), csv_field(&a.name), role.as_str().unwrap_or_default())?
-                }
+                None => writeln!(csv, "{},{},{},{metric},0,,,,,,,", csv_field(name), csv_field(&a.name), role)?,
             }
             json.push(serde_json::json!({"scenario": name, "controller": a.name, "role": role, "metric": metric, "stats": d}));
         }
@@ -309,8 +307,7 @@ fn population_rows(st: &ScenarioStudy) -> Vec<Vec<String>> {
     st.arms
         .iter()
         .map(|a| {
-            let role = serde_json::to_value(a.role).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-            let mut v = vec![a.name.clone(), role, format!("{}/{} completed", a.completed(), a.rows.len())];
+            let mut v = vec![a.name.clone(), a.role.label().to_string(), format!("{}/{} completed", a.completed(), a.rows.len())];
             match Describe::of(&a.values(experiment::HEADLINE)) {
                 Some(d) => v.extend([study::sig(d.mean), study::sig(d.std), study::sig(d.median), study::sig(d.p5), study::sig(d.p95)]),
                 None => v.extend(std::iter::repeat_n("-".to_string(), 5)),

@@ -30,6 +30,7 @@ use crate::sweep::{PointResult, Sweep};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
+use wmr_core::params::RobotParams;
 
 /// The headline metric.
 pub const HEADLINE: &str = "pos_rms_after_transient_m";
@@ -58,6 +59,21 @@ pub struct StudySettings {
     pub sweep_replicates: u64,
     /// Add the baselines and ablations of the module docs. Default true.
     pub extra_rows: bool,
+}
+
+impl StudySettings {
+    /// Replicates each gain-sweep point runs: `sweep_replicates`, at most `replicates` (the
+    /// first ones of the population).
+    pub fn sweep_count(&self) -> usize {
+        self.sweep_replicates.min(self.replicates) as usize
+    }
+}
+
+/// A row's own point on its gain sweep (gain 1): the means over the first
+/// [`StudySettings::sweep_count`] replicates of the population, the replicates every sweep
+/// point runs.
+pub fn own_point(a: &Arm, settings: &StudySettings) -> population::FrontPoint {
+    population::front_point(1.0, &a.rows[..settings.sweep_count().min(a.rows.len())], HEADLINE)
 }
 
 impl Default for StudySettings {
@@ -152,6 +168,7 @@ pub fn prepare(
     let mut out = Vec::new();
     // Each weight file is described once (the first scenario that needs it trains or loads it).
     let mut seen: Vec<std::path::PathBuf> = Vec::new();
+    let mut fits: Vec<(RobotParams, RobotParams, Result<Identification, String>)> = Vec::new();
     let mut note_once = |t: &study::Trained, robot: &str, notes: &mut Vec<String>| {
         if !seen.contains(&t.path) {
             seen.push(t.path.clone());
@@ -216,7 +233,11 @@ pub fn prepare(
                 s.scenario.controllers = specs;
             }
             if has_ct && !taken("computed_torque_identified") {
-                match identify_robot(&s) {
+                // Scenarios with the same robot and model share one identification.
+                let known = fits.iter().find(|(r, m, _)| *r == s.scenario.robot && *m == s.model).map(|(_, _, id)| id.clone());
+                let fit = known.unwrap_or_else(|| identify_robot(&s));
+                fits.push((s.scenario.robot, s.model, fit.clone()));
+                match fit {
                     Ok(id) => {
                         let scenario = identified_scenario(&s, &id)?;
                         notes.push(identification_note(&s, &id));
@@ -349,11 +370,9 @@ pub fn run(
     }
     let mut plan: Vec<Planned> = Vec::new();
     for (k, p) in prepared.iter().enumerate() {
-        plan.push(Planned {
-            scenario: k,
-            what: Planned2::Population,
-            sweep: population::sweep(&p.main, settings.replicates, settings.seed, None)?,
-        });
+        let table = crate::edit::scenario_table(&p.main)?;
+        let sweep = population::sweep_of_table(&table, &p.main, settings.replicates, settings.seed, None)?;
+        plan.push(Planned { scenario: k, what: Planned2::Population, sweep });
         if let Some((_, s)) = &p.identified {
             plan.push(Planned {
                 scenario: k,
@@ -361,11 +380,10 @@ pub fn run(
                 sweep: population::sweep(s, settings.replicates, settings.seed, None)?,
             });
         }
-        let r = settings.sweep_replicates.min(settings.replicates);
+        let r = settings.sweep_count() as u64;
         if r == 0 {
             continue;
         }
-        let table = crate::edit::scenario_table(&p.main)?;
         for (j, c) in p.main.controllers().iter().enumerate() {
             if role_of(c.name()) != Role::Scenario || population::gain_knobs(c.kind()).is_none() {
                 continue;
@@ -422,10 +440,9 @@ pub fn run(
             }
         }
         // Scale 1 is the population's first replicates.
-        let r = settings.sweep_replicates.min(settings.replicates) as usize;
         for f in &mut fronts {
             if let Some(a) = arms.iter().find(|a| a.name == f.controller) {
-                f.points.push(population::front_point(1.0, &a.rows[..r.min(a.rows.len())], HEADLINE));
+                f.points.push(own_point(a, settings));
             }
             f.points.sort_by(|a, b| a.gain_scale.total_cmp(&b.gain_scale));
         }
@@ -515,11 +532,6 @@ pub struct Evidence {
     pub comparisons: Vec<Comparison>,
 }
 
-/// A length with 3 significant digits (scientific below 1 mm).
-pub fn sig(x: f64) -> String {
-    study::sig(x)
-}
-
 /// The paired comparison of `subject − opponent` on the headline metric at `confidence`, with
 /// the margin of `settings` and, where the opponent has a gain sweep, at matched effort. `None`
 /// when either row is missing.
@@ -550,9 +562,8 @@ pub fn comparison(
 
 fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &StudySettings) -> Option<MatchedEffort> {
     let front = st.front(opponent)?;
-    let r = (settings.sweep_replicates.min(settings.replicates) as usize).min(subject.rows.len());
-    let p = population::front_point(1.0, &subject.rows[..r], HEADLINE);
-    if p.completed < r || r == 0 {
+    let p = own_point(subject, settings);
+    if p.completed < p.replicates || p.replicates == 0 {
         return None;
     }
     let opp = front.error_at(p.effort);
@@ -569,27 +580,7 @@ fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &
             }
         }
     };
-    Some(MatchedEffort { budget: p.effort, subject_error: p.error, opponent_error: opp, result, replicates: r })
-}
-
-/// One comparison in words: means, difference, interval, margin and outcome.
-pub fn describe_comparison(c: &Comparison) -> String {
-    match &c.interval {
-        None => format!("{} vs {} on {}: no interval (runs missing or diverged)", c.subject, c.opponent, c.scenario),
-        Some(i) => format!(
-            "{} vs {} on {}: {} vs {} m, difference {} m, CI [{}, {}], margin {} -> {}",
-            c.subject,
-            c.opponent,
-            c.scenario,
-            sig(i.mean_a),
-            sig(i.mean_b),
-            sig(i.diff),
-            sig(i.low),
-            sig(i.high),
-            sig(c.margin),
-            c.outcome.label()
-        ),
-    }
+    Some(MatchedEffort { budget: p.effort, subject_error: p.error, opponent_error: opp, result, replicates: p.replicates })
 }
 
 fn tally(comps: &[Comparison]) -> String {
@@ -831,13 +822,12 @@ pub fn statistics(st: &ScenarioStudy) -> Vec<(&Arm, &'static str, Option<Describ
 /// The common effort budget of a scenario: the `nn` row's mean effort over the sweeps'
 /// replicates, else the median of the families' own (gain 1) efforts. `None` without sweeps.
 pub fn budget(st: &ScenarioStudy, settings: &StudySettings) -> Option<f64> {
-    let r = settings.sweep_replicates.min(settings.replicates) as usize;
-    if r == 0 || st.fronts.is_empty() {
+    if settings.sweep_count() == 0 || st.fronts.is_empty() {
         return None;
     }
     if let Some(a) = st.arm("nn") {
-        let p = population::front_point(1.0, &a.rows[..r.min(a.rows.len())], HEADLINE);
-        if p.completed == r && p.effort.is_finite() {
+        let p = own_point(a, settings);
+        if p.completed == settings.sweep_count() && p.effort.is_finite() {
             return Some(p.effort);
         }
     }

@@ -208,6 +208,19 @@ pub enum Role {
     Ablation,
 }
 
+impl Role {
+    /// `scenario`, `identified`, `claim2` or `ablation` (as in `replicates.csv` and the JSON
+    /// files).
+    pub fn label(self) -> &'static str {
+        match self {
+            Role::Scenario => "scenario",
+            Role::Identified => "identified",
+            Role::Claim2 => "claim2",
+            Role::Ablation => "ablation",
+        }
+    }
+}
+
 /// One controller's runs over the replicates.
 #[derive(Clone, Debug)]
 pub struct Arm {
@@ -385,6 +398,13 @@ mod tests {
         // The scaled copy has twice the gain.
         let k4 = edit::get_value(&scaled, &KeyPath::parse("controller[1].gains.k4[0]").unwrap()).unwrap().as_float().unwrap();
         assert_eq!(k4, 20.0);
+    }
+
+    #[test]
+    fn role_labels_are_the_serialised_names() {
+        for r in [Role::Scenario, Role::Identified, Role::Claim2, Role::Ablation] {
+            assert_eq!(serde_json::to_value(r).unwrap(), r.label());
+        }
     }
 
     #[test]

@@ -196,11 +196,6 @@ pub fn sig(x: f64) -> String {
     }
 }
 
-/// The RMS position error after the transient, the study's headline number.
-pub fn headline(r: &RunRecord) -> Option<f64> {
-    r.metrics.pos_rms_after_transient_m
-}
-
 /// Checks, before anything runs, that every output file of a comparison of `scenarios` is
 /// distinct: each scenario's figure stem (its [`crate::io::sanitize`]d name, which prefixes its
 /// figure files) and each run's log `runs/SCENARIO_CONTROLLER.csv` (see
