@@ -157,6 +157,22 @@ where
     dispatch(Cli::try_parse_from(args)?, registry)
 }
 
+/// Checks that `args` (the first is the program name) parse as a `wmr` command line, without
+/// running anything: `Err` holds clap's message. A request for `--help` or `--version` counts
+/// as parsing. What the documentation test of every quoted `wmr …` command calls.
+pub fn parse_args<I, T>(args: I) -> Result<(), String>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    use clap::error::ErrorKind;
+    match Cli::try_parse_from(args) {
+        Ok(_) => Ok(()),
+        Err(e) if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) => Ok(()),
+        Err(e) => Err(e.render().to_string()),
+    }
+}
+
 fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
     match cli.command {
         Command::Run { scenario, out, force, allow_large_logs, allow_long, quiet } => {
