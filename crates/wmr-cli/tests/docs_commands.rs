@@ -313,9 +313,11 @@ fn check_docs(root: &Path) -> Tally {
             }
         }
         for q in inline_wmr_spans(&text) {
-            // `wmr SUB` and, for a subcommand with its own, `wmr SUB ACTION`: checked with
-            // `--help`, which parses exactly when the subcommand (and action) exist. Words in
-            // capitals and anything after a placeholder are not checked.
+            // Up to two lower-case words after `wmr`, with `--help` appended: that parses when
+            // the first is a subcommand and the second, for `scenario` and `controller`, one
+            // of their actions (elsewhere a positional such as a built-in name, which passes).
+            // Flags, file names, placeholders in capitals and what follows them are not
+            // checked: an inline span is prose, not always a whole command.
             let w: Vec<String> = q.text.split_whitespace().skip(1).take(2).map(str::to_string).collect();
             let word_ok = |s: &String| {
                 s.starts_with(|c: char| c.is_ascii_lowercase()) && s.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == '-')
