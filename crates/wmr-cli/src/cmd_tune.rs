@@ -1,6 +1,7 @@
 //! `wmr tune TUNE.toml --out BEST.toml`: Nelder–Mead search of a controller's gains that
 //! minimise a metric (or a weighted sum) over scenarios; writes the best controller entry as a
-//! scenario snippet. Format and method: `docs/sweeps.md`, `wmr_sim::tune`.
+//! scenario snippet. `TUNE` may name a built-in example (`wmr_sim::tune::EXAMPLES`). Format and
+//! method: `docs/sweeps.md`, `wmr_sim::tune`.
 
 use crate::{show, CliError, Outcome};
 use std::path::PathBuf;
@@ -12,8 +13,9 @@ use wmr_sim::tune::Tuning;
 /// Arguments of `wmr tune`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Tune file (TOML; docs/sweeps.md).
-    pub file: PathBuf,
+    /// Tune file (TOML; docs/sweeps.md), or a built-in example: ct_gains (computed torque's K4 and K_y on the line and
+    /// the circle; a few seconds).
+    pub file: String,
     /// Where to write the best gains (a `[[controller]]` scenario snippet).
     #[arg(long, short)]
     pub out: PathBuf,
@@ -34,10 +36,10 @@ pub struct Args {
 }
 
 pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
-    let tuning = Tuning::load_with(&args.file, registry)?;
+    let tuning = Tuning::load_any_with(&args.file, registry)?;
     show::warnings(&tuning.warnings);
     wmr_sim::io::check_output_file(&args.out, args.force)?;
-    tuning.check_work(&format!("wmr tune {}", args.file.display()), args.allow_long)?;
+    tuning.check_work(&format!("wmr tune {}", show::name(&args.file)), args.allow_long)?;
     let threads = crate::threads::resolve(args.threads, tuning.scenario_count() as u64, "scenarios", args.quiet);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let names: Vec<String> = tuning.gains.iter().map(|g| g.name().to_string()).collect();

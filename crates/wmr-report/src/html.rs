@@ -22,7 +22,7 @@ pub const PLAYBACK_HZ: f64 = 25.0;
 /// Most playback samples per series: longer runs are sampled more coarsely.
 const MAX_PLAYBACK_SAMPLES: usize = 20_000;
 
-const CSS: &str = include_str!("report.css");
+pub(crate) const CSS: &str = include_str!("report.css");
 const JS: &str = include_str!("report.js");
 
 /// The whole report.
@@ -664,7 +664,7 @@ fn json_str(h: &mut String, s: &str) {
 }
 
 /// Standard base64 with padding.
-fn base64(h: &mut String, bytes: &[u8]) {
+pub(crate) fn base64(h: &mut String, bytes: &[u8]) {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     h.reserve(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {

@@ -52,6 +52,7 @@ mod figures;
 mod html;
 mod study;
 pub mod style;
+pub mod sweep;
 
 #[cfg(test)]
 use std::fs;
@@ -65,6 +66,7 @@ pub use html::{
 pub use study::{
     pareto_optimal, write_boxplots, write_pareto, BoxStats, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict,
 };
+pub use sweep::{write_sweep_report, SweepReportSpec};
 pub use wmr_sim::log::LogRow;
 
 /// The log of one controller's run in a scenario.

@@ -30,6 +30,9 @@ use crate::runner::{Prepared, RunOptions};
 use rayon::prelude::*;
 use std::path::Path;
 
+/// Built-in example tune files (`crates/wmr-sim/tunes/`), embedded in the binary: `(name, TOML)`.
+pub const EXAMPLES: &[(&str, &str)] = &[("ct_gains", include_str!("../tunes/ct_gains.toml"))];
+
 /// Settings of [`nelder_mead`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NelderMead {
@@ -320,6 +323,35 @@ impl Tuning {
         let text = crate::io::read_text(path).map_err(|e| InputError::io(path, e))?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::parse_with(&text, &path.display().to_string(), &dir, registry)
+    }
+
+    /// Loads a tune file named on the command line: an existing file path (or one ending in
+    /// `.toml`), else the name of a built-in example ([`EXAMPLES`]).
+    pub fn load_any(arg: &str) -> Result<Self, InputError> {
+        Self::load_any_with(arg, &Registry::builtin())
+    }
+
+    /// [`load_any`](Self::load_any) with the registry's controller kinds.
+    pub fn load_any_with(arg: &str, registry: &Registry) -> Result<Self, InputError> {
+        let p = Path::new(arg);
+        if p.exists() || arg.ends_with(".toml") {
+            return Self::load_with(p, registry);
+        }
+        match EXAMPLES.iter().find(|(n, _)| *n == arg) {
+            Some((n, text)) => Self::parse_with(text, &format!("builtin:{n}"), Path::new("."), registry),
+            None => {
+                let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
+                Err(InputError::one(
+                    arg,
+                    InputIssue {
+                        key: String::new(),
+                        value: None,
+                        expected: format!("a tune file or a built-in example tune name ({})", names.join(", ")),
+                        line: None,
+                    },
+                ))
+            }
+        }
     }
 
     /// Parses and checks tune text; `dir` anchors relative scenario paths.
