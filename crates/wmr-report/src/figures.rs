@@ -701,7 +701,7 @@ impl Drawing for Spec {
     }
 }
 
-fn register_font() -> bool {
+pub(crate) fn register_font() -> bool {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     *REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT).is_ok()
@@ -915,13 +915,13 @@ pub(crate) fn chart_builder<'a, 'b, DB: DrawingBackend>(area: &'a DrawingArea<DB
 }
 
 /// Pixel size of the plotting area a chart on `area` gets.
-fn plot_size<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str) -> Result<(u32, u32), String> {
+pub(crate) fn plot_size<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, caption: &str) -> Result<(u32, u32), String> {
     let chart = chart_builder(area, caption).build_cartesian_2d(0.0..1.0, 0.0..1.0).map_err(|e| e.to_string())?;
     Ok(chart.plotting_area().dim_in_pixel())
 }
 
 /// Widens one range so both axes have the same units per pixel, keeping both centred.
-fn equalise(x: &mut Range<f64>, y: &mut Range<f64>, pw: u32, ph: u32) {
+pub(crate) fn equalise(x: &mut Range<f64>, y: &mut Range<f64>, pw: u32, ph: u32) {
     let (pw, ph) = (f64::from(pw.max(1)), f64::from(ph.max(1)));
     let scale = ((x.end - x.start) / pw).max((y.end - y.start) / ph);
     let widen = |r: &mut Range<f64>, px: f64| {
