@@ -62,6 +62,8 @@ pub struct Args {
     /// ablations and claim-2 variants).
     #[arg(long)]
     no_extra_rows: bool,
+    #[command(flatten)]
+    animation: crate::animation::AnimationArgs,
 }
 
 /// Rows kept per run for figures and the playback (the CSV has them all).
@@ -185,6 +187,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         let fig_dir = out_dir.subdir("figures")?;
         write_report(&a.out, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
     }
+    results.iter().try_for_each(|r| a.animation.write(&a.out.join("figures"), &r.scenario.scenario.name, &r.runs, a.quiet))?;
     out_dir.keep();
     if !a.quiet {
         println!("\nwrote {} in {:.1} s", a.out.display(), started.elapsed().as_secs_f64());

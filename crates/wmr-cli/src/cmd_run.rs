@@ -18,16 +18,25 @@ pub struct Limits {
     pub allow_long: bool,
 }
 
-pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: bool, registry: &Registry) -> Result<Outcome, CliError> {
+pub fn run(
+    scenario_arg: &str,
+    out: &Path,
+    force: bool,
+    limits: Limits,
+    quiet: bool,
+    animation: &crate::animation::AnimationArgs,
+    registry: &Registry,
+) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
     let prepared = Prepared::new(show::warned(scenario::load_any_with(scenario_arg, registry)?))?;
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;
     let out_dir = OutDir::prepare(out, force)?;
-    let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: None };
+    let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: animation.keep_rows() };
     let bar = progress::bar(prepared.rows_per_run().saturating_mul(prepared.controllers.len() as u64), "log rows", quiet);
     let mut failed = false;
+    let mut records = Vec::new();
     for i in 0..prepared.controllers.len() {
         let before = bar.position();
         let rec = prepared.run_with_progress(i, &opts, &|n| bar.inc(n))?;
@@ -43,8 +52,10 @@ pub fn run(scenario_arg: &str, out: &Path, force: bool, limits: Limits, quiet: b
             bar.suspend(|| eprintln!("run `{}` {}", show::name(&rec.name), rec.status));
             failed = true;
         }
+        records.push(rec);
     }
     bar.finish_and_clear();
+    animation.write(out, &prepared.loaded.scenario.name, &records, quiet)?;
     out_dir.keep();
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
 }

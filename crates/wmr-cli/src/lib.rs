@@ -26,6 +26,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use wmr_sim::registry::Registry;
 
+mod animation;
 mod cmd_bench;
 mod cmd_compare;
 mod cmd_identify;
@@ -66,6 +67,8 @@ enum Command {
         /// Print nothing but errors (no progress bar).
         #[arg(long, short)]
         quiet: bool,
+        #[command(flatten)]
+        animation: animation::AnimationArgs,
     },
     /// Reproduce the seed study (built-in scenarios, or the given ones): all controllers, metrics,
     /// figures and an HTML report.
@@ -159,8 +162,8 @@ where
 
 fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
     match cli.command {
-        Command::Run { scenario, out, force, allow_large_logs, allow_long, quiet } => {
-            cmd_run::run(&scenario, &out, force, cmd_run::Limits { allow_large_logs, allow_long }, quiet, registry)
+        Command::Run { scenario, out, force, allow_large_logs, allow_long, quiet, animation } => {
+            cmd_run::run(&scenario, &out, force, cmd_run::Limits { allow_large_logs, allow_long }, quiet, &animation, registry)
         }
         Command::Compare(a) => cmd_compare::main(a, registry),
         Command::Train(a) => cmd_train::main(a, registry),
