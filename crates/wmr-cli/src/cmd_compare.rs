@@ -8,7 +8,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use wmr_report as report;
 use wmr_sim::experiment::{self, ScenarioStudy, StudySettings};
-use wmr_sim::io::{check_out_dir, csv_field, write_atomic, OutDir};
+use wmr_sim::io::{csv_field, write_atomic, Existing, StagedDir};
 use wmr_sim::metrics::Metrics;
 use wmr_sim::population;
 use wmr_sim::registry::Registry;
@@ -18,16 +18,22 @@ use wmr_sim::scenario::{self, LoadedScenario};
 use wmr_sim::stats::{self, Describe};
 use wmr_sim::study::{self, ScenarioResult};
 
+/// The output folder when `--out` is not given.
+const DEFAULT_OUT: &str = "wmr-out";
+
 /// Arguments of `wmr compare`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Scenario files or built-in names (default: the seed study: study_line, study_eight,
     /// study_disturbed).
     scenarios: Vec<String>,
-    /// Output folder (must be absent or empty unless --force).
-    #[arg(long, short, default_value = "wmr-out")]
-    out: PathBuf,
-    /// Write into an existing, non-empty output folder.
+    /// Output folder [default: wmr-out]. Built aside and moved into place whole. The default
+    /// folder replaces an earlier output of wmr there; a folder you name must be absent or empty
+    /// unless --force.
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// Replace an earlier output of wmr in the named folder; write into a non-empty folder wmr
+    /// did not make.
     #[arg(long)]
     force: bool,
     /// Write logs even when a scenario's would exceed 2 GB in all (raise simulation.log_every instead).
@@ -110,7 +116,15 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         "lower --replicates or --sweep-replicates, or shorten the scenarios' simulation.duration",
         a.allow_long,
     )?;
-    check_out_dir(&a.out, a.force)?;
+    // The default folder is wmr's to replace (so the README's command runs twice); a folder the
+    // user named needs --force for that, and a folder wmr did not make is never replaced.
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_OUT));
+    let existing = match (a.force, a.out.is_some()) {
+        (true, _) => Existing::Force,
+        (false, false) => Existing::ReplaceOwn,
+        (false, true) => Existing::Refuse,
+    };
+    StagedDir::check(&out, existing)?;
 
     let quiet = a.quiet;
     let on_wait = |p: &Path| {
@@ -140,7 +154,8 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         })
         .collect::<Result<_, _>>()?;
 
-    let mut out_dir = OutDir::prepare(&a.out, a.force)?;
+    let out_dir = StagedDir::prepare(&out, existing, "wmr compare")?;
+    let root = out_dir.path().to_path_buf();
     let runs_dir = out_dir.subdir("runs")?;
     let jobs: Vec<(usize, usize)> = showcase.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
     let opts = RunOptions { csv_dir: Some(runs_dir.clone()), keep_rows: Some(KEEP_ROWS) };
@@ -173,9 +188,9 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     bar.finish_and_clear();
     let verdicts = experiment::verdicts(&studies, &settings);
 
-    write_metrics(&a.out, &results)?;
-    write_population(&a.out, &studies)?;
-    write_atomic(&a.out.join("verdicts.json"), serde_json::to_string_pretty(&verdicts)?.as_bytes())?;
+    write_metrics(&root, &results)?;
+    write_population(&root, &studies)?;
+    write_atomic(&root.join("verdicts.json"), serde_json::to_string_pretty(&verdicts)?.as_bytes())?;
     if !a.quiet {
         print_population(&studies, &settings);
         println!();
@@ -185,12 +200,12 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     }
     if !a.no_figures {
         let fig_dir = out_dir.subdir("figures")?;
-        write_report(&a.out, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
+        write_report(&root, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
     }
-    results.iter().try_for_each(|r| a.animation.write(&a.out.join("figures"), &r.scenario.scenario.name, &r.runs, a.quiet))?;
-    out_dir.keep();
+    results.iter().try_for_each(|r| a.animation.write(&root.join("figures"), &r.scenario.scenario.name, &r.runs, a.quiet))?;
+    out_dir.commit()?;
     if !a.quiet {
-        println!("\nwrote {} in {:.1} s", a.out.display(), started.elapsed().as_secs_f64());
+        println!("\nwrote {} in {:.1} s", out.display(), started.elapsed().as_secs_f64());
     }
     let failed = results.iter().flat_map(|r| &r.runs).any(|r| matches!(r.status, RunStatus::Diverged { .. }));
     for r in results.iter().flat_map(|r| r.runs.iter().map(move |x| (r, x))) {

@@ -7,10 +7,10 @@
 //! cargo run --release -p wmr-report --example demo_report -- [OUT_DIR]
 //! ```
 //!
-//! The data are made up (see `tests/common/mod.rs`); the metrics and the verdict are computed
+//! The data are made up (see `tests/report/common.rs`); the metrics and the verdict are computed
 //! from them the way a real caller would.
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/report/common.rs"]
 mod common;
 
 use std::path::PathBuf;

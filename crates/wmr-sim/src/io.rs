@@ -8,7 +8,10 @@
 //! destination) removes its temporary file. A symbolic link *at* an output path is refused, not
 //! followed. An output folder is held under an advisory lock for the duration of a command
 //! ([`OutDir`]), so a second process gets a clear error instead of interleaving files, and a
-//! command that fails before writing anything leaves no folder behind.
+//! command that fails before writing anything leaves no folder behind. The folders of `wmr
+//! compare` and `wmr run` are built aside and moved into place whole ([`StagedDir`]), replacing
+//! an earlier output of wmr (recognised by its [`OUTPUT_MARKER`]) but never a folder wmr did not
+//! make.
 //!
 //! **Names.** Names from scenario files become file names through [`sanitize`]; every output
 //! path of one invocation is registered in an [`OutputNames`], which refuses two entries that
@@ -320,6 +323,12 @@ pub enum OutputError {
     /// The folder exists and is not empty, and `--force` was not given.
     #[error("{}: output folder exists and is not empty; use --force to write into it", .0.display())]
     Exists(PathBuf),
+    /// The folder holds an earlier output of wmr, and `--force` was not given.
+    #[error("{}: holds an earlier output of wmr; use --force to replace it (or choose another folder)", .0.display())]
+    Earlier(PathBuf),
+    /// The folder is not empty and wmr did not make it (no marker), so it is not replaced.
+    #[error("{}: output folder exists, is not empty and was not written by wmr (no {OUTPUT_MARKER} file): not replaced; choose another folder, or use --force to write into it", .0.display())]
+    Foreign(PathBuf),
     /// An output file exists, and `--force` was not given.
     #[error("{}: exists; use --force to overwrite it", .0.display())]
     FileExists(PathBuf),
@@ -454,6 +463,215 @@ impl Drop for OutDir {
             }
         }
     }
+}
+
+/// The marker file wmr writes at the top of an output folder it made with [`StagedDir`]: a
+/// folder that holds it is wmr's own output, which a later run may replace whole.
+pub const OUTPUT_MARKER: &str = ".wmr-output";
+
+/// The first line of [`OUTPUT_MARKER`]'s text, by which the marker is recognised.
+const MARKER_HEAD: &str = "wmr output folder";
+
+/// What [`StagedDir`] does with an existing output folder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse any non-empty folder (the user named it and did not give `--force`).
+    Refuse,
+    /// Replace a folder that holds wmr's marker; refuse any other non-empty folder (the default
+    /// output folder, which running the same command again must be able to replace).
+    ReplaceOwn,
+    /// Replace a folder that holds wmr's marker; write into any other folder (`--force`).
+    Force,
+}
+
+/// Whether `dir` is an output folder wmr made: it holds a regular file [`OUTPUT_MARKER`]
+/// (not a link) whose text starts with wmr's marker line.
+pub fn is_wmr_output(dir: &Path) -> bool {
+    let marker = dir.join(OUTPUT_MARKER);
+    fs::symlink_metadata(&marker).is_ok_and(|m| m.is_file()) && read_text(&marker).is_ok_and(|t| t.starts_with(MARKER_HEAD))
+}
+
+/// How a [`StagedDir`] lands in place.
+#[derive(Debug, PartialEq, Eq)]
+enum Landing {
+    /// Renamed to the final name, which is absent or an empty folder.
+    New,
+    /// Exchanged with the earlier wmr output at the final name, which is then removed.
+    Replace,
+    /// No staging: files are written straight into an existing folder (`Existing::Force` on a
+    /// folder wmr did not make).
+    InPlace,
+}
+
+/// An output folder built aside and moved into place whole: the files of a command go into a
+/// fresh hidden sibling (`.NAME.wmr-new-XXXXXX`, same parent, so the move is a rename), which
+/// [`StagedDir::commit`] renames to the final name — or, when the final name holds an earlier
+/// output of wmr ([`is_wmr_output`]), exchanges with it atomically (`renameat2` with
+/// `RENAME_EXCHANGE` on Linux; elsewhere, or where the file system cannot exchange, two renames
+/// with the old folder restored if the second fails) and then removes the old one. So the
+/// final name holds either the complete earlier output or the complete new one, never a mix,
+/// and a command that fails or is refused after [`StagedDir::prepare`] leaves nothing (the
+/// staging folder is removed on drop, and so are parents it created). A folder that wmr did not
+/// make is never replaced: refused unless [`Existing::Force`], which writes into it in place
+/// (files are still written atomically one by one).
+///
+/// The marker [`OUTPUT_MARKER`] is written into the new folder first; it names the command.
+#[derive(Debug)]
+pub struct StagedDir {
+    dest: PathBuf,
+    work: PathBuf,
+    landing: Landing,
+    committed: bool,
+    parents: Option<OutDir>,
+    _lock: Option<File>,
+}
+
+impl StagedDir {
+    /// Checks that `dir` may receive the output under `existing`, creating nothing: the same
+    /// errors as [`StagedDir::prepare`], for commands that check everything before any work.
+    pub fn check(dir: &Path, existing: Existing) -> Result<(), OutputError> {
+        Self::landing(dir, existing).map(|_| ())
+    }
+
+    fn landing(dir: &Path, existing: Existing) -> Result<Landing, OutputError> {
+        let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
+        match fs::symlink_metadata(dir) {
+            Ok(m) if m.file_type().is_symlink() => {
+                Err(io_err(error(io::ErrorKind::InvalidInput, "is a symbolic link; wmr does not write through links (remove it)")))
+            }
+            Ok(m) if !m.is_dir() => Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder"))),
+            Ok(_) => {
+                if fs::read_dir(dir).map_err(io_err)?.next().is_none() {
+                    Ok(Landing::New)
+                } else if is_wmr_output(dir) {
+                    match existing {
+                        Existing::Refuse => Err(OutputError::Earlier(dir.to_path_buf())),
+                        Existing::ReplaceOwn | Existing::Force => Ok(Landing::Replace),
+                    }
+                } else if existing == Existing::Force {
+                    Ok(Landing::InPlace)
+                } else {
+                    Err(OutputError::Foreign(dir.to_path_buf()))
+                }
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Landing::New),
+            Err(e) => Err(io_err(e)),
+        }
+    }
+
+    /// Checks `dir` ([`StagedDir::check`]), creates its missing parents and the staging folder
+    /// with the marker for `command` (e.g. `"wmr compare"`), and returns the folder to write into
+    /// ([`StagedDir::path`]).
+    pub fn prepare(dir: &Path, existing: Existing, command: &str) -> Result<Self, OutputError> {
+        let landing = Self::landing(dir, existing)?;
+        if landing == Landing::InPlace {
+            let lock = lock_dir(dir)?;
+            return Ok(Self { dest: dir.to_path_buf(), work: dir.to_path_buf(), landing, committed: false, parents: None, _lock: lock });
+        }
+        let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).ok_or_else(|| OutputError::Io {
+            path: dir.to_path_buf(),
+            source: error(io::ErrorKind::InvalidInput, "expected a folder name (not `.`, `..` or a root)"),
+        })?;
+        let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parents = OutDir::create_shared(parent)?;
+        let work = tempfile::Builder::new()
+            .prefix(&format!(".{name}.wmr-new-"))
+            .tempdir_in(parent)
+            .map_err(|source| OutputError::Io { path: parent.to_path_buf(), source })?
+            .keep();
+        let staged = Self { dest: dir.to_path_buf(), work, landing, committed: false, parents: Some(parents), _lock: None };
+        let text = format!(
+            "{MARKER_HEAD}: written by `{command}` (wmr {}).\nA later run of wmr may replace this folder whole; delete this file to keep it from doing so.\n",
+            env!("CARGO_PKG_VERSION")
+        );
+        write_new_atomic(&staged.work.join(OUTPUT_MARKER), text.as_bytes())
+            .map_err(|source| OutputError::Io { path: staged.work.clone(), source })?;
+        Ok(staged)
+    }
+
+    /// The folder to write into now (the staging folder, or the final one when in place).
+    pub fn path(&self) -> &Path {
+        &self.work
+    }
+
+    /// The final folder.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Creates (if absent) and returns the sub-folder `name` of [`StagedDir::path`].
+    pub fn subdir(&self, name: &str) -> Result<PathBuf, OutputError> {
+        let d = self.work.join(name);
+        match fs::create_dir(&d) {
+            Ok(()) => Ok(d),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists && d.is_dir() => Ok(d),
+            Err(source) => Err(OutputError::Io { path: d, source }),
+        }
+    }
+
+    /// Moves the output into place (see the type's docs). On error the staging folder is
+    /// removed and the final name holds what it held before.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let io_err = |path: &Path, source| OutputError::Io { path: path.to_path_buf(), source };
+        match self.landing {
+            Landing::InPlace => {}
+            Landing::New => match fs::rename(&self.work, &self.dest) {
+                Ok(()) => {}
+                // Another process put its output there meanwhile: replace it if it is wmr's.
+                Err(_) if is_wmr_output(&self.dest) => self.exchange()?,
+                Err(source) => return Err(io_err(&self.dest, source)),
+            },
+            Landing::Replace => self.exchange()?,
+        }
+        self.committed = true;
+        if let Some(p) = self.parents.take() {
+            p.keep();
+        }
+        sync_dir(self.dest.parent().unwrap_or(Path::new(".")));
+        Ok(())
+    }
+
+    /// Swaps the staging folder with the earlier output at the final name, then removes the
+    /// earlier output (now under the staging name).
+    fn exchange(&mut self) -> Result<(), OutputError> {
+        if !is_wmr_output(&self.dest) {
+            return Err(OutputError::Foreign(self.dest.clone()));
+        }
+        if !exchange_paths(&self.work, &self.dest) {
+            // Two renames: the earlier output aside, the new one in (the old one back on failure).
+            let aside = self.work.with_extension("old");
+            fs::rename(&self.dest, &aside).map_err(|source| OutputError::Io { path: self.dest.clone(), source })?;
+            if let Err(source) = fs::rename(&self.work, &self.dest) {
+                let _ = fs::rename(&aside, &self.dest);
+                return Err(OutputError::Io { path: self.dest.clone(), source });
+            }
+            let _ = fs::remove_dir_all(&aside);
+            return Ok(());
+        }
+        let _ = fs::remove_dir_all(&self.work);
+        Ok(())
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        if !self.committed && self.landing != Landing::InPlace {
+            let _ = fs::remove_dir_all(&self.work);
+        }
+    }
+}
+
+/// Exchanges two paths atomically; false where the platform or file system cannot.
+#[cfg(any(target_os = "linux", target_os = "android"))]
+fn exchange_paths(a: &Path, b: &Path) -> bool {
+    use rustix::fs::{renameat_with, RenameFlags, CWD};
+    renameat_with(CWD, a, CWD, b, RenameFlags::EXCHANGE).is_ok()
+}
+
+/// Exchanges two paths atomically; false where the platform or file system cannot.
+#[cfg(not(any(target_os = "linux", target_os = "android")))]
+fn exchange_paths(_a: &Path, _b: &Path) -> bool {
+    false
 }
 
 #[cfg(unix)]
@@ -888,5 +1106,79 @@ mod tests {
         let lines = open_input(&p, 1 << 20, 10).unwrap().lines().count();
         assert_eq!(lines, 1000, "short lines pass");
         assert_eq!(read_text(&p).unwrap().len(), 4000);
+    }
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn staged_folder_lands_whole_and_replaces_only_wmr_output() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("nested/out");
+        // New: invisible under its final name until the commit; parents created.
+        let s = StagedDir::prepare(&out, Existing::Refuse, "wmr test").unwrap();
+        fs::write(s.path().join("a.txt"), "one").unwrap();
+        assert!(!out.exists(), "the output must not appear before the commit");
+        s.commit().unwrap();
+        assert_eq!(names(&out), [OUTPUT_MARKER, "a.txt"]);
+        assert!(is_wmr_output(&out));
+        assert_eq!(names(&root.path().join("nested")), ["out"], "no staging folder may be left");
+        // A named folder holding wmr's output is refused without --force ...
+        assert!(matches!(StagedDir::check(&out, Existing::Refuse), Err(OutputError::Earlier(_))));
+        // ... and replaced whole otherwise: the old file is gone, not merged.
+        let s = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+        fs::write(s.path().join("b.txt"), "two").unwrap();
+        assert_eq!(fs::read_to_string(out.join("a.txt")).unwrap(), "one", "the earlier output stays until the commit");
+        s.commit().unwrap();
+        assert_eq!(names(&out), [OUTPUT_MARKER, "b.txt"]);
+        assert_eq!(names(&root.path().join("nested")), ["out"]);
+        // Dropped without a commit (an error, a kill): the earlier output is untouched.
+        let s = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+        fs::write(s.path().join("c.txt"), "three").unwrap();
+        drop(s);
+        assert_eq!(names(&out), [OUTPUT_MARKER, "b.txt"]);
+        assert_eq!(names(&root.path().join("nested")), ["out"]);
+    }
+
+    #[test]
+    fn a_folder_wmr_did_not_make_is_never_replaced() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("mine");
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("thesis.tex"), "precious").unwrap();
+        for e in [Existing::Refuse, Existing::ReplaceOwn] {
+            assert!(matches!(StagedDir::check(&out, e), Err(OutputError::Foreign(_))), "{e:?}");
+        }
+        // A marker that is not wmr's text, or a link to one, does not count.
+        fs::write(out.join(OUTPUT_MARKER), "something else\n").unwrap();
+        assert!(!is_wmr_output(&out));
+        #[cfg(unix)]
+        {
+            let real = root.path().join("real-marker");
+            fs::write(&real, format!("{MARKER_HEAD}: forged\n")).unwrap();
+            fs::remove_file(out.join(OUTPUT_MARKER)).unwrap();
+            std::os::unix::fs::symlink(&real, out.join(OUTPUT_MARKER)).unwrap();
+            assert!(!is_wmr_output(&out), "a linked marker must not count");
+        }
+        assert!(matches!(StagedDir::check(&out, Existing::ReplaceOwn), Err(OutputError::Foreign(_))));
+        // --force writes into it in place and keeps what was there.
+        let s = StagedDir::prepare(&out, Existing::Force, "wmr test").unwrap();
+        assert_eq!(s.path(), out.as_path());
+        fs::write(s.path().join("new.csv"), "x").unwrap();
+        s.commit().unwrap();
+        assert_eq!(fs::read_to_string(out.join("thesis.tex")).unwrap(), "precious");
+        assert!(out.join("new.csv").is_file());
+        // An empty folder, or a file or link at the name.
+        let empty = root.path().join("empty");
+        fs::create_dir(&empty).unwrap();
+        StagedDir::prepare(&empty, Existing::Refuse, "wmr test").unwrap().commit().unwrap();
+        assert!(is_wmr_output(&empty));
+        let file = root.path().join("file");
+        fs::write(&file, "x").unwrap();
+        assert!(StagedDir::check(&file, Existing::Force).is_err());
     }
 }

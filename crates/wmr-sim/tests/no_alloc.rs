@@ -125,7 +125,7 @@ fn prepared(duration: f64, motors: bool, disturbances: bool, dir: &std::path::Pa
 
 #[test]
 fn simulate_allocates_nothing_per_tick() {
-    let dir = std::env::temp_dir().join(format!("wmr-alloc-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("wmr-alloc-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("u.csv"), "t,left,right\n0.0,0.1,0.2\n0.5,-0.1,0.3\n2.0,0.0,0.0\n").unwrap();
     let mut checked = 0;

@@ -1,5 +1,5 @@
 //! Closed-loop tests of `kind = "adaptive_computed_torque"`.
-mod common;
+use crate::common;
 
 use common::{builtin_text, run_builtin, run_text, signal};
 use wmr_core::control::adaptive_ct::{theta_of, AdaptiveGains};

@@ -1,5 +1,5 @@
 //! Closed-loop tests of `kind = "computed_torque_pi"`.
-mod common;
+use crate::common;
 
 use common::{builtin_text, rms_after, run_builtin, run_text, signal};
 use wmr_sim::run::RunStatus;

@@ -6,8 +6,8 @@ use wmr_sim::runner::{Prepared, RunOptions};
 use wmr_sim::scenario;
 use wmr_sim::study;
 
-fn cache_dir(tag: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("wmr-study-{tag}-{}", std::process::id()))
+fn cache_dir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("study-{tag}"))
 }
 
 /// The seed's NN starts from offline-trained weights. On the study robot (payload + friction

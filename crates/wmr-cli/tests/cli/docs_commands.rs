@@ -408,8 +408,7 @@ fn wrong_commands_are_reported_with_file_and_line() {
     assert!(!runnable(&s(&["run", "line", "--out", "x/"]), &root), "a command that writes is not run");
 
     // A page with one good and two bad commands: exactly the bad ones, with file:line.
-    let dir = std::env::temp_dir().join(format!("wmr-docs-commands-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = crate::TestDir::new("docs-commands");
     std::fs::create_dir_all(dir.join("docs")).unwrap();
     std::fs::create_dir_all(dir.join("crates")).unwrap();
     std::fs::write(dir.join("README.md"), "```sh\nwmr controller list\nwmr compare --replicate 3\n```\n").unwrap();

@@ -5,11 +5,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use wmr_sim::sweep::{self, merge, partial_path, run_to_file, summarize, RowStatus, RunConfig, Shard, Sweep, SweepError};
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-sweep-{tag}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("sweep-{tag}"))
 }
 
 /// A small but non-trivial sweep: a grid (two axes, one linking two keys) times random draws

@@ -3,18 +3,15 @@
 //! through `compare` (its metrics row, figures, report and verdict row), `sweep` and `tune`,
 //! and problems in its parameters are reported like any other key: file, line, key path.
 
-#[path = "../examples/custom_controller.rs"]
+#[path = "../../examples/custom_controller.rs"]
 #[allow(dead_code)]
 mod example;
 
 use std::path::{Path, PathBuf};
 use wmr_cli::{run_from, Outcome};
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-extend-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("extend-{name}"))
 }
 
 /// `wmr ARGS…` in-process with the example's registry.
@@ -97,7 +94,8 @@ fn registered_kind_goes_through_sweep_and_tune() {
     assert!(text.contains("kind = \"integral_smc\"") && text.contains("lambda"), "{text}");
     // The snippet is a valid entry of the kind: appended to a scenario, it parses.
     let scenario_text = format!("name = 'back'\n{text}");
-    wmr_sim::scenario::parse_with(&scenario_text, "back.toml", d.clone(), &example::registry()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    wmr_sim::scenario::parse_with(&scenario_text, "back.toml", d.to_path_buf(), &example::registry())
+        .unwrap_or_else(|e| panic!("{e}\n{text}"));
 }
 
 #[test]

@@ -7,11 +7,8 @@ fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-study-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("study-cli-{tag}"))
 }
 
 fn files_under(dir: &Path) -> Vec<PathBuf> {
@@ -29,7 +26,8 @@ fn files_under(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// The main job: the built-in study writes the report, every figure (SVG and PNG), per-run
-/// CSVs and the metrics as CSV and JSON, and prints the table and the verdicts.
+/// CSVs and the metrics as CSV and JSON, and prints the table and the verdicts; its outcomes do
+/// not depend on the master seed. (One test, so that the default study runs once in the suite.)
 #[test]
 fn compare_on_builtin_defaults_writes_everything() {
     let dir = tmpdir("compare");
@@ -93,6 +91,31 @@ fn compare_on_builtin_defaults_writes_everything() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("study_disturbed") && !html.contains("http://") && !html.contains("https://"), "report must be self-contained");
+
+    // Another master seed gives the same outcome for every claim, and the replicates really
+    // differ. (The gain sweeps do not enter the outcomes: left out to halve the second run.)
+    let o = wmr(&["compare", "--seed", "2", "--sweep-replicates", "0", "--no-figures", "-q", "--out", "seed2", "--cache", "cache"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let w: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("seed2/verdicts.json")).unwrap()).unwrap();
+    let w = w.as_array().unwrap();
+    assert_eq!(v.len(), w.len());
+    let (mut agree, mut all) = (0, 0);
+    for (x, y) in v.iter().zip(w) {
+        assert_eq!(x["outcome"], y["outcome"], "{}: {} vs {}", x["id"], x["evidence"]["summary"], y["evidence"]["summary"]);
+        let (cx, cy) = (x["evidence"]["comparisons"].as_array().unwrap(), y["evidence"]["comparisons"].as_array().unwrap());
+        assert_eq!(cx.len(), cy.len());
+        agree += cx.iter().zip(cy).filter(|(a, b)| a["outcome"] == b["outcome"]).count();
+        all += cx.len();
+    }
+    assert!(agree * 10 >= all * 9, "only {agree} of {all} comparisons agree between seeds");
+    // The replicate seeds (third column) are drawn from the master seed.
+    let seeds = |file: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        text.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().to_string()).collect()
+    };
+    let (s1, s2) = (seeds("out/replicates.csv"), seeds("seed2/replicates.csv"));
+    assert_eq!(s1.len(), s2.len());
+    assert!(s1.iter().zip(&s2).all(|(a, b)| a != b), "the master seed must change every replicate's draws");
 }
 
 /// Absurd gains make a run diverge: the status says when and why, the exit code is 1, the

@@ -1,6 +1,6 @@
 //! The HTML report: content, escaping, self-containment, and (with Chromium) the playback.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

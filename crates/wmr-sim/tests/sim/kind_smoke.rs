@@ -1,5 +1,5 @@
 //! The library kinds are registered in the built-in registry.
-mod common;
+use crate::common;
 
 #[test]
 fn library_kinds_are_builtin() {

@@ -15,7 +15,7 @@ const ROBOT: &str = "[robot]\ncom_offset = 0.0\n";
 fn zero_commands() -> &'static PathBuf {
     static FILE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     FILE.get_or_init(|| {
-        let p = std::env::temp_dir().join(format!("wmr-dist-zero-{}.csv", std::process::id()));
+        let p = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("wmr-dist-zero-{}.csv", std::process::id()));
         std::fs::write(&p, "t,left,right\n0,0,0\n").unwrap();
         p
     })

@@ -1,5 +1,5 @@
 //! Closed-loop tests of `kind = "sliding_mode"` on the built-in scenarios.
-mod common;
+use crate::common;
 
 use wmr_sim::runner::RunRecord;
 

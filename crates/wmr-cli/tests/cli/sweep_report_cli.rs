@@ -3,7 +3,7 @@
 //! the scenario file it writes runs to the very metrics) of `runs.csv`; `sweep merge --sweep`
 //! checks the sweep's hash; `--no-report`; the built-in example tune file runs.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use wmr_sim::runner::{Prepared, RunOptions};
 
@@ -11,11 +11,8 @@ fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-sweepreport-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("sweepreport-{tag}"))
 }
 
 fn ok(o: &Output) -> String {

@@ -8,11 +8,8 @@ fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-identify-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("identify-cli-{tag}"))
 }
 
 fn stderr(o: &Output) -> String {

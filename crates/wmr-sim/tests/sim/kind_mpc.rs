@@ -1,7 +1,7 @@
 //! Closed-loop tests of the `mpc` kind on the exact model (built-in scenarios), its input
 //! bounds, its fault on a failed solve, and the determinism of its default signals.
 
-mod common;
+use crate::common;
 
 use common::{builtin_text, rms_after, run_builtin, run_text, signal};
 use wmr_sim::run::RunStatus;

@@ -3,7 +3,7 @@
 //! failed commits. Each test is named after what it guards.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -33,11 +33,8 @@ fn wmr_bounded(args: &[&str], cwd: &Path, limit: Duration) -> Output {
     child.wait_with_output().unwrap()
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-safety-{tag}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("safety-{tag}"))
 }
 
 fn stderr(o: &Output) -> String {

@@ -1,15 +1,13 @@
 //! The population study's verdicts: a difference below the margin is inconclusive, a false
-//! claim is refuted, and the default study's outcomes do not depend on the master seed.
+//! claim is refuted. (That the default study's outcomes do not depend on the master seed is
+//! checked on the CLI's default run, `wmr-cli`'s `study_cli`, so the default study runs once.)
 
-use std::path::PathBuf;
 use wmr_sim::experiment::{self, StudySettings};
 use wmr_sim::scenario::{self, LoadedScenario};
 use wmr_sim::stats::{Claim, Outcome};
 
-fn cache_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-population-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn cache_dir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("population-{tag}"))
 }
 
 /// A built-in scenario with only the named controllers (and optionally the model made exact).
@@ -69,33 +67,4 @@ fn a_false_claim_is_refuted() {
     // The nominal robot is the true one here, so the NN trained on it is the trained NN.
     assert_eq!(by_id("claim_2_other_robot").outcome, Outcome::Refuted, "{:?}", by_id("claim_2_other_robot").evidence.summary);
     assert!(by_id("claim_2_other_robot").setup.contains("exact model"), "{}", by_id("claim_2_other_robot").setup);
-}
-
-/// The default study (three scenarios, every controller, the extra rows, 20 replicates) gives
-/// the same outcome for every claim with another master seed; the replicates really differ.
-#[test]
-fn default_outcomes_are_stable_across_master_seeds() {
-    // The gain sweeps do not enter the outcomes; they are left out to halve the test's time.
-    let run = |seed: u64| {
-        let settings = StudySettings { seed, sweep_replicates: 0, ..StudySettings::default() };
-        let scenarios = scenario::STUDY.iter().map(|n| scenario::builtin(n).unwrap().unwrap()).collect();
-        let st = study(scenarios, &settings, &format!("seed{seed}"));
-        (experiment::verdicts(&st, &settings), st)
-    };
-    let (a, sa) = run(1);
-    let (b, sb) = run(2);
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x.outcome, y.outcome, "{}: {} vs {}", x.id, x.evidence.summary, y.evidence.summary);
-        assert_eq!(x.evidence.comparisons.len(), y.evidence.comparisons.len());
-    }
-    assert_ne!(sa[2].points[0].params, sb[2].points[0].params, "the master seed must change the draws");
-    let agree = a
-        .iter()
-        .flat_map(|v| &v.evidence.comparisons)
-        .zip(b.iter().flat_map(|v| &v.evidence.comparisons))
-        .filter(|(x, y)| x.outcome == y.outcome)
-        .count();
-    let all = a.iter().map(|v| v.evidence.comparisons.len()).sum::<usize>();
-    assert!(agree * 10 >= all * 9, "only {agree} of {all} comparisons agree between seeds");
 }

@@ -1,6 +1,6 @@
 //! Closed-loop tests of the `ramsete` kind on the exact model (built-in scenarios).
 
-mod common;
+use crate::common;
 
 use common::{rms_after, run_builtin, signal};
 

@@ -1,6 +1,6 @@
 //! The population study's figures: box plots across replicates and the Pareto figure.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use wmr_report::style;

@@ -2,7 +2,7 @@
 //! thread counts, shards + merge, a sweep killed part-way and resumed, diverged points as rows,
 //! tuning that improves its metric, and bad input (exit code 2, nothing written).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -10,11 +10,8 @@ fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-sweepcli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("sweepcli-{tag}"))
 }
 
 fn ok(o: &Output) -> String {

@@ -1,5 +1,5 @@
 //! Closed-loop tests of `kind = "dynamic_feedback_linearization"` on the built-in scenarios.
-mod common;
+use crate::common;
 
 const ENTRY: &str = "[[controller]]\nkind = \"dynamic_feedback_linearization\"\n";
 

@@ -1,6 +1,6 @@
 //! Figures: files, PNG content, SVG structure, decimation, hostile names and degenerate data.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::path::Path;

@@ -298,7 +298,7 @@ fn bad_settings_and_too_few_rows_are_errors() {
 /// A log with a bad value is an error naming the file, the column and the line.
 #[test]
 fn bad_log_value_names_file_column_and_line() {
-    let dir = std::env::temp_dir().join(format!("wmr-identify-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("wmr-identify-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("bad.csv");
     std::fs::write(&p, "t_s,v_mps,omega_radps,tau_r_Nm,tau_l_Nm\n0.0,0.1,0.0,0.2,0.2\n0.001,0.1,0.0,nan,0.2\n").unwrap();

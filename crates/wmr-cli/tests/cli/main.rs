@@ -1,0 +1,47 @@
+//! The `wmr` command's integration tests, one binary: one module per topic.
+
+mod animation_cli;
+mod cli;
+mod docs_commands;
+mod extend;
+mod identify_cli;
+mod output_safety;
+mod rerun;
+mod study_cli;
+mod sweep_cli;
+mod sweep_report_cli;
+
+/// A scratch folder under Cargo's target/tmp for one test, removed when the test passes (kept,
+/// for a look, when it panics). Dereferences to its path.
+pub struct TestDir(std::path::PathBuf);
+
+impl TestDir {
+    /// A fresh, empty folder named `name` (plus the process id).
+    pub fn new(name: &str) -> Self {
+        let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        TestDir(d)
+    }
+}
+
+impl std::ops::Deref for TestDir {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TestDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}

@@ -1,0 +1,8 @@
+//! wmr-report's integration tests, one binary: one module per topic.
+
+mod animation;
+mod common;
+mod figures;
+mod report;
+mod study;
+mod sweep_report;
