@@ -552,7 +552,9 @@ mod tests {
     /// The example of `docs/weights.md` is a valid file.
     #[test]
     fn documented_example_parses() {
-        let doc = include_str!("../../../docs/weights.md");
+        // Read at run time (not include_str!): the packaged crate has no docs/ folder to compile against.
+        let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/weights.md")).unwrap();
+        let doc = doc.as_str();
         let start = doc.find("```json\n").expect("docs/weights.md has a json example") + 8;
         let text = &doc[start..start + doc[start..].find("```").unwrap()];
         let (n, meta) = from_json_str_with_meta("docs/weights.md", text).unwrap();
