@@ -271,52 +271,102 @@ struct Sample {
     in_window: bool,
 }
 
-/// Running left-rectangle sums.
+/// A row's interval `Δ_k = t_{k+1} − t_k`: a whole number of row periods `T_c` when it is one
+/// to 1e-6 relative (then `Δ_k = n T_c` exactly: the rows of a run are at `t_k = k T_c`, and
+/// their differences carry the rounding of `t_k`, up to 4e-12 relative at t = 30 s,
+/// T_c = 1 ms), else the difference as it is (hand-made logs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Interval {
+    /// The rectangle's width, s.
+    dt: f64,
+    /// `Some(n)` when `dt = n T_c`.
+    periods: Option<u64>,
+}
+
+impl Interval {
+    #[inline]
+    fn of(dt: f64, period: f64) -> Self {
+        let n = (dt / period).round();
+        if (1.0..9.0e15).contains(&n) && (n * period - dt).abs() <= 1e-6 * n * period {
+            Self { dt: n * period, periods: Some(n as u64) }
+        } else {
+            Self { dt, periods: None }
+        }
+    }
+}
+
+/// A sum of intervals: the whole row periods counted as an integer, so a time is `n T_c` (one
+/// rounding) rather than a floating sum that drifts — 30 000 rows of 1 ms cover exactly 30 s,
+/// not 30.000000000000004 s; other intervals are summed as they come.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Span {
+    periods: u64,
+    rest: f64,
+}
+
+impl Span {
+    #[inline]
+    fn add(&mut self, d: Interval) {
+        match d.periods {
+            Some(n) => self.periods += n,
+            None => self.rest += d.dt,
+        }
+    }
+
+    /// The time, s.
+    #[inline]
+    fn get(&self, period: f64) -> f64 {
+        self.periods as f64 * period + self.rest
+    }
+}
+
+/// Running left-rectangle sums (the times as [`Span`]s).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Sums {
-    time: f64,
+    time: Span,
     iae: f64,
     ise: f64,
     itae: f64,
     heading_sq: f64,
     effort: f64,
-    sat_time: f64,
-    limit_time: f64,
-    transient_time: f64,
+    sat_time: Span,
+    limit_time: Span,
+    transient_time: Span,
     transient_ise: f64,
-    window_time: f64,
+    window_time: Span,
     window_iae: f64,
-    ec_time: [f64; 2],
+    ec_time: [Span; 2],
     ec_sq: [f64; 2],
 }
 
 impl Sums {
-    /// Adds one row's rectangle of width `dt`.
+    /// Adds one row's rectangle of width `d`.
     #[inline]
-    fn add(&mut self, s: &Sample, dt: f64) {
-        self.time += dt;
+    fn add(&mut self, s: &Sample, d: Interval) {
+        let dt = d.dt;
+        self.time.add(d);
         self.iae += s.ep * dt;
         self.ise += s.ep * s.ep * dt;
         self.itae += s.tau * s.ep * dt;
         self.heading_sq += s.eth * s.eth * dt;
         self.effort += s.torque_sq * dt;
         if s.saturated {
-            self.sat_time += dt;
+            self.sat_time.add(d);
         }
         if s.at_limit {
-            self.limit_time += dt;
+            self.limit_time.add(d);
         }
         if s.after_transient {
-            self.transient_time += dt;
+            self.transient_time.add(d);
             self.transient_ise += s.ep * s.ep * dt;
         }
         if s.in_window {
-            self.window_time += dt;
+            self.window_time.add(d);
             self.window_iae += s.ep * dt;
         }
         for i in 0..2 {
             if !s.ec[i].is_nan() {
-                self.ec_time[i] += dt;
+                self.ec_time[i].add(d);
                 self.ec_sq[i] += s.ec[i] * s.ec[i] * dt;
             }
         }
@@ -404,7 +454,7 @@ impl MetricsAccumulator {
         if let Some(prev) = self.pending {
             let dt = row.t - prev.t;
             debug_assert!(dt > 0.0, "metrics rows must come in increasing time ({} then {})", prev.t, row.t);
-            self.sums.add(&prev, dt);
+            self.sums.add(&prev, Interval::of(dt, self.settings.control_period));
         }
         self.rows += 1;
 
@@ -456,32 +506,38 @@ impl MetricsAccumulator {
     /// Does not consume the accumulator (more rows may follow).
     pub fn finish(&self) -> Metrics {
         let mut s = self.sums;
+        let tc = self.settings.control_period;
         if let Some(last) = &self.pending {
-            s.add(last, self.settings.control_period);
+            s.add(last, Interval { dt: tc, periods: Some(1) });
         }
+        let time = s.time.get(tc);
         let any = self.rows > 0;
         let nan_if_empty = |x: f64| if any { x } else { f64::NAN };
         let nn = |x: f64| self.nn_seen.then_some(x);
-        let ec_rms = |i: usize| (s.ec_time[i] > 0.0).then(|| (s.ec_sq[i] / s.ec_time[i]).sqrt());
+        let ec_rms = |i: usize| {
+            let t = s.ec_time[i].get(tc);
+            (t > 0.0).then(|| (s.ec_sq[i] / t).sqrt())
+        };
+        let (transient_time, window_time) = (s.transient_time.get(tc), s.window_time.get(tc));
         Metrics {
-            logged_time_s: s.time,
-            pos_rms_m: (s.ise / s.time).sqrt(),
+            logged_time_s: time,
+            pos_rms_m: (s.ise / time).sqrt(),
             pos_max_m: nan_if_empty(self.pos_max),
             pos_iae_m_s: s.iae,
             pos_ise_m2_s: s.ise,
             pos_itae_m_s2: s.itae,
-            pos_rms_after_transient_m: (s.transient_time > 0.0).then(|| (s.transient_ise / s.transient_time).sqrt()),
+            pos_rms_after_transient_m: (transient_time > 0.0).then(|| (s.transient_ise / transient_time).sqrt()),
             settling_time_s: self.settled_since,
-            ss_pos_mean_m: (self.window_rows > 0).then(|| s.window_iae / s.window_time),
+            ss_pos_mean_m: (self.window_rows > 0).then(|| s.window_iae / window_time),
             ss_pos_max_m: (self.window_rows > 0).then_some(self.window_max),
-            heading_rms_rad: (s.heading_sq / s.time).sqrt(),
+            heading_rms_rad: (s.heading_sq / time).sqrt(),
             heading_max_rad: nan_if_empty(self.heading_max),
             ec_v_rms_mps: ec_rms(0),
             ec_omega_rms_radps: ec_rms(1),
             torque_effort_N2m2_s: s.effort,
             torque_peak_Nm: nan_if_empty(self.torque_peak),
-            saturated_frac: s.sat_time / s.time,
-            torque_limit_frac: self.settings.torque_limit.map(|_| s.limit_time / s.time),
+            saturated_frac: s.sat_time.get(tc) / time,
+            torque_limit_frac: self.settings.torque_limit.map(|_| s.limit_time.get(tc) / time),
             nn_w_norm_max: nn(self.nn_w_max),
             nn_v_norm_max: nn(self.nn_v_max),
             nn_z_norm_max: nn(self.nn_z_max),
