@@ -89,7 +89,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     // All input is read and checked before anything is trained, run or written.
     let mut loaded: Vec<LoadedScenario> = Vec::new();
     for n in &names {
-        loaded.push(show::warned(scenario::load_any_with(n, registry)?));
+        loaded.push(study::trained_as_absent(show::warned(scenario::load_any_with(n, registry)?)));
     }
     study::check_names(&loaded)?;
     let mut steps = 0u64;

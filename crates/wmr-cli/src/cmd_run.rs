@@ -28,7 +28,9 @@ pub fn run(
     registry: &Registry,
 ) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
-    let prepared = Prepared::new(show::warned(scenario::load_any_with(scenario_arg, registry)?))?;
+    let mut loaded = show::warned(scenario::load_any_with(scenario_arg, registry)?);
+    crate::cmd_train::resolve_nn_weights(&mut loaded, Path::new(crate::cmd_train::DEFAULT_CACHE), quiet)?;
+    let prepared = Prepared::new(loaded)?;
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;

@@ -101,7 +101,7 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
         return Err("--chunk 0: expected at least 1 point per chunk".into());
     }
     // Every input check happens here, before anything is created.
-    let sw = Sweep::load_any_with(&file, registry)?;
+    let mut sw = Sweep::load_any_with(&file, registry)?;
     show::warnings(&sw.base.warnings);
     let Some(out) = args.out.filter(|_| !args.check) else {
         let (runs, steps) = sw.work_estimate(shard);
@@ -118,6 +118,13 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
         );
         return Ok(Outcome::Ok);
     };
+    // `weights = "trained"`: the offline weights `wmr compare` trains for the base scenario's
+    // true robot, resolved once; every point (a sampled robot too) runs with them.
+    let mut base = sw.base.clone();
+    crate::cmd_train::resolve_nn_weights(&mut base, Path::new(crate::cmd_train::DEFAULT_CACHE), args.quiet)?;
+    if base.scenario.controllers != sw.base.scenario.controllers {
+        sw.set_base(base)?;
+    }
     if let Some(k) = args.point {
         return run_point(&sw, &file, k, &out, args.force, args.allow_long, args.quiet);
     }

@@ -1,9 +1,10 @@
-//! `wmr train`: offline training of the NN inverse model.
+//! `wmr train`: offline training of the NN inverse model; and the resolution of
+//! `weights = "trained"` for `wmr run` and `wmr sweep` ([`resolve_nn_weights`]).
 
 use crate::{show, CliError, Outcome};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use wmr_sim::registry::Registry;
-use wmr_sim::scenario;
+use wmr_sim::scenario::{self, LoadedScenario};
 use wmr_sim::study;
 use wmr_sim::train::{self, Sample, TrainSettings};
 
@@ -18,10 +19,11 @@ pub struct Args {
     /// tau_l_Nm, as written by `wmr run`); the last file is the validation set. Give at least two.
     #[arg(long, num_args = 1..)]
     csv: Vec<PathBuf>,
-    /// Training settings (TOML with the keys of docs/training.md); flags below override it.
+    /// Training settings (TOML with the keys of docs/training.md; keys it leaves out keep the
+    /// values `wmr train` uses without it); flags below override it.
     #[arg(long)]
     settings: Option<PathBuf>,
-    /// Hidden units N_h (default 10, the NN controller's default).
+    /// Hidden units N_h (default 10, the NN controller's default, with or without --settings).
     #[arg(long)]
     hidden: Option<usize>,
     /// Most epochs.
@@ -39,14 +41,52 @@ pub struct Args {
     /// Train even when epochs × samples × hidden units is above the limit (10^11; docs/training.md).
     #[arg(long)]
     allow_long: bool,
+    /// Refuse weights whose validation RMSE of either output is above the untrained
+    /// network's: write no weight file and exit with code 1 (without it: a warning, and the
+    /// file is written).
+    #[arg(long)]
+    strict: bool,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
 }
 
+/// The cache of offline-trained weights `wmr run` and `wmr sweep` share with `wmr compare`
+/// (compare's default `--cache`), relative to the working directory.
+pub(crate) const DEFAULT_CACHE: &str = ".wmr-cache";
+
+/// For `wmr run` and `wmr sweep`: resolves `weights = "trained"` of `s`'s NN entries to the
+/// offline weights `wmr compare` uses for the same scenario (trained for its true robot, or
+/// read from `cache`; `wmr_sim::study::resolve_trained`), and prints to stderr, unless `quiet`,
+/// what was done and a note for NN entries without `weights` (they start from Ŵ = 0).
+pub(crate) fn resolve_nn_weights(s: &mut LoadedScenario, cache: &Path, quiet: bool) -> Result<(), CliError> {
+    if !quiet {
+        if let Some(n) = study::untrained_note(s) {
+            eprintln!("{}", show::text(&n));
+        }
+    }
+    let on_wait = |p: &Path| {
+        if !quiet {
+            eprintln!("waiting for another wmr process that is training {} ...", p.display());
+        }
+    };
+    if let Some(t) = study::resolve_trained(s, cache, &on_wait)? {
+        if !quiet {
+            eprintln!("{}", show::text(&study::trained_note(&t)));
+        }
+    }
+    Ok(())
+}
+
+/// The outputs (0: force, 1: yaw torque) whose trained validation RMSE is above the untrained
+/// network's.
+fn worse_than_untrained(r: &train::TrainReport) -> Vec<usize> {
+    (0..2).filter(|&o| r.validation_rmse[o] > r.untrained_validation_rmse[o] || r.validation_rmse[o].is_nan()).collect()
+}
+
 pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let mut settings = match &a.settings {
-        Some(p) => TrainSettings::load(p)?,
+        Some(p) => TrainSettings::load_over(p, &study::study_train_settings())?,
         None => study::study_train_settings(),
     };
     settings.hidden = a.hidden.unwrap_or(settings.hidden);
@@ -82,13 +122,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let bar = crate::progress::bar(settings.epochs as u64, "epochs", a.quiet);
     let report = train::train_split_with_progress(&training, &validation, &settings, &mut |e, _| bar.set_position(e as u64))?;
     bar.finish_and_clear();
-    let mut meta = report.meta(&settings);
-    meta.insert("trained_on".into(), serde_json::Value::from(source.clone()));
-    if a.force {
-        wmr_sim::weights::save(&a.out, &report.weights, &meta)?;
-    } else {
-        wmr_sim::weights::save_new(&a.out, &report.weights, &meta)?;
-    }
+    let worse = worse_than_untrained(&report);
     let [uf, ut] = report.untrained_validation_rmse;
     let [vf, vt] = report.validation_rmse;
     let [tf, tt] = report.train_rmse;
@@ -104,6 +138,31 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     println!("{:<28} {uf:>12.4} {ut:>14.4}", "untrained (validation)");
     println!("{:<28} {tf:>12.4} {tt:>14.4}", "trained (training)");
     println!("{:<28} {vf:>12.4} {vt:>14.4}", "trained (validation)");
+    if !worse.is_empty() {
+        let what: Vec<String> = worse
+            .iter()
+            .map(|&o| {
+                let unit = ["N (force)", "N m (yaw torque)"][o];
+                format!("{} {unit} against {}", report.validation_rmse[o], report.untrained_validation_rmse[o])
+            })
+            .collect();
+        eprintln!(
+            "warning: the trained network predicts the validation run worse than the untrained one (Ŵ = 0): validation RMSE {}; \
+             the training data may not cover the validation run (docs/training.md)",
+            what.join(", ")
+        );
+        if a.strict {
+            eprintln!("--strict: {} not written", a.out.display());
+            return Ok(Outcome::RunFailed);
+        }
+    }
+    let mut meta = report.meta(&settings);
+    meta.insert("trained_on".into(), serde_json::Value::from(source.clone()));
+    if a.force {
+        wmr_sim::weights::save(&a.out, &report.weights, &meta)?;
+    } else {
+        wmr_sim::weights::save_new(&a.out, &report.weights, &meta)?;
+    }
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
 }

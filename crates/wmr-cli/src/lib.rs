@@ -15,7 +15,8 @@
 //! }
 //! ```
 //!
-//! Exit codes: 0 success; 1 a run failed (diverged); 2 bad input or usage, or a job above a
+//! Exit codes: 0 success; 1 a run failed (diverged), or `wmr train --strict` refused weights
+//! worse than the untrained network; 2 bad input or usage, or a job above a
 //! documented limit without its flag (`--allow-large-logs`, `--allow-long`).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]

@@ -193,6 +193,19 @@ pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyContro
         }
         BuiltinSpec::Nn { kinematic, gains, network, .. } => {
             let w = match &network.weights {
+                // The literal must have been replaced by a weight file before the build.
+                Some(_) if network.wants_trained() => {
+                    let index = s.scenario.controllers.iter().position(|x| x == spec).unwrap_or(0);
+                    return Err(InputError::one(
+                        &s.origin,
+                        InputIssue::new(
+                            format!("controller[{index}].network.weights"),
+                            "\"trained\"",
+                            "a weight file: \"trained\" is resolved to the offline weights by `wmr run`, `wmr sweep` and `wmr compare` \
+                             (wmr_sim::study::resolve_trained) before the controller is built; a file named `trained` is given as `./trained`",
+                        ),
+                    ));
+                }
                 Some(p) => {
                     let path = s.resolve(p);
                     let w = crate::weights::load(&path)?;

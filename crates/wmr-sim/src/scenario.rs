@@ -314,6 +314,9 @@ pub struct NnInit {
     pub hidden: usize,
     /// Weight file (JSON, `docs/weights.md`), relative to the scenario file; absent: Ŵ = 0 and
     /// V̂ uniform in ±`init_scale` from `seed`. `wmr compare` fills it with offline-trained weights.
+    /// The literal [`NnInit::TRAINED`] (`"trained"`) asks for those offline weights in `wmr run`
+    /// and `wmr sweep` too ([`crate::study::resolve_trained`]); a file named `trained` is given
+    /// as `./trained`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub weights: Option<PathBuf>,
     /// Half-width of the random V̂ entries. Default 1.
@@ -326,6 +329,17 @@ pub struct NnInit {
 impl Default for NnInit {
     fn default() -> Self {
         Self { hidden: 10, weights: None, init_scale: 1.0, seed: None }
+    }
+}
+
+impl NnInit {
+    /// The value of `weights` that stands for the offline weights `wmr compare` trains for the
+    /// scenario's true robot (not a file name: a file named `trained` is written `./trained`).
+    pub const TRAINED: &'static str = "trained";
+
+    /// Whether `weights` is the literal [`TRAINED`](Self::TRAINED) (not yet resolved to a file).
+    pub fn wants_trained(&self) -> bool {
+        self.weights.as_deref().is_some_and(|w| w.as_os_str() == Self::TRAINED)
     }
 }
 
@@ -1061,13 +1075,16 @@ impl LoadedScenario {
                         ));
                     }
                     check_pos(format!("{p}network.init_scale"), network.init_scale, &mut issues);
-                    if let Some(w) = &network.weights {
+                    if let Some(w) = network.weights.as_ref().filter(|_| !network.wants_trained()) {
                         let path = self.resolve(w);
                         if !path.is_file() {
                             issues.push(InputIssue::new(
                                 format!("{p}network.weights"),
                                 format!("\"{}\"", w.display()),
-                                format!("an existing weight file (looked for {})", path.display()),
+                                format!(
+                                    "an existing weight file (looked for {}), or \"trained\" for the offline weights `wmr compare` trains",
+                                    path.display()
+                                ),
                             ));
                         }
                     }

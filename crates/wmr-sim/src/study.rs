@@ -11,7 +11,7 @@
 
 use crate::error::{InputError, InputIssue};
 use crate::runner::{Prepared, RunError, RunOptions, RunRecord};
-use crate::scenario::{self, BuiltinSpec, ControllerSpec, LoadedScenario};
+use crate::scenario::{self, BuiltinSpec, ControllerSpec, LoadedScenario, NnInit};
 use crate::train::{self, Sample, TrainReport, TrainSettings};
 use std::path::{Path, PathBuf};
 use wmr_core::control::nn::NnWeights;
@@ -156,15 +156,25 @@ pub fn trained_weights(
     Ok(Trained { weights: report.weights.clone(), path, report: Some(report) })
 }
 
-/// Points every NN controller of `s` that has no weight file at `weights` (and its width).
+/// Points every NN controller of `s` that has no weight file, or asks for
+/// [`NnInit::TRAINED`](crate::scenario::NnInit::TRAINED), at `trained` (and its width) — what
+/// `wmr compare` does, where `weights = "trained"` means the same as no `weights`.
 /// The path is made absolute: a scenario resolves relative paths against its own folder, not
 /// the working directory the cache path is relative to.
 pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
+    point_nn_at(s, trained, |n| n.weights.is_none() || n.wants_trained());
+}
+
+/// Points the NN entries of `s` for which `which` holds at `trained`'s file and width.
+fn point_nn_at(s: &mut LoadedScenario, trained: &Trained, which: impl Fn(&NnInit) -> bool) {
+    if !s.controllers().iter().any(|c| c.network().is_some_and(&which)) {
+        return;
+    }
     let path = std::path::absolute(&trained.path).unwrap_or_else(|_| trained.path.clone());
     let mut specs = s.controllers();
     for c in &mut specs {
         if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
-            if network.weights.is_none() {
+            if which(network) {
                 network.weights = Some(path.clone());
                 network.hidden = trained.weights.hidden;
             }
@@ -173,9 +183,81 @@ pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
     s.scenario.controllers = specs;
 }
 
-/// Whether a scenario has an NN controller without its own weight file (so it needs training).
+/// Whether a scenario has an NN controller without its own weight file (so it needs training
+/// in `wmr compare`): no `weights`, or `weights = "trained"`.
 pub fn needs_training(s: &LoadedScenario) -> bool {
-    s.controllers().iter().any(|c| c.network().is_some_and(|n| n.weights.is_none()))
+    s.controllers().iter().any(|c| c.network().is_some_and(|n| n.weights.is_none() || n.wants_trained()))
+}
+
+/// Whether a scenario has an NN controller with `weights = "trained"` (not yet resolved).
+pub fn wants_trained(s: &LoadedScenario) -> bool {
+    s.controllers().iter().any(|c| c.network().is_some_and(NnInit::wants_trained))
+}
+
+/// Resolves `weights = "trained"` of `s`'s NN entries (`wmr run`, `wmr sweep`): the offline
+/// weights [`crate::experiment::prepare`] uses for the same scenario in `wmr compare` — trained
+/// by [`trained_weights`] for `s`'s true robot with [`study_train_settings`], through the same
+/// cache in `cache_dir` (the same file, byte for byte) — and the entries' width set to theirs.
+/// NN entries without `weights` keep Ŵ = 0 (see [`untrained_note`]). `None` when no entry asks
+/// for them (nothing is trained or read).
+pub fn resolve_trained(s: &mut LoadedScenario, cache_dir: &Path, on_wait: &dyn Fn(&Path)) -> Result<Option<Trained>, StudyError> {
+    if !wants_trained(s) {
+        return Ok(None);
+    }
+    let t = trained_weights(s, &study_train_settings(), cache_dir, false, on_wait)?;
+    point_nn_at(s, &t, NnInit::wants_trained);
+    Ok(Some(t))
+}
+
+/// What [`resolve_trained`] did, in one line for the console: trained now (with the held-out
+/// RMSE against the untrained network's) or read from the cache.
+pub fn trained_note(t: &Trained) -> String {
+    match &t.report {
+        Some(r) => format!(
+            "note: weights = \"trained\": trained the NN offline on the excitation runs ({} samples; held-out RMSE {} N / {} N m, \
+             untrained {} N / {} N m) into {}",
+            r.n_train,
+            r.validation_rmse[0],
+            r.validation_rmse[1],
+            r.untrained_validation_rmse[0],
+            r.untrained_validation_rmse[1],
+            t.path.display()
+        ),
+        None => format!("note: weights = \"trained\": the offline NN weights from the cache ({})", t.path.display()),
+    }
+}
+
+/// `weights = "trained"` replaced by no `weights` in every NN entry: what the literal means in
+/// `wmr compare`, which trains every NN without a weight file ([`crate::experiment::prepare`]).
+pub fn trained_as_absent(mut s: LoadedScenario) -> LoadedScenario {
+    if wants_trained(&s) {
+        let mut specs = s.controllers();
+        for c in &mut specs {
+            if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
+                if network.wants_trained() {
+                    network.weights = None;
+                }
+            }
+        }
+        s.scenario.controllers = specs;
+    }
+    s
+}
+
+/// A note for `wmr run` and `wmr sweep` when `s` has NN entries without `weights`: they start
+/// from Ŵ = 0 (no offline training), unlike the `nn` row of `wmr compare`, and how to get
+/// compare's weights. `None` when there are none.
+pub fn untrained_note(s: &LoadedScenario) -> Option<String> {
+    let names: Vec<String> =
+        s.controllers().iter().filter(|c| c.network().is_some_and(|n| n.weights.is_none())).map(|c| format!("`{}`", c.name())).collect();
+    (!names.is_empty()).then(|| {
+        format!(
+            "note: NN controller {} starts from Ŵ = 0 (untrained; V̂ random), while `wmr compare` trains it offline first, so its \
+             numbers differ from compare's; set `weights = \"trained\"` under [controller.network] for the weights compare uses \
+             (docs/training.md)",
+            names.join(", ")
+        )
+    })
 }
 
 /// The outcome of one scenario of the study.

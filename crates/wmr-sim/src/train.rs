@@ -178,7 +178,9 @@ pub enum OutputWeighting {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainSettings {
-    /// Hidden-layer width `N_h`, `1..=MAX_HIDDEN`. Default 20.
+    /// Hidden-layer width `N_h`, `1..=MAX_HIDDEN`. Default 20 here; 10 (the NN controller's
+    /// default width) in [`crate::study::study_train_settings`], which `wmr train` and
+    /// `wmr compare` start from.
     pub hidden: usize,
     /// Most passes over the training set. Default 300.
     pub epochs: usize,
@@ -307,6 +309,35 @@ impl TrainSettings {
     pub fn load(path: &std::path::Path) -> Result<Self, crate::error::InputError> {
         let text = crate::io::read_text(path).map_err(|e| crate::error::InputError::io(path, e))?;
         Self::parse(&text, &path.display().to_string())
+    }
+
+    /// [`load`](Self::load) with the keys the file leaves out taken from `base` instead of
+    /// [`Default`] (`wmr train --settings` starts from [`crate::study::study_train_settings`],
+    /// so `hidden` is 10 there, as without a file).
+    pub fn load_over(path: &std::path::Path, base: &TrainSettings) -> Result<Self, crate::error::InputError> {
+        let text = crate::io::read_text(path).map_err(|e| crate::error::InputError::io(path, e))?;
+        Self::parse_over(&text, &path.display().to_string(), base)
+    }
+
+    /// [`parse`](Self::parse) with the keys the text leaves out taken from `base`.
+    pub fn parse_over(text: &str, origin: &str, base: &TrainSettings) -> Result<Self, crate::error::InputError> {
+        use crate::error::{InputError, InputIssue};
+        // Checked (every problem located) as a file over the defaults, then its keys laid over `base`.
+        let from_file = Self::parse(text, origin)?;
+        let fail = |e: &dyn std::fmt::Display| {
+            InputError::one(origin, InputIssue { key: String::new(), value: None, expected: e.to_string(), line: None })
+        };
+        let given: toml::Table = toml::from_str(text).map_err(|e| fail(&e))?;
+        let file_table = toml::Table::try_from(from_file).map_err(|e| fail(&e))?;
+        let mut merged = toml::Table::try_from(*base).map_err(|e| fail(&e))?;
+        for k in given.keys() {
+            if let Some(v) = file_table.get(k) {
+                merged.insert(k.clone(), v.clone());
+            }
+        }
+        let s: TrainSettings = merged.try_into().map_err(|e: toml::de::Error| fail(&e))?;
+        s.validate().map_err(|e| fail(&e))?;
+        Ok(s)
     }
 
     /// Parses and checks settings text; `origin` names it in messages.

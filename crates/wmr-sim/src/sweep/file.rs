@@ -503,6 +503,17 @@ impl Sweep {
         self.points
     }
 
+    /// Replaces the base scenario — the one every point's scenario is made from — by `base`, an
+    /// edit of it that keeps its controllers in order, such as its NN entries' `weights =
+    /// "trained"` resolved to a weight file ([`crate::study::resolve_trained`]). The
+    /// [`hash`](Self::hash) stays that of the file as written, so shards that resolve the
+    /// weights on different machines still merge.
+    pub fn set_base(&mut self, base: LoadedScenario) -> Result<(), InputError> {
+        self.base_table = scenario_table(&base)?;
+        self.base = base;
+        Ok(())
+    }
+
     /// Runs per point and controller (`seeds`, or 1).
     pub fn replicates(&self) -> u64 {
         self.seeds.unwrap_or(1)
