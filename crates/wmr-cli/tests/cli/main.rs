@@ -10,6 +10,8 @@ mod rerun;
 mod study_cli;
 mod sweep_cli;
 mod sweep_report_cli;
+mod train_cli;
+mod trained_weights_cli;
 
 /// A scratch folder under Cargo's target/tmp for one test, removed when the test passes (kept,
 /// for a look, when it panics). Dereferences to its path.

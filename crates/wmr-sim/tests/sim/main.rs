@@ -19,6 +19,7 @@ mod regressions;
 mod study;
 mod study_population;
 mod sweep;
+mod time_ticks;
 
 /// A scratch folder under Cargo's target/tmp for one test, removed when the test passes (kept,
 /// for a look, when it panics). Dereferences to its path.

@@ -6,11 +6,8 @@ use std::path::{Path, PathBuf};
 use wmr_sim::metrics::Metrics;
 use wmr_sim::runner::{Prepared, RunOptions};
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-time-ticks-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("time-ticks-{tag}"))
 }
 
 /// The `t_s` column of a run's CSV, parsed.

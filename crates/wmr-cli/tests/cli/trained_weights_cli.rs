@@ -10,11 +10,8 @@ fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-trained-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("trained-cli-{tag}"))
 }
 
 fn stderr(o: &Output) -> String {
@@ -123,7 +120,7 @@ fn untrained_nn_note_and_unresolved_literal() {
     assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
 
     // The library's builder refuses an unresolved "trained", naming the key.
-    let s = wmr_sim::scenario::parse(&scenario("[controller.network]\nweights = \"trained\"\n"), "s.toml", d.clone()).unwrap();
+    let s = wmr_sim::scenario::parse(&scenario("[controller.network]\nweights = \"trained\"\n"), "s.toml", d.to_path_buf()).unwrap();
     let e = wmr_sim::runner::Prepared::new(s).err().expect("refused").to_string();
     assert!(e.contains("controller[1].network.weights") && e.contains("resolve_trained") && e.contains("./trained"), "{e}");
 

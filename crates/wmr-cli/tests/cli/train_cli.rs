@@ -2,18 +2,15 @@
 //! than the untrained one, `--strict` (exit code 1, no weight file), and `--settings` starting
 //! from the values `wmr train` uses without it (hidden = 10).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn wmr(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
 }
 
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wmr-train-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("train-cli-{tag}"))
 }
 
 fn stderr(o: &Output) -> String {
