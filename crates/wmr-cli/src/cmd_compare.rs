@@ -62,11 +62,41 @@ pub struct Args {
     /// ablations and claim-2 variants).
     #[arg(long)]
     no_extra_rows: bool,
+    /// Per-run CSV logs under runs/: `decimated` (at most 100 rows per simulated second),
+    /// `full` (every logged row) or `none`. Metrics, figures and the report are the same with
+    /// each: they come from the full-rate runs in memory (docs/output.md).
+    #[arg(long, value_enum, default_value_t = Logs::Decimated)]
+    logs: Logs,
     #[command(flatten)]
     animation: crate::animation::AnimationArgs,
 }
 
-/// Rows kept per run for figures and the playback (the CSV has them all).
+/// What `--logs` writes under `runs/`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Logs {
+    /// No per-run CSV logs.
+    None,
+    /// Every k-th logged row, at most [`wmr_sim::runner::DECIMATED_LOG_HZ`] rows per simulated
+    /// second, after a `# decimated: …` line.
+    #[default]
+    Decimated,
+    /// Every logged row.
+    Full,
+}
+
+impl Logs {
+    /// The logs of a scenario's runs in `dir` (`None` for `--logs none`).
+    fn csv(self, dir: &Path, p: &Prepared) -> Option<wmr_sim::runner::CsvLogs> {
+        match self {
+            Logs::None => None,
+            Logs::Decimated => Some(wmr_sim::runner::CsvLogs::decimated(dir, p)),
+            Logs::Full => Some(wmr_sim::runner::CsvLogs::full(dir)),
+        }
+    }
+}
+
+/// Rows kept in memory per run for the figures and the playback (the metrics use every row,
+/// whatever `--logs` writes).
 const KEEP_ROWS: usize = 20_000;
 
 pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
@@ -96,7 +126,11 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let mut runs = 0u64;
     for s in &loaded {
         let p = Prepared::new(s.clone())?;
-        p.check_log_size(a.allow_large_logs)?;
+        match a.logs {
+            Logs::None => {}
+            Logs::Decimated => p.check_log_size_every(a.allow_large_logs, p.decimation(wmr_sim::runner::DECIMATED_LOG_HZ))?,
+            Logs::Full => p.check_log_size(a.allow_large_logs)?,
+        }
         let rows = p.controllers.len() as u64 + if settings.extra_rows { experiment::EXTRA_ROWS.len() as u64 } else { 0 };
         let sweeps = settings.sweep_replicates.min(settings.replicates) * settings.gain_scales.len() as u64 * p.controllers.len() as u64;
         let n = p.controllers.len() as u64 + settings.replicates * rows + sweeps;
@@ -141,16 +175,19 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         .collect::<Result<_, _>>()?;
 
     let mut out_dir = OutDir::prepare(&a.out, a.force)?;
-    let runs_dir = out_dir.subdir("runs")?;
+    let runs_dir = if a.logs == Logs::None { None } else { Some(out_dir.subdir("runs")?) };
     let jobs: Vec<(usize, usize)> = showcase.iter().enumerate().flat_map(|(i, p)| (0..p.controllers.len()).map(move |j| (i, j))).collect();
-    let opts = RunOptions { csv_dir: Some(runs_dir.clone()), keep_rows: Some(KEEP_ROWS) };
+    let opts: Vec<RunOptions> = showcase
+        .iter()
+        .map(|p| RunOptions { csv_dir: runs_dir.as_deref().and_then(|d| a.logs.csv(d, p)), keep_rows: Some(KEEP_ROWS) })
+        .collect();
     // RAYON_NUM_THREADS (else every core), at most the documented cap.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(crate::threads::resolve(None, u64::MAX, "runs", a.quiet)).build()?;
     let bar = progress::bar(jobs.len() as u64, "runs", a.quiet);
     let records: Vec<RunRecord> = pool.install(|| {
         jobs.par_iter()
             .map(|&(i, j)| {
-                let r = showcase[i].run(j, &opts);
+                let r = showcase[i].run(j, &opts[i]);
                 bar.inc(1);
                 r
             })
@@ -360,7 +397,7 @@ fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
             all.push(line);
         }
     }
-    print_aligned(&all, 4);
+    show::print_aligned(&all, 4);
     for st in studies {
         for a in &st.arms {
             let failed: Vec<(usize, &wmr_sim::sweep::RunRow)> =
@@ -379,65 +416,6 @@ fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
             }
         }
     }
-}
-
-/// Prints rows as columns: the first `left` left-aligned, the others right-aligned; a rule
-/// under the header.
-fn print_aligned(all: &[Vec<String>], left: usize) {
-    let ncol = all[0].len();
-    let widths: Vec<usize> = (0..ncol).map(|c| all.iter().map(|r| r.get(c).map_or(0, |s| s.chars().count())).max().unwrap_or(0)).collect();
-    for (i, r) in all.iter().enumerate() {
-        let cells: Vec<String> = r
-            .iter()
-            .enumerate()
-            .map(|(c, s)| if c < left { format!("{s:<w$}", w = widths[c]) } else { format!("{s:>w$}", w = widths[c]) })
-            .collect();
-        println!("{}", cells.join("  ").trim_end());
-        if i == 0 {
-            println!("{}", widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
-        }
-    }
-}
-
-fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or("-".into(), |v| format!("{v:.digits$}"))
-}
-
-/// The table's columns: a few headline metrics (all are in metrics.csv).
-fn row(m: &Metrics) -> Vec<String> {
-    vec![
-        format!("{:.4}", m.pos_rms_m),
-        opt(m.pos_rms_after_transient_m, 4),
-        format!("{:.4}", m.pos_max_m),
-        opt(m.settling_time_s, 2),
-        format!("{:.4}", m.heading_rms_rad),
-        format!("{:.1}", m.torque_effort_N2m2_s),
-        format!("{:.2}", m.torque_peak_Nm),
-    ]
-}
-
-const HEADERS: [&str; 7] =
-    ["pos RMS [m]", "RMS after transient [m]", "pos max [m]", "settling [s]", "heading RMS [rad]", "effort [N2m2s]", "peak tau [N m]"];
-
-fn table_rows(res: &ScenarioResult) -> Vec<Vec<String>> {
-    res.runs
-        .iter()
-        .map(|r| {
-            let mut v = vec![r.name.clone(), r.status.label().to_string()];
-            match &r.status {
-                RunStatus::Completed => v.extend(row(&r.metrics)),
-                RunStatus::Diverged { t, cause, .. } => {
-                    v.push(format!("diverged at t = {t:.3} s: {cause}"));
-                    v.extend(std::iter::repeat_n(String::new(), HEADERS.len() - 1));
-                }
-                other => {
-                    v.push(other.to_string());
-                    v.extend(std::iter::repeat_n(String::new(), HEADERS.len() - 1));
-                }
-            }
-            v
-        })
-        .collect()
 }
 
 fn write_metrics(out: &Path, results: &[ScenarioResult]) -> Result<(), CliError> {
@@ -518,7 +496,9 @@ fn write_report(
             res.runs.iter().map(|r| report::Series { controller: &r.name, rows: &r.rows, signals: &r.signals }).collect();
         let figures = report::write_figures(fig_dir, name, &series)?;
         let mut headers = vec!["controller".to_string(), "status".into()];
-        headers.extend(HEADERS.iter().map(|s| s.to_string()));
+        headers.extend(show::RUN_HEADERS.iter().map(|s| s.to_string()));
+        // A run that did not complete: its metric cells are blank and its message is in the
+        // run list (`runs`).
         let runs = res
             .runs
             .iter()
@@ -578,7 +558,7 @@ fn write_report(
             description: res.scenario.scenario.description.clone(),
             parameters: toml::to_string(&res.scenario.scenario).unwrap_or_default(),
             differences: differences(&res.scenario),
-            metrics: report::Table { headers, rows: table_rows(res) },
+            metrics: report::Table { headers, rows: show::run_table(&res.runs) },
             runs,
             figures,
             series,

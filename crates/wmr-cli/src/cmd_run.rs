@@ -1,11 +1,11 @@
-//! `wmr run`: one scenario, one CSV per controller.
+//! `wmr run`: one scenario, one CSV per controller, and a table of the runs.
 
 use crate::{progress, show, CliError, Outcome};
 use std::path::Path;
 use wmr_sim::io::{OutDir, OutputNames};
 use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
-use wmr_sim::runner::{Prepared, RunOptions};
+use wmr_sim::runner::{CsvLogs, Prepared, RunOptions};
 use wmr_sim::scenario;
 
 /// The guards a user lifts explicitly: `--allow-large-logs` (logs over 2 GB) and `--allow-long`
@@ -33,7 +33,7 @@ pub fn run(
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;
     let out_dir = OutDir::prepare(out, force)?;
-    let opts = RunOptions { csv_dir: Some(out.to_path_buf()), keep_rows: animation.keep_rows() };
+    let opts = RunOptions { csv_dir: Some(CsvLogs::full(out)), keep_rows: animation.keep_rows() };
     let bar = progress::bar(prepared.rows_per_run().saturating_mul(prepared.controllers.len() as u64), "log rows", quiet);
     let mut failed = false;
     let mut records = Vec::new();
@@ -42,20 +42,33 @@ pub fn run(
         let rec = prepared.run_with_progress(i, &opts, &|n| bar.inc(n))?;
         // A diverged run ends early: count its remaining rows as done.
         bar.set_position(before + prepared.rows_per_run());
-        let csv = rec.csv.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
-        if !quiet {
-            bar.suspend(|| {
-                println!("{:<20} {:<10} pos_rms_m={:<12.6} {}", show::name(&rec.name), rec.status.label(), rec.metrics.pos_rms_m, csv)
-            });
-        }
-        if let RunStatus::Diverged { .. } = &rec.status {
-            bar.suspend(|| eprintln!("run `{}` {}", show::name(&rec.name), rec.status));
-            failed = true;
-        }
+        failed |= matches!(rec.status, RunStatus::Diverged { .. });
         records.push(rec);
     }
     bar.finish_and_clear();
+    if !quiet {
+        print_table(&records);
+    }
+    // Below the table, on stderr (also with --quiet): when and in which state a run diverged.
+    for rec in records.iter().filter(|r| matches!(r.status, RunStatus::Diverged { .. })) {
+        eprintln!("run `{}` {}", show::name(&rec.name), rec.status);
+    }
     animation.write(out, &prepared.loaded.scenario.name, &records, quiet)?;
     out_dir.keep();
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
+}
+
+/// The runs as a table: `controller, status`, the headline metrics, the log file; the metrics
+/// of a run that did not complete left out ([`show::NOT_COMPLETED`]; its message follows the
+/// table on stderr).
+fn print_table(records: &[wmr_sim::runner::RunRecord]) {
+    let rows = show::run_table(records);
+    let mut all =
+        vec![["controller", "status"].iter().chain(&show::RUN_HEADERS).chain(&["log"]).map(|s| s.to_string()).collect::<Vec<_>>()];
+    for (row, rec) in rows.into_iter().zip(records) {
+        let mut line: Vec<String> = row.iter().map(|c| show::name(c).into_owned()).collect();
+        line.push(rec.csv.as_deref().map(|p| show::name(&p.display().to_string()).into_owned()).unwrap_or_default());
+        all.push(line);
+    }
+    show::print_aligned(&all, 2);
 }

@@ -79,8 +79,9 @@ pub struct Animation {
     pub size: (u32, u32),
 }
 
-/// The animation's file name for a scenario: `"{scenario}_animation.gif"`, the scenario's name
-/// made safe as for the figures ([`crate::file_stem`]: [`wmr_sim::io::sanitize`]), e.g.
+/// The animation's file name for a scenario: `"{stem}_animation.gif"`, `stem` being
+/// the scenario stem of all its artefacts ([`wmr_sim::runner::scenario_stem`], as for the
+/// figures, [`crate::file_stem`], and the CSV logs), e.g.
 /// `circle_animation.gif` beside `circle_trajectory.png`.
 ///
 /// ```
@@ -88,7 +89,7 @@ pub struct Animation {
 /// assert!(!wmr_report::animation::file_name("../x").contains('/'));
 /// ```
 pub fn file_name(scenario: &str) -> String {
-    format!("{}_animation.gif", wmr_sim::io::sanitize(scenario))
+    format!("{}_animation.gif", wmr_sim::runner::scenario_stem(scenario))
 }
 
 /// Renders the playback of a scenario's series as a GIF (module docs). `None` when no series

@@ -139,11 +139,13 @@ pub enum ReportError {
     },
 }
 
-/// The file-name stem for a scenario's figure: `"{scenario}_{kind}"`, with the scenario's name
-/// made safe by [`wmr_sim::io::sanitize`] (`[A-Za-z0-9_-]` only, cut at 64 characters, an
-/// 8-digit hash of the original appended whenever a character was replaced or cut), so a name
-/// read from a user's scenario file cannot leave the output folder, and two names that differ
-/// only in replaced characters (`"a b"`, `"a/b"`) still get different files.
+/// The file-name stem for a scenario's figure: `"{stem}_{kind}"`, where `stem` is the one stem
+/// every artefact of the scenario starts with ([`wmr_sim::runner::scenario_stem`]: its CSV logs,
+/// figures, box plots and animation): the name made safe by [`wmr_sim::io::sanitize`]
+/// (`[A-Za-z0-9_-]` only, cut at 64 characters, an 8-digit hash of the original appended
+/// whenever a character was replaced or cut), so a name read from a user's scenario file cannot
+/// leave the output folder, and two names that differ only in replaced characters (`"a b"`,
+/// `"a/b"`) still get different files.
 ///
 /// ```
 /// use wmr_report::{file_stem, FigureKind};
@@ -152,7 +154,7 @@ pub enum ReportError {
 /// assert!(s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'));
 /// ```
 pub fn file_stem(scenario: &str, kind: FigureKind) -> String {
-    format!("{}_{}", wmr_sim::io::sanitize(scenario), kind.slug())
+    format!("{}_{}", wmr_sim::runner::scenario_stem(scenario), kind.slug())
 }
 
 /// Writes `bytes` to `path` atomically ([`wmr_sim::io::write_atomic`]: a fresh temporary file,

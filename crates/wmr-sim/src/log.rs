@@ -124,6 +124,31 @@ pub fn csv_header(cols: Columns) -> String {
     h
 }
 
+/// The comment line that ends a decimated log (after its rows, before a diverged run's
+/// `# status` line): `# decimated: every K-th logged row (one row every S s);
+/// metrics are computed from the full-rate run; --logs full writes every row`, where `every` is
+/// K and `spacing` S, in seconds (the kept rows' time step, written in shortest round-trip
+/// form). A `#` line is skipped by wmr's CSV readers ([`read_training_columns`]) and by
+/// `pandas.read_csv(..., comment="#")`.
+///
+/// ```
+/// let c = wmr_sim::log::decimation_comment(10, 0.01);
+/// assert_eq!(c, "# decimated: every 10th logged row (one row every 0.01 s); metrics are computed from the full-rate run; --logs full writes every row");
+/// ```
+pub fn decimation_comment(every: u64, spacing: f64) -> String {
+    let suffix = match (every % 10, every % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!(
+        "# decimated: every {every}{suffix} logged row (one row every {spacing:?} s); metrics are computed from the full-rate run; \
+         --logs full writes every row"
+    )
+}
+
 /// Writes `x` in the shortest form that round-trips exactly (Rust's `{:?}` for f64: plain
 /// decimals for ordinary magnitudes, an exponent for very small or large ones).
 fn num(out: &mut impl Write, x: f64) -> io::Result<()> {

@@ -1,10 +1,11 @@
-//! Runs every controller of a scenario: CSV logs (optional), streaming metrics, and a
-//! decimated copy of the log for figures (optional).
+//! Runs every controller of a scenario: CSV logs (optional, full-rate or decimated), streaming
+//! metrics (always over every logged row), and a decimated copy of the log for figures
+//! (optional).
 
 use crate::build::AnyController;
 use crate::error::InputError;
 use crate::io::{sanitize, AtomicFile, OutputNames};
-use crate::log::{csv_header, write_csv_row, LogRow};
+use crate::log::{csv_header, decimation_comment, write_csv_row, LogRow};
 use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
 use crate::run::{RunStatus, Setup};
 use crate::scenario::{ControllerSpec, LoadedScenario};
@@ -16,11 +17,45 @@ use wmr_core::control::Controller;
 /// Largest total CSV output of one scenario accepted without `--allow-large-logs`, bytes (2 GB).
 pub const MAX_LOG_BYTES: u64 = 2_000_000_000;
 
+/// Most rows per simulated second in a decimated log ([`CsvLogs::decimated`]), Hz: 100 Hz is
+/// finer than what the figures draw (at most 4000 points a curve,
+/// `wmr_report::MAX_POINTS_PER_SERIES`: about 67 Hz over a 60 s run) and the report's playback
+/// (25 Hz). The figures and the report are drawn from rows kept in memory
+/// ([`RunOptions::keep_rows`]), not from the CSV, so they are the same whatever the logs keep.
+pub const DECIMATED_LOG_HZ: f64 = 100.0;
+
+/// Where the CSV logs go and which logged rows they get.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CsvLogs {
+    /// The folder (which must exist): one CSV per controller, named by [`csv_name`].
+    pub dir: PathBuf,
+    /// Write every `every`-th logged row — the rows whose index `k` (from 0 at t = 0) is a
+    /// multiple of `every`, and the run's last logged row (at t = duration, or the last before a
+    /// divergence) when it is not one of them; 1 (or 0) writes them all. A decimated log
+    /// (`every > 1`) ends with a comment line that says so ([`crate::log::decimation_comment`]),
+    /// before the `# status` line of a diverged run.
+    pub every: u64,
+}
+
+impl CsvLogs {
+    /// Full-rate logs: every logged row.
+    pub fn full(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into(), every: 1 }
+    }
+
+    /// Logs decimated to at most [`DECIMATED_LOG_HZ`] rows per simulated second
+    /// ([`Prepared::decimation`]).
+    pub fn decimated(dir: impl Into<PathBuf>, p: &Prepared) -> Self {
+        Self { dir: dir.into(), every: p.decimation(DECIMATED_LOG_HZ) }
+    }
+}
+
 /// What to keep from each run.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
-    /// Write one CSV per controller into this folder (which must exist).
-    pub csv_dir: Option<PathBuf>,
+    /// Write one CSV per controller ([`CsvLogs`]). The metrics are computed from every row of
+    /// the run whatever the logs keep.
+    pub csv_dir: Option<CsvLogs>,
     /// Keep at most this many log rows in memory per run (evenly decimated); `None` keeps none.
     pub keep_rows: Option<usize>,
 }
@@ -37,7 +72,8 @@ pub struct RunRecord {
     pub signals: Vec<wmr_core::control::Signal>,
     /// How the run ended.
     pub status: RunStatus,
-    /// Metrics over the logged rows (up to divergence, if it diverged).
+    /// Metrics over every logged row (up to divergence, if it diverged), whatever the CSV
+    /// keeps ([`CsvLogs::every`]).
     pub metrics: Metrics,
     /// Kept rows (decimated), if asked for.
     pub rows: Vec<LogRow>,
@@ -94,7 +130,13 @@ impl Prepared {
     /// Rows each run's CSV will have, and an estimate of its size in bytes (about 18 bytes a
     /// number).
     pub fn log_estimate(&self) -> (u64, u64) {
-        let rows = self.rows_per_run();
+        self.log_estimate_every(1)
+    }
+
+    /// [`log_estimate`](Self::log_estimate) for logs that keep every `every`-th row
+    /// ([`CsvLogs::every`]).
+    pub fn log_estimate_every(&self, every: u64) -> (u64, u64) {
+        let rows = self.rows_per_run().div_ceil(every.max(1));
         // The widest log of the scenario's controllers (the NN's weight columns at least, as
         // the estimate has always counted them).
         let signals = self.controllers.iter().map(|(_, c)| c.signals().len()).max().unwrap_or(0).max(NN_SIGNALS.len());
@@ -107,7 +149,12 @@ impl Prepared {
     /// write into a non-empty folder, does not lift it): a typo such as `duration = 1e9` must
     /// not fill the disk.
     pub fn check_log_size(&self, allow: bool) -> Result<(), InputError> {
-        let (rows, bytes) = self.log_estimate();
+        self.check_log_size_every(allow, 1)
+    }
+
+    /// [`check_log_size`](Self::check_log_size) for logs that keep every `every`-th row.
+    pub fn check_log_size_every(&self, allow: bool, every: u64) -> Result<(), InputError> {
+        let (rows, bytes) = self.log_estimate_every(every);
         let total = bytes.saturating_mul(self.controllers.len() as u64);
         if total > MAX_LOG_BYTES && !allow {
             let sim = &self.loaded.scenario.simulation;
@@ -163,6 +210,21 @@ impl Prepared {
         run_one_impl(self, spec, ctrl.clone(), opts, Some(progress))
     }
 
+    /// The decimation that keeps at most `max_hz` logged rows per simulated second: every
+    /// `k`-th logged row with `k = ⌈1 / (max_hz · Δt_log)⌉` (at least 1), `Δt_log =
+    /// control_period · log_every`, so a kept row is one every `k · Δt_log` seconds
+    /// (1 kHz control, `log_every = 1`, 100 Hz: `k = 10`, every 0.01 s). A ratio within 10⁻⁹
+    /// of a whole number counts as that number (`0.01 / 0.001` is 10, not 11).
+    pub fn decimation(&self, max_hz: f64) -> u64 {
+        let ratio = 1.0 / (max_hz * self.setup.control_period() * self.setup.log_every as f64);
+        if !ratio.is_finite() || ratio <= 1.0 {
+            return 1;
+        }
+        let k = ratio.round();
+        let k = if (ratio - k).abs() <= 1e-9 * ratio { k } else { ratio.ceil() };
+        (k as u64).max(1)
+    }
+
     /// Log rows of one controller's run (`ticks / log_every + 1`).
     pub fn rows_per_run(&self) -> u64 {
         (self.setup.ticks / self.setup.log_every).saturating_add(1)
@@ -174,9 +236,31 @@ impl Prepared {
     }
 }
 
-/// The CSV file name of a run: `SCENARIO_CONTROLLER.csv`, both [`sanitize`]d.
+/// The stem every file of a scenario's runs starts with — its CSV logs
+/// (`STEM_CONTROLLER.csv`, [`csv_name`]), its figures (`STEM_KIND.svg`, `wmr_report::file_stem`),
+/// its box plots and its animation (`STEM_animation.gif`): the scenario's name made safe by
+/// [`sanitize`] (unchanged when it is already made of `[A-Za-z0-9_-]` and at most 64
+/// characters; otherwise with every other character replaced by `_` and `-` plus 8 hex digits
+/// of the name's hash appended). The rule depends on the name alone, never on the other
+/// scenarios of an invocation, so a scenario's files have the same names in `wmr run`,
+/// `wmr compare` and every later run; names that would still clash are refused before anything
+/// runs ([`claim_csv_names`], `wmr_sim::study::check_names`).
+///
+/// ```
+/// use wmr_sim::runner::{csv_name, scenario_stem};
+/// assert_eq!(scenario_stem("circle"), "circle");
+/// let stem = scenario_stem("my heavy circle");
+/// assert!(stem.starts_with("my_heavy_circle-") && stem.len() == "my_heavy_circle-".len() + 8);
+/// assert!(csv_name("my heavy circle", "nn").starts_with(&format!("{stem}_")));
+/// ```
+pub fn scenario_stem(scenario: &str) -> String {
+    sanitize(scenario)
+}
+
+/// The CSV file name of a run: `STEM_CONTROLLER.csv`, the [`scenario_stem`] and the
+/// [`sanitize`]d controller name.
 pub fn csv_name(scenario: &str, controller: &str) -> String {
-    format!("{}_{}.csv", sanitize(scenario), sanitize(controller))
+    format!("{}_{}.csv", scenario_stem(scenario), sanitize(controller))
 }
 
 /// Claims the CSV file of every controller of `s` (as `{dir}{csv_name}`; `dir` is a prefix
@@ -228,9 +312,10 @@ fn run_one_impl(
         let path = path.to_path_buf();
         move |source| RunError::Output { path: path.clone(), source }
     };
+    let csv_every = opts.csv_dir.as_ref().map_or(1, |l| l.every.max(1));
     let mut file = match &opts.csv_dir {
-        Some(dir) => {
-            let path = dir.join(csv_name(&p.loaded.scenario.name, spec.name()));
+        Some(logs) => {
+            let path = logs.dir.join(csv_name(&p.loaded.scenario.name, spec.name()));
             let mut f = AtomicFile::create(&path).map_err(out_err(&path))?;
             writeln!(f, "{}", csv_header(cols)).map_err(out_err(&path))?;
             Some((f, path))
@@ -246,6 +331,8 @@ fn run_one_impl(
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
     let mut index = 0u64;
+    // A decimated log's last row not written yet: the run's last logged row always is.
+    let mut pending: Option<LogRow> = None;
     let observer = crate::build::observer(&p.loaded, spec);
     let summary = ctrl.simulate(setup, observer, |row: &LogRow| {
         if row.t <= metrics_end {
@@ -256,6 +343,7 @@ fn run_one_impl(
                 rows.push(*row);
             }
         }
+        let write = index.is_multiple_of(csv_every);
         index += 1;
         if let Some(f) = progress {
             if index.is_multiple_of(PROGRESS_ROWS) {
@@ -263,7 +351,14 @@ fn run_one_impl(
             }
         }
         match &mut file {
-            Some((f, _)) => write_csv_row(f.writer(), cols, row),
+            Some((f, _)) if write => {
+                pending = None;
+                write_csv_row(f.writer(), cols, row)
+            }
+            Some(_) => {
+                pending = Some(*row);
+                Ok(())
+            }
             None => Ok(()),
         }
     });
@@ -277,6 +372,13 @@ fn run_one_impl(
     };
     let csv = match file {
         Some((mut f, path)) => {
+            if let Some(row) = pending {
+                write_csv_row(f.writer(), cols, &row).map_err(out_err(&path))?;
+            }
+            if csv_every > 1 {
+                let spacing = csv_every.saturating_mul(setup.log_every) as f64 * setup.control_period();
+                writeln!(f, "{}", decimation_comment(csv_every, spacing)).map_err(out_err(&path))?;
+            }
             if let RunStatus::Diverged { .. } = summary.status {
                 writeln!(f, "# status: {}", summary.status).map_err(out_err(&path))?;
             }
