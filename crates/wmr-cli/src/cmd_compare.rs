@@ -77,7 +77,7 @@ pub enum Logs {
     /// No per-run CSV logs.
     None,
     /// Every k-th logged row, at most [`wmr_sim::runner::DECIMATED_LOG_HZ`] rows per simulated
-    /// second, after a `# decimated: …` line.
+    /// second, with a `# decimated: …` line after the header.
     #[default]
     Decimated,
     /// Every logged row.

@@ -291,7 +291,7 @@ fn control_characters_in_names_are_escaped() {
     let (out, err) = (String::from_utf8_lossy(&o.stdout).to_string(), String::from_utf8_lossy(&o.stderr).to_string());
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(!raw(&out) && !raw(&err), "raw control characters printed: {out:?} {err:?}");
-    assert!(out.starts_with("pd\\u{202e}evil\\u{7}"), "{out:?}");
+    assert!(out.lines().any(|l| l.starts_with("pd\\u{202e}evil\\u{7}")), "{out:?}");
     let o = wmr(&["bench", "evil.toml", "--duration", "0.01", "--min-time", "0"], &dir);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
     assert_eq!(o.status.code(), Some(0));

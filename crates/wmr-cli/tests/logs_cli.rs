@@ -67,7 +67,7 @@ fn compare(dir: &Path, logs: &str) -> PathBuf {
 
 /// The three modes give the same metrics, figures and report (all from the full-rate runs);
 /// a decimated log is every 10th row of the full log, byte for byte, plus the last row, and
-/// says so; `none` writes no log; every artefact of the scenario starts with one stem.
+/// says so after its header; `none` writes no log; every artefact of the scenario starts with one stem.
 #[test]
 fn logs_modes_keep_metrics_and_decimate_exactly() {
     let dir = tmpdir("modes");
@@ -94,12 +94,12 @@ fn logs_modes_keep_metrics_and_decimate_exactly() {
         assert!(!f.contains('#'), "a full log has no comment line");
         let mut lines = d.lines();
         assert_eq!(lines.next(), f.lines().next(), "{name}: the header differs");
-        let rest: Vec<&str> = lines.collect();
-        let (comment, rows) = rest.split_last().unwrap();
+        let comment = lines.next().unwrap();
+        let rows: Vec<&str> = lines.collect();
         assert!(comment.starts_with("# decimated: every 10th logged row (one row every 0.01 s)"), "{comment}");
         // Each kept row is the full log's row 10·j (the same bytes), then the last row.
         let want: Vec<&str> = (0..full_rows.len()).filter(|k| k % 10 == 0 || *k == full_rows.len() - 1).map(|k| full_rows[k]).collect();
-        assert_eq!(rows, &want[..], "{name}: the decimated rows are not every 10th full row");
+        assert_eq!(rows, want, "{name}: the decimated rows are not every 10th full row");
         assert_eq!(rows.len(), 202);
         for (j, r) in rows[..201].iter().enumerate() {
             let t: f64 = r.split(',').next().unwrap().parse().unwrap();

@@ -124,12 +124,12 @@ pub fn csv_header(cols: Columns) -> String {
     h
 }
 
-/// The comment line that ends a decimated log (after its rows, before a diverged run's
-/// `# status` line): `# decimated: every K-th logged row (one row every S s);
+/// The comment line of a decimated log, right after its header: `# decimated: every K-th logged row (one row every S s);
 /// metrics are computed from the full-rate run; --logs full writes every row`, where `every` is
 /// K and `spacing` S, in seconds (the kept rows' time step, written in shortest round-trip
-/// form). A `#` line is skipped by wmr's CSV readers ([`read_training_columns`]) and by
-/// `pandas.read_csv(..., comment="#")`.
+/// form). A `#` line is skipped by wmr's CSV readers ([`read_training_columns`]), by
+/// `numpy.loadtxt` and by `pandas.read_csv(..., comment="#")`; after the header, it leaves a
+/// header-first reader's column names intact.
 ///
 /// ```
 /// let c = wmr_sim::log::decimation_comment(10, 0.01);

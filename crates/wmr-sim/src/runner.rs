@@ -32,8 +32,8 @@ pub struct CsvLogs {
     /// Write every `every`-th logged row — the rows whose index `k` (from 0 at t = 0) is a
     /// multiple of `every`, and the run's last logged row (at t = duration, or the last before a
     /// divergence) when it is not one of them; 1 (or 0) writes them all. A decimated log
-    /// (`every > 1`) ends with a comment line that says so ([`crate::log::decimation_comment`]),
-    /// before the `# status` line of a diverged run.
+    /// (`every > 1`) has a comment line that says so right after its header
+    /// ([`crate::log::decimation_comment`]).
     pub every: u64,
 }
 
@@ -318,6 +318,10 @@ fn run_one_impl(
             let path = logs.dir.join(csv_name(&p.loaded.scenario.name, spec.name()));
             let mut f = AtomicFile::create(&path).map_err(out_err(&path))?;
             writeln!(f, "{}", csv_header(cols)).map_err(out_err(&path))?;
+            if csv_every > 1 {
+                let spacing = csv_every.saturating_mul(setup.log_every) as f64 * setup.control_period();
+                writeln!(f, "{}", decimation_comment(csv_every, spacing)).map_err(out_err(&path))?;
+            }
             Some((f, path))
         }
         None => None,
@@ -374,10 +378,6 @@ fn run_one_impl(
         Some((mut f, path)) => {
             if let Some(row) = pending {
                 write_csv_row(f.writer(), cols, &row).map_err(out_err(&path))?;
-            }
-            if csv_every > 1 {
-                let spacing = csv_every.saturating_mul(setup.log_every) as f64 * setup.control_period();
-                writeln!(f, "{}", decimation_comment(csv_every, spacing)).map_err(out_err(&path))?;
             }
             if let RunStatus::Diverged { .. } = summary.status {
                 writeln!(f, "# status: {}", summary.status).map_err(out_err(&path))?;
