@@ -5,6 +5,7 @@ mod cli;
 mod docs_commands;
 mod extend;
 mod identify_cli;
+mod logs_cli;
 mod output_safety;
 mod rerun;
 mod study_cli;

@@ -94,7 +94,24 @@ fn compare_on_builtin_defaults_writes_everything() {
 
     // Another master seed gives the same outcome for every claim, and the replicates really
     // differ. (The gain sweeps do not enter the outcomes: left out to halve the second run.)
-    let o = wmr(&["compare", "--seed", "2", "--sweep-replicates", "0", "--no-figures", "-q", "--out", "seed2", "--cache", "cache"], &dir);
+    let o = wmr(
+        &[
+            "compare",
+            "--seed",
+            "2",
+            "--sweep-replicates",
+            "0",
+            "--no-figures",
+            "--logs",
+            "none",
+            "-q",
+            "--out",
+            "seed2",
+            "--cache",
+            "cache",
+        ],
+        &dir,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let w: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("seed2/verdicts.json")).unwrap()).unwrap();
     let w = w.as_array().unwrap();

@@ -81,7 +81,8 @@ fn run_and_sweep_with_trained_weights_match_compare() {
     let nn = p.controllers.iter().position(|(c, _)| c.name() == "nn").unwrap();
     let lib = d.join("lib");
     std::fs::create_dir_all(&lib).unwrap();
-    let rec = p.run(nn, &wmr_sim::runner::RunOptions { csv_dir: Some(lib.clone()), keep_rows: None }).unwrap();
+    let rec =
+        p.run(nn, &wmr_sim::runner::RunOptions { csv_dir: Some(wmr_sim::runner::CsvLogs::full(lib.clone())), keep_rows: None }).unwrap();
     let mut row = Vec::new();
     rec.metrics.write_csv_row(&mut row).unwrap();
     assert_eq!(String::from_utf8(row).unwrap().trim_end(), compare_row, "wmr run's nn differs from compare's nn row");

@@ -35,7 +35,7 @@ fn thirty_seconds_at_one_millisecond_is_exactly_thirty() {
         );
         let s = wmr_sim::scenario::parse(&text, "t.toml", PathBuf::from(".")).unwrap();
         let p = Prepared::new(s).unwrap();
-        let rec = p.run(0, &RunOptions { csv_dir: Some(dir.clone()), keep_rows: None }).unwrap();
+        let rec = p.run(0, &RunOptions { csv_dir: Some(wmr_sim::runner::CsvLogs::full(dir.to_path_buf())), keep_rows: None }).unwrap();
         let dt = 0.001;
         // The metrics' time fields.
         let m = rec.metrics;
