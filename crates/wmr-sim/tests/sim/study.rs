@@ -17,7 +17,8 @@ fn cache_dir(tag: &str) -> crate::TestDir {
 #[test]
 fn trained_start_has_smaller_peak_transient_error_than_random_start() {
     let target = scenario::builtin("study_eight").unwrap().unwrap();
-    let trained = study::trained_weights(&target, &study::study_train_settings(), &cache_dir("peak"), true, &|_| {}).unwrap();
+    let cache = cache_dir("peak");
+    let trained = study::trained_weights(&target, &study::study_train_settings(), &cache, true, &|_| {}).unwrap();
     let report = trained.report.as_ref().expect("trained now");
     // Held-out (a different excitation run) force error well below the untrained network's.
     assert!(
