@@ -88,6 +88,38 @@ pub enum InputError {
     },
 }
 
+/// An input named on the command line: an existing file path (or any name ending in `.toml`)
+/// is read with `load`; anything else is looked up among `builtins` (`(name, text)`) and parsed
+/// with `parse(text, "builtin:NAME")`; an unknown name is an error that lists the built-ins.
+/// `what` names the kind of input in that message (`"scenario"`, `"sweep"`, `"tune"`).
+pub fn file_or_builtin<T>(
+    arg: &str,
+    builtins: &[(&str, &str)],
+    what: &str,
+    load: impl FnOnce(&std::path::Path) -> Result<T, InputError>,
+    parse: impl FnOnce(&str, &str) -> Result<T, InputError>,
+) -> Result<T, InputError> {
+    let p = std::path::Path::new(arg);
+    if p.exists() || arg.ends_with(".toml") {
+        return load(p);
+    }
+    match builtins.iter().find(|(n, _)| *n == arg) {
+        Some((n, text)) => parse(text, &format!("builtin:{n}")),
+        None => {
+            let names: Vec<&str> = builtins.iter().map(|(n, _)| *n).collect();
+            Err(InputError::one(
+                arg,
+                InputIssue {
+                    key: String::new(),
+                    value: None,
+                    expected: format!("a {what} file or a built-in {what} name ({})", names.join(", ")),
+                    line: None,
+                },
+            ))
+        }
+    }
+}
+
 impl InputError {
     /// An [`InputError::Invalid`] with a single issue.
     pub fn one(file: impl Into<String>, issue: InputIssue) -> Self {

@@ -1278,20 +1278,11 @@ pub fn load_any(arg: &str) -> Result<LoadedScenario, InputError> {
 
 /// [`load_any`] with the registry's controller kinds.
 pub fn load_any_with(arg: &str, registry: &Registry) -> Result<LoadedScenario, InputError> {
-    let p = Path::new(arg);
-    if p.exists() || arg.ends_with(".toml") {
-        return load_with(p, registry);
-    }
-    builtin_with(arg, registry).unwrap_or_else(|| {
-        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-        Err(InputError::one(
-            arg,
-            InputIssue {
-                key: String::new(),
-                value: None,
-                expected: format!("a scenario file or a built-in scenario name ({})", names.join(", ")),
-                line: None,
-            },
-        ))
-    })
+    crate::error::file_or_builtin(
+        arg,
+        BUILTIN,
+        "scenario",
+        |p| load_with(p, registry),
+        |text, origin| parse_with(text, origin, PathBuf::from("."), registry),
+    )
 }

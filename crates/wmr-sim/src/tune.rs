@@ -333,25 +333,13 @@ impl Tuning {
 
     /// [`load_any`](Self::load_any) with the registry's controller kinds.
     pub fn load_any_with(arg: &str, registry: &Registry) -> Result<Self, InputError> {
-        let p = Path::new(arg);
-        if p.exists() || arg.ends_with(".toml") {
-            return Self::load_with(p, registry);
-        }
-        match EXAMPLES.iter().find(|(n, _)| *n == arg) {
-            Some((n, text)) => Self::parse_with(text, &format!("builtin:{n}"), Path::new("."), registry),
-            None => {
-                let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
-                Err(InputError::one(
-                    arg,
-                    InputIssue {
-                        key: String::new(),
-                        value: None,
-                        expected: format!("a tune file or a built-in example tune name ({})", names.join(", ")),
-                        line: None,
-                    },
-                ))
-            }
-        }
+        crate::error::file_or_builtin(
+            arg,
+            EXAMPLES,
+            "tune",
+            |p| Self::load_with(p, registry),
+            |text, origin| Self::parse_with(text, origin, Path::new("."), registry),
+        )
     }
 
     /// Parses and checks tune text; `dir` anchors relative scenario paths.

@@ -1,12 +1,8 @@
 //! `--animation`: `wmr run` writes `<scenario>_animation.gif` beside its CSVs only when asked,
 //! and a bad value is a usage error (exit code 2) that names the flag and the valid values.
 
+use crate::wmr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("animation-{tag}"))

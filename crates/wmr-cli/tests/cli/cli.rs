@@ -1,11 +1,7 @@
 //! The `wmr` binary end to end: bad input is a clear error with exit code 2 and no output.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use crate::wmr;
+use std::process::Output;
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("cli-{tag}"))

@@ -1,12 +1,9 @@
 //! `wmr identify` end to end: the identified `[model]` loads back as a scenario's model and holds
 //! the true robot's parameters; bad input is exit code 2 naming the file, column and value.
 
+use crate::wmr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use std::process::Output;
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("identify-cli-{tag}"))

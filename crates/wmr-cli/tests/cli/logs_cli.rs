@@ -1,29 +1,11 @@
 //! `wmr compare --logs none|decimated|full`, one file-name stem for every artefact of a
 //! scenario, and the run table of a diverged run.
 
+use crate::{files_under, wmr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("logs-cli-{tag}"))
-}
-
-fn files_under(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(files_under(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out.sort();
-    out
 }
 
 fn read(p: &Path) -> String {

@@ -14,6 +14,29 @@ mod sweep_report_cli;
 mod train_cli;
 mod trained_weights_cli;
 
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the `wmr` binary with `args` in `cwd` and returns what it did.
+pub fn wmr(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
+}
+
+/// Every file under `dir`, recursively.
+pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(files_under(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
+}
+
 /// A scratch folder under Cargo's target/tmp for one test, removed when the test passes (kept,
 /// for a look, when it panics). Dereferences to its path.
 pub struct TestDir(std::path::PathBuf);

@@ -2,14 +2,11 @@
 //! links planted at output and temporary names, concurrent processes, hostile input files, and
 //! failed commits. Each test is named after what it guards.
 
+use crate::wmr;
 use std::fs;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
 
 /// Runs wmr, killing it (and failing) if it has not ended after `limit`: for inputs that once
 /// made it block forever.

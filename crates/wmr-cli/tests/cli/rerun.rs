@@ -2,12 +2,9 @@
 //! earlier output in `wmr-out` whole, while a folder the user named, or one wmr did not make, is
 //! not replaced without `--force`.
 
+use crate::wmr;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use std::process::Output;
 
 /// A small study: two replicates, no gain sweeps.
 const SMALL: [&str; 7] = ["compare", "line", "--replicates", "2", "--sweep-replicates", "0", "-q"];

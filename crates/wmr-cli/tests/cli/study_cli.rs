@@ -1,28 +1,11 @@
 //! `wmr compare` end to end, divergence as a result, safe output under hostile names, kills.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use crate::{files_under, wmr};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("study-cli-{tag}"))
-}
-
-fn files_under(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(files_under(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out.sort();
-    out
 }
 
 /// The main job: the built-in study writes the report, every figure (SVG and PNG), per-run

@@ -2,13 +2,10 @@
 //! thread counts, shards + merge, a sweep killed part-way and resumed, diverged points as rows,
 //! tuning that improves its metric, and bad input (exit code 2, nothing written).
 
+use crate::wmr;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("sweepcli-{tag}"))

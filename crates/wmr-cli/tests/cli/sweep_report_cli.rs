@@ -3,13 +3,10 @@
 //! the scenario file it writes runs to the very metrics) of `runs.csv`; `sweep merge --sweep`
 //! checks the sweep's hash; `--no-report`; the built-in example tune file runs.
 
+use crate::wmr;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use wmr_sim::runner::{Prepared, RunOptions};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("sweepreport-{tag}"))

@@ -2,12 +2,9 @@
 //! than the untrained one, `--strict` (exit code 1, no weight file), and `--settings` starting
 //! from the values `wmr train` uses without it (hidden = 10).
 
+use crate::wmr;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use std::process::Output;
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("train-cli-{tag}"))

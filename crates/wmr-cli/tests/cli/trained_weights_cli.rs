@@ -3,12 +3,9 @@
 //! cache file, byte for byte), so the `nn` numbers agree with compare's `nn` row; without
 //! `weights` they print a note that the NN starts from Ŵ = 0.
 
+use crate::wmr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn wmr(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).current_dir(cwd).output().expect("run wmr")
-}
+use std::process::Output;
 
 fn tmpdir(tag: &str) -> crate::TestDir {
     crate::TestDir::new(&format!("trained-cli-{tag}"))
