@@ -524,6 +524,8 @@ pub struct StagedDir {
     committed: bool,
     parents: Option<OutDir>,
     _lock: Option<File>,
+    /// Try the atomic exchange first (false only in tests of the two-rename fallback).
+    atomic: bool,
 }
 
 impl StagedDir {
@@ -566,7 +568,15 @@ impl StagedDir {
         let landing = Self::landing(dir, existing)?;
         if landing == Landing::InPlace {
             let lock = lock_dir(dir)?;
-            return Ok(Self { dest: dir.to_path_buf(), work: dir.to_path_buf(), landing, committed: false, parents: None, _lock: lock });
+            return Ok(Self {
+                dest: dir.to_path_buf(),
+                work: dir.to_path_buf(),
+                landing,
+                committed: false,
+                parents: None,
+                _lock: lock,
+                atomic: true,
+            });
         }
         let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).ok_or_else(|| OutputError::Io {
             path: dir.to_path_buf(),
@@ -579,7 +589,7 @@ impl StagedDir {
             .tempdir_in(parent)
             .map_err(|source| OutputError::Io { path: parent.to_path_buf(), source })?
             .keep();
-        let staged = Self { dest: dir.to_path_buf(), work, landing, committed: false, parents: Some(parents), _lock: None };
+        let staged = Self { dest: dir.to_path_buf(), work, landing, committed: false, parents: Some(parents), _lock: None, atomic: true };
         let text = format!(
             "{MARKER_HEAD}: written by `{command}` (wmr {}).\nA later run of wmr may replace this folder whole; delete this file to keep it from doing so.\n",
             env!("CARGO_PKG_VERSION")
@@ -637,9 +647,12 @@ impl StagedDir {
         if !is_wmr_output(&self.dest) {
             return Err(OutputError::Foreign(self.dest.clone()));
         }
-        if !exchange_paths(&self.work, &self.dest) {
+        if !(self.atomic && exchange_paths(&self.work, &self.dest)) {
             // Two renames: the earlier output aside, the new one in (the old one back on failure).
-            let aside = self.work.with_extension("old");
+            // `.NAME.wmr-new-XXXXXX-old`: unique, as the staging name is.
+            let mut aside = self.work.clone().into_os_string();
+            aside.push("-old");
+            let aside = PathBuf::from(aside);
             fs::rename(&self.dest, &aside).map_err(|source| OutputError::Io { path: self.dest.clone(), source })?;
             if let Err(source) = fs::rename(&self.work, &self.dest) {
                 let _ = fs::rename(&aside, &self.dest);
@@ -1142,6 +1155,21 @@ mod tests {
         drop(s);
         assert_eq!(names(&out), [OUTPUT_MARKER, "b.txt"]);
         assert_eq!(names(&root.path().join("nested")), ["out"]);
+    }
+
+    #[test]
+    fn staged_folder_replaces_by_two_renames_where_it_cannot_exchange() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("out");
+        let s = StagedDir::prepare(&out, Existing::Refuse, "wmr test").unwrap();
+        fs::write(s.path().join("old.txt"), "old").unwrap();
+        s.commit().unwrap();
+        let mut s = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+        s.atomic = false;
+        fs::write(s.path().join("new.txt"), "new").unwrap();
+        s.commit().unwrap();
+        assert_eq!(names(&out), [OUTPUT_MARKER, "new.txt"]);
+        assert_eq!(names(root.path()), ["out"], "the old folder and the staging folder must be gone");
     }
 
     #[test]
