@@ -91,13 +91,19 @@ pub enum Logs {
 }
 
 impl Logs {
-    /// The logs of a scenario's runs in `dir` (`None` for `--logs none`).
-    fn csv(self, dir: &Path, p: &Prepared) -> Option<wmr_sim::runner::CsvLogs> {
+    /// Which logged rows of `p`'s runs the CSVs keep (every `k`-th; [`wmr_sim::runner::CsvLogs::every`]),
+    /// `None` for `--logs none`.
+    fn every(self, p: &Prepared) -> Option<u64> {
         match self {
             Logs::None => None,
-            Logs::Decimated => Some(wmr_sim::runner::CsvLogs::decimated(dir, p)),
-            Logs::Full => Some(wmr_sim::runner::CsvLogs::full(dir)),
+            Logs::Decimated => Some(p.decimation(wmr_sim::runner::DECIMATED_LOG_HZ)),
+            Logs::Full => Some(1),
         }
+    }
+
+    /// The logs of a scenario's runs in `dir` (`None` for `--logs none`).
+    fn csv(self, dir: &Path, p: &Prepared) -> Option<wmr_sim::runner::CsvLogs> {
+        self.every(p).map(|every| wmr_sim::runner::CsvLogs { dir: dir.to_path_buf(), every })
     }
 }
 
@@ -132,10 +138,8 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     let mut runs = 0u64;
     for s in &loaded {
         let p = Prepared::new(s.clone())?;
-        match a.logs {
-            Logs::None => {}
-            Logs::Decimated => p.check_log_size_every(a.allow_large_logs, p.decimation(wmr_sim::runner::DECIMATED_LOG_HZ))?,
-            Logs::Full => p.check_log_size(a.allow_large_logs)?,
+        if let Some(every) = a.logs.every(&p) {
+            p.check_log_size_every(a.allow_large_logs, every)?;
         }
         let rows = p.controllers.len() as u64 + if settings.extra_rows { experiment::EXTRA_ROWS.len() as u64 } else { 0 };
         let sweeps = settings.sweep_replicates.min(settings.replicates) * settings.gain_scales.len() as u64 * p.controllers.len() as u64;

@@ -162,21 +162,35 @@ pub fn trained_weights(
 /// The path is made absolute: a scenario resolves relative paths against its own folder, not
 /// the working directory the cache path is relative to.
 pub fn use_trained(s: &mut LoadedScenario, trained: &Trained) {
-    point_nn_at(s, trained, |n| n.weights.is_none() || n.wants_trained());
+    point_nn_at(s, trained, takes_offline_weights);
+}
+
+/// Whether `wmr compare` gives an NN entry the offline weights: no `weights`, or
+/// `weights = "trained"`.
+fn takes_offline_weights(n: &NnInit) -> bool {
+    n.weights.is_none() || n.wants_trained()
 }
 
 /// Points the NN entries of `s` for which `which` holds at `trained`'s file and width.
 fn point_nn_at(s: &mut LoadedScenario, trained: &Trained, which: impl Fn(&NnInit) -> bool) {
+    let path = std::path::absolute(&trained.path).unwrap_or_else(|_| trained.path.clone());
+    edit_nn(s, which, |network| {
+        network.weights = Some(path.clone());
+        network.hidden = trained.weights.hidden;
+    });
+}
+
+/// Applies `edit` to the NN entries of `s` for which `which` holds (the controller list is
+/// left untouched when there are none).
+fn edit_nn(s: &mut LoadedScenario, which: impl Fn(&NnInit) -> bool, mut edit: impl FnMut(&mut NnInit)) {
     if !s.controllers().iter().any(|c| c.network().is_some_and(&which)) {
         return;
     }
-    let path = std::path::absolute(&trained.path).unwrap_or_else(|_| trained.path.clone());
     let mut specs = s.controllers();
     for c in &mut specs {
         if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
             if which(network) {
-                network.weights = Some(path.clone());
-                network.hidden = trained.weights.hidden;
+                edit(network);
             }
         }
     }
@@ -186,7 +200,7 @@ fn point_nn_at(s: &mut LoadedScenario, trained: &Trained, which: impl Fn(&NnInit
 /// Whether a scenario has an NN controller without its own weight file (so it needs training
 /// in `wmr compare`): no `weights`, or `weights = "trained"`.
 pub fn needs_training(s: &LoadedScenario) -> bool {
-    s.controllers().iter().any(|c| c.network().is_some_and(|n| n.weights.is_none() || n.wants_trained()))
+    s.controllers().iter().any(|c| c.network().is_some_and(takes_offline_weights))
 }
 
 /// Whether a scenario has an NN controller with `weights = "trained"` (not yet resolved).
@@ -230,17 +244,7 @@ pub fn trained_note(t: &Trained) -> String {
 /// `weights = "trained"` replaced by no `weights` in every NN entry: what the literal means in
 /// `wmr compare`, which trains every NN without a weight file ([`crate::experiment::prepare`]).
 pub fn trained_as_absent(mut s: LoadedScenario) -> LoadedScenario {
-    if wants_trained(&s) {
-        let mut specs = s.controllers();
-        for c in &mut specs {
-            if let ControllerSpec::Builtin(BuiltinSpec::Nn { network, .. }) = c {
-                if network.wants_trained() {
-                    network.weights = None;
-                }
-            }
-        }
-        s.scenario.controllers = specs;
-    }
+    edit_nn(&mut s, NnInit::wants_trained, |network| network.weights = None);
     s
 }
 
