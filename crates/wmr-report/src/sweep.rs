@@ -39,7 +39,7 @@ use std::fmt::Write as _;
 use std::fs;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
-use wmr_sim::sweep::{split_csv_line, Provenance, RowStatus, SweepError};
+use wmr_sim::sweep::{split_csv_line, Provenance, RowStatus, RunsFile, SweepError};
 
 /// The metric of the heat maps and of the worst-runs ranking.
 pub const HEAT_METRIC: &str = "pos_rms_m";
@@ -306,16 +306,8 @@ struct Columns {
 pub fn write_sweep_report(runs: &Path, out_dir: &Path, spec: &SweepReportSpec) -> Result<SweepReport, SweepReportError> {
     let bad = |reason: String| SweepError::Conflict { path: runs.to_path_buf(), reason };
     let io = |source: std::io::Error| SweepError::Io { path: runs.to_path_buf(), source };
-    let open = || -> Result<(wmr_sim::io::InputReader, Provenance, Vec<String>), SweepError> {
-        let mut r = wmr_sim::io::open_input(runs, u64::MAX, wmr_sim::io::MAX_LINE_BYTES).map_err(io)?;
-        let (mut l1, mut l2) = (String::new(), String::new());
-        r.read_line(&mut l1).map_err(io)?;
-        r.read_line(&mut l2).map_err(io)?;
-        let prov = Provenance::parse(l1.trim_end()).ok_or_else(|| bad("is not a wmr sweep runs file (first line)".into()))?;
-        Ok((r, prov, split_csv_line(l2.trim_end_matches(['\n', '\r']))))
-    };
-    let (mut r, prov, header) = open()?;
-    let col = |name: &str| header.iter().position(|h| h == name).ok_or_else(|| bad(format!("has no `{name}` column")));
+    let file = RunsFile::open(runs)?;
+    let col = |name: &str| file.column(name);
     let c = Columns {
         index: col("index")?,
         replicate: col("replicate")?,
@@ -326,9 +318,10 @@ pub fn write_sweep_report(runs: &Path, out_dir: &Path, spec: &SweepReportSpec) -
         message: col("message")?,
         heat: col(HEAT_METRIC)?,
         boxes: BOX_METRICS.iter().map(|(m, _)| col(m)).collect::<Result<_, _>>()?,
-        width: header.len(),
+        width: file.header.len(),
     };
-    let axis_names: Vec<String> = header[c.axes.clone()].to_vec();
+    let axis_names: Vec<String> = file.header[c.axes.clone()].to_vec();
+    let RunsFile { provenance: prov, reader: mut r, .. } = file;
     if let Some(roles) = &spec.axes {
         if roles.len() != axis_names.len() {
             return Err(bad(format!("has {} axis columns, the sweep definition {} axes", axis_names.len(), roles.len())).into());
@@ -420,7 +413,7 @@ pub fn write_sweep_report(runs: &Path, out_dir: &Path, spec: &SweepReportSpec) -
         .collect();
     let mut invalid_points: Vec<(u64, String)> = Vec::new();
     // Pass 2: aggregate.
-    let (mut r, _, _) = open()?;
+    let mut r = RunsFile::open(runs)?.reader;
     lineno = 2;
     let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
     while let Some(f) = row(&mut r, &mut line, &mut lineno)? {

@@ -46,7 +46,7 @@ pub use crate::io::{csv_field, split_csv_line};
 pub use file::{Axis, Draw, Sweep};
 pub use merge::merge;
 pub use points::{PointResult, RowStatus, RunRow, NORMAL_REACH};
-pub use runs::{partial_path, run_to_file, Provenance, RunConfig, RunReport, Shard, SweepError};
+pub use runs::{partial_path, run_to_file, Provenance, RunConfig, RunReport, RunsFile, Shard, SweepError};
 pub use summary::{summarize, ControllerSummary, Stat, Summary};
 
 /// Version of the runs-file layout, written in its first line.

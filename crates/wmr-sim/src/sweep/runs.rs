@@ -147,6 +147,42 @@ pub(super) fn open_runs(path: &Path) -> io::Result<crate::io::InputReader> {
     crate::io::open_input(path, u64::MAX, crate::io::MAX_LINE_BYTES)
 }
 
+/// A runs file opened for reading its rows: the provenance (first line) and the column names
+/// (second line) read, the reader at the first row. What the summary ([`super::summarize`]) and
+/// the sweep report read it through.
+pub struct RunsFile {
+    /// The first line.
+    pub provenance: Provenance,
+    /// The column names.
+    pub header: Vec<String>,
+    /// The rows, one per line.
+    pub reader: crate::io::InputReader,
+    path: PathBuf,
+}
+
+impl RunsFile {
+    /// Opens `path` (a regular file, lines capped at [`crate::io::MAX_LINE_BYTES`]) and reads its
+    /// two header lines; [`SweepError::Conflict`] if the first is not a provenance line.
+    pub fn open(path: &Path) -> Result<Self, SweepError> {
+        let mut reader = open_runs(path).map_err(io_err(path))?;
+        let (mut l1, mut l2) = (String::new(), String::new());
+        reader.read_line(&mut l1).map_err(io_err(path))?;
+        reader.read_line(&mut l2).map_err(io_err(path))?;
+        let provenance = Provenance::parse(l1.trim_end())
+            .ok_or_else(|| SweepError::Conflict { path: path.to_path_buf(), reason: "is not a wmr sweep runs file (first line)".into() })?;
+        let header = crate::io::split_csv_line(l2.trim_end_matches(['\n', '\r']));
+        Ok(Self { provenance, header, reader, path: path.to_path_buf() })
+    }
+
+    /// The index of column `name`; [`SweepError::Conflict`] naming the file if it has none.
+    pub fn column(&self, name: &str) -> Result<usize, SweepError> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| SweepError::Conflict { path: self.path.clone(), reason: format!("has no `{name}` column") })
+    }
+}
+
 /// Reads the first line (without newline) of a file, if it has a complete one.
 fn first_line(path: &Path) -> io::Result<Option<String>> {
     let mut r = open_runs(path)?;

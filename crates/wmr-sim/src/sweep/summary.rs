@@ -1,8 +1,8 @@
 //! The summary of a runs file: per controller, run counts and statistics of every metric
 //! ([`summarize`], [`Summary`]).
 
-use super::runs::{io_err, open_runs};
-use super::{Provenance, RowStatus, SweepError};
+use super::runs::{io_err, RunsFile};
+use super::{RowStatus, SweepError};
 use crate::io::{csv_field, split_csv_line};
 use crate::metrics::{Metrics, METRICS_COUNT};
 use std::fmt::Write as _;
@@ -76,17 +76,12 @@ const SUMMARY_BUDGET_BYTES: u64 = 64 << 20;
 /// Summarises a runs file (complete or merged). Exact percentiles need the values, so metric
 /// columns are read in as many passes over the file as keep them under 64 MiB at once.
 pub fn summarize(path: &Path) -> Result<Summary, SweepError> {
-    let open = || open_runs(path).map_err(io_err(path));
     let bad = |reason: String| SweepError::Conflict { path: path.to_path_buf(), reason };
-    let mut r = open()?;
-    let (mut l1, mut l2) = (String::new(), String::new());
-    r.read_line(&mut l1).map_err(io_err(path))?;
-    r.read_line(&mut l2).map_err(io_err(path))?;
-    let prov = Provenance::parse(l1.trim_end()).ok_or_else(|| bad("is not a wmr sweep runs file".into()))?;
-    let header = split_csv_line(l2.trim_end_matches('\n'));
-    let col = |name: &str| header.iter().position(|h| h == name).ok_or_else(|| bad(format!("has no `{name}` column")));
+    let file = RunsFile::open(path)?;
+    let col = |name: &str| file.column(name);
     let (c_ctrl, c_status) = (col("controller")?, col("status")?);
     let c_metrics: Vec<usize> = Metrics::NAMES.iter().map(|n| col(n)).collect::<Result<_, _>>()?;
+    let (prov_hash, mut r) = (file.provenance.hash, file.reader);
     // Pass 0: counts.
     let mut order: Vec<String> = Vec::new();
     let mut counts: Vec<[u64; 3]> = Vec::new();
@@ -117,11 +112,7 @@ pub fn summarize(path: &Path) -> Result<Summary, SweepError> {
     for first in (0..METRICS_COUNT).step_by(per_pass) {
         let cols = first..(first + per_pass).min(METRICS_COUNT);
         let mut values: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); cols.len()]; order.len()];
-        let mut r = open()?;
-        for _ in 0..2 {
-            line.clear();
-            r.read_line(&mut line).map_err(io_err(path))?;
-        }
+        let mut r = RunsFile::open(path)?.reader;
         loop {
             line.clear();
             if r.read_line(&mut line).map_err(io_err(path))? == 0 {
@@ -158,7 +149,7 @@ pub fn summarize(path: &Path) -> Result<Summary, SweepError> {
             metrics,
         })
         .collect();
-    Ok(Summary { sweep_hash: prov.hash, controllers })
+    Ok(Summary { sweep_hash: prov_hash, controllers })
 }
 
 impl Summary {
