@@ -1,0 +1,280 @@
+//! rosbag2 files in MCAP format (rosbag2's default storage since Iron) as logged runs for
+//! `wmr train --bag` and `wmr identify --bag`: the same rows (`t, v, ω, τ_R, τ_L` at every
+//! control tick) that a CSV log of `wmr run` gives, under the same rules.
+//!
+//! **Rows.** Each message of the *velocity* topic is a tick: `/odom` (`nav_msgs/Odometry`, its
+//! twist) by default, or `/joint_states` (`sensor_msgs/JointState`, the wheel speeds through
+//! the nominal geometry, MODEL S-2) with [`VelocitySource::JointStates`]. Its time is the
+//! header stamp, relative to the first tick (the bag's log time when a stamp is zero). The
+//! torque of the tick, held over the period that starts there:
+//! - [`TorqueSource::EffortTopic`] (default): the first effort command
+//!   (`std_msgs/Float64MultiArray`, `[left, right]` as ros2_control's
+//!   `JointGroupEffortController` takes them) logged after the tick's message and before the next
+//!   tick's — the command that answered that state; a tick that none answered keeps the
+//!   previous command (ros2_control holds the last one); ticks before the first command are
+//!   dropped.
+//! - [`TorqueSource::JointStates`]: the `effort` of the latest `/joint_states` logged up to the
+//!   tick (a robot driven by `/cmd_vel` whose hardware interface reports measured efforts).
+//!
+//! Messages must be CDR (`message_encoding = "cdr"`), as rosbag2 writes them; compressed chunks
+//! need the crate feature `zstd` (a C build) — or record with `--storage-preset-profile
+//! fastwrite`, which writes none.
+
+use crate::convert::WheelJoints;
+use crate::msg::{self, RosMessage};
+use nalgebra::Vector2;
+use std::path::Path;
+use wmr_core::params::RobotParams;
+use wmr_sim::error::{InputError, InputIssue};
+use wmr_sim::log::LogRow;
+
+/// Where a tick's body velocity comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VelocitySource {
+    /// The odometry twist.
+    #[default]
+    Odometry,
+    /// The wheel speeds of the joint states (nominal geometry).
+    JointStates,
+}
+
+/// Where a tick's torques come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TorqueSource {
+    /// The effort commands.
+    #[default]
+    EffortTopic,
+    /// The joint states' efforts.
+    JointStates,
+}
+
+/// The topics of a bag and how to read them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BagTopics {
+    /// Odometry topic.
+    pub odom: String,
+    /// Joint states topic.
+    pub joint_states: String,
+    /// Effort command topic.
+    pub effort: String,
+    /// The wheel joints.
+    pub joints: WheelJoints,
+    /// Velocity source.
+    pub velocity: VelocitySource,
+    /// Torque source.
+    pub torque: TorqueSource,
+}
+
+impl Default for BagTopics {
+    fn default() -> Self {
+        Self {
+            odom: "/odom".into(),
+            joint_states: "/joint_states".into(),
+            effort: "/effort_controller/commands".into(),
+            joints: WheelJoints::default(),
+            velocity: VelocitySource::default(),
+            torque: TorqueSource::default(),
+        }
+    }
+}
+
+fn issue(file: &str, key: String, value: Option<String>, expected: String) -> InputError {
+    InputError::one(file, InputIssue { key, value, expected, line: None })
+}
+
+enum Event {
+    Tick { stamp_ns: i64, nu: Vector2<f64> },
+    Effort(Vector2<f64>),
+    JointEffort(Vector2<f64>),
+}
+
+/// Reads a bag's ticks as log rows (`t`, `nu`, `torque`; the rest default), in tick order.
+pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParams) -> Result<Vec<LogRow>, InputError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| InputError::io(path, e))?;
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| mcap_error(&file, e))?;
+    let (vel_topic, vel_type) = match topics.velocity {
+        VelocitySource::Odometry => (topics.odom.as_str(), msg::Odometry::ros_type_name()),
+        VelocitySource::JointStates => (topics.joint_states.as_str(), msg::JointState::ros_type_name()),
+    };
+    let mut events: Vec<(u64, usize, Event)> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
+    let mut counts = [0usize; 3];
+    for (i, m) in stream.enumerate() {
+        let m = m.map_err(|e| mcap_error(&file, e))?;
+        let topic = m.channel.topic.as_str();
+        if !seen.iter().any(|s| s == topic) {
+            seen.push(topic.to_string());
+        }
+        let wanted_joint_efforts = topics.torque == TorqueSource::JointStates && topic == topics.joint_states;
+        if topic != vel_topic && topic != topics.effort && !wanted_joint_efforts {
+            continue;
+        }
+        let index = counts_index(&counts, topic, vel_topic, &topics.effort);
+        let key = |what: &str| format!("{topic} message {index}{what}");
+        if m.channel.message_encoding != "cdr" {
+            return Err(issue(
+                &file,
+                key(" encoding"),
+                Some(format!("\"{}\"", m.channel.message_encoding)),
+                "\"cdr\" (rosbag2's encoding)".into(),
+            ));
+        }
+        let schema = m.channel.schema.as_ref().map(|s| s.name.clone());
+        let check_type = |expected: String| -> Result<(), InputError> {
+            match &schema {
+                Some(s) if *s != expected => {
+                    Err(issue(&file, format!("{topic} type"), Some(format!("\"{s}\"")), format!("\"{expected}\"")))
+                }
+                _ => Ok(()),
+            }
+        };
+        let decode_err = |e: msg::CdrError| issue(&file, key(""), None, format!("a CDR-encoded message of its type ({e})"));
+        let finite = |name: &str, v: Vector2<f64>| -> Result<Vector2<f64>, InputError> {
+            match v.iter().find(|x| !x.is_finite()) {
+                Some(bad) => Err(issue(&file, key(&format!(" {name}")), Some(bad.to_string()), "a finite number".into())),
+                None => Ok(v),
+            }
+        };
+        let log_ns = m.log_time as i64;
+        if topic == vel_topic {
+            check_type(vel_type.clone())?;
+            let (stamp, nu) = match topics.velocity {
+                VelocitySource::Odometry => {
+                    let o: msg::Odometry = msg::decode(&m.data).map_err(decode_err)?;
+                    (o.header.stamp.nanos(), finite("twist", crate::convert::nu_of(&o))?)
+                }
+                VelocitySource::JointStates => {
+                    let j: msg::JointState = msg::decode(&m.data).map_err(decode_err)?;
+                    let phi = topics.joints.pick(&j, &j.velocity).ok_or_else(|| {
+                        issue(
+                            &file,
+                            key(" velocity"),
+                            Some(format!("names {:?}, {} velocities", j.name, j.velocity.len())),
+                            format!("velocities of the joints {:?}", topics.joints.names()),
+                        )
+                    })?;
+                    (j.header.stamp.nanos(), wmr_core::kinematics::body_velocity(geometry, finite("velocity", phi)?))
+                }
+            };
+            events.push((m.log_time, i, Event::Tick { stamp_ns: if stamp == 0 { log_ns } else { stamp }, nu }));
+            counts[0] += 1;
+        }
+        if topic == topics.effort && topics.torque == TorqueSource::EffortTopic {
+            check_type(msg::Float64MultiArray::ros_type_name())?;
+            let e: msg::Float64MultiArray = msg::decode(&m.data).map_err(decode_err)?;
+            let tau = topics
+                .joints
+                .from_efforts(&e)
+                .ok_or_else(|| issue(&file, key(" data"), Some(format!("{:?}", e.data)), "two efforts, [left, right]".into()))?;
+            events.push((m.log_time, i, Event::Effort(finite("data", tau)?)));
+            counts[1] += 1;
+        }
+        if wanted_joint_efforts {
+            check_type(msg::JointState::ros_type_name())?;
+            let j: msg::JointState = msg::decode(&m.data).map_err(decode_err)?;
+            let tau = topics.joints.pick(&j, &j.effort).ok_or_else(|| {
+                issue(
+                    &file,
+                    key(" effort"),
+                    Some(format!("names {:?}, {} efforts", j.name, j.effort.len())),
+                    format!("efforts of the joints {:?}", topics.joints.names()),
+                )
+            })?;
+            // Within one message the effort is known before the tick it belongs to.
+            events.push((m.log_time, i, Event::JointEffort(finite("effort", tau)?)));
+            counts[2] += 1;
+        }
+    }
+    let torque_topic = match topics.torque {
+        TorqueSource::EffortTopic => &topics.effort,
+        TorqueSource::JointStates => &topics.joint_states,
+    };
+    for (topic, n) in [(vel_topic, counts[0]), (torque_topic.as_str(), counts[1] + counts[2])] {
+        if n == 0 {
+            return Err(issue(
+                &file,
+                format!("topic {topic}"),
+                None,
+                format!("messages on {topic} (the bag has {})", if seen.is_empty() { "no messages".into() } else { seen.join(", ") }),
+            ));
+        }
+    }
+    // Log order; a joint state's effort sorts before a tick logged at the same time.
+    events.sort_by_key(|(t, i, e)| (*t, matches!(e, Event::Tick { .. }), *i));
+    let mut rows: Vec<LogRow> = Vec::new();
+    let mut held: Option<Vector2<f64>> = None;
+    let mut open: Option<(i64, Vector2<f64>, bool)> = None; // the last tick, and whether a command answered it
+    let mut first_stamp: Option<i64> = None;
+    let mut last_stamp: Option<i64> = None;
+    let mut push = |rows: &mut Vec<LogRow>, stamp: i64, nu: Vector2<f64>, tau: Vector2<f64>| -> Result<(), InputError> {
+        let s0 = *first_stamp.get_or_insert(stamp);
+        if let Some(l) = last_stamp {
+            if stamp <= l {
+                return Err(issue(
+                    &file,
+                    format!("{vel_topic} stamps"),
+                    Some(format!("{} s after {} s", stamp as f64 * 1e-9, l as f64 * 1e-9)),
+                    "increasing stamps".into(),
+                ));
+            }
+        }
+        last_stamp = Some(stamp);
+        rows.push(LogRow { t: (stamp - s0) as f64 * 1e-9, nu: nu.into(), torque: tau.into(), ..LogRow::default() });
+        Ok(())
+    };
+    for (_, _, e) in events {
+        match e {
+            Event::Tick { stamp_ns, nu } => {
+                if let Some((s, n, _)) = open.take() {
+                    if let Some(tau) = held {
+                        push(&mut rows, s, n, tau)?;
+                    }
+                }
+                match topics.torque {
+                    TorqueSource::EffortTopic => open = Some((stamp_ns, nu, false)),
+                    TorqueSource::JointStates => {
+                        if let Some(tau) = held {
+                            push(&mut rows, stamp_ns, nu, tau)?;
+                        }
+                    }
+                }
+            }
+            Event::Effort(tau) => {
+                if let Some((_, _, answered)) = &mut open {
+                    if !*answered {
+                        held = Some(tau);
+                        *answered = true;
+                    }
+                } else {
+                    held = Some(tau);
+                }
+            }
+            Event::JointEffort(tau) => held = Some(tau),
+        }
+    }
+    if let (Some((s, n, _)), Some(tau)) = (open, held) {
+        push(&mut rows, s, n, tau)?;
+    }
+    Ok(rows)
+}
+
+fn counts_index(counts: &[usize; 3], topic: &str, vel: &str, effort: &str) -> usize {
+    if topic == vel {
+        counts[0]
+    } else if topic == effort {
+        counts[1]
+    } else {
+        counts[2]
+    }
+}
+
+fn mcap_error(file: &str, e: mcap::McapError) -> InputError {
+    let text = e.to_string();
+    let hint = if text.to_lowercase().contains("compression") || text.contains("zstd") || text.contains("lz4") {
+        " (this build reads uncompressed MCAP only: record with `ros2 bag record -s mcap --storage-preset-profile fastwrite`, or build wmr-ros2 with the feature `zstd`)"
+    } else {
+        ""
+    };
+    issue(file, "MCAP".into(), Some(text), format!("a readable rosbag2 MCAP file{hint}"))
+}

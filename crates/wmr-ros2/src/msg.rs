@@ -1,0 +1,318 @@
+//! The ROS 2 messages the bridge speaks, as plain serde structs, and their CDR encoding.
+//!
+//! Each struct has the fields of its `.msg` definition, in order, with the IDL types of
+//! `rosidl` (ROS 2 Jazzy; the definitions have not changed since Foxy): `float64` is `f64`,
+//! `string` is `String`, `T[]` is `Vec<T>`, and the fixed `float64[36]` covariances are
+//! `[[f64; 6]; 6]` (serde has no arrays longer than 32; CDR lays both out as 36 doubles, with no
+//! length). [`TYPE`](RosMessage::TYPE) gives the ROS type name; the DDS type name that a
+//! non-ROS DDS peer must use is [`RosMessage::dds_type_name`] (`nav_msgs::msg::dds_::Odometry_`).
+//!
+//! On the wire and in rosbag2 files a message is CDR (XCDR1, little endian) after a 4-byte
+//! encapsulation header `00 01 00 00` ([`encode`], [`decode`]); `tests/cdr.rs` checks the bytes
+//! of an `Odometry` against the layout of the CDR specification (OMG DDS-XTypes 1.3, §7.4.3).
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+/// A ROS 2 message type: its package and name (`nav_msgs`, `Odometry`).
+pub trait RosMessage: Serialize + DeserializeOwned {
+    /// `(package, name)`: the ROS type is `package/msg/name`.
+    const TYPE: (&'static str, &'static str);
+
+    /// The ROS type name, `nav_msgs/msg/Odometry`.
+    fn ros_type_name() -> String {
+        format!("{}/msg/{}", Self::TYPE.0, Self::TYPE.1)
+    }
+
+    /// The DDS type name of ROS 2's rmw layers, `nav_msgs::msg::dds_::Odometry_`: what a plain
+    /// DDS participant (Cyclone, Fast DDS) must register to talk to ROS 2 nodes.
+    fn dds_type_name() -> String {
+        format!("{}::msg::dds_::{}_", Self::TYPE.0, Self::TYPE.1)
+    }
+}
+
+macro_rules! ros_message {
+    ($t:ty, $pkg:literal, $name:literal) => {
+        impl RosMessage for $t {
+            const TYPE: (&'static str, &'static str) = ($pkg, $name);
+        }
+    };
+}
+
+/// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the clock's epoch (the Unix
+/// epoch for the system clock, the simulation's start for `/clock`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds, `0 … 999 999 999`.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// The time `ns` nanoseconds after the epoch (saturating at `i32::MAX` seconds).
+    pub fn from_nanos(ns: i64) -> Self {
+        let sec = ns.div_euclid(1_000_000_000).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        Self { sec, nanosec: ns.rem_euclid(1_000_000_000) as u32 }
+    }
+
+    /// The time `t` seconds after the epoch, rounded to the nanosecond.
+    pub fn from_seconds(t: f64) -> Self {
+        Self::from_nanos((t * 1e9).round() as i64)
+    }
+
+    /// Nanoseconds since the epoch.
+    pub fn nanos(&self) -> i64 {
+        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
+    }
+
+    /// Seconds since the epoch.
+    pub fn seconds(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Time of the data.
+    pub stamp: Time,
+    /// The frame the data are in.
+    pub frame_id: String,
+}
+
+/// `geometry_msgs/msg/Point`, m.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// z, m.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion` (`w` last, as in ROS).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    /// The identity rotation (ROS's default is `w = 1`).
+    fn default() -> Self {
+        Self { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position, m.
+    pub position: Point,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/PoseWithCovariance`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseWithCovariance {
+    /// The pose.
+    pub pose: Pose,
+    /// Row-major 6×6 covariance of `(x, y, z, roll, pitch, yaw)` (`float64[36]`).
+    pub covariance: [[f64; 6]; 6],
+}
+
+/// `geometry_msgs/msg/Twist`: linear (m/s) and angular (rad/s) velocity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    /// Linear velocity, m/s.
+    pub linear: Vector3,
+    /// Angular velocity, rad/s.
+    pub angular: Vector3,
+}
+
+/// `geometry_msgs/msg/TwistWithCovariance`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistWithCovariance {
+    /// The twist.
+    pub twist: Twist,
+    /// Row-major 6×6 covariance (`float64[36]`).
+    pub covariance: [[f64; 6]; 6],
+}
+
+/// `geometry_msgs/msg/TwistStamped` (what Jazzy's `diff_drive_controller` takes by default).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Stamp and frame (the body frame, `base_link`).
+    pub header: Header,
+    /// The twist.
+    pub twist: Twist,
+}
+
+/// `nav_msgs/msg/Odometry`: the pose in `header.frame_id` (`odom`) and the twist in
+/// `child_frame_id` (`base_link`, the body frame).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Odometry {
+    /// Stamp and the pose's frame.
+    pub header: Header,
+    /// The body frame of the twist.
+    pub child_frame_id: String,
+    /// Pose of the child frame in the header's frame.
+    pub pose: PoseWithCovariance,
+    /// Velocity in the child frame.
+    pub twist: TwistWithCovariance,
+}
+
+/// `sensor_msgs/msg/JointState`: positions (rad), velocities (rad/s) and efforts (N·m) by joint
+/// name; any of the three arrays may be empty.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// Stamp.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions, rad.
+    pub position: Vec<f64>,
+    /// Velocities, rad/s.
+    pub velocity: Vec<f64>,
+    /// Efforts, N·m.
+    pub effort: Vec<f64>,
+}
+
+/// `std_msgs/msg/MultiArrayDimension`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayDimension {
+    /// Label of the dimension.
+    pub label: String,
+    /// Its size.
+    pub size: u32,
+    /// Its stride.
+    pub stride: u32,
+}
+
+/// `std_msgs/msg/MultiArrayLayout`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayLayout {
+    /// Dimensions (empty for a plain vector, as ros2_control's controllers send and accept).
+    pub dim: Vec<MultiArrayDimension>,
+    /// Padding elements at the front of `data`.
+    pub data_offset: u32,
+}
+
+/// `std_msgs/msg/Float64MultiArray`: the command of ros2_control's
+/// `effort_controllers/JointGroupEffortController`, one effort per joint in the order of the
+/// controller's `joints` parameter.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float64MultiArray {
+    /// Layout (empty: a plain vector).
+    pub layout: MultiArrayLayout,
+    /// The values.
+    pub data: Vec<f64>,
+}
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation, m.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp and parent frame.
+    pub header: Header,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// The transform.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage`, on `/tf`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TfMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+/// `rosgraph_msgs/msg/Clock`, on `/clock`: the simulation time that nodes with
+/// `use_sim_time` follow.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// Simulation time.
+    pub clock: Time,
+}
+
+/// `std_msgs/msg/Empty` (in IDL a struct needs a member: rosidl adds one `uint8`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Empty {
+    /// rosidl's placeholder member.
+    pub structure_needs_at_least_one_member: u8,
+}
+
+ros_message!(Odometry, "nav_msgs", "Odometry");
+ros_message!(Twist, "geometry_msgs", "Twist");
+ros_message!(TwistStamped, "geometry_msgs", "TwistStamped");
+ros_message!(JointState, "sensor_msgs", "JointState");
+ros_message!(Float64MultiArray, "std_msgs", "Float64MultiArray");
+ros_message!(TfMessage, "tf2_msgs", "TFMessage");
+ros_message!(Clock, "rosgraph_msgs", "Clock");
+ros_message!(Empty, "std_msgs", "Empty");
+
+/// The encapsulation header of little-endian plain CDR (XCDR1), as ROS 2 writes it.
+pub const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// A message that is not valid CDR of its type.
+#[derive(Debug, thiserror::Error)]
+pub enum CdrError {
+    /// Fewer than 4 bytes, or an encapsulation other than plain CDR.
+    #[error("not CDR: encapsulation header {0:02x?} (expected 00 00 or 00 01 for plain CDR)")]
+    Encapsulation(Vec<u8>),
+    /// The body does not decode as the type.
+    #[error("{0}")]
+    Body(String),
+}
+
+/// A message as rosbag2 and DDS carry it: the 4-byte encapsulation header and its CDR body
+/// (little endian).
+pub fn encode<M: Serialize>(m: &M) -> Vec<u8> {
+    let mut out = CDR_LE.to_vec();
+    // Serialising plain structs of numbers, strings and sequences into a Vec cannot fail.
+    let body = cdr_encoding::to_vec::<M, byteorder::LittleEndian>(m).expect("CDR serialisation of a ROS message");
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes a message with its encapsulation header (big- or little-endian plain CDR).
+pub fn decode<M: DeserializeOwned>(bytes: &[u8]) -> Result<M, CdrError> {
+    if bytes.len() < 4 || bytes[0] != 0 || bytes[1] > 1 {
+        return Err(CdrError::Encapsulation(bytes[..bytes.len().min(4)].to_vec()));
+    }
+    let body = &bytes[4..];
+    let r = if bytes[1] == 1 {
+        cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body)
+    } else {
+        cdr_encoding::from_bytes::<M, byteorder::BigEndian>(body)
+    };
+    r.map(|(m, _)| m).map_err(|e| CdrError::Body(e.to_string()))
+}

@@ -1,0 +1,238 @@
+//! The `track` node's logic, without DDS: a scenario's controller stepped on measurements that
+//! arrive as messages, with the reference's time origin, command levels and limits.
+//!
+//! The node ([`crate::node`]) feeds [`Tracker::step`] one measurement per odometry message and
+//! publishes what it returns; everything that decides a command is here, so the in-process
+//! computation that the interop tests compare the node's commands against is this same code.
+//!
+//! **Time.** The reference's time origin is the stamp of the first odometry message the tracker
+//! steps on (after the start message, with `--wait-start`): `t = stamp − stamp₀`. The controller
+//! is stepped at most at its rate: a message whose stamp is less than ¾ of a control period
+//! after the last step's is skipped (so odometry faster than the rate is decimated, and jitter
+//! does not drop ticks). Each step advances the controller's state by the measured interval
+//! between the stamps — the control period `T_c` itself when they agree to 1 µs, as they do
+//! when odometry comes at the rate — so a controller with integrators or tuning laws integrates
+//! over the time that actually passed.
+
+use nalgebra::Vector2;
+use wmr_core::control::pd::WheelPd;
+use wmr_core::control::{Command, ControlInput, Controller};
+use wmr_core::kinematics::Pose;
+use wmr_core::reference::Reference;
+use wmr_sim::build::AnyController;
+use wmr_sim::reference::AnyReference;
+
+/// What the node publishes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// Body velocities on `/cmd_vel` (`geometry_msgs/Twist` or `TwistStamped`), for a robot
+    /// whose wheel-speed loops run below (ros2_control's `diff_drive_controller`): the command of
+    /// a kinematic-level law (RAMSETE, MPC), or the velocity command `v_c` of a backstepping
+    /// design's kinematic law (Kanayama's, for `kinematic_pd`, `computed_torque`, `nn`).
+    Velocity,
+    /// Wheel torques on `/effort_controller/commands` (`std_msgs/Float64MultiArray`, ros2_control's
+    /// `JointGroupEffortController`): the command of a torque-level law; a kinematic-level law's
+    /// velocities go through the scenario's wheel-speed PD loops (`simulation.velocity_loop`), as
+    /// they do in the simulator.
+    Effort,
+}
+
+impl Level {
+    /// `"velocity"` or `"effort"`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Level::Velocity => "velocity",
+            Level::Effort => "effort",
+        }
+    }
+}
+
+/// Bounds on what the node publishes (each component clamped to `±` its bound).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// |v| bound, m/s.
+    pub linear: f64,
+    /// |ω| bound, rad/s.
+    pub angular: f64,
+    /// |τ| bound per wheel, N·m.
+    pub effort: f64,
+}
+
+impl Default for Limits {
+    /// 1 m/s, 2 rad/s, 10 N·m: above what the built-in scenarios command (their references move
+    /// at 0.5 m/s), below what would hurt a lab robot of the study's size (18 kg).
+    fn default() -> Self {
+        Self { linear: 1.0, angular: 2.0, effort: 10.0 }
+    }
+}
+
+/// One measurement: the stamp (ns, on the robot's clock), the pose and the body velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement {
+    /// Stamp of the odometry message, ns.
+    pub stamp_ns: i64,
+    /// Pose of point A in `odom`.
+    pub pose: Pose,
+    /// `(v m/s, ω rad/s)`.
+    pub nu: Vector2<f64>,
+}
+
+/// A command to publish: `(v, ω)` for [`Level::Velocity`], `(τ_R, τ_L)` for [`Level::Effort`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    /// Which topic.
+    pub level: Level,
+    /// The two numbers, after the limits.
+    pub value: Vector2<f64>,
+    /// Whether a limit bound.
+    pub limited: bool,
+    /// Reference time of the step, s.
+    pub t: f64,
+}
+
+/// Why the tracker cannot command.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TrackError {
+    /// The controller reported a fault (a failed solve), or its command was not finite.
+    #[error("controller fault at t = {t} s: {cause}")]
+    Fault {
+        /// Reference time, s.
+        t: f64,
+        /// In words.
+        cause: String,
+    },
+    /// The controller's kind cannot be published at the requested level.
+    #[error("{0}")]
+    Level(String),
+}
+
+/// A scenario's controller, stepped on measurements.
+#[derive(Clone, Debug)]
+pub struct Tracker {
+    controller: AnyController,
+    reference: AnyReference,
+    level: Level,
+    period: f64,
+    limits: Limits,
+    velocity_loop: WheelPd,
+    start_ns: Option<i64>,
+    last_ns: Option<i64>,
+}
+
+impl Tracker {
+    /// A tracker for `controller` (built from a scenario entry) on `reference`, stepped at most
+    /// every `period` seconds (the scenario's `control_period` by default), publishing at
+    /// `level` (`None`: the controller's own — [`Tracker::natural_level`]). `velocity_loop`
+    /// turns velocity commands into torques at [`Level::Effort`].
+    pub fn new(
+        controller: AnyController,
+        reference: AnyReference,
+        level: Option<Level>,
+        period: f64,
+        limits: Limits,
+        velocity_loop: WheelPd,
+    ) -> Result<Self, TrackError> {
+        let natural = Self::natural_level(&controller, &reference, period)?;
+        let level = level.unwrap_or(natural);
+        if level == Level::Velocity && natural == Level::Effort && Self::probe(&controller, &reference, period).1.is_none() {
+            return Err(TrackError::Level(
+                "this controller commands torques and has no kinematic level (no velocity command v_c): publish efforts (--level effort)"
+                    .into(),
+            ));
+        }
+        Ok(Self { controller, reference, level, period, limits, velocity_loop, start_ns: None, last_ns: None })
+    }
+
+    /// One step of a copy of the controller at the reference's start, on the reference: the
+    /// command's kind and the velocity command, if any.
+    fn probe(controller: &AnyController, reference: &AnyReference, period: f64) -> (Command, Option<Vector2<f64>>) {
+        let mut c = controller.clone();
+        let r = reference.eval(0.0);
+        let cmd = c.step(&ControlInput { t: 0.0, dt: period, pose: r.pose, nu: Vector2::new(r.v, r.omega), reference: r });
+        (cmd, c.velocity_command())
+    }
+
+    /// The level of the controller's own command: velocity for kinematic-level laws (RAMSETE,
+    /// MPC), effort for torque-level ones. Voltage commands (open-loop playback of voltages)
+    /// are refused: ROS's effort interface takes torques.
+    pub fn natural_level(controller: &AnyController, reference: &AnyReference, period: f64) -> Result<Level, TrackError> {
+        match Self::probe(controller, reference, period).0 {
+            Command::Velocity(_) => Ok(Level::Velocity),
+            Command::Torque(_) => Ok(Level::Effort),
+            Command::Voltage(_) => {
+                Err(TrackError::Level("the controller commands motor voltages: wmr-ros2 publishes torques or velocities only".into()))
+            }
+        }
+    }
+
+    /// The level it publishes at.
+    pub fn level(&self) -> Level {
+        self.level
+    }
+
+    /// The control period, s.
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// The stamp of the reference's time origin, once the first step ran.
+    pub fn start_ns(&self) -> Option<i64> {
+        self.start_ns
+    }
+
+    /// The zero command of the tracker's level.
+    pub fn zero(&self) -> Output {
+        Output { level: self.level, value: Vector2::zeros(), limited: false, t: self.last_t() }
+    }
+
+    fn last_t(&self) -> f64 {
+        match (self.start_ns, self.last_ns) {
+            (Some(s), Some(l)) => (l - s) as f64 * 1e-9,
+            _ => 0.0,
+        }
+    }
+
+    /// Steps the controller on a measurement; `Ok(None)` when the message comes sooner than
+    /// ¾ of a period after the last step (decimated) or is older than it.
+    pub fn step(&mut self, m: &Measurement) -> Result<Option<Output>, TrackError> {
+        let start = *self.start_ns.get_or_insert(m.stamp_ns);
+        let period_ns = (self.period * 1e9).round() as i64;
+        let dt = match self.last_ns {
+            Some(last) => {
+                let interval = m.stamp_ns - last;
+                if 4 * interval < 3 * period_ns {
+                    return Ok(None);
+                }
+                if (interval - period_ns).abs() <= 1_000 {
+                    self.period
+                } else {
+                    interval as f64 * 1e-9
+                }
+            }
+            None => self.period,
+        };
+        self.last_ns = Some(m.stamp_ns);
+        let t = (m.stamp_ns - start) as f64 * 1e-9;
+        let reference = self.reference.eval(t);
+        let cmd = self.controller.step(&ControlInput { t, dt, pose: m.pose, nu: m.nu, reference });
+        if let Some(cause) = self.controller.fault() {
+            return Err(TrackError::Fault { t, cause: cause.into() });
+        }
+        let value = match (self.level, cmd) {
+            (Level::Effort, Command::Torque(tau)) => tau,
+            (Level::Effort, Command::Velocity(v_c)) => self.velocity_loop.torque(v_c, m.nu, dt),
+            (Level::Velocity, Command::Velocity(v_c)) => v_c,
+            (Level::Velocity, Command::Torque(_)) => self.controller.velocity_command().unwrap_or(Vector2::new(f64::NAN, f64::NAN)),
+            (_, Command::Voltage(_)) => return Err(TrackError::Level("the controller commanded motor voltages".into())),
+        };
+        if !value.iter().all(|x| x.is_finite()) {
+            return Err(TrackError::Fault { t, cause: format!("command {:?} is not finite", value.as_slice()) });
+        }
+        let bound = match self.level {
+            Level::Velocity => Vector2::new(self.limits.linear, self.limits.angular),
+            Level::Effort => Vector2::new(self.limits.effort, self.limits.effort),
+        };
+        let clamped = value.zip_map(&bound, |x, b| x.clamp(-b, b));
+        Ok(Some(Output { level: self.level, value: clamped, limited: clamped != value, t }))
+    }
+}
