@@ -21,6 +21,10 @@ pub struct Args {
     /// every control tick (simulation.log_every = 1), with ideal actuators. None: identify from
     /// the built-in excitation runs on the TRUE robot ([robot]) of --robot.
     logs: Vec<PathBuf>,
+    /// Logged runs as rosbag2 MCAP files (--bag and its --bag-* options; docs/ros2.md), after
+    /// the CSV logs.
+    #[command(flatten)]
+    bags: crate::bag::BagArgs,
     /// Where to write the identified `[model]` table (TOML). Refused if it exists, unless --force.
     /// Absent: only the report is printed.
     #[arg(long, short)]
@@ -59,7 +63,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     }
     let target = show::warned(scenario::load_any_with(&a.robot, registry)?);
     let geometry = target.model;
-    let (runs, source): (Vec<Vec<LogRow>>, String) = if a.logs.is_empty() {
+    let (runs, source): (Vec<Vec<LogRow>>, String) = if a.logs.is_empty() && a.bags.bag.is_empty() {
         let mut runs = Vec::new();
         for s in wmr_sim::study::excitation_for(&target)? {
             let rec = Prepared::new(s)?.run(0, &RunOptions { csv_dir: None, keep_rows: Some(usize::MAX) })?;
@@ -68,8 +72,8 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         (runs, format!("the {} built-in excitation runs on the true robot of {}", wmr_sim::study::EXCITATION.len(), target.origin))
     } else {
         let mut runs = Vec::new();
-        for p in &a.logs {
-            let rows = wmr_sim::log::read_training_columns(p)?;
+        for (p, is_bag) in a.logs.iter().map(|p| (p, false)).chain(a.bags.bag.iter().map(|p| (p, true))) {
+            let rows = if is_bag { a.bags.read(p, &geometry)? } else { wmr_sim::log::read_training_columns(p)? };
             if rows.len() < 2 {
                 return Err(format!(
                     "{}: {} data row(s); a log needs consecutive ticks (at least 2 rows, many more to identify anything)",
@@ -80,7 +84,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
             }
             runs.push(rows);
         }
-        let names: Vec<String> = a.logs.iter().map(|p| p.display().to_string()).collect();
+        let names: Vec<String> = a.logs.iter().chain(&a.bags.bag).map(|p| p.display().to_string()).collect();
         (runs, format!("{} logged run(s): {}", names.len(), names.join(", ")))
     };
     let slices: Vec<&[LogRow]> = runs.iter().map(Vec::as_slice).collect();

@@ -19,6 +19,10 @@ pub struct Args {
     /// tau_l_Nm, as written by `wmr run`); the last file is the validation set. Give at least two.
     #[arg(long, num_args = 1..)]
     csv: Vec<PathBuf>,
+    /// Train on rosbag2 MCAP files instead (--bag and its --bag-* options; docs/ros2.md),
+    /// like --csv: the last file is the validation set.
+    #[command(flatten)]
+    bags: crate::bag::BagArgs,
     /// Training settings (TOML with the keys of docs/training.md; keys it leaves out keep the
     /// values `wmr train` uses without it); flags below override it.
     #[arg(long)]
@@ -96,7 +100,21 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     // The output is checked before training (and written without replacing anything unless
     // --force: a file that appears meanwhile, from another process, is not overwritten).
     wmr_sim::io::check_output_file(&a.out, a.force)?;
-    let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if a.csv.is_empty() {
+    if !a.csv.is_empty() && !a.bags.bag.is_empty() {
+        return Err("give --csv or --bag, not both (the last file of the one list is the validation set)".into());
+    }
+    let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if !a.bags.bag.is_empty() {
+        if a.bags.bag.len() < 2 {
+            return Err("--bag needs at least two files: training run(s), then the validation run".into());
+        }
+        let geometry = show::warned(scenario::load_any_with(&a.robot, registry)?).model;
+        let mut sets = Vec::new();
+        for p in &a.bags.bag {
+            sets.push(study::samples_from_rows(&a.bags.read(p, &geometry)?, &geometry));
+        }
+        let (training, validation) = study::hold_out_last(sets);
+        (training, validation, format!("{} logged run(s)", a.bags.bag.len()))
+    } else if a.csv.is_empty() {
         let target = show::warned(scenario::load_any_with(&a.robot, registry)?);
         let (training, validation) = study::excitation_samples(&target)?;
         (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))

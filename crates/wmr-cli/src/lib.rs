@@ -28,6 +28,7 @@ use std::process::ExitCode;
 use wmr_sim::registry::Registry;
 
 mod animation;
+mod bag;
 mod cmd_bench;
 mod cmd_compare;
 mod cmd_identify;

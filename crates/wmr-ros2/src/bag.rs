@@ -5,7 +5,7 @@
 //! **Rows.** Each message of the *velocity* topic is a tick: `/odom` (`nav_msgs/Odometry`, its
 //! twist) by default, or `/joint_states` (`sensor_msgs/JointState`, the wheel speeds through
 //! the nominal geometry, MODEL S-2) with [`VelocitySource::JointStates`]. Its time is the
-//! header stamp, relative to the first tick (the bag's log time when a stamp is zero). The
+//! header stamp, relative to the first tick's (stamps must increase). The
 //! torque of the tick, held over the period that starts there:
 //! - [`TorqueSource::EffortTopic`] (default): the first effort command
 //!   (`std_msgs/Float64MultiArray`, `[left, right]` as ros2_control's
@@ -136,7 +136,6 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
                 None => Ok(v),
             }
         };
-        let log_ns = m.log_time as i64;
         if topic == vel_topic {
             check_type(vel_type.clone())?;
             let (stamp, nu) = match topics.velocity {
@@ -157,7 +156,7 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
                     (j.header.stamp.nanos(), wmr_core::kinematics::body_velocity(geometry, finite("velocity", phi)?))
                 }
             };
-            events.push((m.log_time, i, Event::Tick { stamp_ns: if stamp == 0 { log_ns } else { stamp }, nu }));
+            events.push((m.log_time, i, Event::Tick { stamp_ns: stamp, nu }));
             counts[0] += 1;
         }
         if topic == topics.effort && topics.torque == TorqueSource::EffortTopic {
@@ -220,7 +219,7 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
             }
         }
         last_stamp = Some(stamp);
-        rows.push(LogRow { t: (stamp - s0) as f64 * 1e-9, nu: nu.into(), torque: tau.into(), ..LogRow::default() });
+        rows.push(LogRow { t: (stamp - s0) as f64 / 1e9, nu: nu.into(), torque: tau.into(), ..LogRow::default() });
         Ok(())
     };
     for (_, _, e) in events {
@@ -277,4 +276,43 @@ fn mcap_error(file: &str, e: mcap::McapError) -> InputError {
         ""
     };
     issue(file, "MCAP".into(), Some(text), format!("a readable rosbag2 MCAP file{hint}"))
+}
+
+/// Writes log rows as a rosbag2 MCAP file that [`read_training_rows`] reads back as the same
+/// rows (for converting a `wmr run` CSV log, and for tests): at each row an `Odometry` (pose and
+/// twist), a `JointState` (wheel speeds on `geometry`, and the row's torques as efforts) and
+/// then, 1 µs later in log time, the effort command. Stamps are the rows' times; uncompressed.
+pub fn write_rows(path: &Path, rows: &[LogRow], topics: &BagTopics, geometry: &RobotParams) -> Result<(), String> {
+    let err = |e: mcap::McapError| format!("{}: {e}", path.display());
+    // Written whole or not at all: a temporary file renamed into place.
+    let mut file = wmr_sim::io::AtomicFile::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut w = mcap::Writer::with_options(file.writer(), mcap::WriteOptions::new().compression(None).profile("ros2")).map_err(err)?;
+    let channel = |w: &mut mcap::Writer<_>, topic: &str, ty: String| -> Result<u16, String> {
+        let schema = w.add_schema(&ty, "ros2msg", b"").map_err(err)?;
+        w.add_channel(schema, topic, "cdr", &Default::default()).map_err(err)
+    };
+    let odom = channel(&mut w, &topics.odom, msg::Odometry::ros_type_name())?;
+    let joints = channel(&mut w, &topics.joint_states, msg::JointState::ros_type_name())?;
+    let effort = channel(&mut w, &topics.effort, msg::Float64MultiArray::ros_type_name())?;
+    for (i, r) in rows.iter().enumerate() {
+        let stamp = msg::Time::from_seconds(r.t);
+        let log = stamp.nanos() as u64 + 1_000_000_000;
+        let nu = Vector2::from(r.nu);
+        let tau = Vector2::from(r.torque);
+        let pose = wmr_core::kinematics::Pose::new(r.pose[0], r.pose[1], r.pose[2]);
+        let phi = wmr_core::kinematics::wheel_speeds(geometry, nu);
+        let messages = [
+            (odom, log, msg::encode(&crate::convert::odometry(stamp, "odom", "base_link", &pose, nu))),
+            (joints, log, msg::encode(&topics.joints.joint_state(stamp, Vector2::zeros(), phi, tau))),
+            (effort, log + 1_000, msg::encode(&topics.joints.efforts(tau))),
+        ];
+        for (channel_id, log_time, data) in messages {
+            let header = mcap::records::MessageHeader { channel_id, sequence: i as u32, log_time, publish_time: log_time };
+            w.write_to_known_channel(&header, &data).map_err(err)?;
+        }
+    }
+    w.finish().map_err(err)?;
+    drop(w);
+    file.commit().map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(())
 }

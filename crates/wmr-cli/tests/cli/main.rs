@@ -1,6 +1,8 @@
 //! The `wmr` command's integration tests, one binary: one module per topic.
 
 mod animation_cli;
+#[cfg(feature = "ros2")]
+mod bag_cli;
 mod cli;
 mod docs_commands;
 mod extend;
