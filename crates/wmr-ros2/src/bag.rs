@@ -13,8 +13,10 @@
 //!   tick's — the command that answered that state; a tick that none answered keeps the
 //!   previous command (ros2_control holds the last one); ticks before the first command are
 //!   dropped.
-//! - [`TorqueSource::JointStates`]: the `effort` of the latest `/joint_states` logged up to the
-//!   tick (a robot driven by `/cmd_vel` whose hardware interface reports measured efforts).
+//! - [`TorqueSource::JointStates`]: the `effort` of the next `/joint_states` logged after the
+//!   tick's message (a robot driven by `/cmd_vel` whose hardware interface reports measured
+//!   efforts: a state reports the effort that acted up to it, as `wmr-ros2 sim` publishes it).
+//!   The last tick has no such report and is dropped.
 //!
 //! Messages must be CDR (`message_encoding = "cdr"`), as rosbag2 writes them; compressed chunks
 //! need the crate feature `zstd` (a C build) — or record with `--storage-preset-profile
@@ -203,7 +205,7 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
     events.sort_by_key(|(t, i, e)| (*t, matches!(e, Event::Tick { .. }), *i));
     let mut rows: Vec<LogRow> = Vec::new();
     let mut held: Option<Vector2<f64>> = None;
-    let mut open: Option<(i64, Vector2<f64>, bool)> = None; // the last tick, and whether a command answered it
+    let mut open: Option<(i64, Vector2<f64>, Option<Vector2<f64>>)> = None; // the last tick, and what answered it
     let mut first_stamp: Option<i64> = None;
     let mut last_stamp: Option<i64> = None;
     let mut push = |rows: &mut Vec<LogRow>, stamp: i64, nu: Vector2<f64>, tau: Vector2<f64>| -> Result<(), InputError> {
@@ -225,35 +227,31 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
     for (_, _, e) in events {
         match e {
             Event::Tick { stamp_ns, nu } => {
-                if let Some((s, n, _)) = open.take() {
-                    if let Some(tau) = held {
+                // The previous tick: its answer, else the command held since before it.
+                if let Some((s, n, answer)) = open.take() {
+                    if let Some(tau) = answer.or(held) {
                         push(&mut rows, s, n, tau)?;
                     }
                 }
-                match topics.torque {
-                    TorqueSource::EffortTopic => open = Some((stamp_ns, nu, false)),
-                    TorqueSource::JointStates => {
-                        if let Some(tau) = held {
-                            push(&mut rows, stamp_ns, nu, tau)?;
-                        }
-                    }
-                }
+                open = Some((stamp_ns, nu, None));
             }
-            Event::Effort(tau) => {
-                if let Some((_, _, answered)) = &mut open {
-                    if !*answered {
-                        held = Some(tau);
-                        *answered = true;
-                    }
-                } else {
-                    held = Some(tau);
+            Event::Effort(tau) | Event::JointEffort(tau) => {
+                if let Some((_, _, answer @ None)) = &mut open {
+                    *answer = Some(tau);
                 }
+                held = Some(tau);
             }
-            Event::JointEffort(tau) => held = Some(tau),
         }
     }
-    if let (Some((s, n, _)), Some(tau)) = (open, held) {
-        push(&mut rows, s, n, tau)?;
+    // The last tick: a command answered it or is held; a joint state after it must report it.
+    if let Some((s, n, answer)) = open {
+        let tau = match topics.torque {
+            TorqueSource::EffortTopic => answer.or(held),
+            TorqueSource::JointStates => answer,
+        };
+        if let Some(tau) = tau {
+            push(&mut rows, s, n, tau)?;
+        }
     }
     Ok(rows)
 }
@@ -279,9 +277,10 @@ fn mcap_error(file: &str, e: mcap::McapError) -> InputError {
 }
 
 /// Writes log rows as a rosbag2 MCAP file that [`read_training_rows`] reads back as the same
-/// rows (for converting a `wmr run` CSV log, and for tests): at each row an `Odometry` (pose and
-/// twist), a `JointState` (wheel speeds on `geometry`, and the row's torques as efforts) and
-/// then, 1 µs later in log time, the effort command. Stamps are the rows' times; uncompressed.
+/// rows (for converting a `wmr run` CSV log, and for tests): at each row a `JointState` (wheel
+/// speeds on `geometry`, and as efforts the torques of the row before, which acted up to this
+/// one), an `Odometry` (pose and twist) and then, 1 µs later in log time, the effort command.
+/// Stamps are the rows' times; uncompressed.
 pub fn write_rows(path: &Path, rows: &[LogRow], topics: &BagTopics, geometry: &RobotParams) -> Result<(), String> {
     let err = |e: mcap::McapError| format!("{}: {e}", path.display());
     // Written whole or not at all: a temporary file renamed into place.
@@ -301,9 +300,10 @@ pub fn write_rows(path: &Path, rows: &[LogRow], topics: &BagTopics, geometry: &R
         let tau = Vector2::from(r.torque);
         let pose = wmr_core::kinematics::Pose::new(r.pose[0], r.pose[1], r.pose[2]);
         let phi = wmr_core::kinematics::wheel_speeds(geometry, nu);
+        let acted = if i == 0 { Vector2::zeros() } else { Vector2::from(rows[i - 1].torque) };
         let messages = [
+            (joints, log, msg::encode(&topics.joints.joint_state(stamp, Vector2::zeros(), phi, acted))),
             (odom, log, msg::encode(&crate::convert::odometry(stamp, "odom", "base_link", &pose, nu))),
-            (joints, log, msg::encode(&topics.joints.joint_state(stamp, Vector2::zeros(), phi, tau))),
             (effort, log + 1_000, msg::encode(&topics.joints.efforts(tau))),
         ];
         for (channel_id, log_time, data) in messages {
@@ -315,4 +315,45 @@ pub fn write_rows(path: &Path, rows: &[LogRow], topics: &BagTopics, geometry: &R
     drop(w);
     file.commit().map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows() -> Vec<LogRow> {
+        (0..40)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                LogRow { t, nu: [0.2 + 0.1 * t, 0.3 * t], torque: [0.5 - t, 0.25 + t], ..LogRow::default() }
+            })
+            .collect()
+    }
+
+    /// Every source reads back the rows written: velocities from the odometry exactly, from the
+    /// wheel speeds to rounding; torques from the commands, or from the next joint state's
+    /// report (then the last tick, which none reports, is dropped).
+    #[test]
+    fn every_source_reads_back_the_rows() {
+        let dir = std::env::temp_dir().join(format!("wmr-ros2-bag-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let g = RobotParams::default();
+        let path = dir.join("b.mcap");
+        write_rows(&path, &rows(), &BagTopics::default(), &g).unwrap();
+        for velocity in [VelocitySource::Odometry, VelocitySource::JointStates] {
+            for torque in [TorqueSource::EffortTopic, TorqueSource::JointStates] {
+                let back = read_training_rows(&path, &BagTopics { velocity, torque, ..BagTopics::default() }, &g).unwrap();
+                let want = rows();
+                let n = if torque == TorqueSource::JointStates { want.len() - 1 } else { want.len() };
+                assert_eq!(back.len(), n, "{velocity:?} {torque:?}");
+                for (a, b) in want.iter().zip(&back) {
+                    assert_eq!(a.torque, b.torque, "{velocity:?} {torque:?} at {}", a.t);
+                    assert!((a.t - b.t).abs() < 1e-12);
+                    let tol = if velocity == VelocitySource::Odometry { 0.0 } else { 1e-15 };
+                    assert!((a.nu[0] - b.nu[0]).abs() <= tol && (a.nu[1] - b.nu[1]).abs() <= tol, "{:?} vs {:?}", a.nu, b.nu);
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -4,9 +4,11 @@
 //! `wmr-ros2 sim SCENARIO [options] [--ros-args …]`
 //!
 //! Every option is also a ROS parameter: `-p odom_topic:=/robot/odom` after `--ros-args` is
-//! `--odom-topic /robot/odom`; `-r /odom:=/robot/odom` remaps a topic. Exit codes: 0 done
-//! (a clean stop on SIGINT too), 1 the controller faulted or the simulated run diverged, 2 bad
-//! input or a DDS set-up failure.
+//! `--odom-topic /robot/odom` (flags take `true`/`false`: `-p lockstep:=true`); `-r
+//! /odom:=/robot/odom` remaps a topic (the first matching rule wins, as in rcl); what follows
+//! `--` is read as plain options again. Exit codes: 0 done (a clean stop on SIGINT or SIGTERM
+//! too, once a run started), 1 the controller faulted or the simulated run diverged, 2 bad
+//! input, a stop before the run started, or a DDS set-up failure.
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -48,7 +50,7 @@ struct Common {
     cmd_vel_topic: String,
     /// Velocity commands as geometry_msgs/msg/Twist instead of TwistStamped (the default of
     /// Jazzy's diff_drive_controller).
-    #[arg(long)]
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
     unstamped: bool,
     /// Effort command topic (std_msgs/msg/Float64MultiArray, [left, right]).
     #[arg(long, default_value = "/effort_controller/commands")]
@@ -66,7 +68,7 @@ struct Common {
     #[arg(long)]
     node_name: Option<String>,
     /// Print warnings only.
-    #[arg(long, short)]
+    #[arg(long, short, default_value_t = false, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
     quiet: bool,
 }
 
@@ -129,7 +131,7 @@ struct SimArgs {
     #[arg(long, default_value_t = 1.0)]
     real_time_factor: f64,
     /// Wait for the command that answers each state before integrating the period.
-    #[arg(long)]
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
     lockstep: bool,
     /// Longest wait for a command in lockstep (or with --real-time-factor 0), wall s.
     #[arg(long, default_value_t = 1.0)]
@@ -162,7 +164,10 @@ fn split_ros_args(args: Vec<String>) -> Result<(Vec<String>, Remaps), String> {
                 .ok_or_else(|| format!("--ros-args: `{v}`: expected NAME:=VALUE"))
         };
         match a.as_str() {
-            "--" => break,
+            "--" => {
+                out.extend(rest.cloned());
+                break;
+            }
             "-r" | "--remap" => {
                 let (from, to) = pair(rest.next(), a)?;
                 remaps.0.push((from, to));
@@ -254,8 +259,16 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
     for p in a.log.iter().chain(&a.summary) {
         wmr_sim::io::check_output_file(p, false).map_err(|e| NodeError::Output(e.to_string()))?;
     }
-    if !(a.real_time_factor.is_finite() && a.real_time_factor >= 0.0) {
-        return Err(NodeError::Input(format!("--real-time-factor {}: expected a number ≥ 0", a.real_time_factor)));
+    if !(a.real_time_factor == 0.0 || (a.real_time_factor.is_finite() && a.real_time_factor >= 1e-3)) {
+        return Err(NodeError::Input(format!(
+            "--real-time-factor {}: expected 0 (as fast as the commands come) or a number ≥ 0.001",
+            a.real_time_factor
+        )));
+    }
+    for (name, v) in [("command-timeout", a.command_timeout), ("wait-peers", a.wait_peers)] {
+        if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {
+            return Err(NodeError::Input(format!("--{name} {v}: expected seconds, 0 to 86400")));
+        }
     }
     let c = a.common;
     let opts = SimOptions {
@@ -308,8 +321,10 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
         let text = serde_json::to_string_pretty(&v).map_err(|e| NodeError::Output(e.to_string()))?;
         wmr_sim::io::write_new_atomic(p, text.as_bytes()).map_err(|e| NodeError::Output(format!("{}: {e}", p.display())))?;
     }
-    Ok(match r.status {
+    Ok(match &r.status {
         wmr_sim::run::RunStatus::Completed => ExitCode::SUCCESS,
+        // A clean stop: the run ends where the signal came.
+        wmr_sim::run::RunStatus::Diverged { cause, .. } if cause.contains(node::STOPPED_BY_SIGNAL) => ExitCode::SUCCESS,
         _ => ExitCode::from(1),
     })
 }
@@ -342,6 +357,37 @@ fn main() -> ExitCode {
                 NodeError::Track(wmr_ros2::track::TrackError::Fault { .. }) => 1,
                 _ => 2,
             })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn ros_args_become_options_and_remaps() {
+        let (a, r) = split_ros_args(args(
+            "wmr-ros2 track line --ros-args -r /odom:=/robot/odom -r odom:=/x -p use_sim_time:=true -p odom_topic:=/y -- --quiet",
+        ))
+        .unwrap();
+        assert_eq!(a, args("wmr-ros2 track line --use-sim-time=true --odom-topic=/y --quiet"));
+        // The first matching rule wins; relative names compare as absolute ones.
+        assert_eq!(r.apply("/odom"), "/robot/odom");
+        assert_eq!(r.apply("odom"), "/robot/odom");
+        assert_eq!(r.apply("/cmd_vel"), "/cmd_vel");
+        assert!(split_ros_args(args("x --ros-args -r /odom")).is_err());
+        assert!(split_ros_args(args("x --ros-args --log-level debug")).unwrap_err().contains("--log-level"));
+        // Flags take values, as ROS parameters do.
+        let (a, _) = split_ros_args(args("wmr-ros2 sim line --ros-args -p lockstep:=true -p quiet:=false")).unwrap();
+        let cli = Cli::try_parse_from(a).unwrap();
+        match cli.command {
+            Cmd::Sim(s) => assert!(s.lockstep && !s.common.quiet),
+            _ => panic!(),
         }
     }
 }

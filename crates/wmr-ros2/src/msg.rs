@@ -8,7 +8,7 @@
 //! non-ROS DDS peer must use is [`RosMessage::dds_type_name`] (`nav_msgs::msg::dds_::Odometry_`).
 //!
 //! On the wire and in rosbag2 files a message is CDR (XCDR1, little endian) after a 4-byte
-//! encapsulation header `00 01 00 00` ([`encode`], [`decode`]); `tests/cdr.rs` checks the bytes
+//! encapsulation header `00 01 00 00` ([`encode`], [`decode`]); a unit test checks the bytes
 //! of an `Odometry` against the layout of the CDR specification (OMG DDS-XTypes 1.3, §7.4.3).
 
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
@@ -315,4 +315,68 @@ pub fn decode<M: DeserializeOwned>(bytes: &[u8]) -> Result<M, CdrError> {
         cdr_encoding::from_bytes::<M, byteorder::BigEndian>(body)
     };
     r.map(|(m, _)| m).map_err(|e| CdrError::Body(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bytes of an Odometry against the plain-CDR layout (XCDR1, DDS-XTypes 1.3 §7.4.3):
+    /// primitives aligned to their size from the start of the body, strings as a u32 length
+    /// that counts the terminating NUL, fixed arrays without a length. 724 bytes, as Cyclone DDS
+    /// writes the same message.
+    #[test]
+    fn odometry_bytes_follow_the_cdr_layout() {
+        let mut o = Odometry {
+            header: Header { stamp: Time { sec: 7, nanosec: 250_000_000 }, frame_id: "odom".into() },
+            child_frame_id: "base_link".into(),
+            ..Default::default()
+        };
+        o.pose.pose.position.x = 1.5;
+        o.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.25, w: 0.75 };
+        o.pose.covariance[5][5] = 9.0;
+        o.twist.twist.linear.x = 0.5;
+        o.twist.twist.angular.z = -0.125;
+        o.twist.covariance[0][1] = 3.0;
+        let b = encode(&o);
+        assert_eq!(b.len(), 724);
+        assert_eq!(&b[..4], &CDR_LE);
+        let body = &b[4..];
+        let u32_at = |i: usize| u32::from_le_bytes(body[i..i + 4].try_into().unwrap());
+        let f64_at = |i: usize| f64::from_le_bytes(body[i..i + 8].try_into().unwrap());
+        assert_eq!((u32_at(0), u32_at(4)), (7, 250_000_000));
+        assert_eq!(u32_at(8), 5);
+        assert_eq!(&body[12..17], b"odom\0");
+        assert_eq!(u32_at(20), 10); // after 3 bytes of padding to the next 4
+        assert_eq!(&body[24..34], b"base_link\0");
+        // Doubles start at the next multiple of 8: 40. Pose: position (3), orientation (4).
+        assert_eq!(f64_at(40), 1.5);
+        assert_eq!((f64_at(40 + 5 * 8), f64_at(40 + 6 * 8)), (0.25, 0.75));
+        // Covariance: 36 doubles, row-major, no length.
+        let cov = 40 + 7 * 8;
+        assert_eq!(f64_at(cov + (5 * 6 + 5) * 8), 9.0);
+        let twist = cov + 36 * 8;
+        assert_eq!((f64_at(twist), f64_at(twist + 5 * 8)), (0.5, -0.125));
+        assert_eq!(f64_at(twist + 6 * 8 + 8), 3.0);
+        assert_eq!(twist + 6 * 8 + 36 * 8, body.len());
+        // And back, also from big-endian CDR.
+        assert_eq!(decode::<Odometry>(&b).unwrap(), o);
+        let mut be = vec![0, 0, 0, 0];
+        be.extend(cdr_encoding::to_vec::<Odometry, byteorder::BigEndian>(&o).unwrap());
+        assert_eq!(decode::<Odometry>(&be).unwrap(), o);
+        assert!(matches!(decode::<Odometry>(&[0, 7, 0, 0, 1]), Err(CdrError::Encapsulation(_))));
+        assert!(matches!(decode::<Odometry>(&b[..100]), Err(CdrError::Body(_))));
+    }
+
+    #[test]
+    fn names_and_times() {
+        assert_eq!(Odometry::ros_type_name(), "nav_msgs/msg/Odometry");
+        assert_eq!(Odometry::dds_type_name(), "nav_msgs::msg::dds_::Odometry_");
+        assert_eq!(TfMessage::dds_type_name(), "tf2_msgs::msg::dds_::TFMessage_");
+        let t = Time::from_seconds(1.999_999_999_6);
+        assert_eq!((t.sec, t.nanosec), (2, 0));
+        let t = Time::from_nanos(-1);
+        assert_eq!((t.sec, t.nanosec), (-1, 999_999_999));
+        assert_eq!(Time::from_seconds(12.345).nanos(), 12_345_000_000);
+    }
 }

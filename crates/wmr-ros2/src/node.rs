@@ -55,7 +55,8 @@ impl Remaps {
     pub fn apply(&self, name: &str) -> String {
         let abs = |s: &str| if s.starts_with('/') { s.to_string() } else { format!("/{s}") };
         let n = abs(name);
-        self.0.iter().rev().find(|(from, _)| abs(from) == n).map_or(n, |(_, to)| abs(to))
+        // The first matching rule wins, as in rcl.
+        self.0.iter().find(|(from, _)| abs(from) == n).map_or(n, |(_, to)| abs(to))
     }
 }
 
@@ -309,7 +310,8 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
     let timeout_ns = (opts.timeout * 1e9).round() as i64;
     let mut started = start.is_none();
     let mut last_odom: Option<i64> = None;
-    let mut wheels: Option<(i64, Vector2<f64>)> = None;
+    // Recent wheel speeds: (arrival, stamp, (φ̇_R, φ̇_L)).
+    let mut wheels: std::collections::VecDeque<(i64, i64, Vector2<f64>)> = Default::default();
     let mut stale = false;
     let mut last_zero: Option<i64> = None;
     let mut stats = TrackStats::default();
@@ -329,24 +331,43 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
                 node.say(false, "start received: tracking from the next odometry message");
             }
         }
-        if let Some(j) = &joints {
-            while let Some(m) = j.take() {
-                match opts.joints.pick(&m, &m.velocity) {
-                    Some(phi) => wheels = Some((now.unwrap_or(0), phi)),
-                    None => node.say(true, &format!("{}: no velocity for joints {:?}: message ignored", j.topic, opts.joints.names())),
+        let drain_joints = |wheels: &mut std::collections::VecDeque<(i64, i64, Vector2<f64>)>| {
+            if let Some(j) = &joints {
+                while let Some(m) = j.take() {
+                    match opts.joints.pick(&m, &m.velocity) {
+                        Some(phi) => {
+                            wheels.push_back((now.unwrap_or(0), m.header.stamp.nanos(), phi));
+                            if wheels.len() > 16 {
+                                wheels.pop_front();
+                            }
+                        }
+                        None => node.say(true, &format!("{}: no velocity for joints {:?}: message ignored", j.topic, opts.joints.names())),
+                    }
                 }
             }
-        }
+        };
+        drain_joints(&mut wheels);
         let mut fault = None;
         while let Some(o) = odom.take() {
             last_odom = now;
             if !started {
                 continue;
             }
-            let nu = match (&joints, wheels) {
-                (None, _) => convert::nu_of(&o),
-                (Some(_), Some((at, phi))) if now.unwrap_or(0) - at <= timeout_ns => kinematics::body_velocity(&opts.model, phi),
-                (Some(_), _) => continue,
+            let stamp = o.header.stamp.nanos();
+            let nu = if joints.is_some() {
+                // The wheel speeds of the odometry's stamp (they may arrive just after it), else
+                // the latest before it, else the latest; none fresh: no step.
+                if !wheels.iter().any(|w| w.1 >= stamp) {
+                    drain_joints(&mut wheels);
+                }
+                let pick =
+                    wheels.iter().rev().find(|w| w.1 == stamp).or_else(|| wheels.iter().rev().find(|w| w.1 <= stamp)).or(wheels.back());
+                match pick {
+                    Some(&(at, _, phi)) if now.unwrap_or(0) - at <= timeout_ns => kinematics::body_velocity(&opts.model, phi),
+                    _ => continue,
+                }
+            } else {
+                convert::nu_of(&o)
             };
             let m = Measurement { stamp_ns: o.header.stamp.nanos(), pose: convert::pose_of(&o), nu };
             match tracker.step(&m) {
@@ -374,7 +395,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
         // Stale odometry (or wheel speeds): zero, once per period, while it lasts.
         if let (Some(now), true) = (now, started && tracker.start_ns().is_some()) {
             let odom_age = last_odom.map_or(i64::MAX, |t| now - t);
-            let wheel_age = if joints.is_some() { wheels.map_or(i64::MAX, |(t, _)| now - t) } else { 0 };
+            let wheel_age = if joints.is_some() { wheels.back().map_or(i64::MAX, |w| now - w.0) } else { 0 };
             let age = odom_age.max(wheel_age);
             if age > timeout_ns && last_zero.is_none_or(|z| now - z >= (tracker.period() * 1e9) as i64) {
                 if !stale {
@@ -382,7 +403,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
                         true,
                         &format!(
                             "{} is {:.3} s old (timeout {} s): publishing zero until it is fresh",
-                            if odom_age >= wheel_age { &odom.topic } else { &opts.joint_states_topic },
+                            if odom_age >= wheel_age { &odom.topic } else { joints.as_ref().map_or(&odom.topic, |j| &j.topic) },
                             age as f64 * 1e-9,
                             opts.timeout
                         ),
@@ -404,11 +425,23 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
     }
     std::thread::sleep(Duration::from_millis(200));
     match &result {
-        Ok(()) => node.say(false, &format!("stopped: published zero on {} ({} steps)", cmd.topic(), stats.steps)),
+        Ok(()) => node.say(
+            false,
+            &format!(
+                "stopped: published zero on {} ({} steps, {} limited, {} stale zeros)",
+                cmd.topic(),
+                stats.steps,
+                stats.limited,
+                stats.stale_zeros
+            ),
+        ),
         Err(e) => node.say(true, &format!("{e}: published zero on {}", cmd.topic())),
     }
     result.map(|()| stats)
 }
+
+/// The cause of a `sim` run stopped by SIGINT or SIGTERM.
+pub const STOPPED_BY_SIGNAL: &str = "stopped by a signal (SIGINT or SIGTERM)";
 
 /// Options of the `sim` node.
 #[derive(Clone, Debug)]
@@ -525,13 +558,14 @@ impl Controller for Remote<'_> {
         // Commands that came while the plant was integrated answer an earlier state.
         self.drain();
         let sent = Instant::now();
+        // Odometry last: a controller that steps on odometry has this tick's wheel speeds by then.
         let results = [
             self.clock.send(msg::Clock { clock: stamp }),
-            self.odom.send(convert::odometry(stamp, &self.opts.odom_frame, &self.opts.base_frame, &input.pose, input.nu)),
             self.joint_states.send(self.opts.joints.joint_state(stamp, self.wheel_angle, phi, Vector2::new(tau[0], tau[1]))),
             self.tf.send(msg::TfMessage {
                 transforms: vec![convert::transform(stamp, &self.opts.odom_frame, &self.opts.base_frame, &input.pose)],
             }),
+            self.odom.send(convert::odometry(stamp, &self.opts.odom_frame, &self.opts.base_frame, &input.pose, input.nu)),
         ];
         for e in results.into_iter().filter_map(Result::err) {
             self.node.say(true, &e);
@@ -550,7 +584,7 @@ impl Controller for Remote<'_> {
             }
             let now = Instant::now();
             if self.node.stopping() {
-                self.fault = Some("stopped by a signal (SIGINT or SIGTERM)");
+                self.fault = Some(STOPPED_BY_SIGNAL);
                 break;
             }
             if now >= deadline {

@@ -6,7 +6,7 @@
 //! computation that the interop tests compare the node's commands against is this same code.
 //!
 //! **Time.** The reference's time origin is the stamp of the first odometry message the tracker
-//! steps on (after the start message, with `--wait-start`): `t = stamp − stamp₀`. The controller
+//! steps on (after the start message, with `--start-topic`): `t = stamp − stamp₀`. The controller
 //! is stepped at most at its rate: a message whose stamp is less than ¾ of a control period
 //! after the last step's is skipped (so odometry faster than the rate is decimated, and jitter
 //! does not drop ticks). Each step advances the controller's state by the measured interval
@@ -234,5 +234,117 @@ impl Tracker {
         };
         let clamped = value.zip_map(&bound, |x, b| x.clamp(-b, b));
         Ok(Some(Output { level: self.level, value: clamped, limited: clamped != value, t }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wmr_sim::scenario::LoadedScenario;
+
+    const TEXT: &str = r#"
+name = "t"
+[simulation]
+control_period = 0.01
+[initial]
+pose = [0.0, -0.3, 0.2]
+[reference]
+kind = "line"
+speed = 0.5
+[[controller]]
+kind = "ramsete"
+[[controller]]
+kind = "computed_torque"
+"#;
+
+    fn scenario() -> LoadedScenario {
+        wmr_sim::scenario::parse(TEXT, "t.toml", ".".into()).unwrap()
+    }
+
+    fn tracker(name: &str, level: Option<Level>, limits: Limits) -> (Tracker, AnyController) {
+        let s = scenario();
+        let spec = crate::select_controller(&s, Some(name)).unwrap();
+        let c = wmr_sim::build::controller(&s, &spec).unwrap();
+        let pd = WheelPd::new(s.scenario.simulation.velocity_loop, s.model);
+        (Tracker::new(c.clone(), wmr_sim::build::reference(&s).unwrap(), level, 0.01, limits, pd).unwrap(), c)
+    }
+
+    fn at(stamp_ns: i64, k: f64) -> Measurement {
+        Measurement { stamp_ns, pose: Pose::new(0.4 * k, -0.3 + 0.01 * k, 0.2 - 0.02 * k), nu: Vector2::new(0.3 + 0.01 * k, 0.05) }
+    }
+
+    const BIG: Limits = Limits { linear: 1e9, angular: 1e9, effort: 1e9 };
+
+    /// Stamps from an arbitrary origin at the control period: the commands of the controller
+    /// stepped in process at t = k T_c (the time origin is the first stamp; dt is T_c).
+    #[test]
+    fn steps_like_the_in_process_controller() {
+        for name in ["ramsete", "computed_torque"] {
+            let (mut tr, mut c) = tracker(name, None, BIG);
+            let r = wmr_sim::build::reference(&scenario()).unwrap();
+            let origin = 1_700_000_000_123_456_789;
+            for k in 0..50 {
+                let m = at(origin + k * 10_000_000, k as f64);
+                let out = tr.step(&m).unwrap().unwrap();
+                let t = k as f64 * 0.01;
+                let want = c.step(&ControlInput { t, dt: 0.01, pose: m.pose, nu: m.nu, reference: r.eval(t) }).value();
+                assert!((out.t - t).abs() < 1e-12, "{name}: t {} vs {t}", out.t);
+                assert!((out.value - want).norm() <= 1e-12 * want.norm().max(1.0), "{name} tick {k}: {:?} vs {want:?}", out.value);
+            }
+            assert_eq!(tr.start_ns(), Some(origin));
+        }
+    }
+
+    /// Odometry faster than the rate is decimated: sooner than ¾ of a period after the last
+    /// step, no step; a late message steps with the measured interval.
+    #[test]
+    fn decimates_and_integrates_over_the_measured_interval() {
+        let (mut tr, _) = tracker("computed_torque", None, BIG);
+        assert!(tr.step(&at(0, 0.0)).unwrap().is_some());
+        assert!(tr.step(&at(7_400_000, 0.0)).unwrap().is_none());
+        assert!(tr.step(&at(7_500_000, 0.0)).unwrap().is_some());
+        // An older message than the last step: nothing.
+        assert!(tr.step(&at(1_000_000, 0.0)).unwrap().is_none());
+        let out = tr.step(&at(30_000_000, 0.0)).unwrap().unwrap();
+        assert!((out.t - 0.03).abs() < 1e-15);
+    }
+
+    #[test]
+    fn levels_and_limits() {
+        let (ramsete, _) = tracker("ramsete", None, BIG);
+        let (ct, _) = tracker("computed_torque", None, BIG);
+        assert_eq!((ramsete.level(), ct.level()), (Level::Velocity, Level::Effort));
+        // A backstepping law at the velocity level publishes its kinematic velocity command.
+        let (mut ctv, mut c) = tracker("computed_torque", Some(Level::Velocity), BIG);
+        let m = at(0, 1.0);
+        let out = ctv.step(&m).unwrap().unwrap();
+        let r = wmr_sim::build::reference(&scenario()).unwrap();
+        c.step(&ControlInput { t: 0.0, dt: 0.01, pose: m.pose, nu: m.nu, reference: r.eval(0.0) });
+        assert_eq!(Some(out.value), c.velocity_command());
+        // A kinematic law at the effort level: the wheel-speed loops' torques, nonzero.
+        let (mut re, _) = tracker("ramsete", Some(Level::Effort), BIG);
+        let out = re.step(&m).unwrap().unwrap();
+        assert_eq!(out.level, Level::Effort);
+        assert!(out.value.norm() > 0.0);
+        // Limits clamp each component and say so.
+        let (mut lim, _) = tracker("ramsete", None, Limits { linear: 0.1, angular: 0.05, effort: 1.0 });
+        let out = lim.step(&at(0, 0.0)).unwrap().unwrap();
+        assert!(out.limited && out.value[0].abs() <= 0.1 && out.value[1].abs() <= 0.05, "{out:?}");
+        assert_eq!(lim.zero().value, Vector2::zeros());
+    }
+
+    #[test]
+    fn voltage_commands_are_refused() {
+        let dir = std::env::temp_dir().join(format!("wmr-ros2-track-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("u.csv"), "t,left,right\n0,1,1\n1,1,1\n").unwrap();
+        let text =
+            "name = 'v'\n[motors]\n[reference]\nkind = 'line'\n[[controller]]\nkind = 'open_loop'\npath = 'u.csv'\ninput = 'voltage'\n";
+        let s = wmr_sim::scenario::parse(text, "v.toml", dir.clone()).unwrap();
+        let c = wmr_sim::build::controller(&s, &s.controllers()[0]).unwrap();
+        let pd = WheelPd::new(s.scenario.simulation.velocity_loop, s.model);
+        let e = Tracker::new(c, wmr_sim::build::reference(&s).unwrap(), None, 0.01, BIG, pd).unwrap_err();
+        assert!(e.to_string().contains("voltages"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

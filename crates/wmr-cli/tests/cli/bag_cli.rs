@@ -14,15 +14,21 @@ fn stderr(o: &std::process::Output) -> String {
 /// Two logged runs of `wmr run` on excitation trajectories (study robot, ideal actuators, every
 /// tick), and the bag of each.
 fn logs(d: &Path) -> Vec<(PathBuf, PathBuf)> {
-    let robot = "[robot]\nplatform_mass = 25.0\ncom_offset = 0.0788\nplatform_inertia = 0.5811\n[robot.friction]\nviscous = 0.04\ncoulomb = 0.15\n";
+    let robot =
+        "[robot]\nplatform_mass = 25.0\ncom_offset = 0.0788\nplatform_inertia = 0.5811\n[robot.friction]\nviscous = 0.04\ncoulomb = 0.15\n";
     let mut out = Vec::new();
     for name in ["excite_slalom", "excite_circle"] {
         let text = wmr_sim::study::EXCITATION.iter().find(|(n, _)| *n == name).unwrap().1;
-        let text = format!("{}\n{robot}\n[[controller]]\nkind = \"kinematic_pd\"\n", text.replace("[[controller]]\nkind = \"kinematic_pd\"", ""));
+        let text =
+            format!("{}\n{robot}\n[[controller]]\nkind = \"kinematic_pd\"\n", text.replace("[[controller]]\nkind = \"kinematic_pd\"", ""));
         std::fs::write(d.join(format!("{name}.toml")), text).unwrap();
         let o = wmr(&["run", &format!("{name}.toml"), "--out", name, "-q"], d);
         assert!(o.status.success(), "{}", stderr(&o));
-        let csv = std::fs::read_dir(d.join(name)).unwrap().map(|e| e.unwrap().path()).find(|p| p.extension().is_some_and(|e| e == "csv")).unwrap();
+        let csv = std::fs::read_dir(d.join(name))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|e| e == "csv"))
+            .unwrap();
         let rows = wmr_sim::log::read_training_columns(&csv).unwrap();
         let mcap = d.join(format!("{name}.mcap"));
         bag::write_rows(&mcap, &rows, &BagTopics::default(), &wmr_core::params::RobotParams::default()).unwrap();
@@ -94,7 +100,12 @@ fn bad_bags_are_errors_naming_file_topic_and_message() {
     let d = crate::TestDir::new("bag-cli-bad");
     let g = wmr_core::params::RobotParams::default();
     let rows: Vec<wmr_sim::log::LogRow> = (0..50)
-        .map(|k| wmr_sim::log::LogRow { t: k as f64 * 0.01, nu: [0.1, 0.0], torque: [if k == 7 { f64::NAN } else { 0.2 }, 0.2], ..Default::default() })
+        .map(|k| wmr_sim::log::LogRow {
+            t: k as f64 * 0.01,
+            nu: [0.1, 0.0],
+            torque: [if k == 7 { f64::NAN } else { 0.2 }, 0.2],
+            ..Default::default()
+        })
         .collect();
     bag::write_rows(&d.join("nan.mcap"), &rows, &BagTopics::default(), &g).unwrap();
     let o = wmr(&["identify", "--bag", "nan.mcap"], &d);
