@@ -74,9 +74,20 @@ pub struct RosNode {
 }
 
 impl RosNode {
-    /// Creates the node `name` (in namespace `/`, no rosout) and registers the stop signals.
+    /// Creates the node `name` (in namespace `/`, no rosout) on the DDS domain of
+    /// `ROS_DOMAIN_ID` (0 when unset, as in ROS 2) and registers the stop signals.
     pub fn new(name: &str, remaps: Remaps, quiet: bool) -> Result<Self, NodeError> {
-        let ctx = Context::new().map_err(ros("creating the DDS participant"))?;
+        let domain = match std::env::var("ROS_DOMAIN_ID") {
+            Ok(v) if !v.trim().is_empty() => v
+                .trim()
+                .parse::<u16>()
+                .ok()
+                .filter(|d| *d <= 232)
+                .ok_or_else(|| NodeError::Input(format!("ROS_DOMAIN_ID = \"{v}\": expected a domain id, 0 to 232")))?,
+            _ => 0,
+        };
+        let ctx =
+            Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).map_err(ros("creating the DDS participant"))?;
         let node = ctx
             .new_node(NodeName::new("/", name).map_err(ros("node name"))?, NodeOptions::new().enable_rosout(false))
             .map_err(ros("creating the node"))?;

@@ -46,10 +46,13 @@ fn over_dds(dir: &std::path::Path, file: &str, controller: &str, sim_flags: &[&s
     args.extend_from_slice(sim_flags);
     let sim = NodeProcess::start(dir, &args);
     // No limits that the in-process run does not have.
-    let track = NodeProcess::start(
-        dir,
-        &["track", file, "--controller", controller, "--max-effort", "1e6", "--max-linear", "1e3", "--max-angular", "1e3", "-q"],
-    );
+    // In lockstep the watchdog follows the simulated clock (docs/ros2.md).
+    let mut track_args =
+        vec!["track", file, "--controller", controller, "--max-effort", "1e6", "--max-linear", "1e3", "--max-angular", "1e3", "-q"];
+    if sim_flags.contains(&"--lockstep") {
+        track_args.push("--use-sim-time");
+    }
+    let track = NodeProcess::start(dir, &track_args);
     let s = sim.finish(Duration::from_secs(60));
     assert!(s.status.success(), "sim: {}", stderr(&s));
     track.interrupt();

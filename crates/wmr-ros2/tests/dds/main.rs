@@ -4,7 +4,8 @@
 //! that `lo` is the only interface and that its packet counter moved. Every test is bounded in
 //! time (the child is killed past its limit) and stops by itself.
 //!
-//! Without the rights to create a namespace (not root, no user namespaces) or without Python's
+//! Not as root, the namespace is created inside a user namespace (`--map-root-user`). Without
+//! the rights to create either (no unprivileged user namespaces) or without Python's
 //! `cyclonedds`, the tests say so and pass, unless `WMR_REQUIRE_NETNS=1` or
 //! `WMR_REQUIRE_CYCLONEDDS=1` (CI sets both) make that a failure.
 
@@ -32,7 +33,11 @@ pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
     let script = "mount -t sysfs none /sys && ip link set lo up && ip link set lo multicast on \
                   && ip route add 224.0.0.0/4 dev lo && exec \"$@\"";
     let exe = std::env::current_exe().unwrap();
+    // Not root: a user namespace too, where the kernel allows unprivileged ones.
+    let root = Command::new("id").arg("-u").output().is_ok_and(|o| o.stdout.trim_ascii() == b"0");
+    let userns: &[&str] = if root { &[] } else { &["--map-root-user"] };
     let child = Command::new("unshare")
+        .args(userns)
         .args(["--net", "--mount", "sh", "-c", script, "sh"])
         .arg(&exe)
         .args(["--exact", test, "--nocapture", "--test-threads=1"])
