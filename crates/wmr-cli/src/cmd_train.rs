@@ -12,7 +12,7 @@ use wmr_sim::train::{self, Sample, TrainSettings};
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Train for this scenario's true robot, on the built-in excitation runs (default: the
-    /// study's robot, `study_line`). Ignored when --csv is given.
+    /// study's robot, `study_line`). With --csv or --bag: only its [model]'s geometry is used.
     #[arg(long, default_value = "study_line")]
     robot: String,
     /// Train on logged runs instead (CSV with columns t_s, v_mps, omega_radps, tau_r_Nm,
@@ -100,35 +100,27 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     // The output is checked before training (and written without replacing anything unless
     // --force: a file that appears meanwhile, from another process, is not overwritten).
     wmr_sim::io::check_output_file(&a.out, a.force)?;
-    if !a.csv.is_empty() && !a.bags.bag.is_empty() {
-        return Err("give --csv or --bag, not both (the last file of the one list is the validation set)".into());
-    }
-    let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if !a.bags.bag.is_empty() {
-        if a.bags.bag.len() < 2 {
-            return Err("--bag needs at least two files: training run(s), then the validation run".into());
-        }
-        let geometry = show::warned(scenario::load_any_with(&a.robot, registry)?).model;
-        let mut sets = Vec::new();
-        for p in &a.bags.bag {
-            sets.push(study::samples_from_rows(&a.bags.read(p, &geometry)?, &geometry));
-        }
-        let (training, validation) = study::hold_out_last(sets);
-        (training, validation, format!("{} logged run(s)", a.bags.bag.len()))
-    } else if a.csv.is_empty() {
+    let (flag, files, bags) = match (a.csv.is_empty(), a.bags.bag.is_empty()) {
+        (false, false) => return Err("give --csv or --bag, not both (the last file of the one list is the validation set)".into()),
+        (true, false) => ("--bag", &a.bags.bag, true),
+        _ => ("--csv", &a.csv, false),
+    };
+    let (training, validation, source): (Vec<Sample>, Vec<Sample>, String) = if files.is_empty() {
         let target = show::warned(scenario::load_any_with(&a.robot, registry)?);
         let (training, validation) = study::excitation_samples(&target)?;
         (training, validation, format!("built-in excitation runs on the robot of {}", target.origin))
     } else {
-        if a.csv.len() < 2 {
-            return Err("--csv needs at least two files: training run(s), then the validation run".into());
+        if files.len() < 2 {
+            return Err(format!("{flag} needs at least two files: training run(s), then the validation run").into());
         }
         let geometry = show::warned(scenario::load_any_with(&a.robot, registry)?).model;
         let mut sets = Vec::new();
-        for p in &a.csv {
-            sets.push(study::samples_from_rows(&wmr_sim::log::read_training_columns(p)?, &geometry));
+        for p in files {
+            let rows = if bags { a.bags.read(p, &geometry)? } else { wmr_sim::log::read_training_columns(p)? };
+            sets.push(study::samples_from_rows(&rows, &geometry));
         }
         let (training, validation) = study::hold_out_last(sets);
-        (training, validation, format!("{} logged run(s)", a.csv.len()))
+        (training, validation, format!("{} logged run(s)", files.len()))
     };
     wmr_sim::work::check_training(
         "wmr train",

@@ -138,6 +138,19 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
                 None => Ok(v),
             }
         };
+        // `velocity` or `effort` of the two wheel joints, by name.
+        let joint = |j: &msg::JointState, field: &str| -> Result<Vector2<f64>, InputError> {
+            let values = if field == "velocity" { &j.velocity } else { &j.effort };
+            let v = topics.joints.pick(j, values).ok_or_else(|| {
+                issue(
+                    &file,
+                    key(&format!(" {field}")),
+                    Some(format!("names {:?}, {} {field} values", j.name, values.len())),
+                    format!("a {field} for each of the joints {:?}", topics.joints.names()),
+                )
+            })?;
+            finite(field, v)
+        };
         if topic == vel_topic {
             check_type(vel_type.clone())?;
             let (stamp, nu) = match topics.velocity {
@@ -147,15 +160,7 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
                 }
                 VelocitySource::JointStates => {
                     let j: msg::JointState = msg::decode(&m.data).map_err(decode_err)?;
-                    let phi = topics.joints.pick(&j, &j.velocity).ok_or_else(|| {
-                        issue(
-                            &file,
-                            key(" velocity"),
-                            Some(format!("names {:?}, {} velocities", j.name, j.velocity.len())),
-                            format!("velocities of the joints {:?}", topics.joints.names()),
-                        )
-                    })?;
-                    (j.header.stamp.nanos(), wmr_core::kinematics::body_velocity(geometry, finite("velocity", phi)?))
+                    (j.header.stamp.nanos(), wmr_core::kinematics::body_velocity(geometry, joint(&j, "velocity")?))
                 }
             };
             events.push((m.log_time, i, Event::Tick { stamp_ns: stamp, nu }));
@@ -174,16 +179,8 @@ pub fn read_training_rows(path: &Path, topics: &BagTopics, geometry: &RobotParam
         if wanted_joint_efforts {
             check_type(msg::JointState::ros_type_name())?;
             let j: msg::JointState = msg::decode(&m.data).map_err(decode_err)?;
-            let tau = topics.joints.pick(&j, &j.effort).ok_or_else(|| {
-                issue(
-                    &file,
-                    key(" effort"),
-                    Some(format!("names {:?}, {} efforts", j.name, j.effort.len())),
-                    format!("efforts of the joints {:?}", topics.joints.names()),
-                )
-            })?;
-            // Within one message the effort is known before the tick it belongs to.
-            events.push((m.log_time, i, Event::JointEffort(finite("effort", tau)?)));
+            // Sorted before a tick of the same message: a state's effort answers the tick before.
+            events.push((m.log_time, i, Event::JointEffort(joint(&j, "effort")?)));
             counts[2] += 1;
         }
     }

@@ -67,6 +67,13 @@ struct Common {
     /// Node name.
     #[arg(long)]
     node_name: Option<String>,
+    /// QoS reliability of odometry, joint states and commands: `reliable` (ROS 2's default
+    /// profile) or `best-effort` (the sensor-data profile's; matches publishers of either).
+    #[arg(long, default_value = "reliable", value_parser = ["reliable", "best-effort", "best_effort"])]
+    reliability: String,
+    /// QoS history depth (keep-last) of odometry, joint states and commands.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..))]
+    depth: u16,
     /// Print warnings only.
     #[arg(long, short, default_value_t = false, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
     quiet: bool,
@@ -140,6 +147,10 @@ struct SimArgs {
     /// commands), wall s.
     #[arg(long, default_value_t = 10.0)]
     wait_peers: f64,
+    /// Apply each command this many control periods after the state it answers (zero torque
+    /// until then; 1: drives that take a command at their next cycle).
+    #[arg(long, default_value_t = 0)]
+    delay_periods: u32,
     /// Write the run's CSV log (every tick) here.
     #[arg(long)]
     log: Option<PathBuf>,
@@ -243,6 +254,7 @@ fn run_track(a: TrackArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
         clock_topic: c.clock_topic,
         start_topic: a.start_topic,
         model: s.model,
+        qos: node::qos(c.reliability != "reliable", c.depth as usize),
     };
     let ros = RosNode::new(c.node_name.as_deref().unwrap_or("wmr_track"), remaps, c.quiet)?;
     node::track(ros, tracker, &opts)?;
@@ -286,6 +298,8 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
         lockstep: a.lockstep,
         command_timeout: a.command_timeout,
         wait_peers: a.wait_peers,
+        qos: node::qos(c.reliability != "reliable", c.depth as usize),
+        delay_periods: a.delay_periods,
     };
     let ros = RosNode::new(c.node_name.as_deref().unwrap_or("wmr_sim"), remaps, c.quiet)?;
     let r = node::sim(ros, &s, &spec, &opts, a.log.as_deref())?;

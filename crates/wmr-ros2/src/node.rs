@@ -1,9 +1,10 @@
 //! The two nodes over DDS (ros2-client on RustDDS): [`track`] (a scenario's controller) and
 //! [`sim`] (the scenario's true robot). Topic names, QoS, clocks and the stop signal.
 //!
-//! **QoS.** Every topic but `/clock` is reliable, volatile, keep-last 10 (ROS 2's default
-//! profile, `rmw_qos_profile_default`; ros2-client's own default subscription is best-effort
-//! keep-last 1, so it is set explicitly); `/tf` keeps 100, as tf2's broadcaster does. `/clock`
+//! **QoS.** Odometry, joint states and commands are reliable, volatile, keep-last 10 by default
+//! (ROS 2's default profile, `rmw_qos_profile_default`; ros2-client's own default subscription is
+//! best-effort keep-last 1, so it is set explicitly), or as `--reliability` and `--depth` say;
+//! the start topic is reliable keep-last 10; `/tf` keeps 100, as tf2's broadcaster does. `/clock`
 //! is subscribed best-effort keep-last 1 (rclcpp's `ClockQoS`), which matches a reliable or a
 //! best-effort publisher.
 
@@ -18,7 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wmr_core::control::{Command, ControlInput, Controller};
-use wmr_core::kinematics::{self, Pose};
+use wmr_core::kinematics;
 
 /// An error that stops a node (exit code 2 for set-up errors, 1 for a fault while running).
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +45,18 @@ fn ros<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> NodeError + '_ {
 /// The QoS of ROS 2's default profile: reliable, volatile, keep-last `depth`.
 pub fn reliable(depth: usize) -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth })
+}
+
+/// The QoS of `--reliability` and `--depth`: reliable (ROS 2's default profile) or best effort
+/// (the sensor-data profile's reliability: a best-effort subscription also matches a reliable
+/// publisher, a reliable one does not match a best-effort publisher), volatile, keep-last `depth`.
+pub fn qos(best_effort: bool, depth: usize) -> QosProfile {
+    let q = reliable(depth);
+    if best_effort {
+        q.reliability_best_effort()
+    } else {
+        q
+    }
 }
 
 /// Topic remappings (`-r FROM:=TO` after `--ros-args`), applied to every topic name.
@@ -251,6 +264,8 @@ pub struct TrackOptions {
     pub start_topic: Option<String>,
     /// The nominal geometry (wheel radius, half track) for joint speeds.
     pub model: wmr_core::params::RobotParams,
+    /// QoS of odometry, joint states and commands ([`reliable`]`(10)` by default).
+    pub qos: QosProfile,
 }
 
 enum CmdPub {
@@ -293,18 +308,18 @@ pub struct TrackStats {
 
 /// Runs the `track` node until SIGINT/SIGTERM: a clean stop publishes a zero command.
 pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Result<TrackStats, NodeError> {
-    let odom = node.subscription::<msg::Odometry>(&opts.odom_topic, reliable(10))?;
+    let odom = node.subscription::<msg::Odometry>(&opts.odom_topic, opts.qos.clone())?;
     let joints =
-        if opts.nu_from_joints { Some(node.subscription::<msg::JointState>(&opts.joint_states_topic, reliable(10))?) } else { None };
+        if opts.nu_from_joints { Some(node.subscription::<msg::JointState>(&opts.joint_states_topic, opts.qos.clone())?) } else { None };
     let start = match &opts.start_topic {
         Some(t) => Some(node.subscription::<msg::Empty>(t, reliable(10))?),
         None => None,
     };
     let mut clock = NodeClock::new(&mut node, opts.use_sim_time, &opts.clock_topic)?;
     let cmd = match (tracker.level(), opts.stamped) {
-        (Level::Velocity, false) => CmdPub::Twist(node.publisher(&opts.cmd_vel_topic, reliable(10))?),
-        (Level::Velocity, true) => CmdPub::Stamped(node.publisher(&opts.cmd_vel_topic, reliable(10))?),
-        (Level::Effort, _) => CmdPub::Effort(node.publisher(&opts.effort_topic, reliable(10))?),
+        (Level::Velocity, false) => CmdPub::Twist(node.publisher(&opts.cmd_vel_topic, opts.qos.clone())?),
+        (Level::Velocity, true) => CmdPub::Stamped(node.publisher(&opts.cmd_vel_topic, opts.qos.clone())?),
+        (Level::Effort, _) => CmdPub::Effort(node.publisher(&opts.effort_topic, opts.qos.clone())?),
     };
     node.say(
         false,
@@ -485,6 +500,11 @@ pub struct SimOptions {
     pub command_timeout: f64,
     /// Longest wait for a subscriber on odometry and a publisher of commands, wall s.
     pub wait_peers: f64,
+    /// QoS of odometry, joint states and commands ([`reliable`]`(10)` by default).
+    pub qos: QosProfile,
+    /// Apply each command this many control periods after the state it answers (zero torque
+    /// until then): a robot whose drives take a command at their next cycle has 1.
+    pub delay_periods: u32,
 }
 
 /// What a `sim` run measured about the link.
@@ -516,6 +536,8 @@ struct Remote<'a> {
     wheel_angle: Vector2<f64>,
     last_torque: std::rc::Rc<std::cell::Cell<[f64; 2]>>,
     command: Command,
+    /// The commands answered but not applied yet (`--delay-periods`), oldest first.
+    pending: std::collections::VecDeque<Command>,
     wall_start: Instant,
     stats: LinkStats,
     fault: Option<&'static str>,
@@ -609,7 +631,13 @@ impl Controller for Remote<'_> {
             }
             self.node.wait(deadline - now);
         }
-        self.command
+        // With a delay of n periods, the answer to this state applies n periods from now.
+        self.pending.push_back(self.command);
+        if self.pending.len() > self.opts.delay_periods as usize {
+            self.pending.pop_front().unwrap_or(self.command)
+        } else {
+            Command::Torque(Vector2::zeros())
+        }
     }
 
     fn reset(&mut self) {}
@@ -641,16 +669,16 @@ pub fn sim(
 ) -> Result<SimResult, NodeError> {
     let mut setup = wmr_sim::run::Setup::new(s).map_err(|e| NodeError::Input(e.to_string()))?;
     setup.log_every = 1;
-    let odom = node.publisher::<msg::Odometry>(&opts.odom_topic, reliable(10))?;
-    let joint_states = node.publisher::<msg::JointState>(&opts.joint_states_topic, reliable(10))?;
+    let odom = node.publisher::<msg::Odometry>(&opts.odom_topic, opts.qos.clone())?;
+    let joint_states = node.publisher::<msg::JointState>(&opts.joint_states_topic, opts.qos.clone())?;
     let tf = node.publisher::<msg::TfMessage>(&opts.tf_topic, reliable(100))?;
     let clock = node.publisher::<msg::Clock>(&opts.clock_topic, reliable(10))?;
     let (cmd_vel, cmd_vel_stamped) = if opts.stamped {
-        (None, Some(node.subscription::<msg::TwistStamped>(&opts.cmd_vel_topic, reliable(10))?))
+        (None, Some(node.subscription::<msg::TwistStamped>(&opts.cmd_vel_topic, opts.qos.clone())?))
     } else {
-        (Some(node.subscription::<msg::Twist>(&opts.cmd_vel_topic, reliable(10))?), None)
+        (Some(node.subscription::<msg::Twist>(&opts.cmd_vel_topic, opts.qos.clone())?), None)
     };
-    let effort = node.subscription::<msg::Float64MultiArray>(&opts.effort_topic, reliable(10))?;
+    let effort = node.subscription::<msg::Float64MultiArray>(&opts.effort_topic, opts.qos.clone())?;
     // Peers: a reader of the state and a writer of commands, then a moment for the writers to match.
     let until = Instant::now() + Duration::from_secs_f64(opts.wait_peers);
     let cmd_topics =
@@ -703,6 +731,7 @@ pub fn sim(
         wheel_angle: Vector2::zeros(),
         last_torque: last_torque.clone(),
         command: Command::Torque(Vector2::zeros()),
+        pending: Default::default(),
         wall_start: Instant::now(),
         stats: LinkStats::default(),
         fault: None,
@@ -742,7 +771,16 @@ pub fn sim(
     Ok(SimResult { status: summary.status, metrics: acc.finish(), link })
 }
 
-/// Lays out a pose the way the sim publishes it (for tests and tools).
-pub fn state_message(t: f64, frames: (&str, &str), pose: &Pose, nu: Vector2<f64>) -> msg::Odometry {
-    convert::odometry(msg::Time::from_seconds(t), frames.0, frames.1, pose, nu)
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ros2_client::qos::{History, Reliability};
+
+    #[test]
+    fn qos_profiles() {
+        let r = qos(false, 10);
+        assert!(matches!(r.reliability, Reliability::Reliable { .. }) && r.history == History::KeepLast { depth: 10 });
+        let b = qos(true, 5);
+        assert_eq!((b.reliability, b.history), (Reliability::BestEffort, History::KeepLast { depth: 5 }));
+    }
 }

@@ -114,3 +114,18 @@ fn unexcited_log_is_refused() {
     assert!(!d.join("m.toml").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Without the feature `ros2`, `--bag` is an error that says how to build wmr with it.
+#[cfg(not(feature = "ros2"))]
+#[test]
+fn bags_without_the_feature_say_how_to_get_it() {
+    let d = tmpdir("no-ros2");
+    std::fs::write(d.join("run.mcap"), b"").unwrap();
+    for args in [&["identify", "--bag", "run.mcap"][..], &["train", "--bag", "run.mcap", "run.mcap", "--out", "w.json"][..]] {
+        let o = wmr(args, &d);
+        assert_eq!(o.status.code(), Some(2));
+        let e = stderr(&o);
+        assert!(e.contains("run.mcap") && e.contains("--features ros2"), "{e}");
+    }
+    assert!(!d.join("w.json").exists());
+}

@@ -6,7 +6,8 @@
 //! - In lockstep (the sim waits for each command) the loop over DDS is the in-process loop up
 //!   to the stamps' rounding to whole nanoseconds: position RMS equal to 1e-6.
 //! - In real time (the sim paced by the wall clock, a command applied from the period in which
-//!   it arrives): within 10 %, the bound; the command latency is printed.
+//!   it arrives): within 10 %, the bound; the command latency is printed, and the run
+//!   with every command one period late (`--delay-periods 1`) too.
 
 use crate::{in_netns, stderr, NodeProcess, TestDir};
 use std::time::Duration;
@@ -86,6 +87,13 @@ fn track_and_sim_over_dds_match_the_in_process_run() {
                         lat * 1e3
                     );
                     assert!((rt - rms).abs() <= 0.1 * rms, "{name} {controller}: real time {rt} vs in process {rms}");
+                    // Drives that take the command at their next cycle: one period of delay.
+                    let (late, _) = over_dds(&d, &file, &controller, &["--real-time-factor", "1", "--delay-periods", "1"]);
+                    eprintln!(
+                        "{name} {controller}: over DDS in real time, commands one period late: {late:.6} m ({:+.2} %)",
+                        100.0 * (late - rms) / rms
+                    );
+                    assert!(late.is_finite() && late != rt, "{name} {controller}: a period of delay changed nothing");
                 }
             }
         }
