@@ -79,14 +79,14 @@ fn track_and_sim_over_dds_match_the_in_process_run() {
                     lat * 1e3
                 );
                 assert!((lock - rms).abs() <= 1e-6 * rms, "{name} {controller}: lockstep {lock} vs in process {rms}");
+                let (rt, lat) = over_dds(&d, &file, &controller, &["--real-time-factor", "1"]);
+                eprintln!(
+                    "{name} {controller}: over DDS in real time {rt:.6} m ({:+.2} %, median latency {:.3} ms)",
+                    100.0 * (rt - rms) / rms,
+                    lat * 1e3
+                );
+                assert!((rt - rms).abs() <= 0.1 * rms, "{name} {controller}: real time {rt} vs in process {rms}");
                 if name == "line" {
-                    let (rt, lat) = over_dds(&d, &file, &controller, &["--real-time-factor", "1"]);
-                    eprintln!(
-                        "{name} {controller}: over DDS in real time {rt:.6} m ({:+.2} %, median latency {:.3} ms)",
-                        100.0 * (rt - rms) / rms,
-                        lat * 1e3
-                    );
-                    assert!((rt - rms).abs() <= 0.1 * rms, "{name} {controller}: real time {rt} vs in process {rms}");
                     // Drives that take the command at their next cycle: one period of delay.
                     let (late, _) = over_dds(&d, &file, &controller, &["--real-time-factor", "1", "--delay-periods", "1"]);
                     eprintln!(
