@@ -350,7 +350,9 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
             break Ok(());
         }
         node.wait(Duration::from_secs_f64((tracker.period() / 2.0).max(1e-4)));
-        let now = clock.now_ns();
+        // With simulated time there is no time before the first /clock (as in ROS): messages
+        // wait in their queues until it comes, so that every arrival has a time.
+        let Some(now) = clock.now_ns() else { continue };
         if let Some(s) = &start {
             if s.take().is_some() && !started {
                 started = true;
@@ -362,7 +364,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
                 while let Some(m) = j.take() {
                     match opts.joints.pick(&m, &m.velocity) {
                         Some(phi) => {
-                            wheels.push_back((now.unwrap_or(0), m.header.stamp.nanos(), phi));
+                            wheels.push_back((now, m.header.stamp.nanos(), phi));
                             if wheels.len() > 16 {
                                 wheels.pop_front();
                             }
@@ -375,7 +377,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
         drain_joints(&mut wheels);
         let mut fault = None;
         while let Some(o) = odom.take() {
-            last_odom = now;
+            last_odom = Some(now);
             if !started {
                 continue;
             }
@@ -389,7 +391,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
                 let pick =
                     wheels.iter().rev().find(|w| w.1 == stamp).or_else(|| wheels.iter().rev().find(|w| w.1 <= stamp)).or(wheels.back());
                 match pick {
-                    Some(&(at, _, phi)) if now.unwrap_or(0) - at <= timeout_ns => kinematics::body_velocity(&opts.model, phi),
+                    Some(&(at, _, phi)) if now - at <= timeout_ns => kinematics::body_velocity(&opts.model, phi),
                     _ => continue,
                 }
             } else {
@@ -419,7 +421,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
             break Err(NodeError::Track(e));
         }
         // Stale odometry (or wheel speeds): zero, once per period, while it lasts.
-        if let (Some(now), true) = (now, started && tracker.start_ns().is_some()) {
+        if started && tracker.start_ns().is_some() {
             let odom_age = last_odom.map_or(i64::MAX, |t| now - t);
             let wheel_age = if joints.is_some() { wheels.back().map_or(i64::MAX, |w| now - w.0) } else { 0 };
             let age = odom_age.max(wheel_age);
