@@ -106,9 +106,9 @@ impl RosNode {
             .map_err(ros("creating the node"))?;
         let stop = Arc::new(AtomicBool::new(false));
         for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| NodeError::Ros(format!("signal handler: {e}")))?;
+            signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(ros("signal handler"))?;
         }
-        let poll = Poll::new().map_err(|e| NodeError::Ros(format!("poll: {e}")))?;
+        let poll = Poll::new().map_err(ros("poll"))?;
         Ok(Self { node, poll, events: Events::with_capacity(64), next_token: 0, remaps, stop, quiet, name: name.into() })
     }
 
@@ -146,10 +146,7 @@ impl RosNode {
     pub fn subscription<M: RosMessage + 'static>(&mut self, name: &str, qos: QosProfile) -> Result<Sub<M>, NodeError> {
         let t = self.topic::<M>(name, &qos)?;
         let mut s: Subscription<M> = self.node.create_subscription(&t, Some(qos)).map_err(ros("creating a subscription"))?;
-        self.poll
-            .registry()
-            .register(&mut s, Token(self.next_token), Interest::READABLE)
-            .map_err(|e| NodeError::Ros(format!("poll: {e}")))?;
+        self.poll.registry().register(&mut s, Token(self.next_token), Interest::READABLE).map_err(ros("poll"))?;
         self.next_token += 1;
         Ok(Sub { s, topic: self.topic_name(name) })
     }
@@ -397,7 +394,7 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
             } else {
                 convert::nu_of(&o)
             };
-            let m = Measurement { stamp_ns: o.header.stamp.nanos(), pose: convert::pose_of(&o), nu };
+            let m = Measurement { stamp_ns: stamp, pose: convert::pose_of(&o), nu };
             match tracker.step(&m) {
                 Ok(Some(out)) => {
                     stats.steps += 1;
@@ -752,11 +749,10 @@ pub fn sim(
     };
     let settings = s.scenario.metrics.settings(setup.control_period(), s.scenario.simulation.duration, setup.torque_limit);
     let mut acc = wmr_sim::metrics::MetricsAccumulator::new(settings);
-    let metrics_end = settings.duration - 0.5 * settings.control_period;
     let observer = wmr_sim::build::observer(s, spec);
     let summary = wmr_sim::run::simulate(&setup, &mut remote, observer, |row| {
         last_torque.set(row.torque);
-        if row.t <= metrics_end {
+        if settings.covers(row.t) {
             acc.push(row);
         }
         if let Some((f, _)) = &mut csv {

@@ -132,9 +132,10 @@ impl Tracker {
         limits: Limits,
         velocity_loop: WheelPd,
     ) -> Result<Self, TrackError> {
-        let natural = Self::natural_level(&controller, &reference, period)?;
+        let (command, velocity_command) = Self::probe(&controller, &reference, period);
+        let natural = Self::level_of(command)?;
         let level = level.unwrap_or(natural);
-        if level == Level::Velocity && natural == Level::Effort && Self::probe(&controller, &reference, period).1.is_none() {
+        if level == Level::Velocity && natural == Level::Effort && velocity_command.is_none() {
             return Err(TrackError::Level(
                 "this controller commands torques and has no kinematic level (no velocity command v_c): publish efforts (--level effort)"
                     .into(),
@@ -156,7 +157,11 @@ impl Tracker {
     /// MPC), effort for torque-level ones. Voltage commands (open-loop playback of voltages)
     /// are refused: ROS's effort interface takes torques.
     pub fn natural_level(controller: &AnyController, reference: &AnyReference, period: f64) -> Result<Level, TrackError> {
-        match Self::probe(controller, reference, period).0 {
+        Self::level_of(Self::probe(controller, reference, period).0)
+    }
+
+    fn level_of(command: Command) -> Result<Level, TrackError> {
+        match command {
             Command::Velocity(_) => Ok(Level::Velocity),
             Command::Torque(_) => Ok(Level::Effort),
             Command::Voltage(_) => {

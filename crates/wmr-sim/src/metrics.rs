@@ -78,6 +78,14 @@ impl MetricsSettings {
         }
     }
 
+    /// Whether a logged row at `t` s counts in the metrics. Row k stands for `[t_k, t_k + Δt)`
+    /// (zero-order hold); the final row, at `t = duration`, would stand for time after the run,
+    /// so the metrics cover exactly `[0, duration)`.
+    #[inline]
+    pub fn covers(&self, t: f64) -> bool {
+        t <= self.duration - 0.5 * self.control_period
+    }
+
     /// These settings for a controller that publishes `signals`: the `nn_*` metrics are taken
     /// from its signals `nn_w_norm` and `nn_v_norm`, if it has both (the NN controller, or any
     /// controller with weights that publishes them under those names).

@@ -328,9 +328,6 @@ fn run_one_impl(
     };
     let settings = p.metrics_settings().with_signals(cols.signals);
     let mut acc = MetricsAccumulator::new(settings);
-    // Row k stands for [t_k, t_k + period) (zero-order hold); the final row, at t = duration,
-    // would stand for time after the run, so the metrics cover exactly [0, duration).
-    let metrics_end = settings.duration - 0.5 * settings.control_period;
     let logged = p.rows_per_run();
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
@@ -339,7 +336,7 @@ fn run_one_impl(
     let mut pending: Option<LogRow> = None;
     let observer = crate::build::observer(&p.loaded, spec);
     let summary = ctrl.simulate(setup, observer, |row: &LogRow| {
-        if row.t <= metrics_end {
+        if settings.covers(row.t) {
             acc.push(row);
         }
         if let Some(k) = keep_every {
