@@ -16,7 +16,8 @@ fn main() {
     let robot = RobotParams::default();
     let reference = Circle { centre: [0.0, 0.0], radius: 1.5, speed: 0.4, start_angle: -core::f64::consts::FRAC_PI_2, clockwise: false };
     // Fixed-size controller state: everything lives on the stack (or in a static on the robot).
-    let mut ctrl = NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
+    let mut ctrl: NnController<f64, 10> =
+        NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
     let dt = 1e-3;
     let (mut pose, mut nu) = (Pose::new(0.0, -1.7, 0.0), Vector2::zeros());
     for k in 0..20_000u32 {
@@ -35,5 +36,5 @@ fn main() {
             println!("t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}", e.x, e.y, e.theta, ctrl.diagnostics().w_norm);
         }
     }
-    println!("controller state: {} bytes, no heap", core::mem::size_of::<NnController>());
+    println!("controller state: {} bytes, no heap", core::mem::size_of::<NnController<f64, 10>>());
 }

@@ -1,6 +1,6 @@
 //! Angle wrapping (§1: every angle difference is wrapped to (−π, π]).
 
-use core::f64::consts::PI;
+use crate::real::{self, Real};
 
 /// Wraps an angle to the half-open interval (−π, π].
 ///
@@ -14,13 +14,14 @@ use core::f64::consts::PI;
 /// assert!((wrap_angle(0.1 - 2.0 * PI) - 0.1).abs() < 1e-12);
 /// ```
 #[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    if a > -PI && a <= PI {
+pub fn wrap_angle<T: Real>(a: T) -> T {
+    let pi = T::pi();
+    if a > -pi && a <= pi {
         return a;
     }
-    let two_pi = 2.0 * PI;
-    let mut w = libm::remainder(a, two_pi); // in [−π, π]
-    if w <= -PI {
+    let two_pi = T::two_pi();
+    let mut w = real::remainder(a, two_pi); // in [−π, π]
+    if w <= -pi {
         w += two_pi;
     }
     w
@@ -29,6 +30,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::PI;
 
     #[test]
     fn wraps_into_half_open_interval() {

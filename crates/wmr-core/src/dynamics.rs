@@ -5,6 +5,7 @@
 //! constraint force with `S(q)ᵀ` (S-13) leaves this 2-dimensional system in ν = (v, ω).
 
 use crate::params::RobotParams;
+use crate::real::Real;
 use nalgebra::Vector2;
 
 /// Body acceleration `ν̇ = M̄⁻¹ (B̄(τ + τ_d) − V̄(ω)ν − F̄(ν))`, in (m/s², rad/s²).
@@ -12,7 +13,7 @@ use nalgebra::Vector2;
 /// `tau` are the actuator torques at the wheels and `tau_d` disturbance torques at the wheels,
 /// both `(right, left)` in N·m.
 #[inline]
-pub fn acceleration(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>, tau_d: Vector2<f64>) -> Vector2<f64> {
+pub fn acceleration<T: Real>(p: &RobotParams<T>, nu: Vector2<T>, tau: Vector2<T>, tau_d: Vector2<T>) -> Vector2<T> {
     acceleration_from_force(p, p.m_bar(), nu, p.b_bar(tau + tau_d))
 }
 
@@ -25,7 +26,7 @@ pub fn acceleration(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>, tau_d:
 ///
 /// Without friction `F̄(ν)` is exactly zero and skipped (`f − 0 = f` for every `f`).
 #[inline(always)]
-pub fn acceleration_from_force(p: &RobotParams, m_bar: Vector2<f64>, nu: Vector2<f64>, f_b: Vector2<f64>) -> Vector2<f64> {
+pub fn acceleration_from_force<T: Real>(p: &RobotParams<T>, m_bar: Vector2<T>, nu: Vector2<T>, f_b: Vector2<T>) -> Vector2<T> {
     let mut f = f_b - p.coriolis(nu[1], nu);
     if !p.friction.is_zero() {
         f -= p.friction_force(nu);
@@ -36,7 +37,7 @@ pub fn acceleration_from_force(p: &RobotParams, m_bar: Vector2<f64>, nu: Vector2
 /// The inverse model `τ̄ = M̄ ν̇ + V̄(ω) w + F̄(ν)`: the generalised force that produces the
 /// acceleration `nu_dot` (the NN's target, S-37, with `w = v_c` there and `w = ν` for logs).
 #[inline]
-pub fn generalised_force(p: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, nu_dot: Vector2<f64>) -> Vector2<f64> {
+pub fn generalised_force<T: Real>(p: &RobotParams<T>, nu: Vector2<T>, w: Vector2<T>, nu_dot: Vector2<T>) -> Vector2<T> {
     let m = p.m_bar();
     Vector2::new(m[0] * nu_dot[0], m[1] * nu_dot[1]) + p.coriolis(nu[1], w) + p.friction_force(nu)
 }
@@ -46,14 +47,14 @@ pub fn generalised_force(p: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, nu_
 /// computed-torque design here (the seed's, with integral action, feedback linearisation,
 /// sliding mode), with `a` its auxiliary input.
 #[inline(always)]
-pub fn computed_torque(p: &RobotParams, nu: Vector2<f64>, a: Vector2<f64>) -> Vector2<f64> {
+pub fn computed_torque<T: Real>(p: &RobotParams<T>, nu: Vector2<T>, a: Vector2<T>) -> Vector2<T> {
     p.b_bar_inv(generalised_force(p, nu, nu, a))
 }
 
 /// Mechanical power delivered by the wheel torques, `τᵀ φ̇ = (B̄τ)ᵀ ν`, W. With no friction and no
 /// disturbance, `dE/dt` equals it exactly (V̄ is skew-symmetric and does no work).
 #[inline]
-pub fn input_power(p: &RobotParams, nu: Vector2<f64>, tau: Vector2<f64>) -> f64 {
+pub fn input_power<T: Real>(p: &RobotParams<T>, nu: Vector2<T>, tau: Vector2<T>) -> T {
     p.b_bar(tau).dot(&nu)
 }
 
@@ -63,7 +64,7 @@ mod tests {
 
     #[test]
     fn coriolis_does_no_work() {
-        let p = RobotParams::default();
+        let p: RobotParams = RobotParams::default();
         let nu = Vector2::new(0.8, -1.7);
         assert!(p.coriolis(nu[1], nu).dot(&nu).abs() < 1e-14);
     }

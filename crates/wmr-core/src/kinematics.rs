@@ -1,36 +1,37 @@
 //! Kinematics of the differential drive (§3; seed eqs. S-2, S-4, S-5, S-10, S-12, S-13).
 
 use crate::params::RobotParams;
+use crate::real::{self, Real};
 use nalgebra::{Vector2, Vector3};
 
 /// A planar pose of point A: position (m) and heading θ (rad, counter-clockwise from X).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Pose {
+pub struct Pose<T: Real = f64> {
     /// x, m.
-    pub x: f64,
+    pub x: T,
     /// y, m.
-    pub y: f64,
+    pub y: T,
     /// θ, rad. Not wrapped: the plant integrates it continuously.
-    pub theta: f64,
+    pub theta: T,
 }
 
-impl Pose {
+impl<T: Real> Pose<T> {
     /// A pose from its three coordinates.
-    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
+    pub const fn new(x: T, y: T, theta: T) -> Self {
         Self { x, y, theta }
     }
 }
 
 /// Wheel speeds → body velocities (S-4, S-5): `v = r(φ̇_R + φ̇_L)/2`, `ω = r(φ̇_R − φ̇_L)/(2L)`.
 #[inline]
-pub fn body_velocity(p: &RobotParams, phi_dot: Vector2<f64>) -> Vector2<f64> {
+pub fn body_velocity<T: Real>(p: &RobotParams<T>, phi_dot: Vector2<T>) -> Vector2<T> {
     let r = p.wheel_radius;
-    Vector2::new(0.5 * r * (phi_dot[0] + phi_dot[1]), 0.5 * r * (phi_dot[0] - phi_dot[1]) / p.half_track)
+    Vector2::new(T::of(0.5) * r * (phi_dot[0] + phi_dot[1]), T::of(0.5) * r * (phi_dot[0] - phi_dot[1]) / p.half_track)
 }
 
 /// Body velocities → wheel speeds (S-2): `φ̇_R = (v + Lω)/r`, `φ̇_L = (v − Lω)/r`, rad/s.
 #[inline]
-pub fn wheel_speeds(p: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
+pub fn wheel_speeds<T: Real>(p: &RobotParams<T>, nu: Vector2<T>) -> Vector2<T> {
     let r = p.wheel_radius;
     let lw = p.half_track * nu[1];
     Vector2::new((nu[0] + lw) / r, (nu[0] - lw) / r)
@@ -38,32 +39,32 @@ pub fn wheel_speeds(p: &RobotParams, nu: Vector2<f64>) -> Vector2<f64> {
 
 /// Velocity of point A in the world (S-10): `(v cos θ, v sin θ, ω)`.
 #[inline]
-pub fn pose_rate(theta: f64, nu: Vector2<f64>) -> Vector3<f64> {
-    let (s, c) = libm::sincos(theta);
+pub fn pose_rate<T: Real>(theta: T, nu: Vector2<T>) -> Vector3<T> {
+    let (s, c) = real::sincos(theta);
     Vector3::new(nu[0] * c, nu[0] * s, nu[1])
 }
 
 /// Velocity of the centre of mass C, `d` ahead of A (S-12):
 /// `(v cos θ − d ω sin θ, v sin θ + d ω cos θ, ω)`.
 #[inline]
-pub fn com_rate(p: &RobotParams, theta: f64, nu: Vector2<f64>) -> Vector3<f64> {
-    let (s, c) = libm::sincos(theta);
+pub fn com_rate<T: Real>(p: &RobotParams<T>, theta: T, nu: Vector2<T>) -> Vector3<T> {
+    let (s, c) = real::sincos(theta);
     let d = p.com_offset;
     Vector3::new(nu[0] * c - d * nu[1] * s, nu[0] * s + d * nu[1] * c, nu[1])
 }
 
 /// World position of C for a pose of A.
 #[inline]
-pub fn com_position(p: &RobotParams, pose: &Pose) -> Vector2<f64> {
-    let (s, c) = libm::sincos(pose.theta);
+pub fn com_position<T: Real>(p: &RobotParams<T>, pose: &Pose<T>) -> Vector2<T> {
+    let (s, c) = real::sincos(pose.theta);
     Vector2::new(pose.x + p.com_offset * c, pose.y + p.com_offset * s)
 }
 
 /// The nonholonomic constraint of A (S-13): `A(q) q̇ = −ẋ sin θ + ẏ cos θ`, zero for a robot that
 /// does not slip sideways. Returned so tests and logs can check it.
 #[inline]
-pub fn lateral_slip(theta: f64, q_dot: Vector3<f64>) -> f64 {
-    let (s, c) = libm::sincos(theta);
+pub fn lateral_slip<T: Real>(theta: T, q_dot: Vector3<T>) -> T {
+    let (s, c) = real::sincos(theta);
     -q_dot[0] * s + q_dot[1] * c
 }
 

@@ -22,7 +22,7 @@
 //!
 //! ```
 //! use wmr_core::{params::RobotParams, dynamics, nalgebra::Vector2};
-//! let robot = RobotParams::default();
+//! let robot: RobotParams = RobotParams::default(); // f64; `RobotParams<f32>` for a micro-controller
 //! // Equal wheel torques from rest accelerate the robot straight ahead: v̇ = 2τ/(r M̄₁₁).
 //! let nu_dot = dynamics::acceleration(&robot, Vector2::zeros(), Vector2::new(1.0, 1.0), Vector2::zeros());
 //! let m = robot.m_bar();
@@ -40,11 +40,14 @@ pub use nalgebra;
 
 pub mod actuator;
 pub mod angle;
+pub mod closed_loop;
 pub mod control;
 pub mod dynamics;
+pub mod integrate;
 pub mod kinematics;
 pub mod params;
 pub mod plant;
+pub mod real;
 pub mod reference;
 pub mod rng;
 

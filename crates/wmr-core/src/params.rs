@@ -3,6 +3,7 @@
 //! Defaults are the 18 kg research platform of Dhaouadi & Abu Hatab (2013), the reference the
 //! project's model page uses.
 
+use crate::real::{self, Real};
 use nalgebra::Vector2;
 
 /// A parameter that failed validation: the key (as written in scenario files), the value and
@@ -11,7 +12,7 @@ use nalgebra::Vector2;
 pub struct Violation {
     /// Key of the offending value, relative to its section (e.g. `"wheel_radius"`).
     pub key: &'static str,
-    /// The value found.
+    /// The value found (as an f64, whatever the scalar type of the parameters).
     pub value: f64,
     /// What was expected, in words (e.g. `"a finite number > 0"`).
     pub expected: &'static str,
@@ -28,6 +29,15 @@ pub trait Validate {
 
 /// Implements [`Validate`] by the type's inherent `validate` method.
 macro_rules! validate_by_inherent {
+    ($($t:ident<T>),* $(,)?) => {
+        $(
+            impl<T: crate::real::Real> Validate for $t<T> {
+                fn validate(&self, report: &mut dyn FnMut(Violation)) {
+                    <$t<T>>::validate(self, report)
+                }
+            }
+        )*
+    };
     ($($t:ty),* $(,)?) => {
         $(
             impl Validate for $t {
@@ -40,26 +50,26 @@ macro_rules! validate_by_inherent {
 }
 pub(crate) use validate_by_inherent;
 
-validate_by_inherent!(Friction, RobotParams);
+validate_by_inherent!(Friction<T>, RobotParams<T>);
 
 /// Checks `value` is finite and `> 0`, reporting a [`Violation`] otherwise.
-pub fn check_positive(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
-    if !(value.is_finite() && value > 0.0) {
-        report(Violation { key, value, expected: "a finite number > 0" });
+pub fn check_positive<T: Real>(key: &'static str, value: T, report: &mut dyn FnMut(Violation)) {
+    if !(value.is_finite() && value > T::of(0.0)) {
+        report(Violation { key, value: value.to_f64(), expected: "a finite number > 0" });
     }
 }
 
 /// Checks `value` is finite and `≥ 0`, reporting a [`Violation`] otherwise.
-pub fn check_non_negative(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
-    if !(value.is_finite() && value >= 0.0) {
-        report(Violation { key, value, expected: "a finite number >= 0" });
+pub fn check_non_negative<T: Real>(key: &'static str, value: T, report: &mut dyn FnMut(Violation)) {
+    if !(value.is_finite() && value >= T::of(0.0)) {
+        report(Violation { key, value: value.to_f64(), expected: "a finite number >= 0" });
     }
 }
 
 /// Checks `value` is finite, reporting a [`Violation`] otherwise.
-pub fn check_finite(key: &'static str, value: f64, report: &mut dyn FnMut(Violation)) {
+pub fn check_finite<T: Real>(key: &'static str, value: T, report: &mut dyn FnMut(Violation)) {
     if !value.is_finite() {
-        report(Violation { key, value, expected: "a finite number" });
+        report(Violation { key, value: value.to_f64(), expected: "a finite number" });
     }
 }
 
@@ -68,31 +78,31 @@ pub fn check_finite(key: &'static str, value: f64, report: &mut dyn FnMut(Violat
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct Friction {
+pub struct Friction<T: Real = f64> {
     /// Viscous coefficient `b`, N·m·s/rad (per wheel). Default 0. Typical 0.001–0.05.
-    pub viscous: f64,
+    pub viscous: T,
     /// Coulomb level `c`, N·m (per wheel). Default 0. Typical 0.01–0.5.
-    pub coulomb: f64,
+    pub coulomb: T,
     /// Smoothing speed `ε` of the Coulomb term, rad/s. Default 0.1; must be > 0.
-    pub smoothing: f64,
+    pub smoothing: T,
 }
 
-impl Default for Friction {
+impl<T: Real> Default for Friction<T> {
     fn default() -> Self {
-        Self { viscous: 0.0, coulomb: 0.0, smoothing: 0.1 }
+        Self { viscous: T::of(0.0), coulomb: T::of(0.0), smoothing: T::of(0.1) }
     }
 }
 
-impl Friction {
+impl<T: Real> Friction<T> {
     /// Friction torque of one wheel turning at `phi_dot` (rad/s), N·m, opposing the motion.
     #[inline]
-    pub fn torque(&self, phi_dot: f64) -> f64 {
-        self.viscous * phi_dot + self.coulomb * libm::tanh(phi_dot / self.smoothing)
+    pub fn torque(&self, phi_dot: T) -> T {
+        self.viscous * phi_dot + self.coulomb * real::tanh(phi_dot / self.smoothing)
     }
 
     /// Whether this friction model dissipates nothing (`b = c = 0`).
     pub fn is_zero(&self) -> bool {
-        self.viscous == 0.0 && self.coulomb == 0.0
+        self.viscous == T::of(0.0) && self.coulomb == T::of(0.0)
     }
 
     /// Reports every out-of-range coefficient.
@@ -110,76 +120,76 @@ impl Friction {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct RobotParams {
+pub struct RobotParams<T: Real = f64> {
     /// `m_c`, kg: the platform without its driving wheels. Default 17.
-    pub platform_mass: f64,
+    pub platform_mass: T,
     /// `m_w`, kg: each driving wheel (with its motor rotor). Default 0.5.
-    pub wheel_mass: f64,
+    pub wheel_mass: T,
     /// `I_c`, kg·m²: platform yaw inertia about C. Default 0.537.
-    pub platform_inertia: f64,
+    pub platform_inertia: T,
     /// `I_w`, kg·m²: each wheel about its axle; add the reflected rotor inertia `N² J_rotor`
     /// here when motors are modelled. Default 0.0023.
-    pub wheel_spin_inertia: f64,
+    pub wheel_spin_inertia: T,
     /// `I_m`, kg·m²: each wheel about a diameter. Default 0.0011.
-    pub wheel_yaw_inertia: f64,
+    pub wheel_yaw_inertia: T,
     /// `d`, m: C ahead of A along the body x-axis (the seed's `a`). Default 0.05. May be negative.
-    pub com_offset: f64,
+    pub com_offset: T,
     /// `L`, m: A to each wheel (half the track). Default 0.24.
-    pub half_track: f64,
+    pub half_track: T,
     /// `r`, m: wheel radius (the seed's `R_a`). Default 0.095.
-    pub wheel_radius: f64,
+    pub wheel_radius: T,
     /// Wheel friction (none by default).
-    pub friction: Friction,
+    pub friction: Friction<T>,
 }
 
-impl Default for RobotParams {
+impl<T: Real> Default for RobotParams<T> {
     fn default() -> Self {
         Self {
-            platform_mass: 17.0,
-            wheel_mass: 0.5,
-            platform_inertia: 0.537,
-            wheel_spin_inertia: 0.0023,
-            wheel_yaw_inertia: 0.0011,
-            com_offset: 0.05,
-            half_track: 0.24,
-            wheel_radius: 0.095,
+            platform_mass: T::of(17.0),
+            wheel_mass: T::of(0.5),
+            platform_inertia: T::of(0.537),
+            wheel_spin_inertia: T::of(0.0023),
+            wheel_yaw_inertia: T::of(0.0011),
+            com_offset: T::of(0.05),
+            half_track: T::of(0.24),
+            wheel_radius: T::of(0.095),
             friction: Friction::default(),
         }
     }
 }
 
-impl RobotParams {
+impl<T: Real> RobotParams<T> {
     /// Total mass `m = m_c + 2 m_w`, kg (§2).
     #[inline]
-    pub fn total_mass(&self) -> f64 {
-        self.platform_mass + 2.0 * self.wheel_mass
+    pub fn total_mass(&self) -> T {
+        self.platform_mass + T::of(2.0) * self.wheel_mass
     }
 
     /// Yaw inertia about A, `I = I_c + m_c d² + 2 m_w L² + 2 I_m`, kg·m² (§2; parallel-axis
     /// theorem for the platform and the wheels).
     #[inline]
-    pub fn yaw_inertia(&self) -> f64 {
+    pub fn yaw_inertia(&self) -> T {
         let d = self.com_offset;
         let l = self.half_track;
-        self.platform_inertia + self.platform_mass * d * d + 2.0 * self.wheel_mass * l * l + 2.0 * self.wheel_yaw_inertia
+        self.platform_inertia + self.platform_mass * d * d + T::of(2.0) * self.wheel_mass * l * l + T::of(2.0) * self.wheel_yaw_inertia
     }
 
     /// Diagonal of the reduced inertia matrix
     /// `M̄ = diag(m + 2 I_w/r², I + 2 L² I_w/r²)` (§4), in kg and kg·m².
     #[inline]
-    pub fn m_bar(&self) -> Vector2<f64> {
+    pub fn m_bar(&self) -> Vector2<T> {
         let r2 = self.wheel_radius * self.wheel_radius;
         let l = self.half_track;
         Vector2::new(
-            self.total_mass() + 2.0 * self.wheel_spin_inertia / r2,
-            self.yaw_inertia() + 2.0 * l * l * self.wheel_spin_inertia / r2,
+            self.total_mass() + T::of(2.0) * self.wheel_spin_inertia / r2,
+            self.yaw_inertia() + T::of(2.0) * l * l * self.wheel_spin_inertia / r2,
         )
     }
 
     /// `V̄(ω) w = (−m_c d ω w₂, m_c d ω w₁)` (§4): the Coriolis/centripetal matrix applied to a
     /// vector `w` (the body velocity ν in the dynamics, `v_c` in the NN target).
     #[inline]
-    pub fn coriolis(&self, omega: f64, w: Vector2<f64>) -> Vector2<f64> {
+    pub fn coriolis(&self, omega: T, w: Vector2<T>) -> Vector2<T> {
         let k = self.platform_mass * self.com_offset * omega;
         Vector2::new(-k * w[1], k * w[0])
     }
@@ -187,22 +197,22 @@ impl RobotParams {
     /// `B̄ τ = (1/r)(τ_R + τ_L, L(τ_R − τ_L))` (§4): wheel torques → generalised forces
     /// (force along the body x-axis in N, yaw torque in N·m).
     #[inline]
-    pub fn b_bar(&self, tau: Vector2<f64>) -> Vector2<f64> {
+    pub fn b_bar(&self, tau: Vector2<T>) -> Vector2<T> {
         let r = self.wheel_radius;
         Vector2::new((tau[0] + tau[1]) / r, self.half_track * (tau[0] - tau[1]) / r)
     }
 
     /// `B̄⁻¹ τ̄ = (r/2)(F + T/L, F − T/L)`: generalised forces → wheel torques.
     #[inline]
-    pub fn b_bar_inv(&self, tau_bar: Vector2<f64>) -> Vector2<f64> {
+    pub fn b_bar_inv(&self, tau_bar: Vector2<T>) -> Vector2<T> {
         let r = self.wheel_radius;
         let t = tau_bar[1] / self.half_track;
-        Vector2::new(0.5 * r * (tau_bar[0] + t), 0.5 * r * (tau_bar[0] - t))
+        Vector2::new(T::of(0.5) * r * (tau_bar[0] + t), T::of(0.5) * r * (tau_bar[0] - t))
     }
 
     /// Generalised friction `F̄(ν) = B̄ τ_f(φ̇_R, φ̇_L)` (§4).
     #[inline]
-    pub fn friction_force(&self, nu: Vector2<f64>) -> Vector2<f64> {
+    pub fn friction_force(&self, nu: Vector2<T>) -> Vector2<T> {
         if self.friction.is_zero() {
             return Vector2::zeros();
         }
@@ -212,9 +222,9 @@ impl RobotParams {
 
     /// Kinetic energy `½ νᵀ M̄ ν`, J.
     #[inline]
-    pub fn kinetic_energy(&self, nu: Vector2<f64>) -> f64 {
+    pub fn kinetic_energy(&self, nu: Vector2<T>) -> T {
         let m = self.m_bar();
-        0.5 * (m[0] * nu[0] * nu[0] + m[1] * nu[1] * nu[1])
+        T::of(0.5) * (m[0] * nu[0] * nu[0] + m[1] * nu[1] * nu[1])
     }
 
     /// Reports every out-of-range parameter: masses, inertias, radius and track must be finite and
@@ -280,7 +290,7 @@ mod tests {
     #[test]
     fn default_rigid_wheel_is_valid() {
         let mut n = 0;
-        RobotParams::default().validate(&mut |_| n += 1);
+        RobotParams::<f64>::default().validate(&mut |_| n += 1);
         assert_eq!(n, 0);
     }
 }

@@ -12,12 +12,13 @@ use crate::actuator::Actuator;
 use crate::dynamics;
 use crate::kinematics::{self, Pose};
 use crate::params::RobotParams;
+use crate::real::Real;
 use nalgebra::{SVector, Vector2};
 
 /// Number of plant states.
 pub const STATE_DIM: usize = 7;
 /// The plant state `[x, y, θ, v, ω, i_R, i_L]` (m, m, rad, m/s, rad/s, A, A).
-pub type PlantState = SVector<f64, STATE_DIM>;
+pub type PlantState<T = f64> = SVector<T, STATE_DIM>;
 
 /// Index of each state.
 pub mod ix {
@@ -38,7 +39,7 @@ pub mod ix {
 }
 
 /// Builds a state from a pose, body velocities and (zero) currents.
-pub fn state(pose: Pose, nu: Vector2<f64>) -> PlantState {
+pub fn state<T: Real>(pose: Pose<T>, nu: Vector2<T>) -> PlantState<T> {
     let mut s = PlantState::zeros();
     s[ix::X] = pose.x;
     s[ix::Y] = pose.y;
@@ -50,41 +51,47 @@ pub fn state(pose: Pose, nu: Vector2<f64>) -> PlantState {
 
 /// Pose of a state.
 #[inline]
-pub fn pose(s: &PlantState) -> Pose {
+pub fn pose<T: Real>(s: &PlantState<T>) -> Pose<T> {
     Pose::new(s[ix::X], s[ix::Y], s[ix::THETA])
 }
 
 /// Body velocities of a state.
 #[inline]
-pub fn nu(s: &PlantState) -> Vector2<f64> {
+pub fn nu<T: Real>(s: &PlantState<T>) -> Vector2<T> {
     Vector2::new(s[ix::V], s[ix::OMEGA])
 }
 
 /// The true robot and its actuators.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Plant {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plant<T: Real = f64> {
     /// The true robot.
-    pub robot: RobotParams,
+    pub robot: RobotParams<T>,
     /// Its actuators.
-    pub actuator: Actuator,
+    pub actuator: Actuator<T>,
+}
+
+impl<T: Real> Default for Plant<T> {
+    fn default() -> Self {
+        Self { robot: RobotParams::default(), actuator: Actuator::default() }
+    }
 }
 
 /// What the actuators deliver at a state: wheel torques and armature currents.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ActuatorOutput {
+pub struct ActuatorOutput<T: Real = f64> {
     /// Wheel torques `(τ_R, τ_L)`, N·m.
-    pub torque: Vector2<f64>,
+    pub torque: Vector2<T>,
     /// Armature currents, A (zero for ideal actuators).
-    pub current: Vector2<f64>,
+    pub current: Vector2<T>,
     /// Applied (clipped) voltages, V (zero for ideal actuators).
-    pub voltage: Vector2<f64>,
+    pub voltage: Vector2<T>,
 }
 
-impl Plant {
+impl<T: Real> Plant<T> {
     /// Actuator output for `input` — wheel torques (N·m) for ideal actuators, voltages (V) for
     /// motors — at state `s`.
     #[inline]
-    pub fn actuate(&self, s: &PlantState, input: Vector2<f64>) -> ActuatorOutput {
+    pub fn actuate(&self, s: &PlantState<T>, input: Vector2<T>) -> ActuatorOutput<T> {
         match &self.actuator {
             Actuator::Ideal => ActuatorOutput { torque: input, current: Vector2::zeros(), voltage: Vector2::zeros() },
             Actuator::Motor(m) => {
@@ -104,7 +111,7 @@ impl Plant {
     /// It is [`derivative_with`](Self::derivative_with) with the true robot's `M̄` computed on
     /// the spot.
     #[inline]
-    pub fn derivative(&self, s: &PlantState, input: Vector2<f64>, tau_d: Vector2<f64>) -> PlantState {
+    pub fn derivative(&self, s: &PlantState<T>, input: Vector2<T>, tau_d: Vector2<T>) -> PlantState<T> {
         self.derivative_with(self.robot.m_bar(), s, input, tau_d)
     }
 
@@ -119,7 +126,7 @@ impl Plant {
     ///   `L_a di/dt = u − R_a i − k_e φ̇`, [`DcMotor::current_rate`](crate::actuator::DcMotor::current_rate));
     ///   0 otherwise.
     #[inline(always)]
-    pub fn derivative_with(&self, m_bar: Vector2<f64>, s: &PlantState, input: Vector2<f64>, tau_d: Vector2<f64>) -> PlantState {
+    pub fn derivative_with(&self, m_bar: Vector2<T>, s: &PlantState<T>, input: Vector2<T>, tau_d: Vector2<T>) -> PlantState<T> {
         let n = nu(s);
         let torque = match &self.actuator {
             Actuator::Ideal => input,
@@ -143,7 +150,7 @@ impl Plant {
 pub const RIGID_DIM: usize = 5;
 /// The rigid-body part `[x, y, θ, v, ω]` of a [`PlantState`] (its first [`RIGID_DIM`] entries,
 /// same units). With ideal actuators it is the whole dynamic state: the currents' rate is 0.
-pub type RigidState = SVector<f64, RIGID_DIM>;
+pub type RigidState<T = f64> = SVector<T, RIGID_DIM>;
 
 /// The rigid-body rate `[ẋ, ẏ, θ̇, v̇, ω̇]` at heading `theta` (rad) and body velocities `nu`,
 /// under the generalised input force `f_b = B̄(τ + τ_d)` (N, N·m; wheel torques through S-11's
@@ -152,7 +159,7 @@ pub type RigidState = SVector<f64, RIGID_DIM>;
 /// `m_bar = diag(M̄)` passed in. This is the right-hand side [`Plant::derivative_with`] uses for
 /// the first five states; the ideal-actuator integrators call it directly on a [`RigidState`].
 #[inline(always)]
-pub fn rigid_rate(robot: &RobotParams, m_bar: Vector2<f64>, theta: f64, nu: Vector2<f64>, f_b: Vector2<f64>) -> RigidState {
+pub fn rigid_rate<T: Real>(robot: &RobotParams<T>, m_bar: Vector2<T>, theta: T, nu: Vector2<T>, f_b: Vector2<T>) -> RigidState<T> {
     let q = kinematics::pose_rate(theta, nu);
     let a = dynamics::acceleration_from_force(robot, m_bar, nu, f_b);
     RigidState::new(q[0], q[1], q[2], a[0], a[1])

@@ -13,72 +13,73 @@
 //! Waypoint splines and sampled CSV poses, which need storage, live in `wmr-sim`.
 
 use crate::kinematics::Pose;
+use crate::real::{self, Real};
 
 /// The reference at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RefPoint {
+pub struct RefPoint<T: Real = f64> {
     /// Reference posture; `theta` is in (−π, π] for flat curves (only differences matter).
-    pub pose: Pose,
+    pub pose: Pose<T>,
     /// `v_r`, m/s.
-    pub v: f64,
+    pub v: T,
     /// `ω_r`, rad/s.
-    pub omega: f64,
+    pub omega: T,
     /// `v̇_r`, m/s².
-    pub v_dot: f64,
+    pub v_dot: T,
     /// `ω̇_r`, rad/s².
-    pub omega_dot: f64,
+    pub omega_dot: T,
     /// `v̈_r`, m/s³: with the fields above it gives the curve's jerk, which laws that
     /// linearise the position outputs need (dynamic feedback linearisation).
-    pub v_ddot: f64,
+    pub v_ddot: T,
 }
 
 /// Anything that gives a reference at time `t` (s).
-pub trait Reference {
+pub trait Reference<T: Real = f64> {
     /// The reference at time `t`, s.
-    fn eval(&self, t: f64) -> RefPoint;
+    fn eval(&self, t: T) -> RefPoint<T>;
 }
 
-impl<R: Reference + ?Sized> Reference for &R {
+impl<T: Real, R: Reference<T> + ?Sized> Reference<T> for &R {
     #[inline]
-    fn eval(&self, t: f64) -> RefPoint {
+    fn eval(&self, t: T) -> RefPoint<T> {
         (**self).eval(t)
     }
 }
 
 /// Position and its first three time derivatives of a planar curve at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlatOutput {
+pub struct FlatOutput<T: Real = f64> {
     /// `(x, y)`, m.
-    pub p: [f64; 2],
+    pub p: [T; 2],
     /// `(ẋ, ẏ)`, m/s.
-    pub d1: [f64; 2],
+    pub d1: [T; 2],
     /// `(ẍ, ÿ)`, m/s².
-    pub d2: [f64; 2],
+    pub d2: [T; 2],
     /// `(x⃛, y⃛)`, m/s³.
-    pub d3: [f64; 2],
+    pub d3: [T; 2],
 }
 
-impl FlatOutput {
+impl<T: Real> FlatOutput<T> {
     /// The unicycle reference of this curve point (flatness formulas in the module docs). At a
     /// point where the curve stops (`v_r = 0`) heading and yaw rate are undefined: they are
     /// returned as 0 and the caller should avoid such points.
-    pub fn to_reference(&self) -> RefPoint {
+    pub fn to_reference(&self) -> RefPoint<T> {
         let [xd, yd] = self.d1;
         let [xdd, ydd] = self.d2;
         let [xddd, yddd] = self.d3;
         let v2 = xd * xd + yd * yd;
-        let v = libm::sqrt(v2);
-        if v2 == 0.0 {
-            return RefPoint { pose: Pose::new(self.p[0], self.p[1], 0.0), ..RefPoint::default() };
+        let v = real::sqrt(v2);
+        if v2 == T::of(0.0) {
+            return RefPoint { pose: Pose::new(self.p[0], self.p[1], T::of(0.0)), ..RefPoint::default() };
         }
         let cross = xd * ydd - yd * xdd;
         let dot = xd * xdd + yd * ydd;
         RefPoint {
-            pose: Pose::new(self.p[0], self.p[1], libm::atan2(yd, xd)),
+            pose: Pose::new(self.p[0], self.p[1], real::atan2(yd, xd)),
             v,
             omega: cross / v2,
             v_dot: dot / v,
-            omega_dot: (xd * yddd - yd * xddd) / v2 - 2.0 * cross * dot / (v2 * v2),
+            omega_dot: (xd * yddd - yd * xddd) / v2 - T::of(2.0) * cross * dot / (v2 * v2),
             v_ddot: (xdd * xdd + ydd * ydd + xd * xddd + yd * yddd) / v - dot * dot / (v2 * v),
         }
     }
@@ -86,19 +87,19 @@ impl FlatOutput {
 
 /// A straight line at constant speed from `start`, heading `heading`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Line {
+pub struct Line<T: Real = f64> {
     /// Position at t = 0, m.
-    pub start: [f64; 2],
+    pub start: [T; 2],
     /// Direction of travel, rad.
-    pub heading: f64,
+    pub heading: T,
     /// Speed, m/s (> 0).
-    pub speed: f64,
+    pub speed: T,
 }
 
-impl Reference for Line {
+impl<T: Real> Reference<T> for Line<T> {
     #[inline]
-    fn eval(&self, t: f64) -> RefPoint {
-        let (s, c) = libm::sincos(self.heading);
+    fn eval(&self, t: T) -> RefPoint<T> {
+        let (s, c) = real::sincos(self.heading);
         line_point(self, t, s, c, crate::wrap_angle(self.heading))
     }
 }
@@ -106,14 +107,14 @@ impl Reference for Line {
 /// The line's point at `t` from its heading's `sin`, `cos` and wrapped value (the one formula
 /// of [`Line`] and [`PreparedLine`]).
 #[inline(always)]
-fn line_point(l: &Line, t: f64, s: f64, c: f64, theta: f64) -> RefPoint {
+fn line_point<T: Real>(l: &Line<T>, t: T, s: T, c: T, theta: T) -> RefPoint<T> {
     RefPoint {
         pose: Pose::new(l.start[0] + l.speed * t * c, l.start[1] + l.speed * t * s, theta),
         v: l.speed,
-        omega: 0.0,
-        v_dot: 0.0,
-        omega_dot: 0.0,
-        v_ddot: 0.0,
+        omega: T::of(0.0),
+        v_dot: T::of(0.0),
+        omega_dot: T::of(0.0),
+        v_ddot: T::of(0.0),
     }
 }
 
@@ -121,35 +122,35 @@ fn line_point(l: &Line, t: f64, s: f64, c: f64, theta: f64) -> RefPoint {
 /// that evaluates it at every tick: [`eval`](Reference::eval) returns exactly (bit for bit)
 /// what `Line::eval` returns, without the per-tick `sincos`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PreparedLine {
-    line: Line,
-    sin: f64,
-    cos: f64,
-    theta: f64,
+pub struct PreparedLine<T: Real = f64> {
+    line: Line<T>,
+    sin: T,
+    cos: T,
+    theta: T,
 }
 
-impl PreparedLine {
+impl<T: Real> PreparedLine<T> {
     /// Prepares `line`.
-    pub fn new(line: Line) -> Self {
-        let (sin, cos) = libm::sincos(line.heading);
+    pub fn new(line: Line<T>) -> Self {
+        let (sin, cos) = real::sincos(line.heading);
         Self { line, sin, cos, theta: crate::wrap_angle(line.heading) }
     }
 
     /// The line.
-    pub fn line(&self) -> &Line {
+    pub fn line(&self) -> &Line<T> {
         &self.line
     }
 }
 
-impl From<Line> for PreparedLine {
-    fn from(line: Line) -> Self {
+impl<T: Real> From<Line<T>> for PreparedLine<T> {
+    fn from(line: Line<T>) -> Self {
         Self::new(line)
     }
 }
 
-impl Reference for PreparedLine {
+impl<T: Real> Reference<T> for PreparedLine<T> {
     #[inline(always)]
-    fn eval(&self, t: f64) -> RefPoint {
+    fn eval(&self, t: T) -> RefPoint<T> {
         line_point(&self.line, t, self.sin, self.cos, self.theta)
     }
 }
@@ -157,24 +158,24 @@ impl Reference for PreparedLine {
 /// A circle at constant speed: `p(t) = c + R (cos φ(t), sin φ(t))`, `φ(t) = φ₀ ± (v/R) t`
 /// (counter-clockwise for `clockwise = false`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Circle {
+pub struct Circle<T: Real = f64> {
     /// Centre, m.
-    pub centre: [f64; 2],
+    pub centre: [T; 2],
     /// Radius R, m (> 0).
-    pub radius: f64,
+    pub radius: T,
     /// Speed along the circle, m/s (> 0).
-    pub speed: f64,
+    pub speed: T,
     /// Polar angle φ₀ of the start point about the centre, rad.
-    pub start_angle: f64,
+    pub start_angle: T,
     /// Direction of travel.
     pub clockwise: bool,
 }
 
-impl Circle {
+impl<T: Real> Circle<T> {
     /// The curve and its derivatives at time t.
-    pub fn flat(&self, t: f64) -> FlatOutput {
+    pub fn flat(&self, t: T) -> FlatOutput<T> {
         let rate = if self.clockwise { -self.speed / self.radius } else { self.speed / self.radius };
-        let (s, c) = libm::sincos(self.start_angle + rate * t);
+        let (s, c) = real::sincos(self.start_angle + rate * t);
         let r = self.radius;
         let (w, w2, w3) = (rate, rate * rate, rate * rate * rate);
         FlatOutput {
@@ -186,9 +187,9 @@ impl Circle {
     }
 }
 
-impl Reference for Circle {
+impl<T: Real> Reference<T> for Circle<T> {
     #[inline]
-    fn eval(&self, t: f64) -> RefPoint {
+    fn eval(&self, t: T) -> RefPoint<T> {
         self.flat(t).to_reference()
     }
 }
@@ -196,34 +197,34 @@ impl Reference for Circle {
 /// A figure-eight (lemniscate of Gerono, time-parametrised): `x = c_x + A sin Ωt`,
 /// `y = c_y + (A/2) sin 2Ωt`. Its speed never vanishes, so the reference is smooth everywhere.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FigureEight {
+pub struct FigureEight<T: Real = f64> {
     /// Centre, m.
-    pub centre: [f64; 2],
+    pub centre: [T; 2],
     /// Half-width A, m (> 0).
-    pub amplitude: f64,
+    pub amplitude: T,
     /// Angular frequency Ω, rad/s (> 0); one lap takes 2π/Ω.
-    pub frequency: f64,
+    pub frequency: T,
 }
 
-impl FigureEight {
+impl<T: Real> FigureEight<T> {
     /// The curve and its derivatives at time t.
-    pub fn flat(&self, t: f64) -> FlatOutput {
+    pub fn flat(&self, t: T) -> FlatOutput<T> {
         let a = self.amplitude;
         let w = self.frequency;
-        let (s1, c1) = libm::sincos(w * t);
-        let (s2, c2) = libm::sincos(2.0 * w * t);
+        let (s1, c1) = real::sincos(w * t);
+        let (s2, c2) = real::sincos(T::of(2.0) * w * t);
         FlatOutput {
-            p: [self.centre[0] + a * s1, self.centre[1] + 0.5 * a * s2],
+            p: [self.centre[0] + a * s1, self.centre[1] + T::of(0.5) * a * s2],
             d1: [a * w * c1, a * w * c2],
-            d2: [-a * w * w * s1, -2.0 * a * w * w * s2],
-            d3: [-a * w * w * w * c1, -4.0 * a * w * w * w * c2],
+            d2: [-a * w * w * s1, -T::of(2.0) * a * w * w * s2],
+            d3: [-a * w * w * w * c1, -T::of(4.0) * a * w * w * w * c2],
         }
     }
 }
 
-impl Reference for FigureEight {
+impl<T: Real> Reference<T> for FigureEight<T> {
     #[inline]
-    fn eval(&self, t: f64) -> RefPoint {
+    fn eval(&self, t: T) -> RefPoint<T> {
         self.flat(t).to_reference()
     }
 }

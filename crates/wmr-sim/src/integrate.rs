@@ -12,33 +12,7 @@ use crate::disturbance::{Disturbances, StageTorques, TorqueKind};
 use nalgebra::{SVector, Vector2};
 use wmr_core::plant::{self, Plant, PlantState, RigidState, RIGID_DIM};
 
-/// One classic Runge–Kutta 4 step of size `h` from `(t, x)`:
-/// `k₁ = f(t, x)`, `k₂ = f(t + h/2, x + h k₁/2)`, `k₃ = f(t + h/2, x + h k₂/2)`,
-/// `k₄ = f(t + h, x + h k₃)`, `x⁺ = x + h (k₁ + 2k₂ + 2k₃ + k₄)/6`. Local error O(h⁵).
-///
-/// Always inlined: as a call, the state went through memory on every step of the run loop.
-#[inline(always)]
-pub fn rk4_step<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, h: f64) -> SVector<f64, N>
-where
-    F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
-{
-    rk4_step_at(&mut |_, ts, s: &SVector<f64, N>| f(ts, s), t, x, h)
-}
-
-/// [`rk4_step`] with the right-hand side told which of the step's three stage times it is
-/// evaluated at: `0` for `t` (k₁), `1` for `t + h/2` (k₂ and k₃), `2` for `t + h` (k₄). The
-/// arithmetic is that of `rk4_step` (which calls this).
-#[inline(always)]
-pub fn rk4_step_at<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, h: f64) -> SVector<f64, N>
-where
-    F: FnMut(usize, f64, &SVector<f64, N>) -> SVector<f64, N>,
-{
-    let k1 = f(0, t, x);
-    let k2 = f(1, t + 0.5 * h, &(x + k1 * (0.5 * h)));
-    let k3 = f(1, t + 0.5 * h, &(x + k2 * (0.5 * h)));
-    let k4 = f(2, t + h, &(x + k3 * h));
-    x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
-}
+pub use wmr_core::integrate::{rk4_step, rk4_step_at};
 
 /// Integrates from `t0` to `t1` with `n` RK4 steps of equal size.
 pub fn rk4<const N: usize, F>(mut f: F, t0: f64, x0: SVector<f64, N>, t1: f64, n: usize) -> SVector<f64, N>

@@ -645,7 +645,7 @@ fn output_weights(train: &[Sample], w: OutputWeighting) -> [f64; 2] {
 
 /// Loss `L` (without weight decay) and per-output RMSE over `data`.
 fn evaluate(net: &NnWeights, data: &[Sample], lambda: [f64; 2]) -> (f64, [f64; 2]) {
-    let (mut sig, mut z) = ([0.0; MAX_HIDDEN + 1], [0.0; MAX_HIDDEN]);
+    let (mut sig, mut z) = ([0.0; MAX_HIDDEN], [0.0; MAX_HIDDEN]);
     let mut se = [0.0; 2];
     for s in data {
         let f = net.forward(&s.x, &mut sig, &mut z);
@@ -670,10 +670,10 @@ fn batch_gradient(net: &NnWeights, data: &[Sample], batch: &[usize], lambda: [f6
     for r in grad.v[..h].iter_mut() {
         *r = [0.0; NN_INPUTS];
     }
-    for r in grad.w[..=h].iter_mut() {
+    for r in grad.w_rows_mut() {
         *r = [0.0; 2];
     }
-    let (mut sig, mut z) = ([0.0; MAX_HIDDEN + 1], [0.0; MAX_HIDDEN]);
+    let (mut sig, mut z) = ([0.0; MAX_HIDDEN], [0.0; MAX_HIDDEN]);
     let scale = 1.0 / batch.len() as f64;
     let mut loss = 0.0;
     for &n in batch {
@@ -682,14 +682,13 @@ fn batch_gradient(net: &NnWeights, data: &[Sample], batch: &[usize], lambda: [f6
         let e = [f[0] - s.y[0], f[1] - s.y[1]];
         loss += lambda[0] * e[0] * e[0] + lambda[1] * e[1] * e[1];
         let g = [lambda[0] * e[0] * scale, lambda[1] * e[1] * scale];
-        grad.w[0][0] += g[0];
-        grad.w[0][1] += g[1];
-        for j in 0..h {
-            let sj = sig[j + 1];
-            grad.w[j + 1][0] += g[0] * sj;
-            grad.w[j + 1][1] += g[1] * sj;
-            let d = (net.w[j + 1][0] * g[0] + net.w[j + 1][1] * g[1]) * sj * (1.0 - sj);
-            for (gv, xi) in grad.v[j].iter_mut().zip(&s.x) {
+        grad.w_bias[0] += g[0];
+        grad.w_bias[1] += g[1];
+        for (((&sj, gw), w), gv_row) in sig[..h].iter().zip(&mut grad.w_hidden[..h]).zip(&net.w_hidden[..h]).zip(&mut grad.v[..h]) {
+            gw[0] += g[0] * sj;
+            gw[1] += g[1] * sj;
+            let d = (w[0] * g[0] + w[1] * g[1]) * sj * (1.0 - sj);
+            for (gv, xi) in gv_row.iter_mut().zip(&s.x) {
                 *gv += d * xi;
             }
         }
@@ -700,12 +699,13 @@ fn batch_gradient(net: &NnWeights, data: &[Sample], batch: &[usize], lambda: [f6
 /// The active weights (`V̂` rows `..hidden`, then `Ŵ` rows `..=hidden`) in a fixed order.
 fn params_mut(n: &mut NnWeights) -> impl Iterator<Item = &mut f64> {
     let h = n.hidden;
-    n.v[..h].iter_mut().flatten().chain(n.w[..=h].iter_mut().flatten())
+    let (v, w_bias, w_hidden) = (&mut n.v, &mut n.w_bias, &mut n.w_hidden);
+    v[..h].iter_mut().flatten().chain(w_bias.iter_mut()).chain(w_hidden[..h].iter_mut().flatten())
 }
 
 fn params(n: &NnWeights) -> impl Iterator<Item = &f64> {
     let h = n.hidden;
-    n.v[..h].iter().flatten().chain(n.w[..=h].iter().flatten())
+    n.v[..h].iter().flatten().chain(n.w_rows().flatten())
 }
 
 /// Adam's state (Kingma & Ba 2015, Algorithm 1): moment estimates in the weights' layout, and
@@ -748,15 +748,17 @@ fn least_squares_w(net: &mut NnWeights, data: &[Sample], ridge: f64) {
     let p = net.hidden + 1;
     let mut a = DMatrix::<f64>::zeros(p, p);
     let mut b = DMatrix::<f64>::zeros(p, 2);
-    let (mut sig, mut z) = ([0.0; MAX_HIDDEN + 1], [0.0; MAX_HIDDEN]);
+    let (mut sig, mut z) = ([0.0; MAX_HIDDEN], [0.0; MAX_HIDDEN]);
     for s in data {
         net.forward(&s.x, &mut sig, &mut z);
+        // σ̂ = (1, σ(V̂ᵀx)): the bias unit, then the hidden units.
+        let phi = |k: usize| if k == 0 { 1.0 } else { sig[k - 1] };
         for r in 0..p {
             for c in 0..=r {
-                a[(r, c)] += sig[r] * sig[c];
+                a[(r, c)] += phi(r) * phi(c);
             }
-            b[(r, 0)] += sig[r] * s.y[0];
-            b[(r, 1)] += sig[r] * s.y[1];
+            b[(r, 0)] += phi(r) * s.y[0];
+            b[(r, 1)] += phi(r) * s.y[1];
         }
     }
     let rho = ridge * a.trace() / p as f64;
@@ -770,7 +772,7 @@ fn least_squares_w(net: &mut NnWeights, data: &[Sample], ridge: f64) {
         let x = ch.solve(&b);
         if x.iter().all(|v| v.is_finite()) {
             for k in 0..p {
-                net.w[k] = [x[(k, 0)], x[(k, 1)]];
+                *net.w_row_mut(k) = [x[(k, 0)], x[(k, 1)]];
             }
         }
     }
@@ -812,7 +814,7 @@ mod tests {
         let data = synthetic(40, 5);
         let mut net = NnWeights::random(5, 0.7, 9);
         let mut g = SplitMix64::new(3);
-        for r in net.w[..=5].iter_mut() {
+        for r in net.w_rows_mut() {
             *r = [g.uniform_in(-20.0, 20.0), g.uniform_in(-2.0, 2.0)];
         }
         let batch: Vec<usize> = (0..40).step_by(3).collect();

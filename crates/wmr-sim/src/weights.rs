@@ -252,7 +252,7 @@ fn to_json_named(file: &str, n: &NnWeights, meta: &Meta) -> Result<String, Weigh
         Ok(format!("  \"{name}\": [\n{}\n  ]", lines.join(",\n")))
     };
     let v: Vec<&[f64]> = n.v[..h].iter().map(|r| &r[..]).collect();
-    let w: Vec<&[f64]> = n.w[..=h].iter().map(|r| &r[..]).collect();
+    let w: Vec<&[f64]> = n.w_rows().map(|r| &r[..]).collect();
     s.push_str(&rows("v", &v)?);
     s.push_str(",\n");
     s.push_str(&rows("w", &w)?);
@@ -330,7 +330,7 @@ fn check(file: &str, raw: RawFile) -> Result<(NnWeights, Meta), WeightsError> {
             return Err(shape(format!("w[{k}]"), row.len(), 2, "numbers", "force (N) and yaw torque (N·m)".into()));
         }
         for (o, x) in row.iter().enumerate() {
-            n.w[k][o] = num(format!("w[{k}][{o}]"), x)?;
+            n.w_row_mut(k)[o] = num(format!("w[{k}][{o}]"), x)?;
         }
     }
     Ok((n, raw.meta))
@@ -361,7 +361,7 @@ mod tests {
                 *x = draw(&mut g);
             }
         }
-        for r in n.w[..=hidden].iter_mut() {
+        for r in n.w_rows_mut() {
             for x in r.iter_mut() {
                 *x = draw(&mut g);
             }
@@ -370,7 +370,7 @@ mod tests {
     }
 
     fn bits(n: &NnWeights) -> Vec<u64> {
-        n.v.iter().flatten().chain(n.w.iter().flatten()).map(|x| x.to_bits()).collect()
+        n.v.iter().flatten().chain(&n.w_bias).chain(n.w_hidden.iter().flatten()).map(|x| x.to_bits()).collect()
     }
 
     #[test]
@@ -392,9 +392,9 @@ mod tests {
         }
         // Negative zero survives specifically.
         let mut n = NnWeights::zeros(1);
-        n.w[1][1] = -0.0;
+        n.w_hidden[0][1] = -0.0;
         let back = from_json_str("t", &to_json_string(&n, &Meta::new()).unwrap()).unwrap();
-        assert!(back.w[1][1].is_sign_negative());
+        assert!(back.w_hidden[0][1].is_sign_negative());
     }
 
     #[test]
@@ -544,7 +544,7 @@ mod tests {
         let e = err(&edited(|o| o["v"][0][3] = Value::from("0.5")));
         assert!(matches!(&e, WeightsError::Value { key, .. } if key == "v[0][3]"), "{e:?}");
         let mut n = NnWeights::zeros(2);
-        n.w[0][1] = f64::INFINITY;
+        n.w_bias[1] = f64::INFINITY;
         let e = to_json_string(&n, &Meta::new()).unwrap_err();
         assert_eq!(e.to_string(), "(weights in memory): `w[0][1]` is inf; expected a finite number");
     }
@@ -560,7 +560,7 @@ mod tests {
         let (n, meta) = from_json_str_with_meta("docs/weights.md", text).unwrap();
         assert_eq!(n.hidden, 2);
         assert_eq!(n.v[1], [-0.1, 0.2, -0.3, 0.4, -0.5, 0.6, -0.7]);
-        assert_eq!(&n.w[..3], &[[1.5, -0.25], [30.0, 0.5], [-12.0, 2.0]]);
+        assert_eq!(n.w_rows().copied().collect::<Vec<_>>(), [[1.5, -0.25], [30.0, 0.5], [-12.0, 2.0]]);
         assert_eq!(meta["trained_on"], "runs/figure8.csv");
         // Hand check of the network the page defines, at one input.
         let x = [1.0, 0.5, 0.2, 0.1, -0.3, 0.4, 0.25];
@@ -575,6 +575,6 @@ mod tests {
             "hidden":1,"activation":"logistic","bias_unit":"first","v":[[1,2,3,4,5,6,-7]],"w":[[0,1],[2,-3]]}"#;
         let n = from_json_str("hand.json", text).unwrap();
         assert_eq!(n.v[0], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -7.0]);
-        assert_eq!(&n.w[..2], &[[0.0, 1.0], [2.0, -3.0]]);
+        assert_eq!(n.w_rows().copied().collect::<Vec<_>>(), [[0.0, 1.0], [2.0, -3.0]]);
     }
 }

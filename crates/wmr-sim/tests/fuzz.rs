@@ -1112,8 +1112,8 @@ fn check_weights(text: &str) -> Result<(), TestCaseError> {
         Err(e) => check_message("weights::from_json_str", &e.to_string(), "fuzz.json", &text),
         Ok(w) => {
             prop_assert!((1..=64).contains(&w.hidden), "accepted hidden = {}\n  input: {text:?}", w.hidden);
-            let all = w.v[..w.hidden].iter().flatten().chain(w.w[..=w.hidden].iter().flatten());
-            prop_assert!(all.clone().all(|x| x.is_finite()), "accepted a non-finite weight\n  input: {text:?}");
+            let finite = w.v[..w.hidden].iter().flatten().chain(w.w_rows().flatten()).all(|x| x.is_finite());
+            prop_assert!(finite, "accepted a non-finite weight\n  input: {text:?}");
             // What is accepted round-trips exactly.
             let back = weights::to_json_string(&w, &weights::Meta::new()).map_err(|e| TestCaseError::fail(e.to_string()))?;
             let again = weights::from_json_str("back.json", &back).map_err(|e| TestCaseError::fail(e.to_string()))?;

@@ -16,26 +16,27 @@
 //! exactly, `V̇₁ = −K_x e_x² − (K_θ v_r/K_y) sin² e_θ ≤ 0` (for `v_r ≥ 0`).
 
 use crate::kinematics::Pose;
+use crate::real::{self, Real};
 use crate::reference::RefPoint;
 use crate::wrap_angle;
 use nalgebra::Vector2;
 
 /// Body-frame tracking error (S-18).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TrackingError {
+pub struct TrackingError<T: Real = f64> {
     /// Along-track error `e_x`, m (positive: the reference is ahead).
-    pub x: f64,
+    pub x: T,
     /// Cross-track error `e_y`, m (positive: the reference is to the left).
-    pub y: f64,
+    pub y: T,
     /// Heading error `e_θ = wrap(θ_r − θ)`, rad.
-    pub theta: f64,
+    pub theta: T,
 }
 
-impl TrackingError {
+impl<T: Real> TrackingError<T> {
     /// `T_e(θ)(q_r − q)` with the heading difference wrapped (S-18).
     #[inline]
-    pub fn between(pose: &Pose, reference: &Pose) -> Self {
-        let (s, c) = libm::sincos(pose.theta);
+    pub fn between(pose: &Pose<T>, reference: &Pose<T>) -> Self {
+        let (s, c) = real::sincos(pose.theta);
         let dx = reference.x - pose.x;
         let dy = reference.y - pose.y;
         Self { x: c * dx + s * dy, y: -s * dx + c * dy, theta: wrap_angle(reference.theta - pose.theta) }
@@ -43,8 +44,8 @@ impl TrackingError {
 
     /// Euclidean position error `√(e_x² + e_y²)`, m.
     #[inline]
-    pub fn position(&self) -> f64 {
-        libm::sqrt(self.x * self.x + self.y * self.y)
+    pub fn position(&self) -> T {
+        real::sqrt(self.x * self.x + self.y * self.y)
     }
 }
 
@@ -52,61 +53,61 @@ impl TrackingError {
 /// (m²; Kanayama et al. 1990, restated in MODEL §7), for a kinematic law with cross-track
 /// gain `ky` (1/m²).
 #[inline]
-pub fn lyapunov_v1(e: &TrackingError, ky: f64) -> f64 {
-    0.5 * (e.x * e.x + e.y * e.y) + (1.0 - libm::cos(e.theta)) / ky
+pub fn lyapunov_v1<T: Real>(e: &TrackingError<T>, ky: T) -> T {
+    T::of(0.5) * (e.x * e.x + e.y * e.y) + (T::of(1.0) - real::cos(e.theta)) / ky
 }
 
 /// Gains of the kinematic law (S-19). All must be > 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct KinematicLaw {
+pub struct KinematicLaw<T: Real = f64> {
     /// `K_x`, 1/s: along-track error → speed. Default 2. Typical 1–10.
-    pub kx: f64,
+    pub kx: T,
     /// `K_y`, 1/m²: cross-track error → yaw rate (scaled by v_r). Default 16. Typical 4–100;
     /// the linearised cross-track loop has natural frequency `v_r √K_y`.
-    pub ky: f64,
+    pub ky: T,
     /// `K_θ`, 1/m: heading error → yaw rate (scaled by v_r). Default 8 = 2√K_y, critical damping
     /// of the linearised cross-track loop `ë_y + K_θ v_r ė_y + K_y v_r² e_y = 0`.
-    pub ktheta: f64,
+    pub ktheta: T,
 }
 
-impl Default for KinematicLaw {
+impl<T: Real> Default for KinematicLaw<T> {
     fn default() -> Self {
-        Self { kx: 2.0, ky: 16.0, ktheta: 8.0 }
+        Self { kx: T::of(2.0), ky: T::of(16.0), ktheta: T::of(8.0) }
     }
 }
 
 /// What the kinematic law computes at a tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct KinematicOutput {
+pub struct KinematicOutput<T: Real = f64> {
     /// Tracking error (S-18).
-    pub error: TrackingError,
+    pub error: TrackingError<T>,
     /// Velocity command `v_c` (S-19), (m/s, rad/s).
-    pub v_c: Vector2<f64>,
+    pub v_c: Vector2<T>,
     /// Its analytic time derivative `v̇_c`, (m/s², rad/s²).
-    pub v_c_dot: Vector2<f64>,
+    pub v_c_dot: Vector2<T>,
 }
 
-impl KinematicLaw {
+impl<T: Real> KinematicLaw<T> {
     /// `V₁ = (e_x² + e_y²)/2 + (1 − cos e_θ)/K_y` ([`lyapunov_v1`] with this law's `K_y`).
     #[inline]
-    pub fn lyapunov(&self, e: &TrackingError) -> f64 {
+    pub fn lyapunov(&self, e: &TrackingError<T>) -> T {
         lyapunov_v1(e, self.ky)
     }
 
     /// Error dynamics (S-20) at measured body velocities `nu`: `(ė_x, ė_y, ė_θ)`.
     #[inline]
-    pub fn error_rate(e: &TrackingError, nu: Vector2<f64>, r: &RefPoint) -> TrackingError {
-        let (s, c) = libm::sincos(e.theta);
+    pub fn error_rate(e: &TrackingError<T>, nu: Vector2<T>, r: &RefPoint<T>) -> TrackingError<T> {
+        let (s, c) = real::sincos(e.theta);
         TrackingError { x: nu[1] * e.y - nu[0] + r.v * c, y: -nu[1] * e.x + r.v * s, theta: r.omega - nu[1] }
     }
 
     /// Evaluates the law (S-19) and its analytic derivative at a measured pose and velocity.
     #[inline(always)]
-    pub fn evaluate(&self, pose: &Pose, nu: Vector2<f64>, r: &RefPoint) -> KinematicOutput {
+    pub fn evaluate(&self, pose: &Pose<T>, nu: Vector2<T>, r: &RefPoint<T>) -> KinematicOutput<T> {
         let e = TrackingError::between(pose, &r.pose);
-        let (s, c) = libm::sincos(e.theta);
+        let (s, c) = real::sincos(e.theta);
         let v_c = Vector2::new(r.v * c + self.kx * e.x, r.omega + self.ky * r.v * e.y + self.ktheta * r.v * s);
         let ed = Self::error_rate(&e, nu, r);
         let v_c_dot = Vector2::new(
@@ -119,7 +120,7 @@ impl KinematicLaw {
     }
 }
 
-impl crate::params::Validate for KinematicLaw {
+impl<T: Real> crate::params::Validate for KinematicLaw<T> {
     /// Every gain finite and > 0.
     fn validate(&self, report: &mut dyn FnMut(crate::params::Violation)) {
         crate::params::check_positive("kx", self.kx, report);

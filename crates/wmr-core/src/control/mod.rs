@@ -81,6 +81,7 @@
 //! `wmr-sim`'s registry (`wmr_sim::registry`) and call `wmr_cli::main_with(registry)`;
 //! `crates/wmr-cli/examples/custom_controller.rs` is the worked example.
 
+use crate::real::Real;
 pub mod adaptive_ct;
 pub mod computed_torque;
 pub mod computed_torque_pi;
@@ -99,17 +100,17 @@ pub use kinematic::{KinematicLaw, KinematicOutput, TrackingError};
 
 /// What the controller sees at a tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControlInput {
+pub struct ControlInput<T: Real = f64> {
     /// Tick time `t_k`, s.
-    pub t: f64,
+    pub t: T,
     /// Control period `T_c`, s.
-    pub dt: f64,
+    pub dt: T,
     /// Measured pose (with sensor noise, if any).
-    pub pose: Pose,
+    pub pose: Pose<T>,
     /// Measured body velocities `(v, ω)`.
-    pub nu: Vector2<f64>,
+    pub nu: Vector2<T>,
     /// Reference at `t_k`.
-    pub reference: RefPoint,
+    pub reference: RefPoint<T>,
 }
 
 /// A command held over one control period, `(right, left)` for the wheel-level kinds.
@@ -117,28 +118,28 @@ pub struct ControlInput {
 /// Deliberately exhaustive: the simulator (and a robot's firmware) must know what to do with
 /// every kind of command, so adding one is a breaking change by design.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Command {
+pub enum Command<T: Real = f64> {
     /// Wheel torques `(τ_R, τ_L)`, N·m. With DC motors the simulator (or the robot's firmware)
     /// turns them into voltages by the nominal inverse motor model (§5).
-    Torque(Vector2<f64>),
+    Torque(Vector2<T>),
     /// Motor voltages `(u_R, u_L)`, V (only meaningful with DC motors).
-    Voltage(Vector2<f64>),
+    Voltage(Vector2<T>),
     /// Body velocities `(v m/s, ω rad/s)`, for kinematic-level laws: the simulator tracks them
     /// with wheel-speed PD loops on the nominal geometry (`simulation.velocity_loop`, §8), as a
     /// robot whose motor drivers take speed set-points would.
-    Velocity(Vector2<f64>),
+    Velocity(Vector2<T>),
 }
 
-impl Command {
+impl<T: Real> Command<T> {
     /// Wheel torques, N·m.
     #[inline]
-    pub fn torque(t: Vector2<f64>) -> Self {
+    pub fn torque(t: Vector2<T>) -> Self {
         Command::Torque(t)
     }
 
     /// The two numbers of the command, whatever its kind.
     #[inline]
-    pub fn value(&self) -> Vector2<f64> {
+    pub fn value(&self) -> Vector2<T> {
         match *self {
             Command::Torque(v) | Command::Voltage(v) | Command::Velocity(v) => v,
         }
@@ -163,9 +164,9 @@ pub const MAX_SIGNALS: usize = 16;
 /// A tracking controller (§7): the extension point of wmr (see the [module docs](self) for a
 /// complete example). Implementations should be `no_std` and allocation-free: `step` runs
 /// at every control tick, on the robot as in the simulator.
-pub trait Controller {
+pub trait Controller<T: Real = f64> {
     /// Computes the command for this tick and advances the controller's own state one period.
-    fn step(&mut self, input: &ControlInput) -> Command;
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T>;
 
     /// Returns the controller to its initial state (for reuse across runs).
     fn reset(&mut self);
@@ -173,7 +174,7 @@ pub trait Controller {
     /// The velocity command `v_c = (v_c m/s, ω_c rad/s)` of the last step, for controllers
     /// with a kinematic level (backstepping designs): logged as `vc_mps, omegac_radps`, with
     /// the velocity error `e_c = v_c − ν` and `V₂`. `None` (the default): those columns are NaN.
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         None
     }
 
@@ -186,7 +187,7 @@ pub trait Controller {
 
     /// Writes the values of [`signals`](Self::signals) as of the last step into `out`, whose
     /// length is the number of signals. Called only on logged ticks, after `step`.
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         let _ = out;
     }
 
@@ -200,21 +201,21 @@ pub trait Controller {
     }
 }
 
-impl<C: Controller + ?Sized> Controller for &mut C {
+impl<T: Real, C: Controller<T> + ?Sized> Controller<T> for &mut C {
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> Command {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         (**self).step(input)
     }
     fn reset(&mut self) {
         (**self).reset()
     }
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         (**self).velocity_command()
     }
     fn signals(&self) -> &[Signal] {
         (**self).signals()
     }
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         (**self).read_signals(out)
     }
     #[inline]
@@ -224,21 +225,21 @@ impl<C: Controller + ?Sized> Controller for &mut C {
 }
 
 #[cfg(feature = "std")]
-impl<C: Controller + ?Sized> Controller for std::boxed::Box<C> {
+impl<T: Real, C: Controller<T> + ?Sized> Controller<T> for std::boxed::Box<C> {
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> Command {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         (**self).step(input)
     }
     fn reset(&mut self) {
         (**self).reset()
     }
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         (**self).velocity_command()
     }
     fn signals(&self) -> &[Signal] {
         (**self).signals()
     }
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         (**self).read_signals(out)
     }
     #[inline]

@@ -11,28 +11,29 @@
 use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput};
 use crate::kinematics::wheel_speeds;
 use crate::params::{RobotParams, Validate, Violation};
+use crate::real::Real;
 use nalgebra::Vector2;
 
 /// PD gains per wheel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct PdGains {
+pub struct PdGains<T: Real = f64> {
     /// `K_p`, N·m·s/rad: wheel-speed error → torque. Default 3. With a per-wheel effective
     /// inertia J ≈ 0.07 kg·m² (default robot) the loop's time constant is ≈ J/K_p ≈ 25 ms.
-    pub kp: f64,
+    pub kp: T,
     /// `K_d`, N·m·s²/rad: rate of the speed error → torque. Default 0.005. Keep
     /// `K_d/T_c` well below `J/T_c` (i.e. `K_d < J`) or the discrete loop rings.
-    pub kd: f64,
+    pub kd: T,
 }
 
-impl Default for PdGains {
+impl<T: Real> Default for PdGains<T> {
     fn default() -> Self {
-        Self { kp: 3.0, kd: 0.005 }
+        Self { kp: T::of(3.0), kd: T::of(0.005) }
     }
 }
 
-impl Validate for PdGains {
+impl<T: Real> Validate for PdGains<T> {
     /// `K_p` finite and > 0, `K_d` finite and ≥ 0.
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
         crate::params::check_positive("kp", self.kp, report);
@@ -42,24 +43,24 @@ impl Validate for PdGains {
 
 /// The two wheel-speed PD loops: body-velocity set-point → wheel torques.
 #[derive(Clone, Debug, PartialEq)]
-pub struct WheelPd {
+pub struct WheelPd<T: Real = f64> {
     /// PD gains.
-    pub gains: PdGains,
+    pub gains: PdGains<T>,
     /// Geometry used for inverse kinematics (only `wheel_radius` and `half_track` are read).
-    pub model: RobotParams,
-    prev_error: Option<Vector2<f64>>,
+    pub model: RobotParams<T>,
+    prev_error: Option<Vector2<T>>,
 }
 
-impl WheelPd {
+impl<T: Real> WheelPd<T> {
     /// Wheel loops with the given gains and nominal geometry.
-    pub fn new(gains: PdGains, model: RobotParams) -> Self {
+    pub fn new(gains: PdGains<T>, model: RobotParams<T>) -> Self {
         Self { gains, model, prev_error: None }
     }
 
     /// Torques `(τ_R, τ_L)` that drive the measured body velocities `nu` towards `v_c`, and the
     /// loops' state advanced one period of `dt` s.
     #[inline]
-    pub fn torque(&mut self, v_c: Vector2<f64>, nu: Vector2<f64>, dt: f64) -> Vector2<f64> {
+    pub fn torque(&mut self, v_c: Vector2<T>, nu: Vector2<T>, dt: T) -> Vector2<T> {
         let e = wheel_speeds(&self.model, v_c) - wheel_speeds(&self.model, nu);
         let de = match self.prev_error {
             Some(p) => (e - p) / dt,
@@ -77,31 +78,31 @@ impl WheelPd {
 
 /// Kinematic law + PD wheel-speed loops.
 #[derive(Clone, Debug, PartialEq)]
-pub struct KinematicPd {
+pub struct KinematicPd<T: Real = f64> {
     /// The kinematic law.
-    pub law: KinematicLaw,
+    pub law: KinematicLaw<T>,
     /// The wheel loops.
-    pub wheels: WheelPd,
-    last: KinematicOutput,
+    pub wheels: WheelPd<T>,
+    last: KinematicOutput<T>,
 }
 
-impl KinematicPd {
+impl<T: Real> KinematicPd<T> {
     /// A controller with the given law, gains and nominal geometry.
-    pub fn new(law: KinematicLaw, gains: PdGains, model: RobotParams) -> Self {
+    pub fn new(law: KinematicLaw<T>, gains: PdGains<T>, model: RobotParams<T>) -> Self {
         Self { law, wheels: WheelPd::new(gains, model), last: KinematicOutput::default() }
     }
 
     /// The kinematic law's output at the last step.
-    pub fn kinematic(&self) -> &KinematicOutput {
+    pub fn kinematic(&self) -> &KinematicOutput<T> {
         &self.last
     }
 }
 
-impl Controller for KinematicPd {
+impl<T: Real> Controller<T> for KinematicPd<T> {
     // Inlined into the run loop: the input then never goes through memory (as a call it
     // cost ~3 % of a computed-torque step).
     #[inline(always)]
-    fn step(&mut self, input: &ControlInput) -> Command {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         self.last = self.law.evaluate(&input.pose, input.nu, &input.reference);
         Command::Torque(self.wheels.torque(self.last.v_c, input.nu, input.dt))
     }
@@ -111,7 +112,7 @@ impl Controller for KinematicPd {
         self.last = KinematicOutput::default();
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 }

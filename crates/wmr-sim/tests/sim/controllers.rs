@@ -242,7 +242,7 @@ fn computed_torque_steady_state_error_matches_closed_form() {
         kind = "nn"
         "#,
     );
-    let model = wmr_core::params::RobotParams::default();
+    let model = wmr_core::params::RobotParams::<f64>::default();
     let f = wmr_core::params::Friction { viscous: 0.04, coulomb: 0.15, smoothing: 0.1 };
     let phi = 0.5 / model.wheel_radius;
     let force = 2.0 * f.torque(phi) / model.wheel_radius;

@@ -148,7 +148,7 @@ fn payload_changes_the_inertia_from_its_time_on() {
         3.0,
     );
     let v1 = 2.0 * tau / m11();
-    let m_new = m11() + wmr_core::params::RobotParams::default().wheel_radius * m_p;
+    let m_new = m11() + wmr_core::params::RobotParams::<f64>::default().wheel_radius * m_p;
     assert!((at(&r, 1.0).nu[0] - v1).abs() < 1e-9);
     assert!((at(&r, 3.0).nu[0] - (v1 + 2.0 * tau * 2.0 / m_new)).abs() < 1e-9, "v(3) = {}", at(&r, 3.0).nu[0]);
 }

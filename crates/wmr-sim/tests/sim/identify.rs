@@ -131,7 +131,7 @@ fn second_robot_is_recovered() {
 /// too narrow on the same data.
 #[test]
 fn intervals_are_calibrated_under_autocorrelated_noise() {
-    let geometry = RobotParams::default();
+    let geometry: RobotParams = RobotParams::default();
     let (r, l, eps) = (geometry.wheel_radius, geometry.half_track, 0.1);
     let theta = [20.0, 0.7, 1.2, 0.03, 0.12, 0.05, 0.09];
     let names = identify::THETA_NAMES;

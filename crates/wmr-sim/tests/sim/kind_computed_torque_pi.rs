@@ -46,7 +46,7 @@ fn removes_the_offset_of_computed_torque_on_study_line() {
         ..Default::default()
     };
     let f = robot.friction_force(wmr_core::nalgebra::Vector2::new(0.5, 0.0));
-    let model = wmr_core::params::RobotParams::default();
+    let model = wmr_core::params::RobotParams::<f64>::default();
     let z_expected = f[0] / (25.0 * model.m_bar()[0]);
     let z = *signal(pi, "ctpi_z_v_m").last().unwrap();
     println!("study_line: final z_v {z:.5} m, closed form {z_expected:.5} m");

@@ -63,7 +63,7 @@ fn constant_velocity_traces_exact_circle_and_line() {
     // d = 0: no Coriolis term, so ν stays constant with τ = 0 and A moves on an exact circle
     // of radius v/ω about the centre (x₀ − (v/ω) sin θ₀, y₀ + (v/ω) cos θ₀).
     let p = Plant { robot: robot(0.0), actuator: Actuator::Ideal };
-    let (v, w, th0) = (0.6, 0.4, 0.7);
+    let (v, w, th0) = (0.6, 0.4, 0.7_f64);
     let x0 = plant::state(Pose::new(1.0, 2.0, th0), Vector2::new(v, w));
     let (cx, cy) = (1.0 - (v / w) * th0.sin(), 2.0 + (v / w) * th0.cos());
     let mut x = x0;
