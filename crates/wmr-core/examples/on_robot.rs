@@ -1,40 +1,57 @@
-//! What runs on the robot: one control tick of the NN controller, with no allocation and no OS
-//! services — the same code compiles for `thumbv7em-none-eabihf`. On a micro-controller the
-//! measurement would come from encoders and the command would go to the motor drivers; here a
-//! crude Euler model of the robot stands in, so the example runs on a desktop.
+//! What runs on the robot: the NN controller in single precision (`f32`, the precision of a
+//! Cortex-M4F's FPU), sized for its 10 hidden units, tracking a circle, with no allocation and no
+//! OS services — the same code compiles for `thumbv7em-none-eabihf` (the `firmware/` crate runs
+//! it in QEMU). On a micro-controller the measurement would come from encoders and the command
+//! would go to the motor drivers; here the on-chip model of the robot
+//! ([`wmr_core::closed_loop::ClosedLoop`], the rigid robot integrated by RK4) stands in, so the
+//! example runs on a desktop. The f64 run of the same loop is printed beside it.
 //!
 //! `cargo run -p wmr-core --example on_robot`
 
+use wmr_core::closed_loop::ClosedLoop;
 use wmr_core::control::nn::{NnController, NnGains, NnWeights};
-use wmr_core::control::{Command, ControlInput, Controller, KinematicLaw, TrackingError};
+use wmr_core::control::{Controller, KinematicLaw, TrackingError};
 use wmr_core::nalgebra::Vector2;
 use wmr_core::params::RobotParams;
+use wmr_core::real::Real;
 use wmr_core::reference::{Circle, Reference};
-use wmr_core::{dynamics, kinematics, Pose};
+use wmr_core::Pose;
+
+/// The circle of radius 1.5 m at 0.4 m/s, the robot starting 0.2 m outside it, at rest.
+fn circle_loop<T: Real>() -> ClosedLoop<T, Circle<T>, NnController<T, 10>> {
+    let robot = RobotParams::default();
+    let reference =
+        Circle { centre: [T::zero(); 2], radius: T::of(1.5), speed: T::of(0.4), start_angle: -T::frac_pi_2(), clockwise: false };
+    // Fixed-size controller state: everything lives on the stack (or in a static on the robot).
+    let nn = NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
+    ClosedLoop::new(robot, reference, nn, Pose::new(T::zero(), T::of(-1.7), T::zero()), Vector2::zeros(), T::of(1e-3), 1)
+}
 
 fn main() {
-    let robot = RobotParams::default();
-    let reference = Circle { centre: [0.0, 0.0], radius: 1.5, speed: 0.4, start_angle: -core::f64::consts::FRAC_PI_2, clockwise: false };
-    // Fixed-size controller state: everything lives on the stack (or in a static on the robot).
-    let mut ctrl: NnController<f64, 10> =
-        NnController::new(KinematicLaw::default(), NnGains::default(), robot, NnWeights::random(10, 1.0, 7));
-    let dt = 1e-3;
-    let (mut pose, mut nu) = (Pose::new(0.0, -1.7, 0.0), Vector2::zeros());
-    for k in 0..20_000u32 {
-        let t = k as f64 * dt;
-        let r = reference.eval(t);
-        let Command::Torque(tau) = ctrl.step(&ControlInput { t, dt, pose, nu, reference: r }) else {
-            unreachable!("the NN controller commands wheel torques")
-        };
-        // Stand-in for the motors and the robot (explicit Euler, for the example only).
-        let a = dynamics::acceleration(&robot, nu, tau, Vector2::zeros());
-        let q = kinematics::pose_rate(pose.theta, nu);
-        pose = Pose::new(pose.x + q[0] * dt, pose.y + q[1] * dt, pose.theta + q[2] * dt);
-        nu += a * dt;
+    let (mut single, mut double) = (circle_loop::<f32>(), circle_loop::<f64>());
+    for k in 0..=20_000u32 {
         if k.is_multiple_of(5000) {
-            let e = TrackingError::between(&pose, &r.pose);
-            println!("t = {t:5.1} s  e = ({:+.4} m, {:+.4} m, {:+.4} rad)  ‖W‖ = {:.3}", e.x, e.y, e.theta, ctrl.diagnostics().w_norm);
+            let input = single.input();
+            let e = TrackingError::between(&input.pose, &single.reference.eval(input.t).pose);
+            println!(
+                "t = {:5.1} s  f32: e = ({:+.4} m, {:+.4} m, {:+.4} rad), |e| = {:.6} m  f64: |e| = {:.6} m",
+                input.t,
+                e.x,
+                e.y,
+                e.theta,
+                single.position_error(),
+                double.position_error()
+            );
         }
+        single.tick().expect("the f32 loop stays finite");
+        double.tick().expect("the f64 loop stays finite");
     }
-    println!("controller state: {} bytes, no heap", core::mem::size_of::<NnController<f64, 10>>());
+    let nn = &single.controller;
+    assert!(nn.fault().is_none());
+    println!(
+        "controller state: {} bytes in f32 ({} in f64; {} for the simulator's NnController<f64, 64>), no heap",
+        core::mem::size_of::<NnController<f32, 10>>(),
+        core::mem::size_of::<NnController<f64, 10>>(),
+        core::mem::size_of::<NnController>()
+    );
 }

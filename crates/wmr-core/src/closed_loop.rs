@@ -27,13 +27,16 @@
 //! assert!(l.position_error() < 0.5 * e0);
 //! ```
 
-use crate::control::{Command, ControlInput, Controller};
+use crate::control::computed_torque::{ComputedTorque, CtGains};
+use crate::control::nn::{NnController, NnGains, NnWeights};
+use crate::control::pd::{KinematicPd, PdGains};
+use crate::control::{Command, ControlInput, Controller, KinematicLaw};
 use crate::integrate::rk4_step;
 use crate::kinematics::Pose;
 use crate::params::RobotParams;
 use crate::plant::{self, ix, RigidState};
 use crate::real::{self, Real};
-use crate::reference::Reference;
+use crate::reference::{Line, PreparedLine, Reference};
 use nalgebra::Vector2;
 
 /// Why a closed loop stopped.
@@ -70,6 +73,7 @@ pub struct ClosedLoop<T: Real, R, C> {
     m_bar: Vector2<T>,
     state: RigidState<T>,
     k: u32,
+    sum_e2: T,
 }
 
 impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
@@ -79,7 +83,7 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
         let substeps = substeps.max(1);
         let h = dt / T::of(f64::from(substeps));
         let state = RigidState::from([pose.x, pose.y, pose.theta, nu[0], nu[1]]);
-        Self { m_bar: robot.m_bar(), robot, reference, controller, dt, substeps, h, state, k: 0 }
+        Self { m_bar: robot.m_bar(), robot, reference, controller, dt, substeps, h, state, k: 0, sum_e2: T::zero() }
     }
 
     /// Time `t_k = k T_c` of the next tick, s.
@@ -115,9 +119,12 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
     }
 
     /// Integrates the plant over one control period with `command` held, and advances the
-    /// tick counter.
+    /// tick counter. The position error at the period's start enters
+    /// [`rms_position_error`](Self::rms_position_error) first.
     pub fn advance(&mut self, command: Command<T>) -> Result<(), LoopFault<T>> {
         let t = self.time();
+        let e = self.position_error();
+        self.sum_e2 += e * e;
         let Command::Torque(tau) = command else {
             return Err(LoopFault::NotTorque { t });
         };
@@ -148,10 +155,137 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
         self.advance(command)
     }
 
+    /// RMS of the position error over the ticks run, `√(Σ_k e(t_k)² / k)` for `k = 0 … n−1`
+    /// (the interval `[0, n T_c)`, as the simulator's metrics cover it), m; 0 before any tick.
+    /// Accumulated in `T`.
+    pub fn rms_position_error(&self) -> T {
+        if self.k == 0 {
+            return T::zero();
+        }
+        real::sqrt(self.sum_e2 / T::of(f64::from(self.k)))
+    }
+
     /// Distance from point A to the reference position at [`time`](Self::time), m.
     pub fn position_error(&self) -> T {
         let r = self.reference.eval(self.time());
         let (dx, dy) = (r.pose.x - self.state[ix::X], r.pose.y - self.state[ix::Y]);
         real::sqrt(dx * dx + dy * dy)
+    }
+}
+
+/// The seed's first experiment, as `wmr-sim`'s built-in `line` scenario sets it up with its
+/// defaults (`crates/wmr-sim/scenarios/line.toml`): a straight line at 0.5 m/s along +x, the
+/// robot starting at rest 0.5 m to the side and heading 0.5236 rad off; the true robot and every
+/// controller's model the default 17 kg platform; ideal actuators, no disturbance, no noise;
+/// `T_c = h = 1 ms`. The three controllers with the scenario's default gains; the NN from its
+/// untrained start (10 hidden units, `V̂` uniform in ±1 from seed 1, `Ŵ = 0`).
+///
+/// The firmware example and the host-side test that checks it build their loops here, so
+/// both run the same set-up. In f64 the loop computes what `wmr run` computes for `line.toml`
+/// (the firmware's f64 build was checked bit for bit against the CSV log).
+#[derive(Clone, Copy, Debug)]
+pub struct SeedLine;
+
+impl SeedLine {
+    /// Control period `T_c` (= the RK4 step), s.
+    pub const CONTROL_PERIOD: f64 = 1e-3;
+    /// Hidden units of the NN.
+    pub const NN_HIDDEN: usize = 10;
+    /// Seed of the NN's random initial `V̂` (the scenario's `simulation.seed`).
+    pub const NN_SEED: u64 = 1;
+    /// Half-width of the NN's initial `V̂` (`network.init_scale`).
+    pub const NN_INIT_SCALE: f64 = 1.0;
+
+    /// The robot (true plant and nominal model).
+    pub fn robot<T: Real>() -> RobotParams<T> {
+        RobotParams::default()
+    }
+
+    /// The reference line.
+    pub fn reference<T: Real>() -> PreparedLine<T> {
+        PreparedLine::new(Line { start: [T::zero(); 2], heading: T::zero(), speed: T::of(0.5) })
+    }
+
+    /// Kanayama's law + PD wheel loops, default gains.
+    pub fn pd<T: Real>() -> KinematicPd<T> {
+        KinematicPd::new(KinematicLaw::default(), PdGains::default(), Self::robot())
+    }
+
+    /// Backstepping computed torque, default gains.
+    pub fn computed_torque<T: Real>() -> ComputedTorque<T> {
+        ComputedTorque::new(KinematicLaw::default(), CtGains::default(), Self::robot())
+    }
+
+    /// The NN controller sized for its 10 hidden units (the f64 draws of the simulator's
+    /// initial weights, rounded to `T`).
+    pub fn nn<T: Real>() -> NnController<T, { SeedLine::NN_HIDDEN }> {
+        let w = NnWeights::random(Self::NN_HIDDEN, Self::NN_INIT_SCALE, Self::NN_SEED);
+        NnController::new(KinematicLaw::default(), NnGains::default(), Self::robot(), w)
+    }
+
+    /// The closed loop of `controller` on this experiment, at `t = 0`.
+    pub fn closed_loop<T: Real, C: Controller<T>>(controller: C) -> ClosedLoop<T, PreparedLine<T>, C> {
+        let start = Pose::new(T::zero(), T::of(-0.5), T::of(0.5236));
+        ClosedLoop::new(Self::robot(), Self::reference(), controller, start, Vector2::zeros(), T::of(Self::CONTROL_PERIOD), 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 10 s of each seed controller in f32 and in f64: the f32 loop stays within 1e-4 m of the
+    /// f64 one (the firmware's criterion against the host's f64) and both converge.
+    #[test]
+    fn f32_loop_follows_f64_loop() {
+        fn run<T: Real, C: Controller<T>>(c: C) -> (f64, f64) {
+            let mut l = SeedLine::closed_loop::<T, C>(c);
+            for _ in 0..10_000 {
+                l.tick().unwrap();
+            }
+            (l.position_error().to_f64(), l.rms_position_error().to_f64())
+        }
+        let cases = [
+            ("pd", run::<f32, _>(SeedLine::pd()), run::<f64, _>(SeedLine::pd())),
+            ("ct", run::<f32, _>(SeedLine::computed_torque()), run::<f64, _>(SeedLine::computed_torque())),
+            ("nn", run::<f32, _>(SeedLine::nn()), run::<f64, _>(SeedLine::nn())),
+        ];
+        for (name, (e32, rms32), (e64, rms64)) in cases {
+            assert!(e64 < 1e-4, "{name}: f64 final error {e64} m");
+            assert!((e32 - e64).abs() < 1e-4, "{name}: f32 {e32} m vs f64 {e64} m");
+            assert!((rms32 - rms64).abs() < 1e-4, "{name}: RMS f32 {rms32} m vs f64 {rms64} m");
+        }
+    }
+
+    /// A command the rigid plant cannot apply is a fault, not a silent zero.
+    #[test]
+    fn a_velocity_command_is_refused() {
+        struct Vel;
+        impl Controller for Vel {
+            fn step(&mut self, _: &ControlInput) -> Command {
+                Command::Velocity(Vector2::zeros())
+            }
+            fn reset(&mut self) {}
+        }
+        let mut l = SeedLine::closed_loop::<f64, _>(Vel);
+        assert_eq!(l.tick(), Err(LoopFault::NotTorque { t: 0.0 }));
+        assert_eq!(l.ticks(), 0);
+    }
+
+    /// A non-finite torque stops the loop with the state it had.
+    #[test]
+    fn a_nan_command_is_a_divergence() {
+        struct Nan;
+        impl Controller for Nan {
+            fn step(&mut self, _: &ControlInput) -> Command {
+                Command::Torque(Vector2::new(f64::NAN, 0.0))
+            }
+            fn reset(&mut self) {}
+        }
+        let mut l = SeedLine::closed_loop::<f64, _>(Nan);
+        match l.tick() {
+            Err(LoopFault::Diverged { t, state }) => assert_eq!((t, state), (0.0, [0.0, -0.5, 0.5236, 0.0, 0.0])),
+            other => panic!("{other:?}"),
+        }
     }
 }

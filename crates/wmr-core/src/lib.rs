@@ -20,6 +20,12 @@
 //!
 //! Units are SI throughout; angles in radians; wheel order is always `(right, left)`.
 //!
+//! Everything is generic over its scalar type ([`real::Real`]: `f64`, the default of every type
+//! and what the simulator runs, or `f32` for a micro-controller's single-precision FPU), and the
+//! NN's width is a const generic ([`control::nn::NnController`]`<T, H>`). [`closed_loop`] runs a
+//! controller against an on-chip copy of the robot; the repository's `firmware/` example runs it
+//! on a Cortex-M4F (docs/on_robot.md).
+//!
 //! ```
 //! use wmr_core::{params::RobotParams, dynamics, nalgebra::Vector2};
 //! let robot: RobotParams = RobotParams::default(); // f64; `RobotParams<f32>` for a micro-controller

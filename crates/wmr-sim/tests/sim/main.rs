@@ -5,6 +5,7 @@
 mod common;
 mod controllers;
 mod disturbances;
+mod firmware;
 mod identify;
 mod io_safety;
 mod kind_adaptive_ct;
