@@ -51,6 +51,7 @@
 
 use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput, Signal};
 use crate::params::{check_non_negative, check_positive, RobotParams, Validate, Violation};
+use crate::real::{self, Real};
 use nalgebra::Vector2;
 
 /// Number of estimated parameters.
@@ -59,7 +60,7 @@ pub const N_THETA: usize = 5;
 /// `θ = (M₁₁ kg, M₂₂ kg·m², m_c d kg·m, b N·m·s/rad, c N·m)` of a robot: `M̄` from
 /// [`RobotParams::m_bar`], `m_c d` = platform mass × centre-of-mass offset, `b`, `c` its wheel
 /// friction.
-pub fn theta_of(p: &RobotParams) -> [f64; N_THETA] {
+pub fn theta_of<T: Real>(p: &RobotParams<T>) -> [T; N_THETA] {
     let m = p.m_bar();
     [m[0], m[1], p.platform_mass * p.com_offset, p.friction.viscous, p.friction.coulomb]
 }
@@ -68,16 +69,16 @@ pub fn theta_of(p: &RobotParams) -> [f64; N_THETA] {
 /// `M̄ a + V̄(ω) w + F̄(ν) = Y θ` (module docs), on the geometry (`r`, `L`) and Coulomb smoothing
 /// `ε` of `model`.
 #[inline]
-pub fn regressor(model: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, a: Vector2<f64>) -> [[f64; N_THETA]; 2] {
+pub fn regressor<T: Real>(model: &RobotParams<T>, nu: Vector2<T>, w: Vector2<T>, a: Vector2<T>) -> [[T; N_THETA]; 2] {
     let (r, l) = (model.wheel_radius, model.half_track);
     let omega = nu[1];
     let phi_r = (nu[0] + l * omega) / r;
     let phi_l = (nu[0] - l * omega) / r;
     let eps = model.friction.smoothing;
-    let (t_r, t_l) = (libm::tanh(phi_r / eps), libm::tanh(phi_l / eps));
+    let (t_r, t_l) = (real::tanh(phi_r / eps), real::tanh(phi_l / eps));
     [
-        [a[0], 0.0, -omega * w[1], (phi_r + phi_l) / r, (t_r + t_l) / r],
-        [0.0, a[1], omega * w[0], l * (phi_r - phi_l) / r, l * (t_r - t_l) / r],
+        [a[0], T::zero(), -omega * w[1], (phi_r + phi_l) / r, (t_r + t_l) / r],
+        [T::zero(), a[1], omega * w[0], l * (phi_r - phi_l) / r, l * (t_r - t_l) / r],
     ]
 }
 
@@ -86,38 +87,38 @@ pub fn regressor(model: &RobotParams, nu: Vector2<f64>, w: Vector2<f64>, a: Vect
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct AdaptiveGains {
+pub struct AdaptiveGains<T: Real = f64> {
     /// `k₄ = (k₄ᵥ, k₄ω)`, 1/s: velocity-loop bandwidth; the damping is
     /// `K = diag(k₄ᵥ M̂₁₁(0), k₄ω M̂₂₂(0))` with the nominal inertias. Default `[10, 10]`.
-    pub k4: [f64; 2],
+    pub k4: [T; 2],
     /// `Γ = diag(gamma)`, adaptation gains of `θ̂̇ = Γ Yᵀ e_c`, in `[θ_i]²/J` (kg²/J, (kg·m²)²/J,
     /// (kg·m)²/J, (N·m·s/rad)²/J, (N·m)²/J). Default `[50000, 300, 600, 0.04, 1.2]`: about
     /// `3/R_ii` with `R = mean(Yᵀ K⁻¹ Y)` along the `study_eight` figure-eight, so that every
     /// parameter adapts at a similar rate (the regressor's columns differ by orders of
     /// magnitude: `a₁ ~ 0.1 m/s²` for `M₁₁`, `2v/r² ~ 100` for `b`). Larger gains adapt faster
     /// but swing the estimates harder in transients.
-    pub gamma: [f64; N_THETA],
+    pub gamma: [T; N_THETA],
     /// Lower bounds `θ_min` of the projection box, same units as θ. Default
     /// `[5, 0.2, −5, 0, 0]`. `θ_min[0]`, `θ_min[1]` must be > 0 (inertias), `θ_min[3..]` ≥ 0.
-    pub theta_min: [f64; N_THETA],
+    pub theta_min: [T; N_THETA],
     /// Upper bounds `θ_max`. Default `[100, 10, 5, 0.5, 1]` (a robot of 5–100 kg with up to
     /// 0.5 N·m·s/rad viscous and 1 N·m Coulomb friction per wheel). The box must hold the true
     /// θ for the Lyapunov argument, and the nominal model's θ (the initial estimate).
-    pub theta_max: [f64; N_THETA],
+    pub theta_max: [T; N_THETA],
     /// `k_V`, N/m: weight of Kanayama's `V₁` in the Lyapunov function and so of the backstepping
     /// cross term `k_V (e_x, sin e_θ/K_y)` in `τ̄`. Default 1 (the mixed-unit `V₂ = V₁ + ½ e_cᵀ M̄
     /// e_c` of the logs). 0 drops the cross term.
-    pub cross_weight: f64,
+    pub cross_weight: T,
 }
 
-impl Default for AdaptiveGains {
+impl<T: Real> Default for AdaptiveGains<T> {
     fn default() -> Self {
         Self {
-            k4: [10.0, 10.0],
-            gamma: [50000.0, 300.0, 600.0, 0.04, 1.2],
-            theta_min: [5.0, 0.2, -5.0, 0.0, 0.0],
-            theta_max: [100.0, 10.0, 5.0, 0.5, 1.0],
-            cross_weight: 1.0,
+            k4: [T::of(10.0), T::of(10.0)],
+            gamma: [T::of(50000.0), T::of(300.0), T::of(600.0), T::of(0.04), T::of(1.2)],
+            theta_min: [T::of(5.0), T::of(0.2), T::of(-5.0), T::of(0.0), T::of(0.0)],
+            theta_max: [T::of(100.0), T::of(10.0), T::of(5.0), T::of(0.5), T::of(1.0)],
+            cross_weight: T::of(1.0),
         }
     }
 }
@@ -126,7 +127,7 @@ const GAMMA_KEYS: [&str; N_THETA] = ["gamma[0]", "gamma[1]", "gamma[2]", "gamma[
 const MIN_KEYS: [&str; N_THETA] = ["theta_min[0]", "theta_min[1]", "theta_min[2]", "theta_min[3]", "theta_min[4]"];
 const MAX_KEYS: [&str; N_THETA] = ["theta_max[0]", "theta_max[1]", "theta_max[2]", "theta_max[3]", "theta_max[4]"];
 
-impl Validate for AdaptiveGains {
+impl<T: Real> Validate for AdaptiveGains<T> {
     /// `k4`, `gamma` finite and > 0; the inertia bounds > 0, the friction bounds ≥ 0, the
     /// `m_c d` bounds finite; every `theta_max[i] > theta_min[i]`; `cross_weight` ≥ 0.
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
@@ -144,7 +145,7 @@ impl Validate for AdaptiveGains {
             }
             let hi = self.theta_max[i];
             if !(hi.is_finite() && (!lo.is_finite() || hi > lo)) {
-                report(Violation { key: MAX_KEYS[i], value: hi, expected: "a finite number > theta_min of the same parameter" });
+                report(Violation { key: MAX_KEYS[i], value: hi.to_f64(), expected: "a finite number > theta_min of the same parameter" });
             }
         }
         check_non_negative("cross_weight", self.cross_weight, report);
@@ -163,25 +164,25 @@ pub const ADAPTIVE_SIGNALS: [Signal; 6] = [
 
 /// Adaptive backstepping computed torque (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
-pub struct AdaptiveComputedTorque {
+pub struct AdaptiveComputedTorque<T: Real = f64> {
     /// The kinematic law.
-    pub law: KinematicLaw,
+    pub law: KinematicLaw<T>,
     /// The gains.
-    pub gains: AdaptiveGains,
+    pub gains: AdaptiveGains<T>,
     /// The nominal model: geometry (r, L), Coulomb smoothing ε, and θ̂(0).
-    pub model: RobotParams,
-    theta0: [f64; N_THETA],
-    theta: [f64; N_THETA],
-    theta_used: [f64; N_THETA],
-    damping: Vector2<f64>,
-    last: KinematicOutput,
+    pub model: RobotParams<T>,
+    theta0: [T; N_THETA],
+    theta: [T; N_THETA],
+    theta_used: [T; N_THETA],
+    damping: Vector2<T>,
+    last: KinematicOutput<T>,
     fault: Option<&'static str>,
 }
 
-impl AdaptiveComputedTorque {
+impl<T: Real> AdaptiveComputedTorque<T> {
     /// A controller with the given law, gains and nominal model; `θ̂(0) = θ(model)`
     /// ([`theta_of`]). `Err` (in words) when that lies outside the box.
-    pub fn new(law: KinematicLaw, gains: AdaptiveGains, model: RobotParams) -> Result<Self, &'static str> {
+    pub fn new(law: KinematicLaw<T>, gains: AdaptiveGains<T>, model: RobotParams<T>) -> Result<Self, &'static str> {
         let theta0 = theta_of(&model);
         if (0..N_THETA).any(|i| !(theta0[i] >= gains.theta_min[i] && theta0[i] <= gains.theta_max[i])) {
             return Err("the nominal model's parameters (the initial estimate) must lie in [theta_min, theta_max]");
@@ -192,26 +193,26 @@ impl AdaptiveComputedTorque {
     }
 
     /// The current estimate `θ̂` (the next step's).
-    pub fn theta(&self) -> [f64; N_THETA] {
+    pub fn theta(&self) -> [T; N_THETA] {
         self.theta
     }
 
     /// The kinematic law's output at the last step.
-    pub fn kinematic(&self) -> &KinematicOutput {
+    pub fn kinematic(&self) -> &KinematicOutput<T> {
         &self.last
     }
 }
 
-impl Controller for AdaptiveComputedTorque {
+impl<T: Real> Controller<T> for AdaptiveComputedTorque<T> {
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> Command {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         let g = &self.gains;
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let e_c = k.v_c - input.nu;
         let y = regressor(&self.model, input.nu, k.v_c, k.v_c_dot);
         let th = &self.theta;
-        let dot = |row: &[f64; N_THETA]| row.iter().zip(th).map(|(a, b)| a * b).sum::<f64>();
-        let cross = Vector2::new(k.error.x, libm::sin(k.error.theta) / self.law.ky) * g.cross_weight;
+        let dot = |row: &[T; N_THETA]| row.iter().zip(th).map(|(a, b)| *a * *b).sum::<T>();
+        let cross = Vector2::new(k.error.x, real::sin(k.error.theta) / self.law.ky) * g.cross_weight;
         let tau_bar = Vector2::new(dot(&y[0]), dot(&y[1])) + self.damping.component_mul(&e_c) + cross;
         let tau = self.model.b_bar_inv(tau_bar);
         if !(tau[0].is_finite() && tau[1].is_finite()) {
@@ -236,7 +237,7 @@ impl Controller for AdaptiveComputedTorque {
         self.fault = None;
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 
@@ -244,11 +245,11 @@ impl Controller for AdaptiveComputedTorque {
         &ADAPTIVE_SIGNALS
     }
 
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         out[..N_THETA].copy_from_slice(&self.theta_used);
         let g = &self.gains;
-        out[N_THETA] =
-            (0..N_THETA).filter(|&i| self.theta_used[i] <= g.theta_min[i] || self.theta_used[i] >= g.theta_max[i]).count() as f64;
+        let at_bound = (0..N_THETA).filter(|&i| self.theta_used[i] <= g.theta_min[i] || self.theta_used[i] >= g.theta_max[i]).count();
+        out[N_THETA] = T::of(at_bound as f64);
     }
 
     fn fault(&self) -> Option<&'static str> {
@@ -321,7 +322,7 @@ mod tests {
         let e_c = k.v_c - nu;
         let y = regressor(&p, nu, k.v_c, k.v_c_dot);
         let th0 = theta_of(&p);
-        let g = AdaptiveGains::default();
+        let g: AdaptiveGains = AdaptiveGains::default();
         for i in 0..5 {
             let expected = (th0[i] + 1e-3 * g.gamma[i] * (y[0][i] * e_c[0] + y[1][i] * e_c[1])).clamp(g.theta_min[i], g.theta_max[i]);
             assert!((c.theta()[i] - expected).abs() < 1e-12 * (1.0 + expected.abs()), "{i}");
@@ -412,9 +413,87 @@ mod tests {
         g.validate(&mut |v| keys.push(v.key));
         assert_eq!(keys, ["k4[0]", "gamma[2]", "theta_min[0]", "theta_max[1]", "theta_min[3]", "cross_weight"]);
         let mut n = 0;
-        AdaptiveGains::default().validate(&mut |_| n += 1);
+        AdaptiveGains::<f64>::default().validate(&mut |_| n += 1);
         assert_eq!(n, 0);
         let tight = AdaptiveGains { theta_max: [10.0, 10.0, 5.0, 0.5, 1.0], ..Default::default() };
         assert!(AdaptiveComputedTorque::new(KinematicLaw::default(), tight, RobotParams::default()).is_err());
+    }
+
+    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
+    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
+    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
+        assert_eq!(a.len(), b.len());
+        let mut worst = (0.0_f64, cols.start);
+        for j in cols {
+            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
+            for (ra, rb) in a.iter().zip(b) {
+                let d = (ra[j] - rb[j]).abs() / scale;
+                if d > worst.0 || d.is_nan() {
+                    worst = (d, j);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The values as f64, in order (exactly `N` of them).
+    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
+        let mut r = [f64::NAN; N];
+        let mut n = 0;
+        for x in xs {
+            r[n] = x.to_f64();
+            n += 1;
+        }
+        assert_eq!(n, N);
+        r
+    }
+
+    /// The f32 instance against the f64 one on the same closed loop
+    /// ([`ClosedLoop`](crate::closed_loop::ClosedLoop), ideal actuators, RK4): a circle started
+    /// 5 cm off at its speed, a true robot 4 kg heavier with wheel friction the nominal model
+    /// (θ̂(0)) lacks, so every estimate adapts (and one touches its bound), 3 s at 1 kHz.
+    ///
+    /// Tolerance, relative to each column's scale `1 + max |x|`: 1e-4 for the state, 1e-3 for the
+    /// torques and the estimates θ̂. f32 rounds at `u = 6e-8`; over 3000 ticks the rounding
+    /// accumulates in the state to ~100 u (the loop is contracting), and the law multiplies
+    /// state deviations by its gains (`B̄⁻¹ K`, `K_y`, … ~10 N·m per m/s or per m). The estimates
+    /// integrate `T_c Γ Yᵀ e_c` with `Γ` up to 5e4: their increments are small against θ̂, so
+    /// f32 rounds each one relative to θ̂, and those roundings add up over the run.
+    /// Measured: 4e-6 (state), 3e-5 (torques, estimates): a margin above 20, while a wrong term
+    /// or literal gives ≥ 1e-2.
+    #[test]
+    fn f32_instance_agrees_with_f64_on_a_closed_loop() {
+        fn run<T: Real>() -> std::vec::Vec<[f64; 12]> {
+            let model = RobotParams::<T>::default();
+            let friction = Friction { viscous: T::of(0.03), coulomb: T::of(0.1), smoothing: T::of(0.1) };
+            let truth = RobotParams { platform_mass: T::of(21.0), friction, ..model };
+            let c = AdaptiveComputedTorque::new(KinematicLaw::default(), AdaptiveGains::default(), model).unwrap();
+            let circle = crate::reference::Circle {
+                centre: [T::of(0.0); 2],
+                radius: T::of(2.0),
+                speed: T::of(0.5),
+                start_angle: T::of(-core::f64::consts::FRAC_PI_2),
+                clockwise: false,
+            };
+            let pose = Pose::new(T::of(0.0), T::of(-2.05), T::of(0.05));
+            let nu = Vector2::new(T::of(0.5), T::of(0.25));
+            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, nu, T::of(1e-3), 1);
+            let mut rows = std::vec::Vec::new();
+            for _ in 0..3000 {
+                let input = l.input();
+                let tau = l.controller.step(&input).value();
+                let mut sig = [T::of(0.0); 6];
+                l.controller.read_signals(&mut sig);
+                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..N_THETA].iter().copied())));
+                l.advance(Command::Torque(tau)).unwrap();
+            }
+            rows
+        }
+        let (a, b) = (run::<f64>(), run::<f32>());
+        let th0 = theta_of(&RobotParams::<f64>::default());
+        assert!((0..N_THETA).all(|i| a.iter().any(|r| r[7 + i] != th0[i])), "every estimate must adapt");
+        let (state, commands) = (worst_deviation(&a, &b, 0..5), worst_deviation(&a, &b, 5..12));
+        std::println!("f32 vs f64: state {state:?}, commands and estimates {commands:?}");
+        assert!(state.0 < 1e-4 && commands.0 < 1e-3, "(deviation, column): state {state:?}, commands and estimates {commands:?}");
     }
 }

@@ -42,6 +42,7 @@
 
 use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput, Signal};
 use crate::params::{check_positive, RobotParams, Validate, Violation};
+use crate::real::Real;
 use nalgebra::Vector2;
 
 /// Gains of computed torque with integral action (`[controller.params.gains]` of
@@ -49,38 +50,44 @@ use nalgebra::Vector2;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct CtPiGains {
+pub struct CtPiGains<T: Real = f64> {
     /// `K₄ = diag(k4[0], k4[1])`, 1/s: proportional gain of the velocity loop (v and ω), as in
     /// computed torque. Default `[10, 10]`.
-    pub k4: [f64; 2],
+    pub k4: [T; 2],
     /// `K_I = diag(ki[0], ki[1])`, 1/s²: integral gain on `z = ∫ e_c`. Default `[25, 25]`
     /// = `K₄²/4`, critical damping of `z̈ + K₄ ż + K_I z = 0`.
-    pub ki: [f64; 2],
+    pub ki: [T; 2],
     /// Clamp of the integral state, `|z_v| ≤ z_max[0]` (m) and `|z_ω| ≤ z_max[1]` (rad).
     /// Default `[0.2, 0.2]`: with the default `K_I` the integral can cancel a model error of up
     /// to 5 m/s² (5 rad/s²) of acceleration, several times what an unmodelled payload or
     /// friction needs on the default platform.
-    pub z_max: [f64; 2],
+    pub z_max: [T; 2],
     /// Wheel-torque limit `τ_max` of the law, N·m: when set, each commanded wheel torque is
     /// clamped to `±τ_max` and the integrator is back-calculated (see the module docs).
     /// Default: none (no limit, clamping of `z` only). Set it to the actuator's limit.
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub torque_limit: Option<f64>,
+    pub torque_limit: Option<T>,
     /// Tracking time `T_t` of the back-calculation, s: how fast the integral follows the
     /// saturation, `ż = e_c + (u_sat − u)/(K_I T_t)`. Default 0.4 = `K₄/K_I` (the PI's
     /// integral time): while saturated, `z` then settles within ~`T_t` at `K_I z = u_sat − v̇_c`,
     /// the integral term alone asking for what the wheels can give, whatever `e_c` is. Used
     /// only with a `torque_limit`.
-    pub tracking_time: f64,
+    pub tracking_time: T,
 }
 
-impl Default for CtPiGains {
+impl<T: Real> Default for CtPiGains<T> {
     fn default() -> Self {
-        Self { k4: [10.0, 10.0], ki: [25.0, 25.0], z_max: [0.2, 0.2], torque_limit: None, tracking_time: 0.4 }
+        Self {
+            k4: [T::of(10.0), T::of(10.0)],
+            ki: [T::of(25.0), T::of(25.0)],
+            z_max: [T::of(0.2), T::of(0.2)],
+            torque_limit: None,
+            tracking_time: T::of(0.4),
+        }
     }
 }
 
-impl Validate for CtPiGains {
+impl<T: Real> Validate for CtPiGains<T> {
     /// Every gain, clamp, the tracking time and (when set) the torque limit finite and > 0.
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("k4[0]", self.k4[0], report);
@@ -107,43 +114,43 @@ pub const CT_PI_SIGNALS: [Signal; 5] = [
 
 /// Backstepping computed torque with integral action and anti-windup (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
-pub struct ComputedTorquePi {
+pub struct ComputedTorquePi<T: Real = f64> {
     /// The kinematic law.
-    pub law: KinematicLaw,
+    pub law: KinematicLaw<T>,
     /// The gains.
-    pub gains: CtPiGains,
+    pub gains: CtPiGains<T>,
     /// What the controller believes the robot is (M̂, V̂, F̂, B̄).
-    pub model: RobotParams,
+    pub model: RobotParams<T>,
     /// Integral state `z = (z_v m, z_ω rad)`, as of the end of the last step.
-    z: Vector2<f64>,
-    last: KinematicOutput,
+    z: Vector2<T>,
+    last: KinematicOutput<T>,
     /// The value of `z` the last command used (the logged one).
-    z_used: Vector2<f64>,
+    z_used: Vector2<T>,
     saturated: bool,
     fault: Option<&'static str>,
 }
 
-impl ComputedTorquePi {
+impl<T: Real> ComputedTorquePi<T> {
     /// A controller with the given law, gains and nominal model; `z = 0`.
-    pub fn new(law: KinematicLaw, gains: CtPiGains, model: RobotParams) -> Self {
+    pub fn new(law: KinematicLaw<T>, gains: CtPiGains<T>, model: RobotParams<T>) -> Self {
         let z = Vector2::zeros();
         Self { law, gains, model, z, last: KinematicOutput::default(), z_used: z, saturated: false, fault: None }
     }
 
     /// The integral state `z = (z_v m, z_ω rad)` the next step will use.
-    pub fn integral(&self) -> Vector2<f64> {
+    pub fn integral(&self) -> Vector2<T> {
         self.z
     }
 
     /// The kinematic law's output at the last step.
-    pub fn kinematic(&self) -> &KinematicOutput {
+    pub fn kinematic(&self) -> &KinematicOutput<T> {
         &self.last
     }
 }
 
-impl Controller for ComputedTorquePi {
+impl<T: Real> Controller<T> for ComputedTorquePi<T> {
     #[inline]
-    fn step(&mut self, input: &ControlInput) -> Command {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         let g = &self.gains;
         let k = self.law.evaluate(&input.pose, input.nu, &input.reference);
         let e_c = k.v_c - input.nu;
@@ -186,7 +193,7 @@ impl Controller for ComputedTorquePi {
         self.fault = None;
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 
@@ -194,13 +201,13 @@ impl Controller for ComputedTorquePi {
         &CT_PI_SIGNALS
     }
 
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         let z = self.z_used;
         out[0] = z[0];
         out[1] = z[1];
         out[2] = self.gains.ki[0] * z[0];
         out[3] = self.gains.ki[1] * z[1];
-        out[4] = if self.saturated { 1.0 } else { 0.0 };
+        out[4] = if self.saturated { T::of(1.0) } else { T::of(0.0) };
     }
 
     fn fault(&self) -> Option<&'static str> {
@@ -332,7 +339,7 @@ mod tests {
         g.validate(&mut |v| keys.push(v.key));
         assert_eq!(keys, ["k4[0]", "ki[0]", "ki[1]", "z_max[0]", "torque_limit", "tracking_time"]);
         let mut n = 0;
-        CtPiGains::default().validate(&mut |_| n += 1);
+        CtPiGains::<f64>::default().validate(&mut |_| n += 1);
         assert_eq!(n, 0);
     }
 
@@ -343,5 +350,83 @@ mod tests {
         assert!(c.fault().is_some());
         c.step(&input(Vector2::new(0.1, 0.0)));
         assert!(c.fault().is_none());
+    }
+
+    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
+    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
+    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
+        assert_eq!(a.len(), b.len());
+        let mut worst = (0.0_f64, cols.start);
+        for j in cols {
+            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
+            for (ra, rb) in a.iter().zip(b) {
+                let d = (ra[j] - rb[j]).abs() / scale;
+                if d > worst.0 || d.is_nan() {
+                    worst = (d, j);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The values as f64, in order (exactly `N` of them).
+    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
+        let mut r = [f64::NAN; N];
+        let mut n = 0;
+        for x in xs {
+            r[n] = x.to_f64();
+            n += 1;
+        }
+        assert_eq!(n, N);
+        r
+    }
+
+    /// The f32 instance against the f64 one on the same closed loop
+    /// ([`ClosedLoop`](crate::closed_loop::ClosedLoop), ideal actuators, RK4): a circle started
+    /// 0.3 m off, a true robot 3 kg heavier with wheel friction the model lacks (so the integral
+    /// works) and a torque limit that saturates in the transient (so the back-calculation
+    /// works), 3 s at 1 kHz.
+    ///
+    /// Tolerance, relative to each column's scale `1 + max |x|`: 1e-4 for the state, 1e-3 for the
+    /// torques and signals. f32 rounds at `u = 6e-8`; over 3000 ticks (4 RK4 stages each) the
+    /// rounding accumulates in the state to ~100 u (the loop is contracting, so it does not
+    /// grow), and the law multiplies state deviations by its gains (`B̄⁻¹ M̂ K₄`, `K_y`, … ~10 N·m
+    /// per m/s or per m), so the commands deviate ~10× more. Measured: 6e-6 (state), 3e-5
+    /// (torques, signals): a margin above 15, while a wrong term or literal gives ≥ 1e-2.
+    #[test]
+    fn f32_instance_agrees_with_f64_on_a_closed_loop() {
+        fn run<T: Real>() -> (std::vec::Vec<[f64; 11]>, usize) {
+            let model = RobotParams::<T>::default();
+            let friction = Friction { viscous: T::of(0.02), coulomb: T::of(0.2), smoothing: T::of(0.1) };
+            let truth = RobotParams { platform_mass: T::of(20.0), friction, ..model };
+            let gains = CtPiGains { torque_limit: Some(T::of(1.5)), ..CtPiGains::default() };
+            let c = ComputedTorquePi::new(KinematicLaw::default(), gains, model);
+            let circle = crate::reference::Circle {
+                centre: [T::of(0.0); 2],
+                radius: T::of(2.0),
+                speed: T::of(0.5),
+                start_angle: T::of(-core::f64::consts::FRAC_PI_2),
+                clockwise: false,
+            };
+            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
+            let (mut rows, mut saturated) = (std::vec::Vec::new(), 0);
+            for _ in 0..3000 {
+                let input = l.input();
+                let tau = l.controller.step(&input).value();
+                let mut sig = [T::of(0.0); 5];
+                l.controller.read_signals(&mut sig);
+                saturated += usize::from(sig[4] == T::of(1.0));
+                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..4].iter().copied())));
+                l.advance(Command::Torque(tau)).unwrap();
+            }
+            (rows, saturated)
+        }
+        let ((a, sat_a), (b, sat_b)) = (run::<f64>(), run::<f32>());
+        assert!(sat_a > 100, "the torque limit must act: {sat_a} saturated ticks");
+        let (state, commands) = (worst_deviation(&a, &b, 0..5), worst_deviation(&a, &b, 5..11));
+        std::println!("f32 vs f64: state {state:?}, commands {commands:?}, saturated ticks {sat_a} / {sat_b}");
+        assert!(state.0 < 1e-4 && commands.0 < 1e-3, "(deviation, column): state {state:?}, commands {commands:?}");
+        assert!(sat_a.abs_diff(sat_b) <= 3, "saturated ticks: f64 {sat_a}, f32 {sat_b}");
     }
 }

@@ -72,6 +72,7 @@
 use super::{Command, ControlInput, Controller, Signal};
 use crate::kinematics::Pose;
 use crate::params::{check_positive, RobotParams, Validate, Violation};
+use crate::real::{self, Real};
 use crate::reference::RefPoint;
 use nalgebra::Vector2;
 
@@ -80,32 +81,32 @@ use nalgebra::Vector2;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct DflGains {
+pub struct DflGains<T: Real = f64> {
     /// `K_p = diag(kp[0], kp[1])`, 1/s²: position gains on the world x and y axes. Default
     /// `[4, 4]` (with `kd`: a double pole at −2 rad/s, critically damped).
-    pub kp: [f64; 2],
+    pub kp: [T; 2],
     /// `K_d = diag(kd[0], kd[1])`, 1/s: velocity gains on the world x and y axes. Default
     /// `[4, 4]` (`K_d = 2√K_p`: critical damping).
-    pub kd: [f64; 2],
+    pub kd: [T; 2],
     /// `K₄ = diag(k4[0], k4[1])`, 1/s: bandwidth of the computed-torque velocity loop that
     /// tracks `v_c = (ξ, ω_c)`. Default `[20, 20]`: several times the outer loop's 2 rad/s.
-    pub k4: [f64; 2],
+    pub k4: [T; 2],
     /// Initial compensator state `ξ(t₀)`, m/s; `|xi0| ≥ xi_min`. Absent (the default): the
     /// reference speed `v_r(t₀)` (see the module docs for the fallbacks).
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
-    pub xi0: Option<f64>,
+    pub xi0: Option<T>,
     /// Smallest `|ξ|`, m/s: the compensator is held at `±xi_min` rather than crossing the
     /// singularity `ξ = 0`. Default 0.05.
-    pub xi_min: f64,
+    pub xi_min: T,
 }
 
-impl Default for DflGains {
+impl<T: Real> Default for DflGains<T> {
     fn default() -> Self {
-        Self { kp: [4.0, 4.0], kd: [4.0, 4.0], k4: [20.0, 20.0], xi0: None, xi_min: 0.05 }
+        Self { kp: [T::of(4.0), T::of(4.0)], kd: [T::of(4.0), T::of(4.0)], k4: [T::of(20.0), T::of(20.0)], xi0: None, xi_min: T::of(0.05) }
     }
 }
 
-impl Validate for DflGains {
+impl<T: Real> Validate for DflGains<T> {
     /// Every gain finite and > 0; `xi0`, when given, finite with `|xi0| ≥ xi_min`.
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("kp[0]", self.kp[0], report);
@@ -116,8 +117,8 @@ impl Validate for DflGains {
         check_positive("k4[1]", self.k4[1], report);
         check_positive("xi_min", self.xi_min, report);
         if let Some(x) = self.xi0 {
-            if !(x.is_finite() && (!self.xi_min.is_finite() || libm::fabs(x) >= self.xi_min)) {
-                report(Violation { key: "xi0", value: x, expected: "a finite number with |xi0| >= xi_min" });
+            if !(x.is_finite() && (!self.xi_min.is_finite() || x.abs() >= self.xi_min)) {
+                report(Violation { key: "xi0", value: x.to_f64(), expected: "a finite number with |xi0| >= xi_min" });
             }
         }
     }
@@ -125,35 +126,35 @@ impl Validate for DflGains {
 
 /// What the law computes at one instant (for a given compensator state `ξ`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct DflOutput {
+pub struct DflOutput<T: Real = f64> {
     /// Linearised input `u = (u₁, u₂)`, m/s² (world frame).
-    pub u: Vector2<f64>,
+    pub u: Vector2<T>,
     /// Position error `p_r − p`, m (world frame).
-    pub e_p: Vector2<f64>,
+    pub e_p: Vector2<T>,
     /// `ξ̇` actually applied, m/s² (0 while the bound `xi_min` holds the compensator).
-    pub xi_dot: f64,
+    pub xi_dot: T,
     /// Velocity command `v_c = (ξ, ω_c)`, (m/s, rad/s).
-    pub v_c: Vector2<f64>,
+    pub v_c: Vector2<T>,
     /// Its analytic derivative `v̇_c = (ξ̇, ω̇_c)`, (m/s², rad/s²).
-    pub v_c_dot: Vector2<f64>,
+    pub v_c_dot: Vector2<T>,
     /// Whether the bound `|ξ| ≥ xi_min` is active (the linearisation is suspended).
     pub bounded: bool,
 }
 
-impl DflGains {
+impl<T: Real> DflGains<T> {
     /// Evaluates the law at measured pose and velocity `nu`, reference `r` and compensator
     /// state `xi` (`|xi| ≥ xi_min` is assumed; see the module docs for the equations).
     #[inline]
-    pub fn evaluate(&self, pose: &Pose, nu: Vector2<f64>, r: &RefPoint, xi: f64) -> DflOutput {
+    pub fn evaluate(&self, pose: &Pose<T>, nu: Vector2<T>, r: &RefPoint<T>, xi: T) -> DflOutput<T> {
         let kp = Vector2::from(self.kp);
         let kd = Vector2::from(self.kd);
-        let (sr, cr) = libm::sincos(r.pose.theta);
+        let (sr, cr) = real::sincos(r.pose.theta);
         let tr = Vector2::new(cr, sr);
         let nr = Vector2::new(-sr, cr);
         let pr_d1 = tr * r.v;
         let pr_d2 = tr * r.v_dot + nr * (r.v * r.omega);
-        let pr_d3 = tr * (r.v_ddot - r.v * r.omega * r.omega) + nr * (2.0 * r.v_dot * r.omega + r.v * r.omega_dot);
-        let (s, c) = libm::sincos(pose.theta);
+        let pr_d3 = tr * (r.v_ddot - r.v * r.omega * r.omega) + nr * (T::of(2.0) * r.v_dot * r.omega + r.v * r.omega_dot);
+        let (s, c) = real::sincos(pose.theta);
         let t = Vector2::new(c, s);
         let n = Vector2::new(-s, c);
         let e_p = Vector2::new(r.pose.x - pose.x, r.pose.y - pose.y);
@@ -161,9 +162,9 @@ impl DflGains {
         let ut = u.dot(&t);
         let un = u.dot(&n);
         // The bound: |ξ| stays ≥ xi_min with the sign of ξ.
-        let sign = if xi < 0.0 { -1.0 } else { 1.0 };
-        let bounded = sign * xi <= self.xi_min && sign * ut < 0.0;
-        let xi_dot = if bounded { 0.0 } else { ut };
+        let sign = if xi < T::of(0.0) { T::of(-1.0) } else { T::of(1.0) };
+        let bounded = sign * xi <= self.xi_min && sign * ut < T::of(0.0);
+        let xi_dot = if bounded { T::of(0.0) } else { ut };
         let omega_c = un / xi;
         let (v, w) = (nu[0], nu[1]);
         let u_dot = pr_d3 + kp.component_mul(&(pr_d1 - t * v)) + kd.component_mul(&(pr_d2 - t * xi_dot - n * (xi * w)));
@@ -174,11 +175,11 @@ impl DflGains {
     /// The initial compensator state for a first tick with reference speed `v_r` and measured
     /// speed `v` (module docs: `xi0`, else `v_r`, else `v`, else `+xi_min`).
     #[inline]
-    pub fn initial_xi(&self, v_r: f64, v: f64) -> f64 {
+    pub fn initial_xi(&self, v_r: T, v: T) -> T {
         match self.xi0 {
             Some(x) => x,
-            None if libm::fabs(v_r) >= self.xi_min => v_r,
-            None if libm::fabs(v) >= self.xi_min => v,
+            None if v_r.abs() >= self.xi_min => v_r,
+            None if v.abs() >= self.xi_min => v,
             None => self.xi_min,
         }
     }
@@ -186,8 +187,8 @@ impl DflGains {
     /// One forward-Euler step of the compensator over `dt`, projected onto `|ξ| ≥ xi_min`
     /// (keeping the sign of `xi`).
     #[inline]
-    pub fn advance_xi(&self, xi: f64, xi_dot: f64, dt: f64) -> f64 {
-        let sign = if xi < 0.0 { -1.0 } else { 1.0 };
+    pub fn advance_xi(&self, xi: T, xi_dot: T, dt: T) -> T {
+        let sign = if xi < T::of(0.0) { T::of(-1.0) } else { T::of(1.0) };
         let next = xi + dt * xi_dot;
         if sign * next < self.xi_min {
             sign * self.xi_min
@@ -199,14 +200,14 @@ impl DflGains {
 
 /// The dynamic-feedback-linearisation controller (state: the compensator `ξ`).
 #[derive(Clone, Debug, PartialEq)]
-pub struct DynamicFeedbackLinearization {
+pub struct DynamicFeedbackLinearization<T: Real = f64> {
     /// Gains.
-    pub gains: DflGains,
+    pub gains: DflGains<T>,
     /// What the controller believes the robot is (M̂, V̂, F̂, B̄).
-    pub model: RobotParams,
-    xi: f64,
+    pub model: RobotParams<T>,
+    xi: T,
     started: bool,
-    last: DflOutput,
+    last: DflOutput<T>,
     fault: Option<&'static str>,
 }
 
@@ -222,25 +223,25 @@ const SIGNALS: [Signal; 8] = [
     Signal { name: "dfl_bounded_1", unit: "1", description: "1 while |ξ| is held at xi_min, else 0" },
 ];
 
-impl DynamicFeedbackLinearization {
+impl<T: Real> DynamicFeedbackLinearization<T> {
     /// A controller with the given gains and nominal model (`ξ` is set at the first step).
-    pub fn new(gains: DflGains, model: RobotParams) -> Self {
-        Self { gains, model, xi: 0.0, started: false, last: DflOutput::default(), fault: None }
+    pub fn new(gains: DflGains<T>, model: RobotParams<T>) -> Self {
+        Self { gains, model, xi: T::of(0.0), started: false, last: DflOutput::default(), fault: None }
     }
 
     /// The compensator state `ξ` (m/s) for the next step.
-    pub fn xi(&self) -> f64 {
+    pub fn xi(&self) -> T {
         self.xi
     }
 
     /// What the law computed at the last step.
-    pub fn output(&self) -> &DflOutput {
+    pub fn output(&self) -> &DflOutput<T> {
         &self.last
     }
 }
 
-impl Controller for DynamicFeedbackLinearization {
-    fn step(&mut self, input: &ControlInput) -> Command {
+impl<T: Real> Controller<T> for DynamicFeedbackLinearization<T> {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         if !self.started {
             self.xi = self.gains.initial_xi(input.reference.v, input.nu[0]);
             self.started = true;
@@ -257,13 +258,13 @@ impl Controller for DynamicFeedbackLinearization {
     }
 
     fn reset(&mut self) {
-        self.xi = 0.0;
+        self.xi = T::of(0.0);
         self.started = false;
         self.last = DflOutput::default();
         self.fault = None;
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 
@@ -271,9 +272,9 @@ impl Controller for DynamicFeedbackLinearization {
         &SIGNALS
     }
 
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         let o = &self.last;
-        let vals = [o.v_c[0], o.xi_dot, o.u[0], o.u[1], o.e_p[0], o.e_p[1], o.v_c_dot[1], if o.bounded { 1.0 } else { 0.0 }];
+        let vals = [o.v_c[0], o.xi_dot, o.u[0], o.u[1], o.e_p[0], o.e_p[1], o.v_c_dot[1], if o.bounded { T::of(1.0) } else { T::of(0.0) }];
         out.copy_from_slice(&vals);
     }
 
@@ -395,7 +396,7 @@ mod tests {
     /// it points towards zero at the bound.
     #[test]
     fn compensator_bound_holds() {
-        let g = DflGains::default();
+        let g: DflGains = DflGains::default();
         assert_eq!(g.advance_xi(0.06, -100.0, 1e-3), 0.05);
         assert_eq!(g.advance_xi(-0.06, 100.0, 1e-3), -0.05);
         assert!((g.advance_xi(0.05, 1.0, 1e-3) - 0.051).abs() < 1e-15);
@@ -420,5 +421,80 @@ mod tests {
             n += 1;
         });
         assert_eq!(&keys[..n], &["kp[0]", "kd[1]", "xi0"]);
+    }
+
+    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
+    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
+    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
+        assert_eq!(a.len(), b.len());
+        let mut worst = (0.0_f64, cols.start);
+        for j in cols {
+            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
+            for (ra, rb) in a.iter().zip(b) {
+                let d = (ra[j] - rb[j]).abs() / scale;
+                if d > worst.0 || d.is_nan() {
+                    worst = (d, j);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The values as f64, in order (exactly `N` of them).
+    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
+        let mut r = [f64::NAN; N];
+        let mut n = 0;
+        for x in xs {
+            r[n] = x.to_f64();
+            n += 1;
+        }
+        assert_eq!(n, N);
+        r
+    }
+
+    /// The f32 instance against the f64 one on the same closed loop
+    /// ([`ClosedLoop`](crate::closed_loop::ClosedLoop), ideal actuators, RK4): the robot at
+    /// rest, 0.3 m off a circle (so ξ starts at `v_r` and the velocity loop accelerates the
+    /// robot), a true robot 3 kg heavier than the model, 3 s at 1 kHz.
+    ///
+    /// Tolerance, relative to each column's scale `1 + max |x|`: 1e-4 for the state, 1e-3 for the
+    /// torques and signals. f32 rounds at `u = 6e-8`; over 3000 ticks the rounding accumulates
+    /// in the state and in ξ to ~100 u (the loop is contracting), and the law multiplies state
+    /// deviations by its gains (`B̄⁻¹ M̂ K₄` with `K₄ = 20`, `K_p`, `K_d`, and `1/ξ`), so the
+    /// commands deviate ~10× more. Measured: 5e-6 (state), 6e-6 (torques, signals): a margin
+    /// above 20, while a wrong term or literal gives ≥ 1e-2. The bound `|ξ| ≥ xi_min` (a switch)
+    /// must not act here, or one tick's switching could differ: checked.
+    #[test]
+    fn f32_instance_agrees_with_f64_on_a_closed_loop() {
+        fn run<T: Real>() -> std::vec::Vec<[f64; 15]> {
+            let model = RobotParams::<T>::default();
+            let truth = RobotParams { platform_mass: T::of(20.0), ..model };
+            let c = DynamicFeedbackLinearization::new(DflGains::default(), model);
+            let circle = crate::reference::Circle {
+                centre: [T::of(0.0); 2],
+                radius: T::of(2.0),
+                speed: T::of(0.5),
+                start_angle: T::of(-core::f64::consts::FRAC_PI_2),
+                clockwise: false,
+            };
+            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
+            let mut rows = std::vec::Vec::new();
+            for _ in 0..3000 {
+                let input = l.input();
+                let tau = l.controller.step(&input).value();
+                assert!(l.controller.fault().is_none());
+                let mut sig = [T::of(0.0); 8];
+                l.controller.read_signals(&mut sig);
+                assert!(sig[7] == T::of(0.0), "the bound on ξ acted at t = {:?}", input.t);
+                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
+                l.advance(Command::Torque(tau)).unwrap();
+            }
+            rows
+        }
+        let (a, b) = (run::<f64>(), run::<f32>());
+        let (state, commands) = (worst_deviation(&a, &b, 0..5), worst_deviation(&a, &b, 5..15));
+        std::println!("f32 vs f64: state {state:?}, commands and signals {commands:?}");
+        assert!(state.0 < 1e-4 && commands.0 < 1e-3, "(deviation, column): state {state:?}, commands and signals {commands:?}");
     }
 }

@@ -24,20 +24,22 @@
 //! one ulp of 1), so it is exact to rounding everywhere and smooth through 0.
 
 use crate::kinematics::Pose;
+use crate::real::{self, Real};
 use crate::reference::RefPoint;
 use nalgebra::Vector2;
 
 use super::kinematic::TrackingError;
 
-/// `sin x / x`, and 1 at `x = 0`: exact to rounding for every `x` (Taylor series
-/// `1 − x²/6 + x⁴/120` for `|x| < 10⁻³`, whose truncation error `< x⁶/5040` is below `10⁻²¹`).
+/// `sin x / x`, and 1 at `x = 0`: exact to rounding for every `x`, in f64 and so in f32 too
+/// (Taylor series `1 − x²/6 + x⁴/120` for `|x| < 10⁻³`, whose truncation error `< x⁶/5040` is
+/// below `10⁻²¹`).
 #[inline]
-pub fn sinc(x: f64) -> f64 {
-    if x.abs() < 1e-3 {
+pub fn sinc<T: Real>(x: T) -> T {
+    if x.abs() < T::of(1e-3) {
         let x2 = x * x;
-        1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
+        T::of(1.0) - x2 / T::of(6.0) * (T::of(1.0) - x2 / T::of(20.0))
     } else {
-        libm::sin(x) / x
+        real::sin(x) / x
     }
 }
 
@@ -52,29 +54,30 @@ pub fn sinc(x: f64) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct RamseteGains {
+pub struct RamseteGains<T: Real = f64> {
     /// `b`, rad²/m² (> 0): the cross-track gain, like a proportional term — the yaw-rate
     /// correction is `b v_r sinc(e_θ) e_y`, and `b` sets the speed-dependent part of `k`; the
     /// linearised cross-track loop has natural frequency `v_r √b`. Default 16 (WPILib: 2).
-    pub b: f64,
+    pub b: T,
     /// `ζ`, 1/rad (> 0; WPILib recommends 0 < ζ < 1): the damping ratio of the linearised
     /// error loop, `k = 2ζ √(ω_r² + b v_r²)`. Default 0.7 (WPILib: 0.7).
-    pub zeta: f64,
+    pub zeta: T,
 }
 
-impl RamseteGains {
+impl RamseteGains<f64> {
     /// WPILib's defaults, `b = 2 rad²/m²`, `ζ = 0.7 1/rad` (tested by WPILib "when all units are
-    /// in meters", on FRC robots at several m/s).
+    /// in meters", on FRC robots at several m/s). In f64 (a `const` cannot convert a literal
+    /// into a generic `T`); for f32, `RamseteGains { b: 2.0_f32, zeta: 0.7 }`.
     pub const WPILIB: RamseteGains = RamseteGains { b: 2.0, zeta: 0.7 };
 }
 
-impl Default for RamseteGains {
+impl<T: Real> Default for RamseteGains<T> {
     fn default() -> Self {
-        Self { b: 16.0, zeta: 0.7 }
+        Self { b: T::of(16.0), zeta: T::of(0.7) }
     }
 }
 
-impl crate::params::Validate for RamseteGains {
+impl<T: Real> crate::params::Validate for RamseteGains<T> {
     /// `b` and `zeta` finite and > 0.
     fn validate(&self, report: &mut dyn FnMut(crate::params::Violation)) {
         crate::params::check_positive("b", self.b, report);
@@ -84,34 +87,34 @@ impl crate::params::Validate for RamseteGains {
 
 /// What the law computes at a tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RamseteOutput {
+pub struct RamseteOutput<T: Real = f64> {
     /// Tracking error (S-18).
-    pub error: TrackingError,
+    pub error: TrackingError<T>,
     /// The time-varying gain `k = 2ζ √(ω_r² + b v_r²)`, 1/s.
-    pub k: f64,
+    pub k: T,
     /// Velocity command `v_c = (v m/s, ω rad/s)`.
-    pub v_c: Vector2<f64>,
+    pub v_c: Vector2<T>,
 }
 
-impl RamseteGains {
+impl<T: Real> RamseteGains<T> {
     /// The gain `k = 2ζ √(ω_r² + b v_r²)`, 1/s, for reference velocities `v_r`, `ω_r`.
     #[inline]
-    pub fn k(&self, v_r: f64, omega_r: f64) -> f64 {
-        2.0 * self.zeta * libm::sqrt(omega_r * omega_r + self.b * v_r * v_r)
+    pub fn k(&self, v_r: T, omega_r: T) -> T {
+        T::of(2.0) * self.zeta * real::sqrt(omega_r * omega_r + self.b * v_r * v_r)
     }
 
     /// The law's Lyapunov function `V = (b/2)(e_x² + e_y²) + e_θ²/2` (rad²; module docs).
     #[inline]
-    pub fn lyapunov(&self, e: &TrackingError) -> f64 {
-        0.5 * self.b * (e.x * e.x + e.y * e.y) + 0.5 * e.theta * e.theta
+    pub fn lyapunov(&self, e: &TrackingError<T>) -> T {
+        T::of(0.5) * self.b * (e.x * e.x + e.y * e.y) + T::of(0.5) * e.theta * e.theta
     }
 
     /// Evaluates the law at a measured pose against the reference.
     #[inline]
-    pub fn evaluate(&self, pose: &Pose, r: &RefPoint) -> RamseteOutput {
+    pub fn evaluate(&self, pose: &Pose<T>, r: &RefPoint<T>) -> RamseteOutput<T> {
         let e = TrackingError::between(pose, &r.pose);
         let k = self.k(r.v, r.omega);
-        let v_c = Vector2::new(r.v * libm::cos(e.theta) + k * e.x, r.omega + k * e.theta + self.b * r.v * sinc(e.theta) * e.y);
+        let v_c = Vector2::new(r.v * real::cos(e.theta) + k * e.x, r.omega + k * e.theta + self.b * r.v * sinc(e.theta) * e.y);
         RamseteOutput { error: e, k, v_c }
     }
 }
@@ -119,20 +122,20 @@ impl RamseteGains {
 /// The RAMSETE law as a [`Controller`](super::Controller): it returns
 /// [`Command::Velocity`](super::Command::Velocity), tracked by the wheel loops.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Ramsete {
+pub struct Ramsete<T: Real = f64> {
     /// The gains.
-    pub gains: RamseteGains,
-    last: RamseteOutput,
+    pub gains: RamseteGains<T>,
+    last: RamseteOutput<T>,
 }
 
-impl Ramsete {
+impl<T: Real> Ramsete<T> {
     /// A RAMSETE controller with the given gains.
-    pub fn new(gains: RamseteGains) -> Self {
+    pub fn new(gains: RamseteGains<T>) -> Self {
         Self { gains, last: RamseteOutput::default() }
     }
 
     /// What the last step computed.
-    pub fn last(&self) -> &RamseteOutput {
+    pub fn last(&self) -> &RamseteOutput<T> {
         &self.last
     }
 }
@@ -143,9 +146,9 @@ const SIGNALS: [super::Signal; 2] = [
     super::Signal { name: "ramsete_lyapunov_rad2", unit: "rad²", description: "V = (b/2)(e_x² + e_y²) + e_θ²/2" },
 ];
 
-impl super::Controller for Ramsete {
+impl<T: Real> super::Controller<T> for Ramsete<T> {
     #[inline]
-    fn step(&mut self, input: &super::ControlInput) -> super::Command {
+    fn step(&mut self, input: &super::ControlInput<T>) -> super::Command<T> {
         self.last = self.gains.evaluate(&input.pose, &input.reference);
         super::Command::Velocity(self.last.v_c)
     }
@@ -154,7 +157,7 @@ impl super::Controller for Ramsete {
         self.last = RamseteOutput::default();
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 
@@ -162,7 +165,7 @@ impl super::Controller for Ramsete {
         &SIGNALS
     }
 
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         out[0] = self.last.k;
         out[1] = self.gains.lyapunov(&self.last.error);
     }
@@ -268,5 +271,90 @@ mod tests {
             n += 1;
         });
         assert_eq!(&keys[..n], &["b", "zeta"]);
+    }
+
+    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
+    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
+    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
+        assert_eq!(a.len(), b.len());
+        let mut worst = (0.0_f64, cols.start);
+        for j in cols {
+            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
+            for (ra, rb) in a.iter().zip(b) {
+                let d = (ra[j] - rb[j]).abs() / scale;
+                if d > worst.0 || d.is_nan() {
+                    worst = (d, j);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The values as f64, in order (exactly `N` of them).
+    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
+        let mut r = [f64::NAN; N];
+        let mut n = 0;
+        for x in xs {
+            r[n] = x.to_f64();
+            n += 1;
+        }
+        assert_eq!(n, N);
+        r
+    }
+
+    /// The f32 instance against the f64 one on the same 200 inputs, made by hand (RAMSETE
+    /// commands velocities, which the on-chip loop does not take): reference points of a circle,
+    /// poses displaced from them by body-frame errors of up to 0.3 m and 0.6 rad, every tenth
+    /// with `e_θ = 0` and every tenth with `|e_θ| < 10⁻³` (the Taylor branch of [`sinc`]). The
+    /// inputs are made in f64 and rounded to f32, so both see the same input to f32 precision.
+    ///
+    /// Tolerance: 1e-5 of each column's scale `1 + max |x|`. There is no state, so nothing
+    /// accumulates: one evaluation rounds a handful of times at f32's `u = 6e-8` (the error
+    /// `T_e (q_r − q)` loses the positions' absolute precision, ~2 u × 2.5 m), and the gains
+    /// (`k = 2ζ√(ω_r² + b v_r²) ≈ 2.8`, `b v_r = 8`) scale it by ~10. Measured: 4e-7, a margin
+    /// of 25.
+    #[test]
+    fn f32_instance_agrees_with_f64_on_given_inputs() {
+        fn input<T: Real>(k: usize) -> super::super::ControlInput<T> {
+            let circle = Circle { centre: [0.5, -0.3], radius: 2.0, speed: 0.5, start_angle: 0.0, clockwise: false };
+            let t = 0.05 * k as f64;
+            let r = circle.eval(t);
+            let kf = k as f64;
+            let (ex, ey) = (0.3 * libm::cos(0.7 * kf), -0.2 * libm::sin(0.3 * kf));
+            let eth = match k % 10 {
+                0 => 0.0,
+                1 => 8e-4 * libm::sin(kf),
+                _ => 0.6 * libm::sin(0.5 * kf),
+            };
+            let th = r.pose.theta - eth;
+            let (s, c) = libm::sincos(th);
+            let pose = Pose::new(r.pose.x - (c * ex - s * ey), r.pose.y - (s * ex + c * ey), th);
+            let p = |q: Pose| Pose::new(T::of(q.x), T::of(q.y), T::of(q.theta));
+            let reference = RefPoint {
+                pose: p(r.pose),
+                v: T::of(r.v),
+                omega: T::of(r.omega),
+                v_dot: T::of(r.v_dot),
+                omega_dot: T::of(r.omega_dot),
+                v_ddot: T::of(r.v_ddot),
+            };
+            super::super::ControlInput { t: T::of(t), dt: T::of(0.05), pose: p(pose), nu: Vector2::zeros(), reference }
+        }
+        fn run<T: Real>() -> std::vec::Vec<[f64; 4]> {
+            use super::super::Controller;
+            let mut c = Ramsete::new(RamseteGains::<T>::default());
+            let mut rows = std::vec::Vec::new();
+            for k in 0..200 {
+                let v_c = c.step(&input::<T>(k)).value();
+                let mut sig = [T::of(0.0); 2];
+                c.read_signals(&mut sig);
+                rows.push(row(v_c.iter().copied().chain(sig)));
+            }
+            rows
+        }
+        let (a, b) = (run::<f64>(), run::<f32>());
+        let worst = worst_deviation(&a, &b, 0..4);
+        std::println!("f32 vs f64: {worst:?}");
+        assert!(worst.0 < 1e-5, "(deviation, column): {worst:?}");
     }
 }

@@ -51,38 +51,46 @@
 
 use super::{Command, ControlInput, Controller, KinematicLaw, Signal, TrackingError};
 use crate::params::{check_positive, RobotParams, Validate, Violation};
+use crate::real::Real;
 use nalgebra::Vector2;
 
 /// Gains of sliding-mode tracking (`[controller.params]` of `kind = "sliding_mode"`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct SmcGains {
+pub struct SmcGains<T: Real = f64> {
     /// `k_x`, 1/s: along-track gain of `s₁` (Kanayama's `K_x`). Default 2.
-    pub kx: f64,
+    pub kx: T,
     /// `k_y`, 1/m²: lateral-error gain of `s₂`, scaled by `v_r` (Kanayama's `K_y`; the
     /// linearised lateral loop has natural frequency `v_r √k_y`). Default 16.
-    pub ky: f64,
+    pub ky: T,
     /// `k_θ`, 1/m: heading-error gain of `s₂`, scaled by `v_r` (Kanayama's `K_θ`). Default
     /// 8 = 2√k_y (critical damping of the linearised lateral loop).
-    pub ktheta: f64,
+    pub ktheta: T,
     /// `Q = (q[0] m/s², q[1] rad/s²)`: reaching-law switching gains (the rate at which `|s|`
     /// falls outside the boundary layer). Default `[0.5, 1.0]`.
-    pub q: [f64; 2],
+    pub q: [T; 2],
     /// `P = diag(p[0], p[1])`, 1/s: reaching-law proportional gains. Default `[5, 5]`.
-    pub p: [f64; 2],
+    pub p: [T; 2],
     /// Boundary-layer widths `φ = (phi[0] m/s, phi[1] rad/s)` of `sat(s/φ)`: inside,
     /// `ṡ = −(Q/φ + P) s` (default: 30 1/s on both). Default `[0.02, 0.04]`.
-    pub phi: [f64; 2],
+    pub phi: [T; 2],
 }
 
-impl Default for SmcGains {
+impl<T: Real> Default for SmcGains<T> {
     fn default() -> Self {
-        Self { kx: 2.0, ky: 16.0, ktheta: 8.0, q: [0.5, 1.0], p: [5.0, 5.0], phi: [0.02, 0.04] }
+        Self {
+            kx: T::of(2.0),
+            ky: T::of(16.0),
+            ktheta: T::of(8.0),
+            q: [T::of(0.5), T::of(1.0)],
+            p: [T::of(5.0), T::of(5.0)],
+            phi: [T::of(0.02), T::of(0.04)],
+        }
     }
 }
 
-impl Validate for SmcGains {
+impl<T: Real> Validate for SmcGains<T> {
     /// Every gain finite and > 0.
     fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("kx", self.kx, report);
@@ -99,28 +107,29 @@ impl Validate for SmcGains {
 
 /// What the law computes at one tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SmcOutput {
+pub struct SmcOutput<T: Real = f64> {
     /// Body-frame tracking error.
-    pub error: TrackingError,
+    pub error: TrackingError<T>,
     /// Kanayama's velocity command `v_c` (the robot's velocity on `s = 0`), (m/s, rad/s).
-    pub v_c: Vector2<f64>,
+    pub v_c: Vector2<T>,
     /// Sliding surfaces `(s₁ m/s, s₂ rad/s)` = `v_c − ν`.
-    pub s: Vector2<f64>,
+    pub s: Vector2<T>,
     /// `sat(s/φ)` per surface (±1 outside the boundary layer).
-    pub sat: Vector2<f64>,
+    pub sat: Vector2<T>,
     /// Commanded acceleration `(v̇* m/s², ω̇* rad/s²)`.
-    pub accel: Vector2<f64>,
+    pub accel: Vector2<T>,
 }
 
-impl SmcGains {
+impl<T: Real> SmcGains<T> {
     /// Sliding surfaces and commanded acceleration at a measured pose and velocity `nu`
     /// (module docs).
     #[inline]
-    pub fn evaluate(&self, pose: &crate::kinematics::Pose, nu: Vector2<f64>, r: &crate::reference::RefPoint) -> SmcOutput {
+    pub fn evaluate(&self, pose: &crate::kinematics::Pose<T>, nu: Vector2<T>, r: &crate::reference::RefPoint<T>) -> SmcOutput<T> {
         let law = KinematicLaw { kx: self.kx, ky: self.ky, ktheta: self.ktheta };
         let k = law.evaluate(pose, nu, r);
         let s = k.v_c - nu;
-        let sat = Vector2::new((s[0] / self.phi[0]).clamp(-1.0, 1.0), (s[1] / self.phi[1]).clamp(-1.0, 1.0));
+        let (lo, hi) = (T::of(-1.0), T::of(1.0));
+        let sat = Vector2::new((s[0] / self.phi[0]).clamp(lo, hi), (s[1] / self.phi[1]).clamp(lo, hi));
         let rr = Vector2::new(self.q[0] * sat[0] + self.p[0] * s[0], self.q[1] * sat[1] + self.p[1] * s[1]);
         SmcOutput { error: k.error, v_c: k.v_c, s, sat, accel: k.v_c_dot + rr }
     }
@@ -128,12 +137,12 @@ impl SmcGains {
 
 /// The sliding-mode controller (stateless but for what the last step computed).
 #[derive(Clone, Debug, PartialEq)]
-pub struct SlidingMode {
+pub struct SlidingMode<T: Real = f64> {
     /// Gains.
-    pub gains: SmcGains,
+    pub gains: SmcGains<T>,
     /// What the controller believes the robot is (M̂, V̂, F̂, B̄).
-    pub model: RobotParams,
-    last: SmcOutput,
+    pub model: RobotParams<T>,
+    last: SmcOutput<T>,
     fault: Option<&'static str>,
 }
 
@@ -147,20 +156,20 @@ const SIGNALS: [Signal; 6] = [
     Signal { name: "smc_omegadot_radps2", unit: "rad/s²", description: "commanded yaw acceleration ω̇*" },
 ];
 
-impl SlidingMode {
+impl<T: Real> SlidingMode<T> {
     /// A controller with the given gains and nominal model.
-    pub fn new(gains: SmcGains, model: RobotParams) -> Self {
+    pub fn new(gains: SmcGains<T>, model: RobotParams<T>) -> Self {
         Self { gains, model, last: SmcOutput::default(), fault: None }
     }
 
     /// What the law computed at the last step.
-    pub fn output(&self) -> &SmcOutput {
+    pub fn output(&self) -> &SmcOutput<T> {
         &self.last
     }
 }
 
-impl Controller for SlidingMode {
-    fn step(&mut self, input: &ControlInput) -> Command {
+impl<T: Real> Controller<T> for SlidingMode<T> {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
         let o = self.gains.evaluate(&input.pose, input.nu, &input.reference);
         let tau = crate::dynamics::computed_torque(&self.model, input.nu, o.accel);
         if !(tau[0].is_finite() && tau[1].is_finite()) {
@@ -175,7 +184,7 @@ impl Controller for SlidingMode {
         self.fault = None;
     }
 
-    fn velocity_command(&self) -> Option<Vector2<f64>> {
+    fn velocity_command(&self) -> Option<Vector2<T>> {
         Some(self.last.v_c)
     }
 
@@ -183,7 +192,7 @@ impl Controller for SlidingMode {
         &SIGNALS
     }
 
-    fn read_signals(&self, out: &mut [f64]) {
+    fn read_signals(&self, out: &mut [T]) {
         let o = &self.last;
         out.copy_from_slice(&[o.s[0], o.s[1], o.sat[0], o.sat[1], o.accel[0], o.accel[1]]);
     }
@@ -261,5 +270,78 @@ mod tests {
             n += 1;
         });
         assert_eq!(&keys[..n], &["ky", "phi[0]"]);
+    }
+
+    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
+    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
+    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
+        assert_eq!(a.len(), b.len());
+        let mut worst = (0.0_f64, cols.start);
+        for j in cols {
+            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
+            for (ra, rb) in a.iter().zip(b) {
+                let d = (ra[j] - rb[j]).abs() / scale;
+                if d > worst.0 || d.is_nan() {
+                    worst = (d, j);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The values as f64, in order (exactly `N` of them).
+    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
+        let mut r = [f64::NAN; N];
+        let mut n = 0;
+        for x in xs {
+            r[n] = x.to_f64();
+            n += 1;
+        }
+        assert_eq!(n, N);
+        r
+    }
+
+    /// The f32 instance against the f64 one on the same closed loop
+    /// ([`ClosedLoop`](crate::closed_loop::ClosedLoop), ideal actuators, RK4): a circle started
+    /// 0.3 m off (the surfaces start outside their boundary layers and enter them), a true robot
+    /// 3 kg heavier than the model, 3 s at 1 kHz.
+    ///
+    /// Tolerance, relative to each column's scale `1 + max |x|`: 1e-4 for the state, 1e-3 for the
+    /// torques and signals. f32 rounds at `u = 6e-8`; over 3000 ticks the rounding accumulates
+    /// in the state to ~100 u (the loop is contracting), and the law multiplies state
+    /// deviations by its gains (`Q/φ + P` = 30 1/s inside the layer, `K_y`, …), so the commands
+    /// deviate ~10× more. Measured: 3e-6 (state), 7e-5 (torques, signals): a margin above 10,
+    /// while a wrong term or literal gives ≥ 1e-2.
+    #[test]
+    fn f32_instance_agrees_with_f64_on_a_closed_loop() {
+        fn run<T: Real>() -> std::vec::Vec<[f64; 13]> {
+            let model = RobotParams::<T>::default();
+            let truth = RobotParams { platform_mass: T::of(20.0), ..model };
+            let c = SlidingMode::new(SmcGains::default(), model);
+            let circle = crate::reference::Circle {
+                centre: [T::of(0.0); 2],
+                radius: T::of(2.0),
+                speed: T::of(0.5),
+                start_angle: T::of(-core::f64::consts::FRAC_PI_2),
+                clockwise: false,
+            };
+            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
+            let mut rows = std::vec::Vec::new();
+            for _ in 0..3000 {
+                let input = l.input();
+                let tau = l.controller.step(&input).value();
+                let mut sig = [T::of(0.0); 6];
+                l.controller.read_signals(&mut sig);
+                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
+                l.advance(Command::Torque(tau)).unwrap();
+            }
+            rows
+        }
+        let (a, b) = (run::<f64>(), run::<f32>());
+        assert!(a[0][9].abs() == 1.0 && a[2999][9].abs() < 1.0, "s₁ must start outside its layer and end inside");
+        let (state, commands) = (worst_deviation(&a, &b, 0..5), worst_deviation(&a, &b, 5..13));
+        std::println!("f32 vs f64: state {state:?}, commands and signals {commands:?}");
+        assert!(state.0 < 1e-4 && commands.0 < 1e-3, "(deviation, column): state {state:?}, commands and signals {commands:?}");
     }
 }

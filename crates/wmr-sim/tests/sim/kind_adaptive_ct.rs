@@ -50,7 +50,7 @@ fn estimates_converge_to_the_true_robot_on_study_eight() {
     let rec = &runs[0];
     let rms = after_transient(rec);
     let truth = theta_of(&study_robot());
-    let nominal = theta_of(&RobotParams::default());
+    let nominal = theta_of(&RobotParams::<f64>::default());
     // Sanity of the closed forms: the payload and friction make every parameter differ from
     // the nominal model's by more than the 5 % band.
     for i in 0..5 {
