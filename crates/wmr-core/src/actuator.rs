@@ -4,7 +4,7 @@
 //! `|u| ≤ U_max`. With `L_a = 0` the current is algebraic, `i = (u − K_b N φ̇)/R_a`.
 
 use crate::params::{check_positive, Validate, Violation};
-use crate::real::Real;
+use crate::real::{self, Real};
 
 /// Parameters of one geared DC motor (both wheels use the same motor).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,7 +45,7 @@ impl<T: Real> DcMotor<T> {
     /// Applied voltage after the supply limit, V.
     #[inline]
     pub fn clip(&self, u: T) -> T {
-        u.clamp(-self.voltage_limit, self.voltage_limit)
+        real::clamp(u, -self.voltage_limit, self.voltage_limit)
     }
 
     /// Wheel torque `η N K_t i` for armature current `i`, N·m.
@@ -76,7 +76,7 @@ impl<T: Real> DcMotor<T> {
     /// Whether the armature current is a state (`L_a > 0`) or algebraic (`L_a = 0`).
     #[inline]
     pub fn has_inductance(&self) -> bool {
-        self.inductance > T::of(0.0)
+        self.inductance > T::zero()
     }
 
     /// The nominal inverse model that lets a torque-commanding controller drive the motor (§5):
@@ -99,13 +99,13 @@ impl<T: Real> DcMotor<T> {
     /// Reports every out-of-range parameter.
     pub fn validate(&self, report: &mut dyn FnMut(Violation)) {
         check_positive("resistance", self.resistance, report);
-        if !(self.inductance.is_finite() && self.inductance >= T::of(0.0)) {
+        if !(self.inductance.is_finite() && self.inductance >= T::zero()) {
             report(Violation { key: "inductance", value: self.inductance.to_f64(), expected: "a finite number >= 0" });
         }
         check_positive("torque_constant", self.torque_constant, report);
         check_positive("back_emf_constant", self.back_emf_constant, report);
         check_positive("gear_ratio", self.gear_ratio, report);
-        if !(self.efficiency > T::of(0.0) && self.efficiency <= T::of(1.0)) {
+        if !(self.efficiency > T::zero() && self.efficiency <= T::one()) {
             report(Violation { key: "efficiency", value: self.efficiency.to_f64(), expected: "a number in (0, 1]" });
         }
         check_positive("voltage_limit", self.voltage_limit, report);

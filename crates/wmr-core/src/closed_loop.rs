@@ -195,6 +195,9 @@ impl SeedLine {
     pub const NN_SEED: u64 = 1;
     /// Half-width of the NN's initial `V̂` (`network.init_scale`).
     pub const NN_INIT_SCALE: f64 = 1.0;
+    /// Initial pose `[x m, y m, θ rad]` of point A: the scenario file's 0.5236 rad, not π/6.
+    #[allow(clippy::approx_constant)]
+    pub const START: [f64; 3] = [0.0, -0.5, 0.5236];
 
     /// The robot (true plant and nominal model).
     pub fn robot<T: Real>() -> RobotParams<T> {
@@ -225,7 +228,8 @@ impl SeedLine {
 
     /// The closed loop of `controller` on this experiment, at `t = 0`.
     pub fn closed_loop<T: Real, C: Controller<T>>(controller: C) -> ClosedLoop<T, PreparedLine<T>, C> {
-        let start = Pose::new(T::zero(), T::of(-0.5), T::of(0.5236));
+        let [x, y, theta] = Self::START.map(T::of);
+        let start = Pose::new(x, y, theta);
         ClosedLoop::new(Self::robot(), Self::reference(), controller, start, Vector2::zeros(), T::of(Self::CONTROL_PERIOD), 1)
     }
 }
@@ -284,7 +288,7 @@ mod tests {
         }
         let mut l = SeedLine::closed_loop::<f64, _>(Nan);
         match l.tick() {
-            Err(LoopFault::Diverged { t, state }) => assert_eq!((t, state), (0.0, [0.0, -0.5, 0.5236, 0.0, 0.0])),
+            Err(LoopFault::Diverged { t, state }) => assert_eq!((t, state), (0.0, [0.0, -0.5, SeedLine::START[2], 0.0, 0.0])),
             other => panic!("{other:?}"),
         }
     }

@@ -54,14 +54,14 @@ validate_by_inherent!(Friction<T>, RobotParams<T>);
 
 /// Checks `value` is finite and `> 0`, reporting a [`Violation`] otherwise.
 pub fn check_positive<T: Real>(key: &'static str, value: T, report: &mut dyn FnMut(Violation)) {
-    if !(value.is_finite() && value > T::of(0.0)) {
+    if !(value.is_finite() && value > T::zero()) {
         report(Violation { key, value: value.to_f64(), expected: "a finite number > 0" });
     }
 }
 
 /// Checks `value` is finite and `≥ 0`, reporting a [`Violation`] otherwise.
 pub fn check_non_negative<T: Real>(key: &'static str, value: T, report: &mut dyn FnMut(Violation)) {
-    if !(value.is_finite() && value >= T::of(0.0)) {
+    if !(value.is_finite() && value >= T::zero()) {
         report(Violation { key, value: value.to_f64(), expected: "a finite number >= 0" });
     }
 }
@@ -89,7 +89,7 @@ pub struct Friction<T: Real = f64> {
 
 impl<T: Real> Default for Friction<T> {
     fn default() -> Self {
-        Self { viscous: T::of(0.0), coulomb: T::of(0.0), smoothing: T::of(0.1) }
+        Self { viscous: T::zero(), coulomb: T::zero(), smoothing: T::of(0.1) }
     }
 }
 
@@ -102,7 +102,7 @@ impl<T: Real> Friction<T> {
 
     /// Whether this friction model dissipates nothing (`b = c = 0`).
     pub fn is_zero(&self) -> bool {
-        self.viscous == T::of(0.0) && self.coulomb == T::of(0.0)
+        self.viscous == T::zero() && self.coulomb == T::zero()
     }
 
     /// Reports every out-of-range coefficient.

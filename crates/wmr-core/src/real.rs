@@ -3,7 +3,7 @@
 //!
 //! Everything in the core that computes is generic over [`Real`]: the parameters
 //! ([`RobotParams<T>`](crate::params::RobotParams)), the model, the references, the
-//! [`Controller<T>`](crate::control::Controller) trait and the seed's three controllers. Each
+//! [`Controller<T>`](crate::control::Controller) trait and every controller. Each
 //! generic type defaults to `f64`, so `RobotParams` *is* `RobotParams<f64>` and code written for
 //! the f64 core reads the same.
 //!
@@ -65,6 +65,9 @@ pub trait Real: RealField + Copy + Default + Debug + Sum + Send + Sync + 'static
     fn libm_erfc(self) -> Self;
     /// libm's `remainder(self, y)` (IEEE remainder, quotient rounded to nearest) of this precision.
     fn libm_remainder(self, y: Self) -> Self;
+    /// The primitive's `clamp` (`f64::clamp`: branch-free `max`/`min`; panics if `lo > hi` or
+    /// either is NaN; a NaN `self` stays NaN).
+    fn prim_clamp(self, lo: Self, hi: Self) -> Self;
 }
 
 macro_rules! impl_real {
@@ -118,6 +121,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn libm_remainder(self, y: Self) -> Self {
                 libm::$remainder(self, y)
+            }
+            #[inline(always)]
+            fn prim_clamp(self, lo: Self, hi: Self) -> Self {
+                <$t>::clamp(self, lo, hi)
             }
         }
     };
@@ -184,6 +191,15 @@ pub fn erfc<T: Real>(x: T) -> T {
 #[inline(always)]
 pub fn remainder<T: Real>(x: T, y: T) -> T {
     x.libm_remainder(y)
+}
+
+/// `x` clamped to `[lo, hi]`: the primitive's `clamp`, which compiles to `max`/`min` (nalgebra's
+/// `RealField::clamp`, which `x.clamp(lo, hi)` on a generic `T` would call, branches, and cost
+/// the clamping controllers 3–6 % of their speed). Panics if `lo > hi` or either is NaN, as
+/// `f64::clamp` does: callers pass validated bounds.
+#[inline(always)]
+pub fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    x.prim_clamp(lo, hi)
 }
 
 #[cfg(test)]

@@ -69,8 +69,8 @@ impl<T: Real> FlatOutput<T> {
         let [xddd, yddd] = self.d3;
         let v2 = xd * xd + yd * yd;
         let v = real::sqrt(v2);
-        if v2 == T::of(0.0) {
-            return RefPoint { pose: Pose::new(self.p[0], self.p[1], T::of(0.0)), ..RefPoint::default() };
+        if v2 == T::zero() {
+            return RefPoint { pose: Pose::new(self.p[0], self.p[1], T::zero()), ..RefPoint::default() };
         }
         let cross = xd * ydd - yd * xdd;
         let dot = xd * xdd + yd * ydd;
@@ -111,10 +111,10 @@ fn line_point<T: Real>(l: &Line<T>, t: T, s: T, c: T, theta: T) -> RefPoint<T> {
     RefPoint {
         pose: Pose::new(l.start[0] + l.speed * t * c, l.start[1] + l.speed * t * s, theta),
         v: l.speed,
-        omega: T::of(0.0),
-        v_dot: T::of(0.0),
-        omega_dot: T::of(0.0),
-        v_ddot: T::of(0.0),
+        omega: T::zero(),
+        v_dot: T::zero(),
+        omega_dot: T::zero(),
+        v_ddot: T::zero(),
     }
 }
 

@@ -116,9 +116,9 @@ impl<T: Real> Default for AdaptiveGains<T> {
         Self {
             k4: [T::of(10.0), T::of(10.0)],
             gamma: [T::of(50000.0), T::of(300.0), T::of(600.0), T::of(0.04), T::of(1.2)],
-            theta_min: [T::of(5.0), T::of(0.2), T::of(-5.0), T::of(0.0), T::of(0.0)],
-            theta_max: [T::of(100.0), T::of(10.0), T::of(5.0), T::of(0.5), T::of(1.0)],
-            cross_weight: T::of(1.0),
+            theta_min: [T::of(5.0), T::of(0.2), T::of(-5.0), T::zero(), T::zero()],
+            theta_max: [T::of(100.0), T::of(10.0), T::of(5.0), T::of(0.5), T::one()],
+            cross_weight: T::one(),
         }
     }
 }
@@ -224,7 +224,7 @@ impl<T: Real> Controller<T> for AdaptiveComputedTorque<T> {
         // θ̂ ← clamp_box(θ̂ + T_c Γ Yᵀ e_c).
         for (i, th) in self.theta.iter_mut().enumerate() {
             let grad = y[0][i] * e_c[0] + y[1][i] * e_c[1];
-            *th = (*th + input.dt * g.gamma[i] * grad).clamp(g.theta_min[i], g.theta_max[i]);
+            *th = real::clamp(*th + input.dt * g.gamma[i] * grad, g.theta_min[i], g.theta_max[i]);
         }
         self.last = k;
         Command::Torque(tau)
@@ -469,20 +469,20 @@ mod tests {
             let truth = RobotParams { platform_mass: T::of(21.0), friction, ..model };
             let c = AdaptiveComputedTorque::new(KinematicLaw::default(), AdaptiveGains::default(), model).unwrap();
             let circle = crate::reference::Circle {
-                centre: [T::of(0.0); 2],
+                centre: [T::zero(); 2],
                 radius: T::of(2.0),
                 speed: T::of(0.5),
                 start_angle: T::of(-core::f64::consts::FRAC_PI_2),
                 clockwise: false,
             };
-            let pose = Pose::new(T::of(0.0), T::of(-2.05), T::of(0.05));
+            let pose = Pose::new(T::zero(), T::of(-2.05), T::of(0.05));
             let nu = Vector2::new(T::of(0.5), T::of(0.25));
             let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, nu, T::of(1e-3), 1);
             let mut rows = std::vec::Vec::new();
             for _ in 0..3000 {
                 let input = l.input();
                 let tau = l.controller.step(&input).value();
-                let mut sig = [T::of(0.0); 6];
+                let mut sig = [T::zero(); 6];
                 l.controller.read_signals(&mut sig);
                 rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..N_THETA].iter().copied())));
                 l.advance(Command::Torque(tau)).unwrap();

@@ -42,7 +42,7 @@
 
 use super::{Command, ControlInput, Controller, KinematicLaw, KinematicOutput, Signal};
 use crate::params::{check_positive, RobotParams, Validate, Violation};
-use crate::real::Real;
+use crate::real::{self, Real};
 use nalgebra::Vector2;
 
 /// Gains of computed torque with integral action (`[controller.params.gains]` of
@@ -168,7 +168,7 @@ impl<T: Real> Controller<T> for ComputedTorquePi<T> {
         let mut tau_cmd = tau;
         self.saturated = false;
         if let Some(l) = g.torque_limit {
-            tau_cmd = tau.map(|t| t.clamp(-l, l));
+            tau_cmd = tau.map(|t| real::clamp(t, -l, l));
             if tau_cmd != tau {
                 self.saturated = true;
                 // u_sat − u = M̂⁻¹ B̄ (τ_sat − τ).
@@ -180,7 +180,7 @@ impl<T: Real> Controller<T> for ComputedTorquePi<T> {
         }
         self.z_used = self.z;
         let z = self.z + z_dot * input.dt;
-        self.z = Vector2::new(z[0].clamp(-g.z_max[0], g.z_max[0]), z[1].clamp(-g.z_max[1], g.z_max[1]));
+        self.z = Vector2::new(real::clamp(z[0], -g.z_max[0], g.z_max[0]), real::clamp(z[1], -g.z_max[1], g.z_max[1]));
         self.last = k;
         Command::Torque(tau_cmd)
     }
@@ -207,7 +207,7 @@ impl<T: Real> Controller<T> for ComputedTorquePi<T> {
         out[1] = z[1];
         out[2] = self.gains.ki[0] * z[0];
         out[3] = self.gains.ki[1] * z[1];
-        out[4] = if self.saturated { T::of(1.0) } else { T::of(0.0) };
+        out[4] = if self.saturated { T::one() } else { T::zero() };
     }
 
     fn fault(&self) -> Option<&'static str> {
@@ -402,21 +402,21 @@ mod tests {
             let gains = CtPiGains { torque_limit: Some(T::of(1.5)), ..CtPiGains::default() };
             let c = ComputedTorquePi::new(KinematicLaw::default(), gains, model);
             let circle = crate::reference::Circle {
-                centre: [T::of(0.0); 2],
+                centre: [T::zero(); 2],
                 radius: T::of(2.0),
                 speed: T::of(0.5),
                 start_angle: T::of(-core::f64::consts::FRAC_PI_2),
                 clockwise: false,
             };
-            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
             let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
             let (mut rows, mut saturated) = (std::vec::Vec::new(), 0);
             for _ in 0..3000 {
                 let input = l.input();
                 let tau = l.controller.step(&input).value();
-                let mut sig = [T::of(0.0); 5];
+                let mut sig = [T::zero(); 5];
                 l.controller.read_signals(&mut sig);
-                saturated += usize::from(sig[4] == T::of(1.0));
+                saturated += usize::from(sig[4] == T::one());
                 rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..4].iter().copied())));
                 l.advance(Command::Torque(tau)).unwrap();
             }

@@ -162,9 +162,9 @@ impl<T: Real> DflGains<T> {
         let ut = u.dot(&t);
         let un = u.dot(&n);
         // The bound: |ξ| stays ≥ xi_min with the sign of ξ.
-        let sign = if xi < T::of(0.0) { T::of(-1.0) } else { T::of(1.0) };
-        let bounded = sign * xi <= self.xi_min && sign * ut < T::of(0.0);
-        let xi_dot = if bounded { T::of(0.0) } else { ut };
+        let sign = if xi < T::zero() { T::of(-1.0) } else { T::one() };
+        let bounded = sign * xi <= self.xi_min && sign * ut < T::zero();
+        let xi_dot = if bounded { T::zero() } else { ut };
         let omega_c = un / xi;
         let (v, w) = (nu[0], nu[1]);
         let u_dot = pr_d3 + kp.component_mul(&(pr_d1 - t * v)) + kd.component_mul(&(pr_d2 - t * xi_dot - n * (xi * w)));
@@ -188,7 +188,7 @@ impl<T: Real> DflGains<T> {
     /// (keeping the sign of `xi`).
     #[inline]
     pub fn advance_xi(&self, xi: T, xi_dot: T, dt: T) -> T {
-        let sign = if xi < T::of(0.0) { T::of(-1.0) } else { T::of(1.0) };
+        let sign = if xi < T::zero() { T::of(-1.0) } else { T::one() };
         let next = xi + dt * xi_dot;
         if sign * next < self.xi_min {
             sign * self.xi_min
@@ -226,7 +226,7 @@ const SIGNALS: [Signal; 8] = [
 impl<T: Real> DynamicFeedbackLinearization<T> {
     /// A controller with the given gains and nominal model (`ξ` is set at the first step).
     pub fn new(gains: DflGains<T>, model: RobotParams<T>) -> Self {
-        Self { gains, model, xi: T::of(0.0), started: false, last: DflOutput::default(), fault: None }
+        Self { gains, model, xi: T::zero(), started: false, last: DflOutput::default(), fault: None }
     }
 
     /// The compensator state `ξ` (m/s) for the next step.
@@ -258,7 +258,7 @@ impl<T: Real> Controller<T> for DynamicFeedbackLinearization<T> {
     }
 
     fn reset(&mut self) {
-        self.xi = T::of(0.0);
+        self.xi = T::zero();
         self.started = false;
         self.last = DflOutput::default();
         self.fault = None;
@@ -274,7 +274,7 @@ impl<T: Real> Controller<T> for DynamicFeedbackLinearization<T> {
 
     fn read_signals(&self, out: &mut [T]) {
         let o = &self.last;
-        let vals = [o.v_c[0], o.xi_dot, o.u[0], o.u[1], o.e_p[0], o.e_p[1], o.v_c_dot[1], if o.bounded { T::of(1.0) } else { T::of(0.0) }];
+        let vals = [o.v_c[0], o.xi_dot, o.u[0], o.u[1], o.e_p[0], o.e_p[1], o.v_c_dot[1], if o.bounded { T::one() } else { T::zero() }];
         out.copy_from_slice(&vals);
     }
 
@@ -471,22 +471,22 @@ mod tests {
             let truth = RobotParams { platform_mass: T::of(20.0), ..model };
             let c = DynamicFeedbackLinearization::new(DflGains::default(), model);
             let circle = crate::reference::Circle {
-                centre: [T::of(0.0); 2],
+                centre: [T::zero(); 2],
                 radius: T::of(2.0),
                 speed: T::of(0.5),
                 start_angle: T::of(-core::f64::consts::FRAC_PI_2),
                 clockwise: false,
             };
-            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
             let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
             let mut rows = std::vec::Vec::new();
             for _ in 0..3000 {
                 let input = l.input();
                 let tau = l.controller.step(&input).value();
                 assert!(l.controller.fault().is_none());
-                let mut sig = [T::of(0.0); 8];
+                let mut sig = [T::zero(); 8];
                 l.controller.read_signals(&mut sig);
-                assert!(sig[7] == T::of(0.0), "the bound on ξ acted at t = {:?}", input.t);
+                assert!(sig[7] == T::zero(), "the bound on ξ acted at t = {:?}", input.t);
                 rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
                 l.advance(Command::Torque(tau)).unwrap();
             }

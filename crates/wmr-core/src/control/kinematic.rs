@@ -54,7 +54,7 @@ impl<T: Real> TrackingError<T> {
 /// gain `ky` (1/m²).
 #[inline]
 pub fn lyapunov_v1<T: Real>(e: &TrackingError<T>, ky: T) -> T {
-    T::of(0.5) * (e.x * e.x + e.y * e.y) + (T::of(1.0) - real::cos(e.theta)) / ky
+    T::of(0.5) * (e.x * e.x + e.y * e.y) + (T::one() - real::cos(e.theta)) / ky
 }
 
 /// Gains of the kinematic law (S-19). All must be > 0.

@@ -66,7 +66,7 @@ pub struct NnWeights<T: Real = f64, const H: usize = MAX_HIDDEN> {
 /// Logistic function `1/(1 + e^{−z})`.
 #[inline]
 pub fn logistic<T: Real>(z: T) -> T {
-    T::of(1.0) / (T::of(1.0) + real::exp(-z))
+    T::one() / (T::one() + real::exp(-z))
 }
 
 impl<T: Real, const H: usize> NnWeights<T, H> {
@@ -185,7 +185,7 @@ impl<T: Real, const H: usize> NnWeights<T, H> {
 /// The network input `x = (1, v_c, ω_c, v̇_c, ω̇_c, v, ω)`.
 #[inline]
 pub fn input_vector<T: Real>(v_c: Vector2<T>, v_c_dot: Vector2<T>, nu: Vector2<T>) -> [T; NN_INPUTS] {
-    [T::of(1.0), v_c[0], v_c[1], v_c_dot[0], v_c_dot[1], nu[0], nu[1]]
+    [T::one(), v_c[0], v_c[1], v_c_dot[0], v_c_dot[1], nu[0], nu[1]]
 }
 
 /// Gains of the NN controller and its tuning laws.
@@ -363,13 +363,13 @@ impl<T: Real, const H: usize> Controller<T> for NnController<T, H> {
         let ec_norm = e_c.norm();
         let n = nw.hidden;
         let fw = g.f * dt;
-        let leak_w = T::of(1.0) - g.kappa * g.f * ec_norm * dt;
+        let leak_w = T::one() - g.kappa * g.f * ec_norm * dt;
         // The squared norms, accumulated per output (Ŵ) and per input (V̂): independent
         // chains the CPU overlaps, where one running sum over all entries was a chain of
         // 9 N_h + 2 dependent additions on the step's critical path. (The sums differ from a
         // single running sum in the last bits.)
-        let mut w2_acc = [T::of(0.0); 2];
-        let mut v2_acc = [T::of(0.0); NN_INPUTS];
+        let mut w2_acc = [T::zero(); 2];
+        let mut v2_acc = [T::zero(); NN_INPUTS];
         // Bias row: σ̂₀ = 1, σ̂′₀ = 0.
         for o in 0..2 {
             let w = leak_w * nw.w_bias[o] + fw * e_c[o];
@@ -378,8 +378,8 @@ impl<T: Real, const H: usize> Controller<T> for NnController<T, H> {
         }
         for j in 0..n {
             let s = sig[j];
-            let sp = s * (T::of(1.0) - s); // σ̂′_j
-                                           // b_j = σ̂′_j (Ŵ e_c)_j for V̂'s law — from Ŵ before its update, so first.
+            let sp = s * (T::one() - s); // σ̂′_j
+                                         // b_j = σ̂′_j (Ŵ e_c)_j for V̂'s law — from Ŵ before its update, so first.
             b[j] = sp * (nw.w_hidden[j][0] * e_c[0] + nw.w_hidden[j][1] * e_c[1]);
             let a = s - sp * z[j]; // σ̂ − σ̂′ V̂ᵀx
             for o in 0..2 {
@@ -389,7 +389,7 @@ impl<T: Real, const H: usize> Controller<T> for NnController<T, H> {
             }
         }
         let gv = g.g * dt;
-        let leak_v = T::of(1.0) - g.kappa * g.g * ec_norm * dt;
+        let leak_v = T::one() - g.kappa * g.g * ec_norm * dt;
         // `G T_c x_i`, once per input rather than once per weight (the same product, so the
         // same bits).
         let gx = x.map(|xi| gv * xi);

@@ -37,7 +37,7 @@ use super::kinematic::TrackingError;
 pub fn sinc<T: Real>(x: T) -> T {
     if x.abs() < T::of(1e-3) {
         let x2 = x * x;
-        T::of(1.0) - x2 / T::of(6.0) * (T::of(1.0) - x2 / T::of(20.0))
+        T::one() - x2 / T::of(6.0) * (T::one() - x2 / T::of(20.0))
     } else {
         real::sin(x) / x
     }
@@ -346,7 +346,7 @@ mod tests {
             let mut rows = std::vec::Vec::new();
             for k in 0..200 {
                 let v_c = c.step(&input::<T>(k)).value();
-                let mut sig = [T::of(0.0); 2];
+                let mut sig = [T::zero(); 2];
                 c.read_signals(&mut sig);
                 rows.push(row(v_c.iter().copied().chain(sig)));
             }

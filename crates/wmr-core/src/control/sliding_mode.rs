@@ -51,7 +51,7 @@
 
 use super::{Command, ControlInput, Controller, KinematicLaw, Signal, TrackingError};
 use crate::params::{check_positive, RobotParams, Validate, Violation};
-use crate::real::Real;
+use crate::real::{self, Real};
 use nalgebra::Vector2;
 
 /// Gains of sliding-mode tracking (`[controller.params]` of `kind = "sliding_mode"`).
@@ -83,7 +83,7 @@ impl<T: Real> Default for SmcGains<T> {
             kx: T::of(2.0),
             ky: T::of(16.0),
             ktheta: T::of(8.0),
-            q: [T::of(0.5), T::of(1.0)],
+            q: [T::of(0.5), T::one()],
             p: [T::of(5.0), T::of(5.0)],
             phi: [T::of(0.02), T::of(0.04)],
         }
@@ -128,8 +128,8 @@ impl<T: Real> SmcGains<T> {
         let law = KinematicLaw { kx: self.kx, ky: self.ky, ktheta: self.ktheta };
         let k = law.evaluate(pose, nu, r);
         let s = k.v_c - nu;
-        let (lo, hi) = (T::of(-1.0), T::of(1.0));
-        let sat = Vector2::new((s[0] / self.phi[0]).clamp(lo, hi), (s[1] / self.phi[1]).clamp(lo, hi));
+        let (lo, hi) = (T::of(-1.0), T::one());
+        let sat = Vector2::new(real::clamp(s[0] / self.phi[0], lo, hi), real::clamp(s[1] / self.phi[1], lo, hi));
         let rr = Vector2::new(self.q[0] * sat[0] + self.p[0] * s[0], self.q[1] * sat[1] + self.p[1] * s[1]);
         SmcOutput { error: k.error, v_c: k.v_c, s, sat, accel: k.v_c_dot + rr }
     }
@@ -319,19 +319,19 @@ mod tests {
             let truth = RobotParams { platform_mass: T::of(20.0), ..model };
             let c = SlidingMode::new(SmcGains::default(), model);
             let circle = crate::reference::Circle {
-                centre: [T::of(0.0); 2],
+                centre: [T::zero(); 2],
                 radius: T::of(2.0),
                 speed: T::of(0.5),
                 start_angle: T::of(-core::f64::consts::FRAC_PI_2),
                 clockwise: false,
             };
-            let pose = Pose::new(T::of(0.0), T::of(-2.3), T::of(0.2));
+            let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
             let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
             let mut rows = std::vec::Vec::new();
             for _ in 0..3000 {
                 let input = l.input();
                 let tau = l.controller.step(&input).value();
-                let mut sig = [T::of(0.0); 6];
+                let mut sig = [T::zero(); 6];
                 l.controller.read_signals(&mut sig);
                 rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
                 l.advance(Command::Torque(tau)).unwrap();
