@@ -9,7 +9,7 @@
 #
 # Needs qemu-system-arm, and a `size` for ARM ELF: arm-none-eabi-size (Debian
 # binutils-arm-none-eabi) or llvm-size (rustup component llvm-tools).
-# Exit status: 0 if every firmware exited 0, else 1.
+# Exit status: 0 if every firmware exited 0, 2 if a tool above is missing (nothing was built), else 1.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -27,6 +27,8 @@ else
     exit 2
 fi
 command -v qemu-system-arm >/dev/null || { echo "run.sh: qemu-system-arm not found (apt-get install qemu-system-arm)" >&2; exit 2; }
+rustup target list --installed 2>/dev/null | grep -qx "$target" \
+    || { echo "run.sh: target $target not installed (rustup target add $target)" >&2; exit 2; }
 
 # Two builds: the f32 default (the FPU's precision) and the feature `f64` (software floating
 # point), each in its own target dir so that both ELFs stay.

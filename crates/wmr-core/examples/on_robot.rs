@@ -14,7 +14,7 @@ use wmr_core::control::{Controller, KinematicLaw, TrackingError};
 use wmr_core::nalgebra::Vector2;
 use wmr_core::params::RobotParams;
 use wmr_core::real::Real;
-use wmr_core::reference::{Circle, Reference};
+use wmr_core::reference::Circle;
 use wmr_core::Pose;
 
 /// The circle of radius 1.5 m at 0.4 m/s, the robot starting 0.2 m outside it, at rest.
@@ -32,7 +32,7 @@ fn main() {
     for k in 0..=20_000u32 {
         if k.is_multiple_of(5000) {
             let input = single.input();
-            let e = TrackingError::between(&input.pose, &single.reference.eval(input.t).pose);
+            let e = TrackingError::between(&input.pose, &single.reference_point().pose);
             println!(
                 "t = {:5.1} s  f32: e = ({:+.4} m, {:+.4} m, {:+.4} rad), |e| = {:.6} m  f64: |e| = {:.6} m",
                 input.t,

@@ -36,7 +36,7 @@ use crate::kinematics::Pose;
 use crate::params::RobotParams;
 use crate::plant::{self, ix, RigidState};
 use crate::real::{self, Real};
-use crate::reference::{Line, PreparedLine, Reference};
+use crate::reference::{Line, PreparedLine, RefPoint, Reference};
 use nalgebra::Vector2;
 
 /// Why a closed loop stopped.
@@ -63,8 +63,7 @@ pub enum LoopFault<T: Real = f64> {
 pub struct ClosedLoop<T: Real, R, C> {
     /// The true robot (the plant the loop integrates).
     pub robot: RobotParams<T>,
-    /// The reference trajectory.
-    pub reference: R,
+    reference: R,
     /// The controller under test.
     pub controller: C,
     dt: T,
@@ -73,6 +72,9 @@ pub struct ClosedLoop<T: Real, R, C> {
     m_bar: Vector2<T>,
     state: RigidState<T>,
     k: u32,
+    /// The reference at [`time`](Self::time), evaluated once per tick for both the controller's
+    /// input and the position error.
+    now: RefPoint<T>,
     sum_e2: T,
 }
 
@@ -83,7 +85,20 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
         let substeps = substeps.max(1);
         let h = dt / T::of(f64::from(substeps));
         let state = RigidState::from([pose.x, pose.y, pose.theta, nu[0], nu[1]]);
-        Self { m_bar: robot.m_bar(), robot, reference, controller, dt, substeps, h, state, k: 0, sum_e2: T::zero() }
+        let now = reference.eval(T::zero());
+        Self { m_bar: robot.m_bar(), robot, reference, controller, dt, substeps, h, state, k: 0, now, sum_e2: T::zero() }
+    }
+
+    /// The reference trajectory.
+    #[inline]
+    pub fn reference(&self) -> &R {
+        &self.reference
+    }
+
+    /// The reference at [`time`](Self::time).
+    #[inline]
+    pub fn reference_point(&self) -> &RefPoint<T> {
+        &self.now
     }
 
     /// Time `t_k = k T_c` of the next tick, s.
@@ -107,30 +122,30 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
     /// What the controller sees at this tick: the exact state and the reference at `t_k`.
     #[inline]
     pub fn input(&self) -> ControlInput<T> {
-        let t = self.time();
         let s = &self.state;
         ControlInput {
-            t,
+            t: self.time(),
             dt: self.dt,
             pose: Pose::new(s[ix::X], s[ix::Y], s[ix::THETA]),
             nu: Vector2::new(s[ix::V], s[ix::OMEGA]),
-            reference: self.reference.eval(t),
+            reference: self.now,
         }
     }
 
     /// Integrates the plant over one control period with `command` held, and advances the
     /// tick counter. The position error at the period's start enters
-    /// [`rms_position_error`](Self::rms_position_error) first.
+    /// [`rms_position_error`](Self::rms_position_error) (only for a period that is integrated,
+    /// so that the RMS stays over the ticks counted).
     pub fn advance(&mut self, command: Command<T>) -> Result<(), LoopFault<T>> {
         let t = self.time();
-        let e = self.position_error();
-        self.sum_e2 += e * e;
         let Command::Torque(tau) = command else {
             return Err(LoopFault::NotTorque { t });
         };
         if !(tau[0].is_finite() && tau[1].is_finite()) {
             return Err(LoopFault::Diverged { t, state: self.state() });
         }
+        let e = self.position_error();
+        self.sum_e2 += e * e;
         let (robot, m_bar, h) = (&self.robot, self.m_bar, self.h);
         let f_b = robot.b_bar(tau);
         let mut f = |_: T, s: &RigidState<T>| plant::rigid_rate(robot, m_bar, s[ix::THETA], Vector2::new(s[ix::V], s[ix::OMEGA]), f_b);
@@ -140,6 +155,7 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
         }
         self.state = r;
         self.k += 1;
+        self.now = self.reference.eval(self.time());
         if r.iter().all(|x| x.is_finite()) {
             Ok(())
         } else {
@@ -167,8 +183,8 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
 
     /// Distance from point A to the reference position at [`time`](Self::time), m.
     pub fn position_error(&self) -> T {
-        let r = self.reference.eval(self.time());
-        let (dx, dy) = (r.pose.x - self.state[ix::X], r.pose.y - self.state[ix::Y]);
+        let r = &self.now.pose;
+        let (dx, dy) = (r.x - self.state[ix::X], r.y - self.state[ix::Y]);
         real::sqrt(dx * dx + dy * dy)
     }
 }

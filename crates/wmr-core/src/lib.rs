@@ -56,6 +56,8 @@ pub mod plant;
 pub mod real;
 pub mod reference;
 pub mod rng;
+#[cfg(test)]
+mod test_support;
 
 pub use angle::wrap_angle;
 pub use kinematics::Pose;

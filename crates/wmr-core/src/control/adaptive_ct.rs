@@ -263,6 +263,7 @@ mod tests {
     use crate::kinematics::Pose;
     use crate::params::Friction;
     use crate::reference::RefPoint;
+    use crate::test_support::{row, worst_deviation};
 
     fn robot() -> RobotParams {
         RobotParams {
@@ -419,35 +420,6 @@ mod tests {
         assert!(AdaptiveComputedTorque::new(KinematicLaw::default(), tight, RobotParams::default()).is_err());
     }
 
-    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
-    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
-    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
-        assert_eq!(a.len(), b.len());
-        let mut worst = (0.0_f64, cols.start);
-        for j in cols {
-            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
-            for (ra, rb) in a.iter().zip(b) {
-                let d = (ra[j] - rb[j]).abs() / scale;
-                if d > worst.0 || d.is_nan() {
-                    worst = (d, j);
-                }
-            }
-        }
-        worst
-    }
-
-    /// The values as f64, in order (exactly `N` of them).
-    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
-        let mut r = [f64::NAN; N];
-        let mut n = 0;
-        for x in xs {
-            r[n] = x.to_f64();
-            n += 1;
-        }
-        assert_eq!(n, N);
-        r
-    }
-
     /// The f32 instance against the f64 one on the same closed loop
     /// ([`ClosedLoop`](crate::closed_loop::ClosedLoop), ideal actuators, RK4): a circle started
     /// 5 cm off at its speed, a true robot 4 kg heavier with wheel friction the nominal model
@@ -468,13 +440,7 @@ mod tests {
             let friction = Friction { viscous: T::of(0.03), coulomb: T::of(0.1), smoothing: T::of(0.1) };
             let truth = RobotParams { platform_mass: T::of(21.0), friction, ..model };
             let c = AdaptiveComputedTorque::new(KinematicLaw::default(), AdaptiveGains::default(), model).unwrap();
-            let circle = crate::reference::Circle {
-                centre: [T::zero(); 2],
-                radius: T::of(2.0),
-                speed: T::of(0.5),
-                start_angle: T::of(-core::f64::consts::FRAC_PI_2),
-                clockwise: false,
-            };
+            let circle = crate::test_support::circle();
             let pose = Pose::new(T::zero(), T::of(-2.05), T::of(0.05));
             let nu = Vector2::new(T::of(0.5), T::of(0.25));
             let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, nu, T::of(1e-3), 1);

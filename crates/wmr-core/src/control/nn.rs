@@ -461,6 +461,26 @@ mod tests {
         }
     }
 
+    /// `cast` rounds every active weight to the other type and keeps the layout; back to f64
+    /// it gives the f32 values exactly.
+    #[test]
+    fn cast_rounds_each_weight_and_keeps_the_layout() {
+        let mut w: NnWeights<f64, 10> = NnWeights::random(7, 1.0, 11);
+        w.w_bias = [0.1, -1.0 / 3.0];
+        w.w_hidden[6] = [2.5e-3, 7.0];
+        let single: NnWeights<f32, 10> = w.cast();
+        assert_eq!(single.hidden, 7);
+        for (a, b) in w.v.iter().flatten().zip(single.v.iter().flatten()) {
+            assert_eq!(*b, *a as f32);
+        }
+        for (a, b) in w.w_rows().flatten().zip(single.w_rows().flatten()) {
+            assert_eq!(*b, *a as f32);
+        }
+        let back: NnWeights<f64, 10> = single.cast();
+        assert!(back.w_rows().flatten().zip(single.w_rows().flatten()).all(|(a, b)| *a == f64::from(*b)));
+        assert_eq!(back.w_row(0), &[f64::from(0.1_f32), f64::from(-1.0_f32 / 3.0)]);
+    }
+
     /// The norms the controller accumulates while updating equal the norms recomputed from the
     /// weights (they feed the robust term K_Z(‖Ẑ‖ + Z_B) and the logs).
     #[test]

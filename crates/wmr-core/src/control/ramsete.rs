@@ -176,6 +176,7 @@ mod tests {
     use super::*;
     use crate::control::kinematic::tests::unicycle_step;
     use crate::reference::{Circle, FigureEight, Line, Reference};
+    use crate::test_support::{row, worst_deviation};
 
     #[test]
     fn sinc_is_exact_near_zero_and_continuous_at_the_switch() {
@@ -271,35 +272,6 @@ mod tests {
             n += 1;
         });
         assert_eq!(&keys[..n], &["b", "zeta"]);
-    }
-
-    /// Largest deviation of `b` from `a` over all rows in the columns `cols`, each column
-    /// relative to its scale `1 + max |a|` over the run; and the column where it occurs.
-    fn worst_deviation<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], cols: core::ops::Range<usize>) -> (f64, usize) {
-        assert_eq!(a.len(), b.len());
-        let mut worst = (0.0_f64, cols.start);
-        for j in cols {
-            let scale = 1.0 + a.iter().fold(0.0_f64, |m, r| m.max(r[j].abs()));
-            for (ra, rb) in a.iter().zip(b) {
-                let d = (ra[j] - rb[j]).abs() / scale;
-                if d > worst.0 || d.is_nan() {
-                    worst = (d, j);
-                }
-            }
-        }
-        worst
-    }
-
-    /// The values as f64, in order (exactly `N` of them).
-    fn row<const N: usize, T: Real>(xs: impl IntoIterator<Item = T>) -> [f64; N] {
-        let mut r = [f64::NAN; N];
-        let mut n = 0;
-        for x in xs {
-            r[n] = x.to_f64();
-            n += 1;
-        }
-        assert_eq!(n, N);
-        r
     }
 
     /// The f32 instance against the f64 one on the same 200 inputs, made by hand (RAMSETE

@@ -1,10 +1,10 @@
 //! The on-chip closed loop (`wmr_core::closed_loop`) against the simulator, and the firmware
 //! example (`firmware/`, run in QEMU) against the host's f32 and f64 runs of the same loop.
 //!
-//! The firmware test needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target; without
-//! them it says so and passes, unless `WMR_REQUIRE_FIRMWARE=1` (CI) makes their absence a
-//! failure. It builds and runs `firmware/run.sh` (six firmwares: three controllers × two
-//! scalar types, about 2 min).
+//! The firmware test needs `qemu-system-arm`, the `thumbv7em-none-eabihf` target and an ARM
+//! `size` (`firmware/run.sh` checks them, and exits 2 without them); without them it says so
+//! and passes, unless `WMR_REQUIRE_FIRMWARE=1` (CI) makes their absence a failure. It builds
+//! and runs `firmware/run.sh` (six firmwares: three controllers × two scalar types, about 2 min).
 
 use super::common::{builtin_text, run_text};
 use std::collections::HashMap;
@@ -87,49 +87,27 @@ fn bits(kv: &HashMap<String, String>, key: &str) -> u64 {
     u64::from_str_radix(v.trim_start_matches("0x"), 16).unwrap_or_else(|e| panic!("{key}={v}: {e}"))
 }
 
-/// Whether this machine can build and run the firmware; `Err` says what is missing.
-fn firmware_tools() -> Result<(), String> {
-    if !Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware/run.sh").exists() {
-        return Err("no firmware/ next to this crate (a packaged copy of wmr-sim)".into());
-    }
-    let has = |cmd: &str, arg: &str| Command::new(cmd).arg(arg).output().is_ok_and(|o| o.status.success());
-    if !has("qemu-system-arm", "--version") {
-        return Err("qemu-system-arm not found (apt-get install qemu-system-arm)".into());
-    }
-    let targets = Command::new("rustup").args(["target", "list", "--installed"]).output().map_err(|e| format!("rustup: {e}"))?;
-    if !String::from_utf8_lossy(&targets.stdout).lines().any(|l| l == "thumbv7em-none-eabihf") {
-        return Err("target thumbv7em-none-eabihf not installed (rustup target add thumbv7em-none-eabihf)".into());
-    }
-    if !has("arm-none-eabi-size", "--version")
-        && !Path::new(&rustc_sysroot()).join("lib/rustlib/x86_64-unknown-linux-gnu/bin/llvm-size").exists()
-    {
-        return Err("no arm-none-eabi-size or llvm-size (apt-get install binutils-arm-none-eabi)".into());
-    }
-    Ok(())
-}
-
-fn rustc_sysroot() -> String {
-    Command::new("rustc")
-        .args(["--print", "sysroot"])
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_default()
-}
-
 /// The firmware's tracking error after 10 s of simulated time, in QEMU, against the host's runs
 /// of the same loop: f32 firmware within 1e-4 m of the host's f32 and within 1 mm of the host's
 /// f64; and, since both sides do the same IEEE operations in the same order, bit for bit equal
 /// to the host in the same scalar type (final error, RMS error and final state).
 #[test]
 fn firmware_in_qemu_matches_the_host() {
-    if let Err(why) = firmware_tools() {
-        assert!(std::env::var("WMR_REQUIRE_FIRMWARE").as_deref() != Ok("1"), "WMR_REQUIRE_FIRMWARE=1 but {why}");
+    let required = std::env::var("WMR_REQUIRE_FIRMWARE").as_deref() == Ok("1");
+    let skip = |why: &str| {
+        assert!(!required, "WMR_REQUIRE_FIRMWARE=1 but {why}");
         println!("firmware test skipped: {why}");
-        return;
-    }
+    };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware/run.sh");
+    if !script.exists() {
+        return skip("no firmware/ next to this crate (a packaged copy of wmr-sim)");
+    }
     let out = Command::new("bash").arg(&script).output().expect("bash runs");
     let stdout = String::from_utf8_lossy(&out.stdout);
+    // run.sh's own check of its tools (QEMU, the target, an ARM `size`): status 2, nothing built.
+    if out.status.code() == Some(2) {
+        return skip(String::from_utf8_lossy(&out.stderr).trim());
+    }
     println!("{stdout}");
     assert!(out.status.success(), "firmware/run.sh failed ({}):\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     let results = parse(&stdout);
