@@ -55,14 +55,10 @@ pub trait Real: RealField + Copy + Default + Debug + Sum + Send + Sync + 'static
     fn libm_atan2(self, x: Self) -> Self;
     /// libm's `exp` of this precision.
     fn libm_exp(self) -> Self;
-    /// libm's `log` (natural) of this precision.
-    fn libm_log(self) -> Self;
     /// libm's `tanh` of this precision.
     fn libm_tanh(self) -> Self;
     /// libm's `sqrt` of this precision (correctly rounded, as IEEE 754 requires).
     fn libm_sqrt(self) -> Self;
-    /// libm's `erfc` of this precision.
-    fn libm_erfc(self) -> Self;
     /// libm's `remainder(self, y)` (IEEE remainder, quotient rounded to nearest) of this precision.
     fn libm_remainder(self, y: Self) -> Self;
     /// The primitive's `clamp` (`f64::clamp`: branch-free `max`/`min`; panics if `lo > hi` or
@@ -71,7 +67,7 @@ pub trait Real: RealField + Copy + Default + Debug + Sum + Send + Sync + 'static
 }
 
 macro_rules! impl_real {
-    ($t:ty, $name:literal, $sin:ident, $cos:ident, $sincos:ident, $atan2:ident, $exp:ident, $log:ident, $tanh:ident, $sqrt:ident, $erfc:ident, $remainder:ident) => {
+    ($t:ty, $name:literal, $sin:ident, $cos:ident, $sincos:ident, $atan2:ident, $exp:ident, $tanh:ident, $sqrt:ident, $remainder:ident) => {
         impl Real for $t {
             const NAME: &'static str = $name;
             #[inline(always)]
@@ -103,20 +99,12 @@ macro_rules! impl_real {
                 libm::$exp(self)
             }
             #[inline(always)]
-            fn libm_log(self) -> Self {
-                libm::$log(self)
-            }
-            #[inline(always)]
             fn libm_tanh(self) -> Self {
                 libm::$tanh(self)
             }
             #[inline(always)]
             fn libm_sqrt(self) -> Self {
                 libm::$sqrt(self)
-            }
-            #[inline(always)]
-            fn libm_erfc(self) -> Self {
-                libm::$erfc(self)
             }
             #[inline(always)]
             fn libm_remainder(self, y: Self) -> Self {
@@ -130,8 +118,8 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f64, "f64", sin, cos, sincos, atan2, exp, log, tanh, sqrt, erfc, remainder);
-impl_real!(f32, "f32", sinf, cosf, sincosf, atan2f, expf, logf, tanhf, sqrtf, erfcf, remainderf);
+impl_real!(f64, "f64", sin, cos, sincos, atan2, exp, tanh, sqrt, remainder);
+impl_real!(f32, "f32", sinf, cosf, sincosf, atan2f, expf, tanhf, sqrtf, remainderf);
 
 /// `sin x` (libm).
 #[inline(always)]
@@ -163,12 +151,6 @@ pub fn exp<T: Real>(x: T) -> T {
     x.libm_exp()
 }
 
-/// Natural logarithm (libm).
-#[inline(always)]
-pub fn log<T: Real>(x: T) -> T {
-    x.libm_log()
-}
-
 /// `tanh x` (libm).
 #[inline(always)]
 pub fn tanh<T: Real>(x: T) -> T {
@@ -179,12 +161,6 @@ pub fn tanh<T: Real>(x: T) -> T {
 #[inline(always)]
 pub fn sqrt<T: Real>(x: T) -> T {
     x.libm_sqrt()
-}
-
-/// The complementary error function (libm).
-#[inline(always)]
-pub fn erfc<T: Real>(x: T) -> T {
-    x.libm_erfc()
 }
 
 /// IEEE remainder `x − n y`, `n = round(x / y)` to nearest (libm).
