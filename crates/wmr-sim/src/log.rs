@@ -149,39 +149,64 @@ pub fn decimation_comment(every: u64, spacing: f64) -> String {
     )
 }
 
-/// Writes `x` in the shortest form that round-trips exactly (Rust's `{:?}` for f64: plain
-/// decimals for ordinary magnitudes, an exponent for very small or large ones).
-fn num(out: &mut impl Write, x: f64) -> io::Result<()> {
-    write!(out, ",{x:?}")
-}
-
-/// Writes one row (no trailing newline handling needed by callers: a `\n` ends it).
-pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Result<()> {
-    write!(out, "{:?}", r.t)?;
-    num(out, r.pose[0])?;
-    num(out, r.pose[1])?;
-    num(out, wrap_angle(r.pose[2]))?;
-    for x in r.nu {
-        num(out, x)?;
-    }
-    num(out, r.ref_pose[0])?;
-    num(out, r.ref_pose[1])?;
-    num(out, wrap_angle(r.ref_pose[2]))?;
+/// Every value of a row, in the order of [`csv_header`]'s columns for `cols`: angles wrapped to
+/// (−π, π] as written, `saturated` as 0 or 1, and NaN for a signal the row has no value for (a
+/// controller that published fewer). What [`write_csv_row`] writes, and what the Python
+/// bindings' arrays hold.
+pub fn row_values(cols: Columns, r: &LogRow, mut f: impl FnMut(f64)) {
+    f(r.t);
+    f(r.pose[0]);
+    f(r.pose[1]);
+    f(wrap_angle(r.pose[2]));
+    r.nu.iter().for_each(|x| f(*x));
+    f(r.ref_pose[0]);
+    f(r.ref_pose[1]);
+    f(wrap_angle(r.ref_pose[2]));
     for x in r.ref_nu.iter().chain(&r.error).chain(&r.v_c).chain(&r.e_c).chain(&r.torque).chain(&r.torque_cmd) {
-        num(out, *x)?;
+        f(*x);
     }
     if cols.motors {
-        for x in r.voltage.iter().chain(&r.current) {
-            num(out, *x)?;
-        }
+        r.voltage.iter().chain(&r.current).for_each(|x| f(*x));
     }
-    write!(out, ",{}", u8::from(r.saturated))?;
-    num(out, r.v1)?;
-    num(out, r.v2)?;
+    f(if r.saturated { 1.0 } else { 0.0 });
+    f(r.v1);
+    f(r.v2);
     for i in 0..cols.signals.len() {
-        // A row without the value (a controller that published fewer) writes NaN.
-        num(out, r.signals.get(i).unwrap_or(f64::NAN))?;
+        f(r.signals.get(i).unwrap_or(f64::NAN));
     }
+}
+
+/// The 0-based column of `saturated` in a CSV with columns `cols` (written as `0`/`1`).
+///
+/// ```
+/// use wmr_sim::log::{csv_header, saturated_column, Columns};
+/// for motors in [false, true] {
+///     let cols = Columns { motors, signals: &[] };
+///     assert_eq!(csv_header(cols).split(',').position(|c| c == "saturated"), Some(saturated_column(cols)));
+/// }
+/// ```
+pub fn saturated_column(cols: Columns) -> usize {
+    22 + if cols.motors { 4 } else { 0 }
+}
+
+/// Writes one row: every number in the shortest form that round-trips exactly (Rust's `{:?}` for
+/// f64: plain decimals for ordinary magnitudes, an exponent for very small or large ones),
+/// `saturated` as `0`/`1`, and a `\n`.
+pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Result<()> {
+    let saturated = saturated_column(cols);
+    let mut result = Ok(());
+    let mut i = 0;
+    row_values(cols, r, |x| {
+        if result.is_ok() {
+            result = match i {
+                0 => write!(out, "{x:?}"),
+                _ if i == saturated => write!(out, ",{}", u8::from(x != 0.0)),
+                _ => write!(out, ",{x:?}"),
+            };
+        }
+        i += 1;
+    });
+    result?;
     out.write_all(b"\n")
 }
 
