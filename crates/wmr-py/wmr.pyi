@@ -5,6 +5,7 @@ in its unit (`x_m`, `omegar_radps`, `tau_r_Nm`). docs/python.md is the guide.
 """
 
 from os import PathLike
+from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Optional, Protocol, Sequence, Union
 
 import numpy as np
@@ -91,7 +92,8 @@ class Run:
     """Metrics over every logged row (docs/metrics.md); None where undefined."""
     @property
     def columns(self) -> list[str]: ...
-    def __getitem__(self, column: str) -> npt.NDArray[np.float64]: ...
+    def __getitem__(self, column: str) -> npt.NDArray[np.float64]:
+        """One column (a read-only array: copy it to change it)."""
     def __contains__(self, column: str) -> bool: ...
     def __len__(self) -> int: ...
     def arrays(self) -> dict[str, npt.NDArray[np.float64]]: ...
@@ -163,6 +165,8 @@ class Context:
     """The nominal robot (`[robot]` overridden by `[model]`), by the scenario's keys."""
 
 class Controller(Protocol):
+    """What a factory given to `register_controller` returns (for type checkers; not in the module)."""
+
     def step(self, t: float, measurement: Measurement) -> Command: ...
 
 def register_controller(
@@ -178,7 +182,7 @@ def controller_kinds() -> list[tuple[str, str]]:
 class Study:
     """The files of `wmr compare`, read back."""
 
-    out: str
+    out: Path
     completed: bool
     metrics: list[dict[str, Any]]
     statistics: list[dict[str, Any]]
@@ -209,7 +213,9 @@ def compare(
     """The seed study (`wmr compare`); `out=None`: a temporary folder removed with the result."""
 
 class SweepResult:
-    out: str
+    """The files of `wmr sweep`, read back."""
+
+    out: Path
     completed: bool
     runs: dict[str, Union[npt.NDArray[Any], list[str]]]
     summary: Optional[dict[str, Any]]

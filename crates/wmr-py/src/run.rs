@@ -3,7 +3,7 @@
 use crate::convert::Failure;
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict};
 use std::path::PathBuf;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
@@ -44,8 +44,15 @@ impl Run {
                 i += 1;
             });
         }
-        // The vectors move into numpy: no copy.
-        let arrays = values.into_iter().map(|v| PyArray1::from_vec(py, v).unbind()).collect();
+        // The vectors move into numpy (no copy), read-only: a run's log is what was simulated.
+        let arrays = values
+            .into_iter()
+            .map(|v| {
+                let a = PyArray1::from_vec(py, v);
+                a.call_method("setflags", (), Some(&[("write", false)].into_py_dict(py)?))?;
+                Ok(a.unbind())
+            })
+            .collect::<PyResult<_>>()?;
         let metrics = PyDict::new(py);
         for (k, v) in rec.metrics.fields() {
             metrics.set_item(k, v)?;
@@ -82,7 +89,7 @@ impl Run {
         self.names.clone()
     }
 
-    /// One column as a read-only-by-convention numpy array (float64; `saturated` is 0/1).
+    /// One column as a read-only float64 numpy array (`saturated` is 0/1); copy it to change it.
     fn __getitem__<'py>(&self, py: Python<'py>, column: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(self.arrays[self.index(column)?].bind(py).clone())
     }

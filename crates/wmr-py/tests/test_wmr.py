@@ -55,6 +55,8 @@ def test_metrics_and_pandas():
     # The metric is the RMS of the logged position error (e_x, e_y) over the run.
     err = np.hypot(run["ex_m"], run["ey_m"])
     assert run.metrics["pos_rms_m"] == pytest.approx(np.sqrt(np.mean(err**2)), rel=1e-3)
+    with pytest.raises(ValueError, match="read-only"):
+        run["x_m"][0] = 1.0
     pd = pytest.importorskip("pandas")
     df = run.to_pandas()
     assert isinstance(df, pd.DataFrame) and list(df.columns) == run.columns and len(df) == len(run)
