@@ -8,7 +8,7 @@
 use crate::{Error, InputError};
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{IntoPyDict, PyDict, PyList};
 use serde::Serialize;
 use std::path::Path;
 
@@ -41,8 +41,6 @@ pub fn py_to_toml(py: Python<'_>, value: &Bound<'_, PyAny>) -> Result<toml::Valu
     let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
     toml::Value::try_from(json).map_err(|e| format!("a TOML value (no None): {e}"))
 }
-
-use pyo3::types::IntoPyDict;
 
 /// The Python exception of a bad input: a [`InputError`] whose message is the CLI's, with the
 /// first problem's `file`, `line`, `column`, `key`, `value` and `expected` as attributes and every

@@ -140,7 +140,7 @@ impl Scenario {
         if let Some(p) = params {
             let shown = p.repr().map(|r| r.to_string()).ok();
             let v = py_to_toml(py, p.as_any()).map_err(|e| key_error(py, &origin, &key, shown, e))?;
-            match (BuiltinKind::of(kind), v) {
+            match (is_builtin_kind(kind), v) {
                 (true, toml::Value::Table(t)) => entry.extend(t),
                 (_, v) => {
                     entry.insert("params".into(), v);
@@ -204,11 +204,8 @@ impl Scenario {
 }
 
 /// Whether `kind` is one of the seed's built-in kinds, whose parameters are the entry's own keys.
-struct BuiltinKind;
-impl BuiltinKind {
-    fn of(kind: &str) -> bool {
-        wmr_sim::registry::BUILTIN_KINDS.iter().any(|(k, _)| *k == kind)
-    }
+fn is_builtin_kind(kind: &str) -> bool {
+    wmr_sim::registry::BUILTIN_KINDS.iter().any(|(k, _)| *k == kind)
 }
 
 /// A scenario by name or path: a `wmr.Scenario` as is, an existing file (or any name ending in
