@@ -43,10 +43,7 @@ impl OutFolder {
         match out {
             Some(path) => Ok(Self { path, temp: None }),
             None => {
-                let t = tempfile::Builder::new()
-                    .prefix("wmr-")
-                    .tempdir()
-                    .map_err(|e| Error::new_err(format!("cannot make a temporary folder: {e}")))?;
+                let t = temp_dir("wmr-")?;
                 Ok(Self { path: t.path().join(leaf), temp: Some(t) })
             }
         }
@@ -122,8 +119,9 @@ fn opt(args: &mut Vec<OsString>, name: &str, value: Option<impl ToString>) {
     }
 }
 
-fn temp_inputs() -> PyResult<tempfile::TempDir> {
-    tempfile::Builder::new().prefix("wmr-inputs-").tempdir().map_err(|e| Error::new_err(format!("cannot make a temporary folder: {e}")))
+/// A new temporary folder (removed when dropped) whose name starts with `prefix`.
+fn temp_dir(prefix: &str) -> PyResult<tempfile::TempDir> {
+    tempfile::Builder::new().prefix(prefix).tempdir().map_err(|e| Error::new_err(format!("cannot make a temporary folder: {e}")))
 }
 
 /// The files of `wmr compare`: the study's metrics, populations, intervals and verdicts.
@@ -237,7 +235,7 @@ pub fn compare(
     allow_large_logs: bool,
 ) -> PyResult<Study> {
     let folder = OutFolder::new(out, "compare")?;
-    let inputs = temp_inputs()?;
+    let inputs = temp_dir("wmr-inputs-")?;
     let mut args: Vec<OsString> = vec!["compare".into()];
     if let Some(s) = &scenarios {
         args.extend(scenario_args(py, s, inputs.path())?);
@@ -398,7 +396,7 @@ pub fn identify<'py>(
     block_duration: Option<f64>,
     force: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let inputs = temp_inputs()?;
+    let inputs = temp_dir("wmr-inputs-")?;
     let json = inputs.path().join("identify.json");
     let mut args: Vec<OsString> = vec!["identify".into()];
     args.extend(logs.into_iter().map(PathBuf::into_os_string));

@@ -263,7 +263,7 @@ mod tests {
     use crate::kinematics::Pose;
     use crate::params::Friction;
     use crate::reference::RefPoint;
-    use crate::test_support::{row, worst_deviation};
+    use crate::test_support::{circle_rows, worst_deviation};
 
     fn robot() -> RobotParams {
         RobotParams {
@@ -440,20 +440,10 @@ mod tests {
             let friction = Friction { viscous: T::of(0.03), coulomb: T::of(0.1), smoothing: T::of(0.1) };
             let truth = RobotParams { platform_mass: T::of(21.0), friction, ..model };
             let c = AdaptiveComputedTorque::new(KinematicLaw::default(), AdaptiveGains::default(), model).unwrap();
-            let circle = crate::test_support::circle();
             let pose = Pose::new(T::zero(), T::of(-2.05), T::of(0.05));
             let nu = Vector2::new(T::of(0.5), T::of(0.25));
-            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, nu, T::of(1e-3), 1);
-            let mut rows = std::vec::Vec::new();
-            for _ in 0..3000 {
-                let input = l.input();
-                let tau = l.controller.step(&input).value();
-                let mut sig = [T::zero(); 6];
-                l.controller.read_signals(&mut sig);
-                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..N_THETA].iter().copied())));
-                l.advance(Command::Torque(tau)).unwrap();
-            }
-            rows
+            // The rows keep the first N_THETA signals: the estimates.
+            circle_rows(truth, c, pose, nu, |_, _, _| {})
         }
         let (a, b) = (run::<f64>(), run::<f32>());
         let th0 = theta_of(&RobotParams::<f64>::default());

@@ -222,7 +222,7 @@ mod tests {
     use crate::kinematics::Pose;
     use crate::params::Friction;
     use crate::reference::RefPoint;
-    use crate::test_support::{row, worst_deviation};
+    use crate::test_support::{circle_rows, worst_deviation};
 
     fn input(nu: Vector2<f64>) -> ControlInput {
         let reference = RefPoint { pose: Pose::new(0.3, -0.2, 0.1), v: 0.5, omega: 0.2, v_dot: 0.1, ..Default::default() };
@@ -373,19 +373,9 @@ mod tests {
             let truth = RobotParams { platform_mass: T::of(20.0), friction, ..model };
             let gains = CtPiGains { torque_limit: Some(T::of(1.5)), ..CtPiGains::default() };
             let c = ComputedTorquePi::new(KinematicLaw::default(), gains, model);
-            let circle = crate::test_support::circle();
             let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
-            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
-            let (mut rows, mut saturated) = (std::vec::Vec::new(), 0);
-            for _ in 0..3000 {
-                let input = l.input();
-                let tau = l.controller.step(&input).value();
-                let mut sig = [T::zero(); 5];
-                l.controller.read_signals(&mut sig);
-                saturated += usize::from(sig[4] == T::one());
-                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig[..4].iter().copied())));
-                l.advance(Command::Torque(tau)).unwrap();
-            }
+            let mut saturated = 0;
+            let rows = circle_rows(truth, c, pose, Vector2::zeros(), |_, _, sig| saturated += usize::from(sig[4] == T::one()));
             (rows, saturated)
         }
         let ((a, sat_a), (b, sat_b)) = (run::<f64>(), run::<f32>());

@@ -287,7 +287,7 @@ impl<T: Real> Controller<T> for DynamicFeedbackLinearization<T> {
 mod tests {
     use super::*;
     use crate::reference::{Circle, FigureEight, Reference};
-    use crate::test_support::{row, worst_deviation};
+    use crate::test_support::{circle_rows, worst_deviation};
 
     /// Closed loop of the *pure* unicycle `ṗ = v t`, `θ̇ = ω` with `ν = v_c = (ξ, ω_c)` and
     /// `ξ̇` from the law, integrated by RK4 with a fine step: state `(x, y, θ, ξ)`.
@@ -442,21 +442,11 @@ mod tests {
             let model = RobotParams::<T>::default();
             let truth = RobotParams { platform_mass: T::of(20.0), ..model };
             let c = DynamicFeedbackLinearization::new(DflGains::default(), model);
-            let circle = crate::test_support::circle();
             let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
-            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
-            let mut rows = std::vec::Vec::new();
-            for _ in 0..3000 {
-                let input = l.input();
-                let tau = l.controller.step(&input).value();
-                assert!(l.controller.fault().is_none());
-                let mut sig = [T::zero(); 8];
-                l.controller.read_signals(&mut sig);
+            circle_rows(truth, c, pose, Vector2::zeros(), |input, c, sig| {
+                assert!(c.fault().is_none());
                 assert!(sig[7] == T::zero(), "the bound on ξ acted at t = {:?}", input.t);
-                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
-                l.advance(Command::Torque(tau)).unwrap();
-            }
-            rows
+            })
         }
         let (a, b) = (run::<f64>(), run::<f32>());
         let (state, commands) = (worst_deviation(&a, &b, 0..5), worst_deviation(&a, &b, 5..15));

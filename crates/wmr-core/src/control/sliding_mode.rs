@@ -207,7 +207,7 @@ mod tests {
     use super::*;
     use crate::kinematics::Pose;
     use crate::reference::{FigureEight, Reference};
-    use crate::test_support::{row, worst_deviation};
+    use crate::test_support::{circle_rows, worst_deviation};
 
     /// A point-mass unicycle whose acceleration is the commanded one (`ν̇ = a*`, what computed
     /// torque achieves on the exact model), integrated by RK4: the surfaces then follow the
@@ -290,19 +290,8 @@ mod tests {
             let model = RobotParams::<T>::default();
             let truth = RobotParams { platform_mass: T::of(20.0), ..model };
             let c = SlidingMode::new(SmcGains::default(), model);
-            let circle = crate::test_support::circle();
             let pose = Pose::new(T::zero(), T::of(-2.3), T::of(0.2));
-            let mut l = crate::closed_loop::ClosedLoop::new(truth, circle, c, pose, Vector2::zeros(), T::of(1e-3), 1);
-            let mut rows = std::vec::Vec::new();
-            for _ in 0..3000 {
-                let input = l.input();
-                let tau = l.controller.step(&input).value();
-                let mut sig = [T::zero(); 6];
-                l.controller.read_signals(&mut sig);
-                rows.push(row(l.state().into_iter().chain(tau.iter().copied()).chain(sig)));
-                l.advance(Command::Torque(tau)).unwrap();
-            }
-            rows
+            circle_rows(truth, c, pose, Vector2::zeros(), |_, _, _| {})
         }
         let (a, b) = (run::<f64>(), run::<f32>());
         assert!(a[0][9].abs() == 1.0 && a[2999][9].abs() < 1.0, "s₁ must start outside its layer and end inside");
