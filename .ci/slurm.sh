@@ -275,7 +275,7 @@ if [ "$n_ok" != $((SHARDS + 1)) ]; then
   die "$n_ok of $((SHARDS + 1)) jobs (array tasks + merge) completed with exit code 0"
 fi
 for ((i = 0; i < SHARDS; i++)); do
-  f=$out/runs.shard-$i-of-$SHARDS.csv
+  f=$out/shards/runs.shard-$i-of-$SHARDS.csv
   if [ "$i" = 1 ]; then
     [ "$f" -nt "$dir/after-1" ] || die "shard 1 was not rerun"
   else
@@ -292,7 +292,7 @@ for f in runs.csv summary.csv summary.json; do
 done
 # Each task ran its own shard: only points with index % SHARDS == i, and every one of them.
 for ((i = 0; i < SHARDS; i++)); do
-  f=$out/runs.shard-$i-of-$SHARDS.csv
+  f=$out/shards/runs.shard-$i-of-$SHARDS.csv
   [ -s "$f" ] || die "shard $i wrote no $f"
   awk -F, -v i="$i" -v n="$SHARDS" 'NR == 1 && !/shard=[0-9]+\/[0-9]+$/ { bad = 1 }
     NR > 2 { if ($1 % n != i) bad = 1; seen[$1] = 1 }

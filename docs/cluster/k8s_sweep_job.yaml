@@ -11,9 +11,11 @@
 # every pod can write, e.g. NFS or CephFS).
 #
 # Each pod runs shard $JOB_COMPLETION_INDEX (0-based, as `--shard I/N` expects) into
-# /results/runs.shard-I-of-N.csv. A pod that is evicted or fails is retried for its index
-# (backoffLimitPerIndex, Kubernetes >= 1.29; use backoffLimit on older clusters) and resumes its
-# shard's .partial file, redoing nothing finished; a shard already complete exits at once.
+# /results/shards/runs.shard-I-of-N.csv: a folder of its own on the volume, since a fresh volume
+# may hold lost+found and wmr writes only into folders it made (docs/output.md). A pod that is
+# evicted or fails is retried for its index (backoffLimitPerIndex, Kubernetes >= 1.29; use
+# backoffLimit on older clusters) and resumes its shard's .partial file, redoing nothing
+# finished; a shard already complete exits at once.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -36,7 +38,7 @@ spec:
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              exec wmr sweep /config/sweep.toml --out /results
+              exec wmr sweep /config/sweep.toml --out /results/shards
               --shard "${JOB_COMPLETION_INDEX}/16" --threads 4 --quiet
           resources:
             requests: { cpu: "4", memory: 512Mi }
@@ -71,7 +73,7 @@ spec:
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              until [ "$(ls /results/runs.shard-*-of-16.csv 2>/dev/null | wc -l)" -ge 16 ];
+              until [ "$(ls /results/shards/runs.shard-*-of-16.csv 2>/dev/null | wc -l)" -ge 16 ];
               do sleep 30; done
           volumeMounts:
             - { name: results, mountPath: /results }
@@ -80,7 +82,7 @@ spec:
           image: registry.example.invalid/wmr:latest
           command: ["/bin/sh", "-c"]
           args:
-            - exec wmr sweep merge /results/merged /results/runs.shard-*-of-16.csv
+            - exec wmr sweep merge /results/merged /results/shards/runs.shard-*-of-16.csv
           resources:
             requests: { cpu: "1", memory: 256Mi }
             limits: { cpu: "1", memory: 512Mi }

@@ -7,8 +7,9 @@
 #
 #   SWEEP.toml  the sweep file (or a built-in example name); its base scenario must be readable
 #               from every node
-#   OUT_DIR     a folder on a file system every node sees; receives runs.shard-I-of-N.csv,
-#               logs/, and merged/{runs.csv,summary.csv,summary.json}
+#   OUT_DIR     a folder on a file system every node sees; receives shards/runs.shard-I-of-N.csv,
+#               logs/, and merged/{runs.csv,summary.csv,summary.json} (the sweep's folders, shards/
+#               and merged/, are wmr's own; logs/ is Slurm's)
 #   SHARDS      number of array tasks (default 16)
 #
 # Environment: WMR (the wmr binary, default `wmr`), CPUS (cores per task, default 4), TIME (wall
@@ -16,7 +17,7 @@
 # by spaces). Paths may contain spaces and quotes.
 #
 # Each task runs
-#   wmr sweep SWEEP.toml --out OUT_DIR --shard $SLURM_ARRAY_TASK_ID/SHARDS --threads $SLURM_CPUS_PER_TASK
+#   wmr sweep SWEEP.toml --out OUT_DIR/shards --shard $SLURM_ARRAY_TASK_ID/SHARDS --threads $SLURM_CPUS_PER_TASK
 # Shards are 0-based, like the array index (--array=0-(SHARDS-1)). A task that is preempted and
 # requeued (--requeue), or resubmitted by hand, resumes its shard's .partial file and redoes
 # nothing finished; a task whose shard is already complete exits at once. If a task fails, the
@@ -45,10 +46,10 @@ q() { printf '%q ' "$@"; }
 array_id=$(sbatch --parsable "${opts[@]}" \
   --job-name=wmr-sweep --array="0-$((SHARDS - 1))" --cpus-per-task="$CPUS" --time="$TIME" --requeue \
   --output="$OUT/logs/shard-%a.out" \
-  --wrap="exec $(q "$WMR" sweep "$SWEEP" --out "$OUT")--shard \"\$SLURM_ARRAY_TASK_ID/$SHARDS\" --threads \"\$SLURM_CPUS_PER_TASK\" --quiet")
+  --wrap="exec $(q "$WMR" sweep "$SWEEP" --out "$OUT/shards")--shard \"\$SLURM_ARRAY_TASK_ID/$SHARDS\" --threads \"\$SLURM_CPUS_PER_TASK\" --quiet")
 
 files=()
-for ((i = 0; i < SHARDS; i++)); do files+=("$OUT/runs.shard-$i-of-$SHARDS.csv"); done
+for ((i = 0; i < SHARDS; i++)); do files+=("$OUT/shards/runs.shard-$i-of-$SHARDS.csv"); done
 # --kill-on-invalid-dep: when a shard fails, the merge is cancelled instead of pending for ever
 # (DependencyNeverSatisfied). Then run this script again: complete shards exit at once.
 merge_id=$(sbatch --parsable "${opts[@]}" \

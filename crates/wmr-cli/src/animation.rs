@@ -56,7 +56,7 @@ impl AnimationArgs {
 
     /// Writes the animation of one scenario's runs into `dir` (nothing with `--animation none`,
     /// or when no run has a position to draw) and says so unless `quiet`.
-    pub fn write(&self, dir: &Path, scenario: &str, runs: &[RunRecord], quiet: bool) -> Result<(), CliError> {
+    pub fn write(&self, dir: &Path, shown: &Path, scenario: &str, runs: &[RunRecord], quiet: bool) -> Result<(), CliError> {
         if self.animation == Format::None {
             return Ok(());
         }
@@ -71,7 +71,7 @@ impl AnimationArgs {
             if !quiet {
                 println!(
                     "animation {}: {} frames at {} fps, {}× real time, {:.1} MB",
-                    show::name(&path.display().to_string()),
+                    show::name(&path.file_name().map_or(path.clone(), |n| shown.join(n)).display().to_string()),
                     a.frames,
                     a.fps,
                     a.speed,

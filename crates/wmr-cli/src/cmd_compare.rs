@@ -162,6 +162,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         (false, false) => Existing::ReplaceOwn,
         (false, true) => Existing::Refuse,
     };
+    show::recovered(&out)?;
     StagedDir::check(&out, existing)?;
 
     let quiet = a.quiet;
@@ -243,7 +244,9 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         let fig_dir = out_dir.subdir("figures")?;
         write_report(&root, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
     }
-    results.iter().try_for_each(|r| a.animation.write(&root.join("figures"), &r.scenario.scenario.name, &r.runs, a.quiet))?;
+    results
+        .iter()
+        .try_for_each(|r| a.animation.write(&root.join("figures"), &out.join("figures"), &r.scenario.scenario.name, &r.runs, a.quiet))?;
     out_dir.commit()?;
     if !a.quiet {
         println!("\nwrote {} in {:.1} s", out.display(), started.elapsed().as_secs_f64());

@@ -2,7 +2,7 @@
 
 use crate::{progress, show, CliError, Outcome};
 use std::path::Path;
-use wmr_sim::io::{OutDir, OutputNames};
+use wmr_sim::io::{Existing, OutputNames, StagedDir};
 use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{CsvLogs, Prepared, RunOptions};
@@ -34,8 +34,11 @@ pub fn run(
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;
     wmr_sim::runner::claim_csv_names(&prepared.loaded, "", &mut OutputNames::default())?;
-    let out_dir = OutDir::prepare(out, force)?;
-    let opts = RunOptions { csv_dir: Some(CsvLogs::full(out)), keep_rows: animation.keep_rows() };
+    // Built aside and moved into place whole, under compare's rule (docs/output.md).
+    show::recovered(out)?;
+    let out_dir = StagedDir::prepare(out, if force { Existing::Force } else { Existing::Refuse }, "wmr run")?;
+    let work = out_dir.path().to_path_buf();
+    let opts = RunOptions { csv_dir: Some(CsvLogs::full(&work)), keep_rows: animation.keep_rows() };
     let bar = progress::bar(prepared.rows_per_run().saturating_mul(prepared.controllers.len() as u64), "log rows", quiet);
     let mut failed = false;
     let mut records = Vec::new();
@@ -45,7 +48,9 @@ pub fn run(
         // A diverged run ends early: count its remaining rows as done.
         bar.set_position(before + prepared.rows_per_run());
         failed |= matches!(rec.status, RunStatus::Diverged { .. });
-        records.push(rec);
+        // The log's name where it will be once the folder is in place.
+        let csv = rec.csv.as_deref().and_then(Path::file_name).map(|n| out.join(n));
+        records.push(wmr_sim::runner::RunRecord { csv, ..rec });
     }
     bar.finish_and_clear();
     if !quiet {
@@ -55,8 +60,8 @@ pub fn run(
     for rec in records.iter().filter(|r| matches!(r.status, RunStatus::Diverged { .. })) {
         eprintln!("run `{}` {}", show::name(&rec.name), rec.status);
     }
-    animation.write(out, &prepared.loaded.scenario.name, &records, quiet)?;
-    out_dir.keep();
+    animation.write(&work, out, &prepared.loaded.scenario.name, &records, quiet)?;
+    out_dir.commit()?;
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
 }
 

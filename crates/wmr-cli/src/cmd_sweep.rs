@@ -42,7 +42,8 @@ pub struct Args {
     /// Points per chunk: rows of a chunk are held in memory, then written and flushed.
     #[arg(long, default_value_t = sweep::DEFAULT_CHUNK)]
     pub chunk: usize,
-    /// Discard an existing (partial or complete) runs file of this shard and start over.
+    /// Discard an existing (partial or complete) runs file of this shard and start over; write into a non-empty output
+    /// folder that wmr did not make.
     #[arg(long)]
     pub force: bool,
     /// Run only point K (0-based; every replicate and controller of it) into OUT/point-K.csv, its rows byte-identical to
@@ -69,7 +70,7 @@ pub enum Action {
         /// Every shard's runs file (runs.shard-I-of-N.csv), in any order.
         #[arg(required = true)]
         files: Vec<PathBuf>,
-        /// Overwrite an existing OUT/runs.csv.
+        /// Overwrite an existing OUT/runs.csv; write into a non-empty folder that wmr did not make.
         #[arg(long)]
         force: bool,
         /// The sweep file (or built-in name) the shards ran, for report.html: its grid and random axes, and commands
@@ -130,8 +131,9 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
     }
     sw.check_work(shard, &format!("wmr sweep {file}"), args.allow_long)?;
     // Shards of one sweep may share the folder (a cluster job): the lock is on each shard's
-    // runs file (sweep::run_to_file), not on the folder.
-    let out_dir = OutDir::create_shared(&out)?;
+    // runs file (sweep::run_to_file), not on the folder. A folder wmr did not make only with
+    // --force, a link never (docs/output.md).
+    let out_dir = OutDir::claim(&out, args.force, "wmr sweep")?;
     let path = out.join(shard.file_name());
     let total = shard.len(sw.points());
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
@@ -203,7 +205,8 @@ fn merge(
         return Err(format!("{}: exists; use --force to overwrite it", path.display()).into());
     }
     // Locked for the merge; a refused merge removes the folder again if it created it.
-    let out_dir = OutDir::prepare(out, true)?;
+    let mut out_dir = OutDir::claim(out, force, "wmr sweep merge")?;
+    out_dir.lock()?;
     sweep::merge(&path, files)?;
     if !quiet {
         eprintln!("merged {} shard files -> {}", files.len(), path.display());
@@ -299,7 +302,7 @@ fn run_point(sw: &Sweep, file: &str, k: u64, out: &Path, force: bool, allow_long
         return Err(format!("--point {k}: the sweep {} has {} points (0 … {})", show::name(file), sw.points(), sw.points() - 1).into());
     }
     sw.check_work(Shard { index: k, count: sw.points() }, &format!("wmr sweep {file} --point {k}"), allow_long)?;
-    let out_dir = OutDir::create_shared(out)?;
+    let out_dir = OutDir::claim(out, force, "wmr sweep --point")?;
     let csv = out.join(format!("point-{k}.csv"));
     let n = sw.replicates();
     let toml_path = |r: u64| if n == 1 { out.join(format!("point-{k}.toml")) } else { out.join(format!("point-{k}-r{r}.toml")) };

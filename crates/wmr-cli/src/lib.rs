@@ -54,10 +54,10 @@ enum Command {
     Run {
         /// Scenario file (TOML) or built-in scenario name (`wmr scenario list`).
         scenario: String,
-        /// Output folder (created; must be absent or empty unless --force).
+        /// Output folder (created; must be absent or empty unless --force). Built aside and moved into place whole.
         #[arg(long, short)]
         out: PathBuf,
-        /// Write into an existing, non-empty output folder.
+        /// Replace an earlier output of wmr in the output folder, or write into a non-empty folder wmr did not make.
         #[arg(long)]
         force: bool,
         /// Write logs even when they would exceed 2 GB in all (raise simulation.log_every instead).

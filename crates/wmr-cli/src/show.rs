@@ -32,6 +32,21 @@ pub fn warned(loaded: LoadedScenario) -> LoadedScenario {
     loaded
 }
 
+/// Restores an output folder that an earlier command left aside when it was stopped while it
+/// replaced the folder ([`wmr_sim::io::StagedDir::recover`]), and says so on stderr (also with
+/// `--quiet`: the user should know why the folder is back).
+pub fn recovered(out: &std::path::Path) -> Result<(), wmr_sim::io::OutputError> {
+    if let Some(r) = wmr_sim::io::StagedDir::recover(out)? {
+        eprintln!(
+            "note: {} was restored from {}: an earlier wmr command was stopped while it replaced that folder{}",
+            name(&out.display().to_string()),
+            name(&r.from.display().to_string()),
+            r.unfinished.map_or(String::new(), |u| format!(" (its new output, complete, is at {})", name(&u.display().to_string())))
+        );
+    }
+    Ok(())
+}
+
 /// The cell of a metric a run has no value for because it did not complete (a diverged run's
 /// metrics cover only the part before the divergence, so the tables leave them out; metrics.csv
 /// keeps them).

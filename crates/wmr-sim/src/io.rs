@@ -6,12 +6,18 @@
 //! renamed over the final name ([`AtomicFile`], [`write_atomic`], [`write_new_atomic`]). A file
 //! under its final name is therefore always whole; a failed write (disk full, a folder at the
 //! destination) removes its temporary file. A symbolic link *at* an output path is refused, not
-//! followed. An output folder is held under an advisory lock for the duration of a command
-//! ([`OutDir`]), so a second process gets a clear error instead of interleaving files, and a
-//! command that fails before writing anything leaves no folder behind. The folders of `wmr
-//! compare` and `wmr run` are built aside and moved into place whole ([`StagedDir`]), replacing
-//! an earlier output of wmr (recognised by its [`OUTPUT_MARKER`]) but never a folder wmr did not
-//! make.
+//! followed.
+//!
+//! **Folders.** Every command that writes a folder follows one rule (docs/output.md, "How files
+//! are written"): wmr writes its marker [`OUTPUT_MARKER`] into every folder it makes; a folder
+//! that holds it is wmr's own, which a later command may replace or write into, while a
+//! non-empty folder without it is written into only with `--force` and never replaced, and a
+//! symbolic link at the folder's name is refused. The folders of `wmr compare` and `wmr run` are
+//! built aside and moved into place whole ([`StagedDir`]), without replacing what another
+//! process put there meanwhile; those of `wmr sweep` are written into file by file
+//! ([`OutDir::claim`]), since shards share them and a sweep resumes in them. A folder in use is
+//! held under an advisory lock, so a second process gets a clear error instead of interleaving
+//! files, and a command that fails before writing anything leaves no folder behind.
 //!
 //! **Names.** Names from scenario files become file names through [`sanitize`]; every output
 //! path of one invocation is registered in an [`OutputNames`], which refuses two entries that
@@ -320,9 +326,6 @@ pub fn write_new_atomic(dest: &Path, bytes: &[u8]) -> io::Result<()> {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum OutputError {
-    /// The folder exists and is not empty, and `--force` was not given.
-    #[error("{}: output folder exists and is not empty; use --force to write into it", .0.display())]
-    Exists(PathBuf),
     /// The folder holds an earlier output of wmr, and `--force` was not given.
     #[error("{}: holds an earlier output of wmr; use --force to replace it (or choose another folder)", .0.display())]
     Earlier(PathBuf),
@@ -335,6 +338,16 @@ pub enum OutputError {
     /// Another process holds the folder's lock.
     #[error("{}: output folder is in use by another wmr process; wait for it to finish or choose another folder", .0.display())]
     Busy(PathBuf),
+    /// While this command ran, another process put a folder at the output's name (another wmr
+    /// command that finished first, or replaced the earlier output this one was to replace):
+    /// it is not replaced, and this command's complete output was moved to `kept` instead.
+    #[error("{}: another process wrote this folder while this command ran, so it was not replaced (--force replaces an output of wmr); this command's output is complete and was kept at {}", dest.display(), kept.display())]
+    Raced {
+        /// The output folder that was not replaced.
+        dest: PathBuf,
+        /// Where this command's output is.
+        kept: PathBuf,
+    },
     /// An I/O error.
     #[error("{}: {source}", path.display())]
     Io {
@@ -361,27 +374,89 @@ pub fn check_output_file(path: &Path, force: bool) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Checks that `dir` can receive output (absent, or an empty folder, or `force`); creates
-/// nothing.
-pub fn check_out_dir(dir: &Path, force: bool) -> Result<(), OutputError> {
-    let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
-    match fs::metadata(dir) {
-        Ok(m) if !m.is_dir() => return Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder"))),
-        Ok(_) => {}
-        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(io_err(e)),
-    }
-    let mut entries = fs::read_dir(dir).map_err(io_err)?;
-    if entries.next().is_some() && !force {
-        return Err(OutputError::Exists(dir.to_path_buf()));
-    }
-    Ok(())
+/// The marker file wmr writes at the top of an output folder it made: a folder that holds it
+/// is wmr's own output, which a later run may replace whole ([`StagedDir`]) or write into
+/// ([`OutDir::claim`]).
+pub const OUTPUT_MARKER: &str = ".wmr-output";
+
+/// The first line of [`OUTPUT_MARKER`]'s text, by which the marker is recognised.
+const MARKER_HEAD: &str = "wmr output folder";
+
+/// Whether `dir` is an output folder wmr made: it holds a regular file [`OUTPUT_MARKER`]
+/// (not a link) whose text starts with wmr's marker line.
+pub fn is_wmr_output(dir: &Path) -> bool {
+    let marker = dir.join(OUTPUT_MARKER);
+    fs::symlink_metadata(&marker).is_ok_and(|m| m.is_file()) && read_text(&marker).is_ok_and(|t| t.starts_with(MARKER_HEAD))
 }
 
-/// An output folder held for the duration of a command: created (with its parents) if absent,
-/// locked (an exclusive advisory lock on the folder itself, released when this is dropped), and
-/// — if the command ends without [`OutDir::keep`] — the folders it created are removed again
-/// when they are still empty, so a command refused after this point leaves nothing behind.
+/// Writes wmr's marker, naming `command`, into `dir`; one written meanwhile by another process
+/// (a shard of the same sweep) is kept.
+fn write_marker(dir: &Path, command: &str) -> Result<(), OutputError> {
+    let text = format!(
+        "{MARKER_HEAD}: written by `{command}` (wmr {}).\nA later run of wmr may replace this folder whole; delete this file to keep it from doing so.\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    match write_new_atomic(&dir.join(OUTPUT_MARKER), text.as_bytes()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::AlreadyExists && is_wmr_output(dir) => Ok(()),
+        Err(source) => Err(OutputError::Io { path: dir.to_path_buf(), source }),
+    }
+}
+
+/// What is at an output folder's name, for the one rule of every command that writes a folder
+/// (docs/output.md, "How files are written").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Found {
+    /// Nothing, or an empty folder.
+    Nothing,
+    /// A folder that holds wmr's marker ([`is_wmr_output`]).
+    Own,
+    /// A non-empty folder without wmr's marker.
+    Foreign,
+}
+
+/// Classifies what is at `dir`; a symbolic link (to a folder or not) or a file there is an
+/// error. With `ignore_temporaries`, a folder that holds only hidden temporary files
+/// (`.NAME.XXXXXX.tmp`, e.g. the marker another shard is writing this instant) counts as empty.
+fn found(dir: &Path, ignore_temporaries: bool) -> Result<Found, OutputError> {
+    let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
+    match fs::symlink_metadata(dir) {
+        Ok(m) if m.file_type().is_symlink() => {
+            Err(io_err(error(io::ErrorKind::InvalidInput, "is a symbolic link; wmr does not write through links (remove it)")))
+        }
+        Ok(m) if !m.is_dir() => Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder"))),
+        Ok(_) => {
+            let temporary = |e: &fs::DirEntry| {
+                let n = e.file_name();
+                let n = n.to_string_lossy();
+                n.starts_with('.') && n.ends_with(".tmp")
+            };
+            let mut occupied = false;
+            for e in fs::read_dir(dir).map_err(io_err)? {
+                if !(ignore_temporaries && temporary(&e.map_err(io_err)?)) {
+                    occupied = true;
+                    break;
+                }
+            }
+            Ok(if !occupied {
+                Found::Nothing
+            } else if is_wmr_output(dir) {
+                Found::Own
+            } else {
+                Found::Foreign
+            })
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Found::Nothing),
+        Err(e) => Err(io_err(e)),
+    }
+}
+
+/// An output folder that a command writes into file by file (`wmr sweep`, `wmr sweep merge`,
+/// `wmr sweep --point`), claimed under the rule of docs/output.md: created (with its parents)
+/// when absent, and — if the command ends without [`OutDir::keep`] — the folders it created are
+/// removed again when they are still empty, so a command refused after this point leaves
+/// nothing behind. Locked only when asked ([`OutDir::lock`]): the shards of one sweep share a
+/// folder and lock their runs files instead.
 #[derive(Debug)]
 pub struct OutDir {
     path: PathBuf,
@@ -391,28 +466,31 @@ pub struct OutDir {
 }
 
 impl OutDir {
-    /// Checks `dir` ([`check_out_dir`]), creates it and takes its lock;
-    /// [`OutputError::Busy`] if another process holds it.
-    pub fn prepare(dir: &Path, force: bool) -> Result<Self, OutputError> {
-        check_out_dir(dir, force)?;
-        let mut out = Self { path: dir.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
-        out.create_all(dir)?;
-        out._lock = lock_dir(dir)?;
-        Ok(out)
-    }
-
-    /// Creates `dir` (and its parents) if absent, without checking what it holds and without
-    /// locking it: for a folder that several processes write into at once (the shards of one
-    /// sweep), whose files are locked one by one. Removed again on drop unless kept, like
-    /// [`OutDir::prepare`]'s.
-    pub fn create_shared(dir: &Path) -> Result<Self, OutputError> {
-        let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
-        if fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
-            return Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder")));
+    /// Claims `dir` for `command` (e.g. `"wmr sweep"`): absent or empty, it is created and gets
+    /// wmr's marker [`OUTPUT_MARKER`]; holding the marker (an output of wmr: the same sweep
+    /// resumed, another shard of it), it is written into; a non-empty folder wmr did not make is
+    /// refused ([`OutputError::Foreign`]) unless `force`, which writes into it as it is (no
+    /// marker is added); a symbolic link or a file at the name is refused, with or without
+    /// `force`. Files are written one by one, each atomically.
+    pub fn claim(dir: &Path, force: bool, command: &str) -> Result<Self, OutputError> {
+        let before = found(dir, true)?;
+        if before == Found::Foreign && !force {
+            return Err(OutputError::Foreign(dir.to_path_buf()));
         }
         let mut out = Self { path: dir.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
         out.create_all(dir)?;
+        // Checked again after creating: a link or a file may have been put there meanwhile.
+        if found(dir, true)? == Found::Nothing {
+            write_marker(dir, command)?;
+        }
         Ok(out)
+    }
+
+    /// Takes the folder's exclusive lock for the rest of the command:
+    /// [`OutputError::Busy`] if another process holds it.
+    pub fn lock(&mut self) -> Result<(), OutputError> {
+        self._lock = lock_dir(&self.path)?;
+        Ok(())
     }
 
     /// Creates `dir` and its missing parents, remembering which were created (outermost first).
@@ -458,19 +536,20 @@ impl OutDir {
 impl Drop for OutDir {
     fn drop(&mut self) {
         if !self.keep {
+            // Only a folder left empty is removed; the marker this command wrote counts as empty.
             for d in self.created.iter().rev() {
+                let only_marker = fs::read_dir(d).is_ok_and(|es| {
+                    let names: Vec<_> = es.flatten().map(|e| e.file_name()).collect();
+                    names.len() == 1 && names[0] == OUTPUT_MARKER
+                });
+                if only_marker {
+                    let _ = fs::remove_file(d.join(OUTPUT_MARKER));
+                }
                 let _ = fs::remove_dir(d); // only succeeds on an empty folder
             }
         }
     }
 }
-
-/// The marker file wmr writes at the top of an output folder it made with [`StagedDir`]: a
-/// folder that holds it is wmr's own output, which a later run may replace whole.
-pub const OUTPUT_MARKER: &str = ".wmr-output";
-
-/// The first line of [`OUTPUT_MARKER`]'s text, by which the marker is recognised.
-const MARKER_HEAD: &str = "wmr output folder";
 
 /// What [`StagedDir`] does with an existing output folder.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -482,13 +561,6 @@ pub enum Existing {
     ReplaceOwn,
     /// Replace a folder that holds wmr's marker; write into any other folder (`--force`).
     Force,
-}
-
-/// Whether `dir` is an output folder wmr made: it holds a regular file [`OUTPUT_MARKER`]
-/// (not a link) whose text starts with wmr's marker line.
-pub fn is_wmr_output(dir: &Path) -> bool {
-    let marker = dir.join(OUTPUT_MARKER);
-    fs::symlink_metadata(&marker).is_ok_and(|m| m.is_file()) && read_text(&marker).is_ok_and(|t| t.starts_with(MARKER_HEAD))
 }
 
 /// How a [`StagedDir`] lands in place.
@@ -503,17 +575,51 @@ enum Landing {
     InPlace,
 }
 
+/// A folder's identity (device, inode), to tell whether the folder at a name is still the one
+/// seen earlier; `None` where the platform does not say.
+fn identity(p: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        fs::symlink_metadata(p).ok().map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = p;
+        None
+    }
+}
+
+/// An earlier output that [`StagedDir::recover`] put back at its name.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Recovered {
+    /// The folder restored to the output's name (`.NAME.wmr-new-XXXXXX-old`).
+    pub from: PathBuf,
+    /// The new output that was being moved into place when the process stopped, complete,
+    /// still under its hidden staging name (`.NAME.wmr-new-XXXXXX`), if it is there.
+    pub unfinished: Option<PathBuf>,
+}
+
 /// An output folder built aside and moved into place whole: the files of a command go into a
 /// fresh hidden sibling (`.NAME.wmr-new-XXXXXX`, same parent, so the move is a rename), which
 /// [`StagedDir::commit`] renames to the final name — or, when the final name holds an earlier
 /// output of wmr ([`is_wmr_output`]), exchanges with it atomically (`renameat2` with
 /// `RENAME_EXCHANGE` on Linux; elsewhere, or where the file system cannot exchange, two renames
-/// with the old folder restored if the second fails) and then removes the old one. So the
+/// with the old folder restored if the second fails, and recovered by the next command if the
+/// process stops between them: [`StagedDir::recover`]) and then removes the old one. So the
 /// final name holds either the complete earlier output or the complete new one, never a mix,
 /// and a command that fails or is refused after [`StagedDir::prepare`] leaves nothing (the
 /// staging folder is removed on drop, and so are parents it created). A folder that wmr did not
 /// make is never replaced: refused unless [`Existing::Force`], which writes into it in place
 /// (files are still written atomically one by one).
+///
+/// **Concurrent commands.** A folder already at the name when the command starts is locked
+/// until it ends, so a second command on it is refused at its start ([`OutputError::Busy`]).
+/// Without `Existing::Force`, the commit replaces only what the command saw at its start: if
+/// another process put a folder at the name meanwhile (it was absent, and another command
+/// finished into it first; or the earlier output was replaced by another command), it is not
+/// replaced, and this command's output is moved to the first free name `NAME-2`, `NAME-3`, …
+/// ([`OutputError::Raced`]), so that neither study is lost.
 ///
 /// The marker [`OUTPUT_MARKER`] is written into the new folder first; it names the command.
 #[derive(Debug)]
@@ -521,81 +627,121 @@ pub struct StagedDir {
     dest: PathBuf,
     work: PathBuf,
     landing: Landing,
+    existing: Existing,
+    /// The identity of the earlier output when the command started (`Landing::Replace`).
+    seen: Option<(u64, u64)>,
     committed: bool,
     parents: Option<OutDir>,
     _lock: Option<File>,
     /// Try the atomic exchange first (false only in tests of the two-rename fallback).
     atomic: bool,
+    /// Stop between the two renames of the fallback, as a killed process would (tests only).
+    #[cfg(test)]
+    halt_between_renames: bool,
 }
 
 impl StagedDir {
     /// Checks that `dir` may receive the output under `existing`, creating nothing: the same
     /// errors as [`StagedDir::prepare`], for commands that check everything before any work.
+    /// An earlier output that an interrupted replacement left aside is restored first
+    /// ([`StagedDir::recover`]).
     pub fn check(dir: &Path, existing: Existing) -> Result<(), OutputError> {
         Self::landing(dir, existing).map(|_| ())
     }
 
     fn landing(dir: &Path, existing: Existing) -> Result<Landing, OutputError> {
-        let io_err = |source| OutputError::Io { path: dir.to_path_buf(), source };
-        match fs::symlink_metadata(dir) {
-            Ok(m) if m.file_type().is_symlink() => {
-                Err(io_err(error(io::ErrorKind::InvalidInput, "is a symbolic link; wmr does not write through links (remove it)")))
-            }
-            Ok(m) if !m.is_dir() => Err(io_err(error(io::ErrorKind::InvalidInput, "exists and is not a folder"))),
-            Ok(_) => {
-                if fs::read_dir(dir).map_err(io_err)?.next().is_none() {
-                    Ok(Landing::New)
-                } else if is_wmr_output(dir) {
-                    match existing {
-                        Existing::Refuse => Err(OutputError::Earlier(dir.to_path_buf())),
-                        Existing::ReplaceOwn | Existing::Force => Ok(Landing::Replace),
-                    }
-                } else if existing == Existing::Force {
-                    Ok(Landing::InPlace)
-                } else {
-                    Err(OutputError::Foreign(dir.to_path_buf()))
-                }
-            }
-            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Landing::New),
-            Err(e) => Err(io_err(e)),
+        Self::recover(dir)?;
+        match found(dir, false)? {
+            Found::Nothing => Ok(Landing::New),
+            Found::Own if existing == Existing::Refuse => Err(OutputError::Earlier(dir.to_path_buf())),
+            Found::Own => Ok(Landing::Replace),
+            Found::Foreign if existing == Existing::Force => Ok(Landing::InPlace),
+            Found::Foreign => Err(OutputError::Foreign(dir.to_path_buf())),
         }
     }
 
+    /// Restores an earlier output that a stopped replacement left aside. Where two folders
+    /// cannot be exchanged atomically, the commit moves the earlier output to
+    /// `.NAME.wmr-new-XXXXXX-old` before it moves the new one in: a process killed between the
+    /// two renames leaves no folder at `NAME`. When `NAME` is absent and such a folder (holding
+    /// wmr's marker) is beside it, it is renamed back to `NAME` (the most recently modified, if
+    /// there are several) and returned; the new output stays under its hidden staging name.
+    /// [`StagedDir::check`] and [`StagedDir::prepare`] call this first; a command calls it
+    /// itself to tell the user.
+    pub fn recover(dir: &Path) -> Result<Option<Recovered>, OutputError> {
+        let io_err = |path: &Path, source| OutputError::Io { path: path.to_path_buf(), source };
+        match fs::symlink_metadata(dir) {
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            _ => return Ok(None),
+        }
+        let (Some(name), Some(parent)) = (dir.file_name(), dir.parent()) else { return Ok(None) };
+        let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+        let prefix = format!(".{}.wmr-new-", name.to_string_lossy());
+        let entries = match fs::read_dir(parent) {
+            Ok(e) => e,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(io_err(parent, source)),
+        };
+        let newest = entries
+            .flatten()
+            .filter(|e| {
+                let n = e.file_name();
+                let n = n.to_string_lossy();
+                n.starts_with(&prefix) && n.ends_with("-old") && e.file_type().is_ok_and(|t| t.is_dir()) && is_wmr_output(&e.path())
+            })
+            .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+            .max();
+        let Some((_, from)) = newest else { return Ok(None) };
+        match fs::rename(&from, dir) {
+            Ok(()) => {}
+            // Another process restored it first.
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(io_err(dir, source)),
+        }
+        sync_dir(parent);
+        let staged = from.to_string_lossy().strip_suffix("-old").map(PathBuf::from);
+        Ok(Some(Recovered { from, unfinished: staged.filter(|p| p.is_dir()) }))
+    }
+
     /// Checks `dir` ([`StagedDir::check`]), creates its missing parents and the staging folder
-    /// with the marker for `command` (e.g. `"wmr compare"`), and returns the folder to write into
-    /// ([`StagedDir::path`]).
+    /// with the marker for `command` (e.g. `"wmr compare"`), locks a folder already at `dir`,
+    /// and returns the folder to write into ([`StagedDir::path`]).
     pub fn prepare(dir: &Path, existing: Existing, command: &str) -> Result<Self, OutputError> {
         let landing = Self::landing(dir, existing)?;
-        if landing == Landing::InPlace {
-            let lock = lock_dir(dir)?;
-            return Ok(Self {
-                dest: dir.to_path_buf(),
-                work: dir.to_path_buf(),
-                landing,
-                committed: false,
-                parents: None,
-                _lock: lock,
-                atomic: true,
-            });
+        // What is there already (an empty folder, the earlier output, a folder written in
+        // place) is locked: a second command on it is refused at its start, not at its end.
+        let lock = if fs::symlink_metadata(dir).is_ok() { lock_dir(dir)? } else { None };
+        let seen = if landing == Landing::Replace { identity(dir) } else { None };
+        let mut staged = Self {
+            dest: dir.to_path_buf(),
+            work: dir.to_path_buf(),
+            landing,
+            existing,
+            seen,
+            committed: false,
+            parents: None,
+            _lock: lock,
+            atomic: true,
+            #[cfg(test)]
+            halt_between_renames: false,
+        };
+        if staged.landing == Landing::InPlace {
+            return Ok(staged);
         }
         let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).ok_or_else(|| OutputError::Io {
             path: dir.to_path_buf(),
             source: error(io::ErrorKind::InvalidInput, "expected a folder name (not `.`, `..` or a root)"),
         })?;
         let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let parents = OutDir::create_shared(parent)?;
-        let work = tempfile::Builder::new()
+        let mut parents = OutDir { path: parent.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
+        parents.create_all(parent)?;
+        staged.work = tempfile::Builder::new()
             .prefix(&format!(".{name}.wmr-new-"))
             .tempdir_in(parent)
             .map_err(|source| OutputError::Io { path: parent.to_path_buf(), source })?
             .keep();
-        let staged = Self { dest: dir.to_path_buf(), work, landing, committed: false, parents: Some(parents), _lock: None, atomic: true };
-        let text = format!(
-            "{MARKER_HEAD}: written by `{command}` (wmr {}).\nA later run of wmr may replace this folder whole; delete this file to keep it from doing so.\n",
-            env!("CARGO_PKG_VERSION")
-        );
-        write_new_atomic(&staged.work.join(OUTPUT_MARKER), text.as_bytes())
-            .map_err(|source| OutputError::Io { path: staged.work.clone(), source })?;
+        staged.parents = Some(parents);
+        write_marker(&staged.work, command)?;
         Ok(staged)
     }
 
@@ -619,19 +765,23 @@ impl StagedDir {
         }
     }
 
-    /// Moves the output into place (see the type's docs). On error the staging folder is
-    /// removed and the final name holds what it held before.
+    /// Moves the output into place (see the type's docs). On error the final name holds what
+    /// it held before, and this command's output is either kept under another name
+    /// ([`OutputError::Raced`]) or removed.
     pub fn commit(mut self) -> Result<(), OutputError> {
-        let io_err = |path: &Path, source| OutputError::Io { path: path.to_path_buf(), source };
         match self.landing {
             Landing::InPlace => {}
-            Landing::New => match fs::rename(&self.work, &self.dest) {
-                Ok(()) => {}
-                // Another process put its output there meanwhile: replace it if it is wmr's.
-                Err(_) if is_wmr_output(&self.dest) => self.exchange()?,
-                Err(source) => return Err(io_err(&self.dest, source)),
-            },
-            Landing::Replace => self.exchange()?,
+            // A rename succeeds onto an absent name or an empty folder, and fails onto anything else.
+            Landing::New => {
+                if let Err(source) = fs::rename(&self.work, &self.dest) {
+                    match found(&self.dest, false) {
+                        Ok(Found::Own) if self.existing == Existing::Force => self.replace()?,
+                        Ok(Found::Own | Found::Foreign) => return Err(self.keep_aside()),
+                        _ => return Err(OutputError::Io { path: self.dest.clone(), source }),
+                    }
+                }
+            }
+            Landing::Replace => self.replace()?,
         }
         self.committed = true;
         if let Some(p) = self.parents.take() {
@@ -641,28 +791,74 @@ impl StagedDir {
         Ok(())
     }
 
+    /// Whether the earlier output, now at `at` after the first move, is the one this command
+    /// set out to replace (always, with `--force`).
+    fn is_the_one_seen(&self, at: &Path) -> bool {
+        self.existing == Existing::Force || self.landing != Landing::Replace || identity(at) == self.seen
+    }
+
     /// Swaps the staging folder with the earlier output at the final name, then removes the
-    /// earlier output (now under the staging name).
-    fn exchange(&mut self) -> Result<(), OutputError> {
+    /// earlier output (now under the staging name) — unless it is not the output this command
+    /// saw at its start: then it is put back, and this command's output kept aside.
+    fn replace(&mut self) -> Result<(), OutputError> {
         if !is_wmr_output(&self.dest) {
-            return Err(OutputError::Foreign(self.dest.clone()));
+            return Err(self.keep_aside());
         }
-        if !(self.atomic && exchange_paths(&self.work, &self.dest)) {
-            // Two renames: the earlier output aside, the new one in (the old one back on failure).
-            // `.NAME.wmr-new-XXXXXX-old`: unique, as the staging name is.
-            let mut aside = self.work.clone().into_os_string();
-            aside.push("-old");
-            let aside = PathBuf::from(aside);
-            fs::rename(&self.dest, &aside).map_err(|source| OutputError::Io { path: self.dest.clone(), source })?;
-            if let Err(source) = fs::rename(&self.work, &self.dest) {
-                let _ = fs::rename(&aside, &self.dest);
-                return Err(OutputError::Io { path: self.dest.clone(), source });
+        if self.atomic && exchange_paths(&self.work, &self.dest) {
+            if !self.is_the_one_seen(&self.work) {
+                if exchange_paths(&self.work, &self.dest) {
+                    return Err(self.keep_aside());
+                }
+                // Cannot swap back: this output stays in place; the other one must not be lost.
+                let other = self.work.clone();
+                self.committed = true;
+                return Err(OutputError::Raced { dest: other, kept: self.dest.clone() });
             }
-            let _ = fs::remove_dir_all(&aside);
+            let _ = fs::remove_dir_all(&self.work);
             return Ok(());
         }
-        let _ = fs::remove_dir_all(&self.work);
+        // Two renames: the earlier output aside, the new one in (the old one back on failure).
+        // `.NAME.wmr-new-XXXXXX-old`: unique, as the staging name is; `recover` finds it.
+        let mut aside = self.work.clone().into_os_string();
+        aside.push("-old");
+        let aside = PathBuf::from(aside);
+        fs::rename(&self.dest, &aside).map_err(|source| OutputError::Io { path: self.dest.clone(), source })?;
+        #[cfg(test)]
+        if self.halt_between_renames {
+            self.committed = true;
+            return Ok(());
+        }
+        if !self.is_the_one_seen(&aside) {
+            return match fs::rename(&aside, &self.dest) {
+                Ok(()) => Err(self.keep_aside()),
+                Err(source) => Err(OutputError::Io { path: aside, source }),
+            };
+        }
+        if let Err(source) = fs::rename(&self.work, &self.dest) {
+            let _ = fs::rename(&aside, &self.dest);
+            return Err(OutputError::Io { path: self.dest.clone(), source });
+        }
+        let _ = fs::remove_dir_all(&aside);
         Ok(())
+    }
+
+    /// Moves this command's (complete) output to the first free name `NAME-2`, `NAME-3`, … beside
+    /// the final one, and says so; where none can be had, it stays under its staging name.
+    fn keep_aside(&mut self) -> OutputError {
+        self.committed = true;
+        let parent = self.dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let name = self.dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        for n in 2..1000 {
+            let kept = parent.join(format!("{name}-{n}"));
+            if fs::symlink_metadata(&kept).is_ok() {
+                continue;
+            }
+            if fs::rename(&self.work, &kept).is_ok() {
+                sync_dir(parent);
+                return OutputError::Raced { dest: self.dest.clone(), kept };
+            }
+        }
+        OutputError::Raced { dest: self.dest.clone(), kept: self.work.clone() }
     }
 }
 
@@ -1047,25 +1243,60 @@ mod tests {
         let base = tempfile::tempdir().unwrap();
         let dir = base.path().join("a/b");
         {
-            let _held = OutDir::prepare(&dir, false).unwrap();
-            assert!(dir.is_dir());
-            match OutDir::prepare(&dir, true) {
+            let mut held = OutDir::claim(&dir, false, "wmr test").unwrap();
+            held.lock().unwrap();
+            assert!(dir.is_dir() && is_wmr_output(&dir));
+            let mut second = OutDir::claim(&dir, false, "wmr test").unwrap();
+            match second.lock() {
                 Err(OutputError::Busy(p)) => assert_eq!(p, dir),
                 other => panic!("expected Busy, got {other:?}"),
             }
         }
-        assert!(!base.path().join("a").exists(), "folders created for a command that wrote nothing are removed");
-        let mut out = OutDir::prepare(&dir, false).unwrap();
+        assert!(!base.path().join("a").exists(), "folders created for a command that wrote nothing are removed, marker and all");
+        let mut out = OutDir::claim(&dir, false, "wmr test").unwrap();
         let runs = out.subdir("runs").unwrap();
         fs::write(runs.join("x.csv"), b"1").unwrap();
         drop(out);
-        assert!(runs.join("x.csv").is_file(), "folders with files are kept");
-        let out = OutDir::prepare(&base.path().join("c"), false).unwrap();
+        assert!(runs.join("x.csv").is_file() && is_wmr_output(&dir), "folders with files are kept, with their marker");
+        let out = OutDir::claim(&base.path().join("c"), false, "wmr test").unwrap();
         out.keep();
         assert!(base.path().join("c").is_dir(), "kept on success even when empty");
-        assert!(matches!(OutDir::prepare(&dir, false), Err(OutputError::Exists(_))));
+        // wmr's own folder is written into again (a sweep resumed, another shard).
+        OutDir::claim(&dir, false, "wmr test").unwrap().keep();
         fs::write(base.path().join("file"), b"").unwrap();
-        assert!(OutDir::prepare(&base.path().join("file"), true).is_err());
+        assert!(OutDir::claim(&base.path().join("file"), true, "wmr test").is_err());
+    }
+
+    /// Issue 26, item 16: `wmr sweep --out DIR` wrote its report, summary and figures into a
+    /// non-empty folder wmr did not make, and through a symbolic link to a folder. Claimed
+    /// folders follow compare's rule: a foreign folder only with --force (then as it is, no
+    /// marker), a link never.
+    #[test]
+    fn issue26_claimed_folder_refuses_foreign_folders_and_links() {
+        let base = tempfile::tempdir().unwrap();
+        let mine = base.path().join("mine");
+        fs::create_dir(&mine).unwrap();
+        fs::write(mine.join("report.html"), "precious").unwrap();
+        assert!(matches!(OutDir::claim(&mine, false, "wmr test"), Err(OutputError::Foreign(p)) if p == mine));
+        let forced = OutDir::claim(&mine, true, "wmr test").unwrap();
+        forced.keep();
+        assert_eq!(names(&mine), ["report.html"], "--force writes into it as it is, adding no marker");
+        // A folder with only another process's temporary file (a shard writing its marker) is
+        // not someone else's.
+        let racing = base.path().join("racing");
+        fs::create_dir(&racing).unwrap();
+        fs::write(racing.join(".wmr-output.a1B2c3.tmp"), "").unwrap();
+        OutDir::claim(&racing, false, "wmr test").unwrap().keep();
+        assert!(is_wmr_output(&racing));
+        #[cfg(unix)]
+        {
+            let link = base.path().join("link");
+            std::os::unix::fs::symlink(&racing, &link).unwrap();
+            for force in [false, true] {
+                let e = OutDir::claim(&link, force, "wmr test").unwrap_err();
+                assert!(e.to_string().contains("symbolic link"), "{e}");
+            }
+        }
     }
 
     #[test]
@@ -1170,6 +1401,96 @@ mod tests {
         s.commit().unwrap();
         assert_eq!(names(&out), [OUTPUT_MARKER, "new.txt"]);
         assert_eq!(names(root.path()), ["out"], "the old folder and the staging folder must be gone");
+    }
+
+    /// A staged output with one file `name` holding `text`, committed at `out`.
+    fn land(out: &Path, existing: Existing, name: &str, text: &str) -> Result<(), OutputError> {
+        let s = StagedDir::prepare(out, existing, "wmr test")?;
+        fs::write(s.path().join(name), text).unwrap();
+        s.commit()
+    }
+
+    /// Issue 26, item 17: compare B started before X existed, compare A then finished into X,
+    /// and B replaced A's output at its end (both exited 0). The second to finish keeps its
+    /// output beside (X-2) and says so, unless --force.
+    #[test]
+    fn issue26_a_study_that_finished_meanwhile_is_not_replaced() {
+        for existing in [Existing::Refuse, Existing::ReplaceOwn] {
+            let root = tempfile::tempdir().unwrap();
+            let out = root.path().join("X");
+            let b = StagedDir::prepare(&out, existing, "wmr test").unwrap();
+            fs::write(b.path().join("b.txt"), "B").unwrap();
+            land(&out, existing, "a.txt", "A").unwrap();
+            match b.commit() {
+                Err(OutputError::Raced { dest, kept }) => assert_eq!((dest, kept), (out.clone(), root.path().join("X-2"))),
+                other => panic!("{existing:?}: expected Raced, got {other:?}"),
+            }
+            assert_eq!(names(&out), [OUTPUT_MARKER, "a.txt"], "{existing:?}: the study that finished first is kept");
+            assert_eq!(names(&root.path().join("X-2")), [OUTPUT_MARKER, "b.txt"], "{existing:?}: and so is the second");
+            assert_eq!(names(root.path()), ["X", "X-2"]);
+        }
+        // --force replaces it, as it replaces any output of wmr.
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("X");
+        let b = StagedDir::prepare(&out, Existing::Force, "wmr test").unwrap();
+        fs::write(b.path().join("b.txt"), "B").unwrap();
+        land(&out, Existing::Refuse, "a.txt", "A").unwrap();
+        b.commit().unwrap();
+        assert_eq!(names(&out), [OUTPUT_MARKER, "b.txt"]);
+        assert_eq!(names(root.path()), ["X"]);
+    }
+
+    /// Issue 26, item 17, with an earlier output at the name: it is locked from the start, so a
+    /// second command is refused at once; and a replacement by a process that ignored the lock
+    /// (a file system without locks) is not replaced again, atomically or by two renames.
+    #[test]
+    fn issue26_an_earlier_output_replaced_meanwhile_is_not_replaced_again() {
+        for atomic in [true, false] {
+            let root = tempfile::tempdir().unwrap();
+            let out = root.path().join("X");
+            land(&out, Existing::Refuse, "e.txt", "earlier").unwrap();
+            let mut b = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+            b.atomic = atomic;
+            fs::write(b.path().join("b.txt"), "B").unwrap();
+            assert!(matches!(StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test"), Err(OutputError::Busy(_))));
+            // Another process replaces the earlier output by hand, lock or no lock.
+            fs::rename(&out, root.path().join("gone")).unwrap();
+            fs::create_dir(&out).unwrap();
+            write_marker(&out, "wmr other").unwrap();
+            fs::write(out.join("a.txt"), "A").unwrap();
+            assert!(matches!(b.commit(), Err(OutputError::Raced { .. })), "atomic {atomic}");
+            assert_eq!(names(&out), [OUTPUT_MARKER, "a.txt"], "atomic {atomic}");
+            assert_eq!(names(&root.path().join("X-2")), [OUTPUT_MARKER, "b.txt"], "atomic {atomic}");
+            assert_eq!(names(root.path()), ["X", "X-2", "gone"], "atomic {atomic}: nothing else left");
+        }
+    }
+
+    /// Issue 26, item 18: the two-rename fallback killed between its renames left no folder at
+    /// the final name. The next command puts the earlier output back first.
+    #[test]
+    fn issue26_a_replacement_killed_between_its_two_renames_is_recovered() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("X");
+        land(&out, Existing::Refuse, "e.txt", "earlier").unwrap();
+        let mut b = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+        (b.atomic, b.halt_between_renames) = (false, true);
+        fs::write(b.path().join("b.txt"), "B").unwrap();
+        let work = b.path().to_path_buf();
+        b.commit().unwrap();
+        assert!(!out.exists(), "the test did not stop between the renames");
+        let r = StagedDir::recover(&out).unwrap().expect("nothing recovered");
+        assert_eq!(names(&out), [OUTPUT_MARKER, "e.txt"]);
+        assert_eq!(r.unfinished.as_deref(), Some(work.as_path()), "the new output stays where it was");
+        assert_eq!(fs::read_to_string(work.join("b.txt")).unwrap(), "B");
+        assert_eq!(StagedDir::recover(&out).unwrap(), None, "nothing more to recover");
+        // The next command recovers by itself, and then replaces as usual.
+        let _ = fs::remove_dir_all(&work);
+        let mut b = StagedDir::prepare(&out, Existing::ReplaceOwn, "wmr test").unwrap();
+        (b.atomic, b.halt_between_renames) = (false, true);
+        b.commit().unwrap();
+        assert!(!out.exists());
+        land(&out, Existing::ReplaceOwn, "c.txt", "C").unwrap();
+        assert_eq!(names(&out), [OUTPUT_MARKER, "c.txt"]);
     }
 
     #[test]

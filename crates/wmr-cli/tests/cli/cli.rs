@@ -214,7 +214,10 @@ fn builtin_scenarios_list_show_and_run() {
         let out = format!("out_{name}");
         let o = wmr(&["run", file.to_str().unwrap(), "--out", &out, "--quiet"], &dir);
         assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
-        let n = std::fs::read_dir(dir.join(&out)).unwrap().count();
+        let n = std::fs::read_dir(dir.join(&out))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "csv"))
+            .count();
         assert_eq!(n, 3, "{name}: one CSV per controller");
     }
     // The motor scenario's CSV has the motor columns.

@@ -8,6 +8,7 @@ mod docs_commands;
 mod extend;
 mod identify_cli;
 mod logs_cli;
+mod output_folders;
 mod output_safety;
 mod rerun;
 mod study_cli;

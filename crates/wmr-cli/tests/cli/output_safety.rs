@@ -61,7 +61,7 @@ fn controller_names_equal_after_sanitising_get_distinct_logs() {
     fs::write(dir.join("coll.toml"), scenario("coll", &["ctl.a", "ctl_a", &la, &lb])).unwrap();
     let o = wmr(&["run", "coll.toml", "--out", "out", "--quiet"], &dir);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let files = names_in(&dir.join("out"));
+    let files: Vec<String> = names_in(&dir.join("out")).into_iter().filter(|f| f.ends_with(".csv")).collect();
     assert_eq!(files.len(), 4, "one log per controller, none overwritten: {files:?}");
     // Each log holds one whole run: a header and 201 rows (t = 0 … 0.2 s), no interleaving.
     for f in &files {
@@ -185,6 +185,8 @@ fn sweep_refuses_a_planted_partial_file_link() {
     fs::write(dir.join("base.toml"), scenario("b", &["pd"])).unwrap();
     fs::write(dir.join("sw.toml"), "base = \"base.toml\"\n[[axis]]\nkey = \"robot.platform_mass\"\nvalues = [10.0, 12.0]\n").unwrap();
     fs::create_dir_all(dir.join("out")).unwrap();
+    // The folder of an earlier sweep (wmr's marker), in which a link was planted.
+    fs::write(dir.join("out/.wmr-output"), "wmr output folder: written by `wmr sweep`\n").unwrap();
     let outside = dir.join("outside.csv");
     symlink(&outside, dir.join("out/runs.csv.partial")).unwrap();
     let o = wmr(&["sweep", "sw.toml", "--out", "out", "--quiet"], &dir);

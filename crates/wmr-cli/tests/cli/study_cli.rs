@@ -186,11 +186,20 @@ fn killed_run_leaves_no_file_under_the_final_name() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // Wait until it is writing (its temporary file has grown), then kill it.
+    // Wait until it is writing (its temporary file in the staging folder has grown), then kill it.
+    let staging = || {
+        std::fs::read_dir(&*dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(".out.wmr-new-"))
+    };
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
     loop {
-        let size: u64 =
-            std::fs::read_dir(dir.join("out")).map(|d| d.flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum()).unwrap_or(0);
+        let size: u64 = staging()
+            .and_then(|s| std::fs::read_dir(s).ok())
+            .map(|d| d.flatten().filter_map(|e| e.metadata().ok()).map(|m| m.len()).sum())
+            .unwrap_or(0);
         if size > 100_000 || std::time::Instant::now() > deadline {
             break;
         }
@@ -198,11 +207,12 @@ fn killed_run_leaves_no_file_under_the_final_name() {
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    assert!(!dir.join("out/long_computed_torque.csv").exists(), "a half-written file is under the final name");
-    let names: Vec<String> =
-        std::fs::read_dir(dir.join("out")).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
-    assert!(names.iter().all(|n| n.starts_with('.') && n.ends_with(".tmp")), "{names:?}");
-    assert!(!names.is_empty(), "the run was not writing when killed");
+    // The folder lands whole or not at all: nothing under the final name, a hidden folder beside.
+    assert!(!dir.join("out").exists(), "a half-written output is under the final name");
+    let staged = staging().expect("the run was not writing when killed");
+    let names: Vec<String> = std::fs::read_dir(staged).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| n.starts_with('.')), "{names:?}");
+    assert!(names.iter().any(|n| n.ends_with(".tmp")), "the run was not writing when killed: {names:?}");
 }
 
 #[test]

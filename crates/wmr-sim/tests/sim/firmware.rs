@@ -1,10 +1,12 @@
 //! The on-chip closed loop (`wmr_core::closed_loop`) against the simulator, and the firmware
 //! example (`firmware/`, run in QEMU) against the host's f32 and f64 runs of the same loop.
 //!
-//! The firmware test needs `qemu-system-arm`, the `thumbv7em-none-eabihf` target and an ARM
-//! `size` (`firmware/run.sh` checks them, and exits 2 without them); without them it says so
-//! and passes, unless `WMR_REQUIRE_FIRMWARE=1` (CI) makes their absence a failure. It builds
-//! and runs `firmware/run.sh` (six firmwares: three controllers × two scalar types, about 2 min).
+//! The firmware test builds and runs `firmware/run.sh` (six firmwares: three controllers × two
+//! scalar types, about 2 min), so it is `#[ignore]`d in the README's test command and run by
+//! `.ci/run` on its own: `cargo test --release -p wmr-sim --test sim firmware -- --ignored`. It
+//! needs `qemu-system-arm`, the `thumbv7em-none-eabihf` target and an ARM `size`
+//! (`firmware/run.sh` checks them, and exits 2 without them); without them it says so and
+//! passes, unless `WMR_REQUIRE_FIRMWARE=1` (CI) makes their absence a failure.
 
 use super::common::{builtin_text, run_text};
 use std::collections::HashMap;
@@ -92,6 +94,7 @@ fn bits(kv: &HashMap<String, String>, key: &str) -> u64 {
 /// f64; and, since both sides do the same IEEE operations in the same order, bit for bit equal
 /// to the host in the same scalar type (final error, RMS error and final state).
 #[test]
+#[ignore = "slow (builds six firmwares, about 2 min): .ci/run runs it with --ignored"]
 fn firmware_in_qemu_matches_the_host() {
     let required = std::env::var("WMR_REQUIRE_FIRMWARE").as_deref() == Ok("1");
     let skip = |why: &str| {
