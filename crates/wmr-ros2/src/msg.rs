@@ -270,6 +270,52 @@ pub struct Empty {
     pub structure_needs_at_least_one_member: u8,
 }
 
+/// `diagnostic_msgs/msg/KeyValue`: one named value of a [`DiagnosticStatus`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    /// What the value is.
+    pub key: String,
+    /// The value, in words or digits.
+    pub value: String,
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`: the state of one component, as ROS drivers publish
+/// it on `/diagnostics` (level [`DiagnosticStatus::OK`], [`WARN`](DiagnosticStatus::WARN),
+/// [`ERROR`](DiagnosticStatus::ERROR) or [`STALE`](DiagnosticStatus::STALE)).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// One of the four levels (`byte`: an octet on the wire).
+    pub level: u8,
+    /// The component, `node: part` by convention.
+    pub name: String,
+    /// The state in a few words.
+    pub message: String,
+    /// The hardware it describes (empty for software).
+    pub hardware_id: String,
+    /// Named values.
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    /// Level: working as it should.
+    pub const OK: u8 = 0;
+    /// Level: working, with something to look at.
+    pub const WARN: u8 = 1;
+    /// Level: not working as it should.
+    pub const ERROR: u8 = 2;
+    /// Level: no recent information.
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray`, on `/diagnostics`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    /// Stamp of the report.
+    pub header: Header,
+    /// One status per component.
+    pub status: Vec<DiagnosticStatus>,
+}
+
 ros_message!(Odometry, "nav_msgs", "Odometry");
 ros_message!(Twist, "geometry_msgs", "Twist");
 ros_message!(TwistStamped, "geometry_msgs", "TwistStamped");
@@ -278,6 +324,9 @@ ros_message!(Float64MultiArray, "std_msgs", "Float64MultiArray");
 ros_message!(TfMessage, "tf2_msgs", "TFMessage");
 ros_message!(Clock, "rosgraph_msgs", "Clock");
 ros_message!(Empty, "std_msgs", "Empty");
+ros_message!(KeyValue, "diagnostic_msgs", "KeyValue");
+ros_message!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus");
+ros_message!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray");
 
 /// The encapsulation header of little-endian plain CDR (XCDR1), as ROS 2 writes it.
 pub const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
@@ -366,6 +415,39 @@ mod tests {
         assert_eq!(decode::<Odometry>(&be).unwrap(), o);
         assert!(matches!(decode::<Odometry>(&[0, 7, 0, 0, 1]), Err(CdrError::Encapsulation(_))));
         assert!(matches!(decode::<Odometry>(&b[..100]), Err(CdrError::Body(_))));
+    }
+
+    /// A DiagnosticArray against the plain-CDR layout: the `byte` level is one octet, and the
+    /// string after it starts at the next multiple of 4.
+    #[test]
+    fn diagnostic_array_bytes_follow_the_cdr_layout() {
+        let a = DiagnosticArray {
+            header: Header { stamp: Time { sec: 3, nanosec: 5 }, frame_id: String::new() },
+            status: vec![DiagnosticStatus {
+                level: DiagnosticStatus::WARN,
+                name: "n".into(),
+                message: "ab".into(),
+                hardware_id: String::new(),
+                values: vec![KeyValue { key: "k".into(), value: "42".into() }],
+            }],
+        };
+        let b = encode(&a);
+        let body = &b[4..];
+        let u32_at = |i: usize| u32::from_le_bytes(body[i..i + 4].try_into().unwrap());
+        assert_eq!((u32_at(0), u32_at(4)), (3, 5));
+        assert_eq!(u32_at(8), 1); // frame_id "": its NUL only
+        assert_eq!(body[12], 0);
+        assert_eq!(u32_at(16), 1); // one status (after 3 bytes of padding)
+        assert_eq!(body[20], 1); // level WARN, one octet
+        assert_eq!((u32_at(24), &body[28..30]), (2, &b"n\0"[..])); // name at the next multiple of 4
+        assert_eq!((u32_at(32), &body[36..39]), (3, &b"ab\0"[..]));
+        assert_eq!(u32_at(40), 1); // hardware_id ""
+        assert_eq!(u32_at(48), 1); // one key-value
+        assert_eq!((u32_at(52), &body[56..58]), (2, &b"k\0"[..]));
+        assert_eq!((u32_at(60), &body[64..67]), (3, &b"42\0"[..]));
+        assert_eq!(body.len(), 67);
+        assert_eq!(decode::<DiagnosticArray>(&b).unwrap(), a);
+        assert_eq!(DiagnosticArray::dds_type_name(), "diagnostic_msgs::msg::dds_::DiagnosticArray_");
     }
 
     #[test]
