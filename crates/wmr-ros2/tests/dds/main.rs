@@ -11,6 +11,8 @@
 
 mod closed_loop;
 mod cyclone;
+mod faults;
+mod hostile;
 mod stale;
 
 use std::path::{Path, PathBuf};
@@ -107,6 +109,11 @@ impl NodeProcess {
     pub fn interrupt(&self) {
         let pid = self.0.as_ref().unwrap().id().to_string();
         assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    }
+
+    /// Whether it has exited (its output is then read by [`NodeProcess::finish`]).
+    pub fn exited(&mut self) -> bool {
+        self.0.as_mut().unwrap().try_wait().unwrap().is_some()
     }
 
     /// Waits at most `limit` for it to exit.
