@@ -14,7 +14,9 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wmr_ros2::convert::WheelJoints;
+use wmr_ros2::guard::Bounds;
 use wmr_ros2::node::{self, NodeError, Remaps, RosNode, SimOptions, TrackOptions};
+use wmr_ros2::num;
 use wmr_ros2::track::{Level, Limits, Tracker};
 use wmr_sim::scenario::{self, LoadedScenario};
 
@@ -28,8 +30,10 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Cmd {
     /// A tracking-controller node: odometry in, velocity or effort commands out.
+    #[command(allow_negative_numbers = true)]
     Track(TrackArgs),
     /// The scenario's true robot as a node: commands in, odometry, joint states, tf and clock out.
+    #[command(allow_negative_numbers = true)]
     Sim(SimArgs),
 }
 
@@ -58,9 +62,12 @@ struct Common {
     /// The wheel joints, LEFT,RIGHT (the order of the effort command).
     #[arg(long, default_value = "left_wheel_joint,right_wheel_joint", value_parser = WheelJoints::parse)]
     joints: WheelJoints,
-    /// The body frame (point A, the axle midpoint).
+    /// The body frame (point A, the axle midpoint): odometry's child_frame_id.
     #[arg(long, default_value = "base_link")]
     base_frame: String,
+    /// The odometry frame: odometry's header.frame_id.
+    #[arg(long, default_value = "odom")]
+    odom_frame: String,
     /// Clock topic.
     #[arg(long, default_value = "/clock")]
     clock_topic: String,
@@ -71,8 +78,8 @@ struct Common {
     /// profile) or `best-effort` (the sensor-data profile's; matches publishers of either).
     #[arg(long, default_value = "reliable", value_parser = ["reliable", "best-effort", "best_effort"])]
     reliability: String,
-    /// QoS history depth (keep-last) of odometry, joint states and commands.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..))]
+    /// QoS history depth (keep-last) of odometry, joint states and commands, 1 to 10000.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..=10_000))]
     depth: u16,
     /// Print warnings only.
     #[arg(long, short, default_value_t = false, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
@@ -91,12 +98,39 @@ struct TrackArgs {
     /// torque-level laws); `velocity` for a backstepping law publishes its kinematic part v_c.
     #[arg(long, value_parser = ["velocity", "effort"])]
     level: Option<String>,
-    /// Highest control rate, Hz (default: 1 / the scenario's control_period).
+    /// Highest control rate, Hz, 0.001 to 10000 (default: 1 / the scenario's control_period).
     #[arg(long)]
     rate: Option<f64>,
-    /// Odometry older than this is stale: zero command, s (default: 3 control periods).
+    /// No step on fresh data for this long: zero command, s, 0.0001 to 3600 (default: 3 control periods).
     #[arg(long)]
     timeout: Option<f64>,
+    /// How far a stamp may lie ahead of this node's clock, or advance beyond it, s (default:
+    /// max(0.1, 2 control periods)).
+    #[arg(long)]
+    stamp_tolerance: Option<f64>,
+    /// The highest plausible speed of the robot, m/s: faster odometry twists or poses are
+    /// refused (default: 5, or twice --max-linear when that is more).
+    #[arg(long)]
+    max_speed: Option<f64>,
+    /// The highest plausible yaw rate, rad/s (default: 10, or twice --max-angular when that is more).
+    #[arg(long)]
+    max_yaw_rate: Option<f64>,
+    /// The jump a position may make between two odometry messages beyond --max-speed × their interval, m.
+    #[arg(long, default_value_t = Bounds::defaults(1.0).max_pose_jump)]
+    max_pose_jump: f64,
+    /// The turn a heading may make between two odometry messages beyond --max-yaw-rate × their interval, rad.
+    #[arg(long, default_value_t = Bounds::defaults(1.0).max_heading_jump)]
+    max_heading_jump: f64,
+    /// Refused odometry (a clock step, a move) or /clock values (a reset) are taken after this
+    /// many consecutive ones agree with each other, 2 to 10000.
+    #[arg(long, default_value_t = Bounds::defaults(1.0).accept_after, value_parser = clap::value_parser!(u32).range(2..=10_000))]
+    accept_after: u32,
+    /// With --use-sim-time: the largest jump ahead of /clock taken at once, s.
+    #[arg(long, default_value_t = 1.0)]
+    max_clock_jump: f64,
+    /// The health report (diagnostic_msgs/msg/DiagnosticArray, once per second).
+    #[arg(long, default_value = "/diagnostics")]
+    diagnostics_topic: String,
     /// Body velocity from the wheel speeds of /joint_states (default for the effort level) or
     /// from the odometry twist (default for the velocity level).
     #[arg(long, value_parser = ["joints", "odom"])]
@@ -131,9 +165,6 @@ struct SimArgs {
     /// Transform topic (tf2_msgs/msg/TFMessage).
     #[arg(long, default_value = "/tf")]
     tf_topic: String,
-    /// The odometry frame.
-    #[arg(long, default_value = "odom")]
-    odom_frame: String,
     /// Simulated seconds per wall second; 0: as fast as the commands come.
     #[arg(long, default_value_t = 1.0)]
     real_time_factor: f64,
@@ -148,8 +179,8 @@ struct SimArgs {
     #[arg(long, default_value_t = 10.0)]
     wait_peers: f64,
     /// Apply each command this many control periods after the state it answers (zero torque
-    /// until then; 1: drives that take a command at their next cycle).
-    #[arg(long, default_value_t = 0)]
+    /// until then; 1: drives that take a command at their next cycle), 0 to 10000.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=10_000))]
     delay_periods: u32,
     /// Write the run's CSV log (every tick) here.
     #[arg(long)]
@@ -207,6 +238,24 @@ fn load(arg: &str, cache: Option<&std::path::Path>) -> Result<LoadedScenario, No
     Ok(s)
 }
 
+/// `--NAME V` in `[lo, hi]`, else an error naming the option, the value and the range.
+fn within(name: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, NodeError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(NodeError::Input(format!("--{name} {}: expected {what} from {} to {}", num(v), num(lo), num(hi))))
+    }
+}
+
+/// `--NAME V` in `(0, hi]` (unit `unit`), else an error naming the option, the value and the range.
+fn positive(name: &str, v: f64, hi: f64, unit: &str) -> Result<f64, NodeError> {
+    if v.is_finite() && v > 0.0 && v <= hi {
+        Ok(v)
+    } else {
+        Err(NodeError::Input(format!("--{name} {}: expected a number above 0 and at most {} ({unit})", num(v), num(hi))))
+    }
+}
+
 fn run_track(a: TrackArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
     let s = load(&a.common.scenario, Some(&a.cache))?;
     let spec = wmr_ros2::select_controller(&s, a.controller.as_deref()).map_err(NodeError::Input)?;
@@ -214,24 +263,29 @@ fn run_track(a: TrackArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
     let reference = wmr_sim::build::reference(&s).map_err(|e| NodeError::Input(e.to_string()))?;
     let sim = &s.scenario.simulation;
     let period = match a.rate {
-        Some(r) if r.is_finite() && r > 0.0 => 1.0 / r,
-        Some(r) => return Err(NodeError::Input(format!("--rate {r}: expected a positive rate in Hz"))),
+        Some(r) => 1.0 / within("rate", r, 1e-3, 1e4, "a rate in Hz")?,
         None => sim.control_period,
     };
-    let timeout = a.timeout.unwrap_or(3.0 * period);
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(NodeError::Input(format!("--{name} {v}: expected a positive number")))
-        }
-    };
+    let timeout = within("timeout", a.timeout.unwrap_or(3.0 * period), 1e-4, 3600.0, "seconds")?;
     let limits = Limits {
-        linear: positive("max-linear", a.max_linear)?,
-        angular: positive("max-angular", a.max_angular)?,
-        effort: positive("max-effort", a.max_effort.or(sim.torque_limit).unwrap_or(Limits::default().effort))?,
+        linear: positive("max-linear", a.max_linear, 1e3, "m/s")?,
+        angular: positive("max-angular", a.max_angular, 1e3, "rad/s")?,
+        effort: positive("max-effort", a.max_effort.or(sim.torque_limit).unwrap_or(Limits::default().effort), 1e6, "N·m")?,
     };
-    positive("timeout", timeout)?;
+    let c = &a.common;
+    let defaults = Bounds::defaults(period);
+    let bounds = Bounds {
+        odom_frame: c.odom_frame.clone(),
+        base_frame: c.base_frame.clone(),
+        use_twist: true,
+        stamp_tolerance: positive("stamp-tolerance", a.stamp_tolerance.unwrap_or(defaults.stamp_tolerance), 3600.0, "s")?,
+        max_speed: positive("max-speed", a.max_speed.unwrap_or(defaults.max_speed.max(2.0 * limits.linear)), 1e4, "m/s")?,
+        max_yaw_rate: positive("max-yaw-rate", a.max_yaw_rate.unwrap_or(defaults.max_yaw_rate.max(2.0 * limits.angular)), 1e4, "rad/s")?,
+        max_pose_jump: within("max-pose-jump", a.max_pose_jump, 0.0, 1e6, "metres")?,
+        max_heading_jump: within("max-heading-jump", a.max_heading_jump, 0.0, std::f64::consts::PI, "radians")?,
+        accept_after: a.accept_after,
+    };
+    let max_clock_jump = positive("max-clock-jump", a.max_clock_jump, 86_400.0, "s")?;
     let level = a.level.as_deref().map(|l| if l == "velocity" { Level::Velocity } else { Level::Effort });
     let velocity_loop = wmr_core::control::pd::WheelPd::new(sim.velocity_loop, s.model);
     let tracker = Tracker::new(controller, reference, level, period, limits, velocity_loop)?;
@@ -245,15 +299,17 @@ fn run_track(a: TrackArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
         joint_states_topic: c.joint_states_topic,
         cmd_vel_topic: c.cmd_vel_topic,
         stamped: !c.unstamped,
-        base_frame: c.base_frame,
         effort_topic: c.effort_topic,
+        diagnostics_topic: a.diagnostics_topic,
         joints: c.joints,
         nu_from_joints,
         timeout,
         use_sim_time: a.use_sim_time,
         clock_topic: c.clock_topic,
+        max_clock_jump,
         start_topic: a.start_topic,
         model: s.model,
+        bounds: Bounds { use_twist: !nu_from_joints, ..bounds },
         qos: node::qos(c.reliability != "reliable", c.depth as usize),
     };
     let ros = RosNode::new(c.node_name.as_deref().unwrap_or("wmr_track"), remaps, c.quiet)?;
@@ -271,17 +327,11 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
     for p in a.log.iter().chain(&a.summary) {
         wmr_sim::io::check_output_file(p, false).map_err(|e| NodeError::Output(e.to_string()))?;
     }
-    if !(a.real_time_factor == 0.0 || (a.real_time_factor.is_finite() && a.real_time_factor >= 1e-3)) {
-        return Err(NodeError::Input(format!(
-            "--real-time-factor {}: expected 0 (as fast as the commands come) or a number ≥ 0.001",
-            a.real_time_factor
-        )));
+    if a.real_time_factor != 0.0 {
+        within("real-time-factor", a.real_time_factor, 1e-3, 1e3, "0 (as fast as the commands come) or a factor")?;
     }
-    for (name, v) in [("command-timeout", a.command_timeout), ("wait-peers", a.wait_peers)] {
-        if !(v.is_finite() && (0.0..=86_400.0).contains(&v)) {
-            return Err(NodeError::Input(format!("--{name} {v}: expected seconds, 0 to 86400")));
-        }
-    }
+    within("command-timeout", a.command_timeout, 0.0, 86_400.0, "seconds")?;
+    within("wait-peers", a.wait_peers, 0.0, 86_400.0, "seconds")?;
     let c = a.common;
     let opts = SimOptions {
         odom_topic: c.odom_topic,
@@ -292,7 +342,7 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
         stamped: !c.unstamped,
         effort_topic: c.effort_topic,
         joints: c.joints,
-        odom_frame: a.odom_frame,
+        odom_frame: c.odom_frame,
         base_frame: c.base_frame,
         real_time_factor: a.real_time_factor,
         lockstep: a.lockstep,

@@ -9,7 +9,9 @@
 //! best-effort publisher.
 
 use crate::convert::{self, WheelJoints};
+use crate::guard::{self, Bounds, ClockEvent, OdomGuard, Rejection, SimClock, Warnings};
 use crate::msg::{self, RosMessage};
+use crate::num;
 use crate::track::{Level, Measurement, Output, TrackError, Tracker};
 use mio::{Events, Interest, Poll, Token};
 use nalgebra::Vector2;
@@ -162,6 +164,11 @@ impl RosNode {
         self.node.subscription_count(topic)
     }
 
+    /// The node's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
     /// Publishers matched on a topic (remapped name).
     pub fn publishers(&self, topic: &str) -> usize {
         self.node.publisher_count(topic)
@@ -202,33 +209,60 @@ impl<M: DeserializeOwned + 'static> Sub<M> {
     }
 }
 
-/// The node's clock: `/clock` with `use_sim_time`, else the system clock (for stamps) and a
-/// monotonic one (for ages).
+/// The node's clock: `/clock` with `use_sim_time` (through [`SimClock`]: implausible values
+/// refused, resets and jumps taken after `--accept-after` agreeing values), else the system clock
+/// (for stamps) and a monotonic one (for ages).
 pub struct NodeClock {
-    sim: Option<Sub<msg::Clock>>,
-    latest: Option<i64>,
+    sim: Option<(Sub<msg::Clock>, SimClock)>,
     origin: Instant,
 }
 
 impl NodeClock {
-    /// With `use_sim_time`, subscribes `/clock`.
-    pub fn new(node: &mut RosNode, use_sim_time: bool, topic: &str) -> Result<Self, NodeError> {
-        let sim = if use_sim_time { Some(node.subscription::<msg::Clock>(topic, QosProfile::subscription_default())?) } else { None };
-        Ok(Self { sim, latest: None, origin: Instant::now() })
+    /// With `use_sim_time`, subscribes `/clock`, refusing jumps ahead over `max_jump` s.
+    pub fn new(node: &mut RosNode, use_sim_time: bool, topic: &str, max_jump: f64, accept_after: u32) -> Result<Self, NodeError> {
+        let sim = if use_sim_time {
+            Some((node.subscription::<msg::Clock>(topic, QosProfile::subscription_default())?, SimClock::new(max_jump, accept_after)))
+        } else {
+            None
+        };
+        Ok(Self { sim, origin: Instant::now() })
     }
 
-    /// Now, ns: the latest `/clock` (None before the first), or monotonic time since start.
-    pub fn now_ns(&mut self) -> Option<i64> {
-        match &self.sim {
-            Some(s) => {
-                while let Some(c) = s.take() {
-                    self.latest = Some(self.latest.map_or(c.clock.nanos(), |l| l.max(c.clock.nanos())));
+    /// Now, ns: the simulated clock (None before the first `/clock`), or monotonic time since
+    /// start. What the `/clock` messages taken on the way did goes into `events` (not
+    /// [`ClockEvent::Advanced`]).
+    pub fn now_ns(&mut self, events: &mut Vec<ClockEvent>) -> Option<i64> {
+        match &mut self.sim {
+            Some((s, c)) => {
+                while let Some(m) = s.take() {
+                    match c.update(m.clock) {
+                        ClockEvent::Advanced => {}
+                        e => events.push(e),
+                    }
                 }
-                self.latest
+                c.now()
             }
             None => Some(self.origin.elapsed().as_nanos() as i64),
         }
     }
+
+    /// The clock that stamps are compared with, ns: `now` with simulated time, else the system time.
+    pub fn stamp_clock_ns(&self, now: i64) -> i64 {
+        if self.sim.is_some() {
+            now
+        } else {
+            system_ns()
+        }
+    }
+
+    /// The `/clock` topic, with simulated time.
+    pub fn topic(&self) -> Option<&str> {
+        self.sim.as_ref().map(|(s, _)| s.topic.as_str())
+    }
+}
+
+fn system_ns() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
 }
 
 /// Options of the `track` node.
@@ -242,25 +276,30 @@ pub struct TrackOptions {
     pub cmd_vel_topic: String,
     /// Publish `TwistStamped` (Jazzy's `diff_drive_controller`) rather than `Twist`.
     pub stamped: bool,
-    /// The body frame, for `TwistStamped`'s header.
-    pub base_frame: String,
     /// Effort command topic.
     pub effort_topic: String,
+    /// The health report's topic (`diagnostic_msgs/DiagnosticArray`, once per second).
+    pub diagnostics_topic: String,
     /// The wheel joints.
     pub joints: WheelJoints,
     /// Body velocity from the wheel speeds of `/joint_states` (through the nominal geometry)
     /// instead of the odometry twist.
     pub nu_from_joints: bool,
-    /// Odometry (and joint states) older than this → zero command, s.
+    /// No step on fresh data for longer than this → zero command, s.
     pub timeout: f64,
     /// Follow `/clock`.
     pub use_sim_time: bool,
     /// The clock topic.
     pub clock_topic: String,
+    /// The largest jump ahead of `/clock` taken at once, s.
+    pub max_clock_jump: f64,
     /// Wait for a `std_msgs/Empty` on this topic before tracking.
     pub start_topic: Option<String>,
     /// The nominal geometry (wheel radius, half track) for joint speeds.
     pub model: wmr_core::params::RobotParams,
+    /// What odometry and joint states must satisfy (frames, stamps, jumps, speeds); its
+    /// `base_frame` also stamps `TwistStamped` commands.
+    pub bounds: Bounds,
     /// QoS of odometry, joint states and commands ([`reliable`]`(10)` by default).
     pub qos: QosProfile,
 }
@@ -276,7 +315,7 @@ impl CmdPub {
         match self {
             CmdPub::Twist(p) => p.send(convert::twist(o.value)),
             CmdPub::Stamped(p) => p.send(msg::TwistStamped {
-                header: msg::Header { stamp, frame_id: opts.base_frame.clone() },
+                header: msg::Header { stamp, frame_id: opts.bounds.base_frame.clone() },
                 twist: convert::twist(o.value),
             }),
             CmdPub::Effort(p) => p.send(opts.joints.efforts(o.value)),
@@ -299,9 +338,93 @@ pub struct TrackStats {
     pub steps: u64,
     /// Steps whose command a limit bound.
     pub limited: u64,
-    /// Zero commands sent for stale odometry.
+    /// Zero commands sent for stale data.
     pub stale_zeros: u64,
+    /// Messages refused (odometry, joint states, `/clock`).
+    pub refused: u64,
+    /// Simulator resets taken (`/clock` restarting lower).
+    pub resets: u64,
 }
+
+/// The node's health over the last report's interval, for `/diagnostics`.
+#[derive(Clone, Debug, Default)]
+struct Health {
+    total: TrackStats,
+    /// Steps, clamped steps and refusals since the last report.
+    steps: u64,
+    limited: u64,
+    refused: u64,
+    by_reason: Vec<(String, u64)>,
+    last_refusal: Option<String>,
+    stale: bool,
+}
+
+impl Health {
+    fn refuse(&mut self, topic: &str, r: &Rejection) {
+        self.total.refused += 1;
+        self.refused += 1;
+        let key = format!("refused on {topic}: {}", r.reason.label());
+        match self.by_reason.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => self.by_reason.push((key, 1)),
+        }
+        self.last_refusal = Some(format!("{topic}: {r}"));
+    }
+
+    /// The report, and a new interval.
+    fn report(&mut self, name: &str, tracker: &Tracker, odom_topic: &str, seconds: f64, stamp: msg::Time) -> msg::DiagnosticArray {
+        let rate = self.steps as f64 / seconds.max(1e-9);
+        let (level, message) = if self.stale {
+            (msg::DiagnosticStatus::ERROR, format!("no fresh data to step on: publishing zero ({odom_topic})"))
+        } else if self.total.steps == 0 {
+            (msg::DiagnosticStatus::WARN, format!("waiting for odometry to step on ({odom_topic})"))
+        } else if self.refused > 0 || self.limited > 0 {
+            (
+                msg::DiagnosticStatus::WARN,
+                format!(
+                    "{} messages refused, {} of {} steps clamped in the last {} s",
+                    self.refused,
+                    self.limited,
+                    self.steps,
+                    num(seconds)
+                ),
+            )
+        } else {
+            (msg::DiagnosticStatus::OK, format!("tracking at {} Hz", num(rate)))
+        };
+        let l = tracker.limits();
+        let kv = |k: &str, v: String| msg::KeyValue { key: k.into(), value: v };
+        let mut values = vec![
+            kv("level", tracker.level().label().into()),
+            kv("steps", self.total.steps.to_string()),
+            kv("step rate (Hz)", num(rate)),
+            kv("clamped steps", self.total.limited.to_string()),
+            kv(
+                "limits",
+                match tracker.level() {
+                    Level::Velocity => format!("|v| ≤ {} m/s, |ω| ≤ {} rad/s", num(l.linear), num(l.angular)),
+                    Level::Effort => format!("|τ| ≤ {} N·m", num(l.effort)),
+                },
+            ),
+            kv("stale", self.stale.to_string()),
+            kv("stale zeros", self.total.stale_zeros.to_string()),
+            kv("refused messages", self.total.refused.to_string()),
+        ];
+        values.extend(self.by_reason.iter().map(|(k, n)| kv(k, n.to_string())));
+        if let Some(r) = &self.last_refusal {
+            values.push(kv("last refusal", r.clone()));
+        }
+        values.push(kv("clock resets", self.total.resets.to_string()));
+        (self.steps, self.limited, self.refused) = (0, 0, 0);
+        msg::DiagnosticArray {
+            header: msg::Header { stamp, frame_id: String::new() },
+            status: vec![msg::DiagnosticStatus { level, name: format!("{name}: tracking"), message, hardware_id: String::new(), values }],
+        }
+    }
+}
+
+/// Recent wheel speeds: (arrival, stamp, (φ̇_R, φ̇_L)).
+type Wheels = std::collections::VecDeque<(i64, i64, Vector2<f64>)>;
 
 /// Runs the `track` node until SIGINT/SIGTERM: a clean stop publishes a zero command.
 pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Result<TrackStats, NodeError> {
@@ -312,78 +435,161 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
         Some(t) => Some(node.subscription::<msg::Empty>(t, reliable(10))?),
         None => None,
     };
-    let mut clock = NodeClock::new(&mut node, opts.use_sim_time, &opts.clock_topic)?;
+    let b = &opts.bounds;
+    let mut clock = NodeClock::new(&mut node, opts.use_sim_time, &opts.clock_topic, opts.max_clock_jump, b.accept_after)?;
     let cmd = match (tracker.level(), opts.stamped) {
         (Level::Velocity, false) => CmdPub::Twist(node.publisher(&opts.cmd_vel_topic, opts.qos.clone())?),
         (Level::Velocity, true) => CmdPub::Stamped(node.publisher(&opts.cmd_vel_topic, opts.qos.clone())?),
         (Level::Effort, _) => CmdPub::Effort(node.publisher(&opts.effort_topic, opts.qos.clone())?),
     };
+    let diagnostics = node.publisher::<msg::DiagnosticArray>(&opts.diagnostics_topic, reliable(10))?;
     node.say(
         false,
         &format!(
-            "tracking at up to {} Hz, {} on {}; odometry on {}{}; stale after {} s",
-            1.0 / tracker.period(),
+            "tracking at up to {} Hz, {} on {}; odometry on {}{}; stale after {} s; health on {}",
+            num(1.0 / tracker.period()),
             tracker.level().label(),
             cmd.topic(),
             odom.topic,
             joints.as_ref().map_or(String::new(), |j| format!(", wheel speeds on {}", j.topic)),
-            opts.timeout
+            num(opts.timeout),
+            diagnostics.topic
         ),
     );
     let timeout_ns = (opts.timeout * 1e9).round() as i64;
+    let period_ns = (tracker.period() * 1e9).round() as i64;
+    let mut guard = OdomGuard::new(b.clone());
     let mut started = start.is_none();
-    let mut last_odom: Option<i64> = None;
-    // Recent wheel speeds: (arrival, stamp, (φ̇_R, φ̇_L)).
-    let mut wheels: std::collections::VecDeque<(i64, i64, Vector2<f64>)> = Default::default();
-    let mut stale = false;
+    // The node's time of the last step: the watchdog judges what the controller used.
+    let mut last_step: Option<i64> = None;
+    let mut wheels = Wheels::new();
     let mut last_zero: Option<i64> = None;
-    let mut stats = TrackStats::default();
+    let mut clamping = false;
+    let mut health = Health::default();
+    let mut warnings = Warnings::new(1.0);
+    let wall = Instant::now();
+    let wall_ns = || wall.elapsed().as_nanos() as i64;
+    let mut last_report = Instant::now();
+    let mut clock_events = Vec::new();
     let stamp_now = |clock_now: Option<i64>| match (opts.use_sim_time, clock_now) {
         (true, Some(n)) => msg::Time::from_nanos(n),
-        _ => msg::Time::from_nanos(std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)),
+        _ => msg::Time::from_nanos(system_ns()),
+    };
+    // A warning through the rate limit.
+    let warn = |node: &RosNode, warnings: &mut Warnings, kind: &str, text: String| {
+        if let Some(line) = warnings.warn(kind, text, wall_ns()) {
+            node.say(true, &line);
+        }
     };
     let result = loop {
         if node.stopping() {
             break Ok(());
         }
         node.wait(Duration::from_secs_f64((tracker.period() / 2.0).max(1e-4)));
+        for line in warnings.due(wall_ns()) {
+            node.say(true, &line);
+        }
         // With simulated time there is no time before the first /clock (as in ROS): messages
         // wait in their queues until it comes, so that every arrival has a time.
-        let Some(now) = clock.now_ns() else { continue };
+        let now = clock.now_ns(&mut clock_events);
+        let clock_topic = clock.topic().unwrap_or_default().to_string();
+        for e in clock_events.drain(..) {
+            match e {
+                ClockEvent::Refused(r) => {
+                    health.refuse(&clock_topic, &r);
+                    warn(&node, &mut warnings, &format!("{clock_topic} ({})", r.reason.label()), format!("{clock_topic}: refused: {r}"));
+                }
+                ClockEvent::Jumped { from, to } => node.say(
+                    true,
+                    &format!(
+                        "{clock_topic} jumped ahead from {} s to {} s and went on from there: taken",
+                        num(from as f64 * 1e-9),
+                        num(to as f64 * 1e-9)
+                    ),
+                ),
+                ClockEvent::Reset { from, to } => {
+                    node.say(
+                        true,
+                        &format!(
+                            "{clock_topic} went back from {} s to {} s and went on from there: a simulator reset; zero published, \
+                             tracking starts over (controller reset, reference time from the next odometry)",
+                            num(from as f64 * 1e-9),
+                            num(to as f64 * 1e-9)
+                        ),
+                    );
+                    health.total.resets += 1;
+                    tracker.restart();
+                    guard.reset();
+                    wheels.clear();
+                    if let Err(e) = cmd.send(&tracker.zero(), msg::Time::from_nanos(to), opts) {
+                        node.say(true, &e);
+                    }
+                    // The watchdog, if armed, counts from the reset.
+                    last_step = last_step.map(|_| to);
+                    last_zero = Some(to);
+                }
+                ClockEvent::Advanced => {}
+            }
+        }
+        let Some(now) = now else { continue };
+        let stamp_clock = clock.stamp_clock_ns(now);
         if let Some(s) = &start {
             if s.take().is_some() && !started {
                 started = true;
                 node.say(false, "start received: tracking from the next odometry message");
             }
         }
-        let drain_joints = |wheels: &mut std::collections::VecDeque<(i64, i64, Vector2<f64>)>| {
+        let drain_joints = |wheels: &mut Wheels, health: &mut Health, warnings: &mut Warnings| {
             if let Some(j) = &joints {
                 while let Some(m) = j.take() {
-                    match opts.joints.pick(&m, &m.velocity) {
-                        Some(phi) => {
-                            wheels.push_back((now, m.header.stamp.nanos(), phi));
+                    match guard::check_joints(b, &m, &opts.joints, &opts.model, stamp_clock) {
+                        Ok((stamp, phi)) => {
+                            wheels.push_back((now, stamp, phi));
                             if wheels.len() > 16 {
                                 wheels.pop_front();
                             }
                         }
-                        None => node.say(true, &format!("{}: no velocity for joints {:?}: message ignored", j.topic, opts.joints.names())),
+                        Err(r) => {
+                            health.refuse(&j.topic, &r);
+                            warn(
+                                &node,
+                                warnings,
+                                &format!("{} ({})", j.topic, r.reason.label()),
+                                format!("{}: message dropped: {r}", j.topic),
+                            );
+                        }
                     }
                 }
             }
         };
-        drain_joints(&mut wheels);
+        drain_joints(&mut wheels, &mut health, &mut warnings);
         let mut fault = None;
         while let Some(o) = odom.take() {
-            last_odom = Some(now);
             if !started {
                 continue;
+            }
+            let accepted = match guard.check(&o, stamp_clock, now) {
+                Ok(a) => a,
+                Err(r) => {
+                    health.refuse(&odom.topic, &r);
+                    warn(
+                        &node,
+                        &mut warnings,
+                        &format!("{} ({})", odom.topic, r.reason.label()),
+                        format!("{}: message dropped: {r}", odom.topic),
+                    );
+                    continue;
+                }
+            };
+            if let Some(note) = &accepted.note {
+                warn(&node, &mut warnings, &format!("{} (note)", odom.topic), format!("{}: {note}", odom.topic));
             }
             let stamp = o.header.stamp.nanos();
             let nu = if joints.is_some() {
                 // The wheel speeds of the odometry's stamp (they may arrive just after it), else
                 // the latest before it, else the latest; none fresh: no step.
                 if !wheels.iter().any(|w| w.1 >= stamp) {
-                    drain_joints(&mut wheels);
+                    drain_joints(&mut wheels, &mut health, &mut warnings);
                 }
                 let pick =
                     wheels.iter().rev().find(|w| w.1 == stamp).or_else(|| wheels.iter().rev().find(|w| w.1 <= stamp)).or(wheels.back());
@@ -392,19 +598,44 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
                     _ => continue,
                 }
             } else {
-                convert::nu_of(&o)
+                accepted.nu
             };
-            let m = Measurement { stamp_ns: stamp, pose: convert::pose_of(&o), nu };
+            let m = Measurement { stamp_ns: accepted.stamp_ns, pose: accepted.pose, nu };
             match tracker.step(&m) {
                 Ok(Some(out)) => {
-                    stats.steps += 1;
-                    stats.limited += out.limited as u64;
+                    health.total.steps += 1;
+                    health.steps += 1;
+                    last_step = Some(now);
+                    if out.limited {
+                        health.total.limited += 1;
+                        health.limited += 1;
+                        if !clamping {
+                            let l = tracker.limits();
+                            let bounds = match out.level {
+                                Level::Velocity => format!("--max-linear {} m/s, --max-angular {} rad/s", num(l.linear), num(l.angular)),
+                                Level::Effort => format!("--max-effort {} N·m", num(l.effort)),
+                            };
+                            warn(
+                                &node,
+                                &mut warnings,
+                                "clamp",
+                                format!(
+                                    "command clamped at t = {} s to [{}, {}] ({bounds}); counted on {}",
+                                    num(out.t),
+                                    num(out.value[0]),
+                                    num(out.value[1]),
+                                    diagnostics.topic
+                                ),
+                            );
+                        }
+                    }
+                    clamping = out.limited;
                     if let Err(e) = cmd.send(&out, o.header.stamp, opts) {
                         node.say(true, &e);
                     }
-                    if stale {
-                        node.say(false, "odometry fresh again: tracking");
-                        stale = false;
+                    if health.stale {
+                        node.say(false, "fresh data again: tracking");
+                        health.stale = false;
                     }
                 }
                 Ok(None) => {}
@@ -417,52 +648,63 @@ pub fn track(mut node: RosNode, mut tracker: Tracker, opts: &TrackOptions) -> Re
         if let Some(e) = fault {
             break Err(NodeError::Track(e));
         }
-        // Stale odometry (or wheel speeds): zero, once per period, while it lasts.
-        if started && tracker.start_ns().is_some() {
-            let odom_age = last_odom.map_or(i64::MAX, |t| now - t);
+        // No step on fresh data (or stale wheel speeds): zero, once per period, while it lasts.
+        if started && last_step.is_some() {
+            let step_age = last_step.map_or(i64::MAX, |t| now - t);
             let wheel_age = if joints.is_some() { wheels.back().map_or(i64::MAX, |w| now - w.0) } else { 0 };
-            let age = odom_age.max(wheel_age);
-            if age > timeout_ns && last_zero.is_none_or(|z| now - z >= (tracker.period() * 1e9) as i64) {
-                if !stale {
-                    node.say(
-                        true,
-                        &format!(
-                            "{} is {:.3} s old (timeout {} s): publishing zero until it is fresh",
-                            if odom_age >= wheel_age { &odom.topic } else { joints.as_ref().map_or(&odom.topic, |j| &j.topic) },
-                            age as f64 * 1e-9,
-                            opts.timeout
-                        ),
-                    );
-                    stale = true;
+            let age = step_age.max(wheel_age);
+            if age > timeout_ns && last_zero.is_none_or(|z| now - z >= period_ns || now < z) {
+                if !health.stale {
+                    let what = if step_age >= wheel_age {
+                        format!("no step on {} for {} s", odom.topic, num(age as f64 * 1e-9))
+                    } else {
+                        format!("{} is {} s old", joints.as_ref().map_or(&odom.topic, |j| &j.topic), num(age as f64 * 1e-9))
+                    };
+                    node.say(true, &format!("{what} (timeout {} s): publishing zero until fresh data come", num(opts.timeout)));
+                    health.stale = true;
                 }
                 if let Err(e) = cmd.send(&tracker.zero(), stamp_now(Some(now)), opts) {
                     node.say(true, &e);
                 }
-                stats.stale_zeros += 1;
+                health.total.stale_zeros += 1;
                 last_zero = Some(now);
+            }
+        }
+        if last_report.elapsed() >= Duration::from_secs(1) {
+            let seconds = last_report.elapsed().as_secs_f64();
+            last_report = Instant::now();
+            let report = health.report(node.name(), &tracker, &odom.topic, seconds, stamp_now(Some(now)));
+            if let Err(e) = diagnostics.send(report) {
+                node.say(true, &e);
             }
         }
     };
     // A clean stop, or a fault: zero, then a moment for the reliable writer to deliver it.
-    let zero_stamp = stamp_now(clock.now_ns());
+    let zero_stamp = stamp_now(clock.now_ns(&mut clock_events));
     if let Err(e) = cmd.send(&tracker.zero(), zero_stamp, opts) {
         node.say(true, &e);
     }
     std::thread::sleep(Duration::from_millis(200));
+    for line in warnings.due(i64::MAX / 2) {
+        node.say(true, &line);
+    }
+    let s = &health.total;
     match &result {
         Ok(()) => node.say(
             false,
             &format!(
-                "stopped: published zero on {} ({} steps, {} limited, {} stale zeros)",
+                "stopped: published zero on {} ({} steps, {} clamped, {} stale zeros, {} messages refused, {} resets)",
                 cmd.topic(),
-                stats.steps,
-                stats.limited,
-                stats.stale_zeros
+                s.steps,
+                s.limited,
+                s.stale_zeros,
+                s.refused,
+                s.resets
             ),
         ),
         Err(e) => node.say(true, &format!("{e}: published zero on {}", cmd.topic())),
     }
-    result.map(|()| stats)
+    result.map(|()| health.total)
 }
 
 /// The cause of a `sim` run stopped by SIGINT or SIGTERM.
@@ -541,32 +783,48 @@ struct Remote<'a> {
     stats: LinkStats,
     fault: Option<&'static str>,
     warned_late: bool,
+    warnings: Warnings,
 }
 
 impl Remote<'_> {
-    /// Takes every command received; whether there was one.
+    /// Takes every command received; whether there was one. A command that is not finite ends
+    /// the run as a fault that names it and its topic (a robot's drives given NaN do not model).
     fn drain(&mut self) -> bool {
         let mut got = false;
-        if let Some(s) = &self.cmd_vel {
-            while let Some(t) = s.take() {
-                self.command = Command::Velocity(Vector2::new(t.linear.x, t.angular.z));
-                got = true;
+        let mut take = |r: &mut Self, c: Command, what: &str, values: &[f64], topic: &str| {
+            if r.fault.is_none() && !values.iter().all(|v| v.is_finite()) {
+                // Leaked once: the run stops at this fault.
+                let cause = format!("{what} command {values:?} received on {topic} is not finite");
+                r.fault = Some(Box::leak(cause.into_boxed_str()));
             }
+            r.command = c;
+            got = true;
+        };
+        if let Some(s) = self.cmd_vel.take() {
+            while let Some(t) = s.take() {
+                let v = [t.linear.x, t.angular.z];
+                take(self, Command::Velocity(Vector2::from(v)), "velocity", &v, &s.topic);
+            }
+            self.cmd_vel = Some(s);
         }
-        if let Some(s) = &self.cmd_vel_stamped {
+        if let Some(s) = self.cmd_vel_stamped.take() {
             while let Some(t) = s.take() {
-                self.command = Command::Velocity(Vector2::new(t.twist.linear.x, t.twist.angular.z));
-                got = true;
+                let v = [t.twist.linear.x, t.twist.angular.z];
+                take(self, Command::Velocity(Vector2::from(v)), "velocity", &v, &s.topic);
             }
+            self.cmd_vel_stamped = Some(s);
         }
         while let Some(e) = self.effort.take() {
             match self.opts.joints.from_efforts(&e) {
                 Some(tau) => {
-                    self.command = Command::Torque(tau);
-                    got = true;
+                    let topic = self.effort.topic.clone();
+                    take(self, Command::Torque(tau), "effort", &e.data, &topic);
                 }
                 None => {
-                    self.node.say(true, &format!("{}: {} values, expected 2 ([left, right]): ignored", self.effort.topic, e.data.len()))
+                    let text = format!("{}: {} values, expected 2 ([left, right]): ignored", self.effort.topic, e.data.len());
+                    if let Some(line) = self.warnings.warn("effort", text, self.wall_start.elapsed().as_nanos() as i64) {
+                        self.node.say(true, &line);
+                    }
                 }
             }
         }
@@ -609,7 +867,11 @@ impl Controller for Remote<'_> {
             self.wall_start + Duration::from_secs_f64((input.t + input.dt) / rtf)
         };
         loop {
-            if self.drain() {
+            if self.fault.is_some() {
+                // A command that is not finite: the run stops here (the run loop reads the fault).
+                return Command::Torque(Vector2::zeros());
+            }
+            if self.drain() && self.fault.is_none() {
                 self.stats.answered += 1;
                 self.stats.latencies.push(sent.elapsed().as_secs_f64());
                 break;
@@ -622,8 +884,10 @@ impl Controller for Remote<'_> {
             if now >= deadline {
                 self.stats.late += 1;
                 if !self.warned_late {
-                    self.node
-                        .say(true, &format!("no command for the state at t = {} s in time: holding the last one (reported once)", input.t));
+                    self.node.say(
+                        true,
+                        &format!("no command for the state at t = {} s in time: holding the last one (reported once)", num(input.t)),
+                    );
                     self.warned_late = true;
                 }
                 break;
@@ -735,6 +999,7 @@ pub fn sim(
         stats: LinkStats::default(),
         fault: None,
         warned_late: false,
+        warnings: Warnings::new(1.0),
     };
     let signals: [wmr_core::control::Signal; 0] = [];
     let cols = setup.columns(&signals);

@@ -185,6 +185,20 @@ impl Tracker {
         self.start_ns
     }
 
+    /// Starts over (a simulator reset): the controller back in its initial state, and the
+    /// reference's time origin taken again from the next step's stamp.
+    pub fn restart(&mut self) {
+        self.controller.reset();
+        self.velocity_loop.reset();
+        self.start_ns = None;
+        self.last_ns = None;
+    }
+
+    /// The limits it clamps to.
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
     /// The zero command of the tracker's level.
     pub fn zero(&self) -> Output {
         Output { level: self.level, value: Vector2::zeros(), limited: false, t: self.last_t() }

@@ -5,7 +5,7 @@
 //! controller's where that is the question), that the watchdog publishes zero when the data the
 //! controller could use stop, that the node lives, and that it says what it dropped, briefly.
 
-use crate::{in_netns, stderr, NodeProcess, TestDir};
+use crate::{in_netns, in_netns_without_dds, stderr, NodeProcess, TestDir};
 use nalgebra::Vector2;
 use std::time::{Duration, Instant};
 use wmr_core::kinematics::{self, Pose};
@@ -188,7 +188,7 @@ fn issue26_implausible_stamps_do_not_count_as_fresh() {
         }
         let text = stop(track);
         let answered = ks(&r.answered());
-        assert_eq!(answered.iter().filter(|&&k| k >= 10 || k < 0).count(), 0, "a flood message was stepped on: {answered:?}");
+        assert_eq!(answered.iter().filter(|&&k| !(0..10).contains(&k)).count(), 0, "a flood message was stepped on: {answered:?}");
         let zero = r.zero_after(last_good).unwrap_or_else(|| panic!("no zero during 1 s of implausible stamps: {text}"));
         let after = zero.duration_since(last_good).as_secs_f64();
         eprintln!("zero {:.0} ms after the last good odometry (timeout 150 ms)", after * 1e3);
@@ -435,12 +435,11 @@ fn issue26_warnings_about_bad_messages_are_rate_limited() {
         let track = NodeProcess::start(&d, &track_args(&["--velocity-from", "joints"]));
         let mut r = Robot::new();
         let bad = msg::JointState { name: vec!["a".into(), "b".into()], velocity: vec![1.0, 2.0], ..Default::default() };
-        for k in 0..40 {
+        for _ in 0..40 {
             for _ in 0..100 {
                 r.joints.send(bad.clone()).unwrap();
             }
             r.pump(0.025);
-            let _ = k;
         }
         r.pump(1.2);
         let text = stop(track);
@@ -456,7 +455,7 @@ fn issue26_warnings_about_bad_messages_are_rate_limited() {
 /// became 0 ns and ran, and huge values printed with 300 digits.
 #[test]
 fn issue26_numeric_options_are_range_checked() {
-    in_netns("hostile::issue26_numeric_options_are_range_checked", Duration::from_secs(120), || {
+    in_netns_without_dds("hostile::issue26_numeric_options_are_range_checked", Duration::from_secs(120), || {
         let d = TestDir::new("options");
         let cases: &[(&[&str], &str)] = &[
             (&["track", "line", "--controller", "kinematic_pd", "--rate", "1e-30"], "--rate"),

@@ -21,6 +21,16 @@ use std::time::{Duration, Instant};
 
 /// Inside the namespace: the body. Outside: re-runs this test alone in a new namespace.
 pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
+    netns(test, limit, true, body)
+}
+
+/// [`in_netns`] for a test whose nodes must stop before they talk (bad options): nothing is
+/// expected on `lo`, and whatever a faulty node would send stays in the namespace.
+pub fn in_netns_without_dds(test: &str, limit: Duration, body: impl FnOnce()) {
+    netns(test, limit, false, body)
+}
+
+fn netns(test: &str, limit: Duration, traffic: bool, body: impl FnOnce()) {
     if std::env::var_os("WMR_IN_NETNS").is_some() {
         let ifaces: Vec<String> =
             std::fs::read_dir("/sys/class/net").unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
@@ -28,7 +38,9 @@ pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
         let before = lo_tx_packets();
         body();
         let after = lo_tx_packets();
-        assert!(after > before, "no packets on lo: the test did not talk over DDS");
+        if traffic {
+            assert!(after > before, "no packets on lo: the test did not talk over DDS");
+        }
         eprintln!("lo: {} packets sent during the test, and no other interface exists", after - before);
         return;
     }

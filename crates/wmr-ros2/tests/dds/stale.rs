@@ -80,7 +80,7 @@ fn stale_odometry_gives_zero_within_the_timeout_and_sigint_stops_with_zero() {
         let out = track.finish(Duration::from_secs(10));
         assert!(out.status.success(), "{}", stderr(&out));
         assert!(stderr(&out).contains("stopped: published zero on /cmd_vel"), "{}", stderr(&out));
-        assert!(stderr(&out).contains("warning: /odom is") && stderr(&out).contains("publishing zero"), "{}", stderr(&out));
+        assert!(stderr(&out).contains("warning: no step on /odom") && stderr(&out).contains("publishing zero"), "{}", stderr(&out));
         assert!(zero, "no zero command on SIGINT");
     });
 }
