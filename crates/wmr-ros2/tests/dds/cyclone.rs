@@ -179,3 +179,57 @@ fn cyclone_dds_drives_track_and_reads_sim() {
         assert!(!js.is_empty() && js[0]["name"] == serde_json::json!(["left_wheel_joint", "right_wheel_joint"]), "{js:?}");
     });
 }
+
+/// Issue 26, item 6: what `track`'s endpoints announce on the wire, as Cyclone DDS reads it from
+/// discovery, is what docs/ros2.md §2 says: reliability and durability as configured (odometry,
+/// joint states, commands and `/diagnostics` reliable and volatile, or best effort with
+/// `--reliability best-effort`; `/clock` best effort), and no HISTORY (RustDDS, like the DDS
+/// specification's builtin topic data, does not announce it: peers read their default,
+/// keep-last 1) and no USER_DATA (no ROS 2 type hash). The documentation before this said
+/// keep-last 10 without saying that it is not announced.
+#[test]
+fn announced_qos_is_the_documented_one() {
+    if !have_cyclonedds() {
+        return;
+    }
+    in_netns("cyclone::announced_qos_is_the_documented_one", Duration::from_secs(120), || {
+        let d = TestDir::new("announced");
+        for (extra, reliability) in
+            [(&[][..], "Policy.Reliability.Reliable"), (&["--reliability", "best-effort"][..], "Policy.Reliability.BestEffort")]
+        {
+            let mut args = vec!["track", "line", "--controller", "computed_torque", "--use-sim-time", "-q"];
+            args.extend_from_slice(extra);
+            let track = NodeProcess::start(&d, &args);
+            let out = d.join("endpoints.json");
+            let py = python(&["cdds_endpoints.py", "3", out.to_str().unwrap()], Duration::from_secs(60));
+            assert!(py.status.success(), "cdds_endpoints.py: {}", String::from_utf8_lossy(&py.stderr));
+            track.interrupt();
+            let t = track.finish(Duration::from_secs(10));
+            assert!(t.status.success(), "track: {}", stderr(&t));
+            let all: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+            let find = |kind: &str, topic: &str| {
+                all.iter()
+                    .find(|e| e["kind"] == kind && e["topic"] == topic)
+                    .unwrap_or_else(|| panic!("no {kind} on {topic}: {all:?}"))
+                    .clone()
+            };
+            let expected = [
+                ("subscription", "rt/odom", reliability, "nav_msgs::msg::dds_::Odometry_"),
+                ("subscription", "rt/joint_states", reliability, "sensor_msgs::msg::dds_::JointState_"),
+                ("publication", "rt/effort_controller/commands", reliability, "std_msgs::msg::dds_::Float64MultiArray_"),
+                ("publication", "rt/diagnostics", "Policy.Reliability.Reliable", "diagnostic_msgs::msg::dds_::DiagnosticArray_"),
+                ("subscription", "rt/clock", "Policy.Reliability.BestEffort", "rosgraph_msgs::msg::dds_::Clock_"),
+            ];
+            for (kind, topic, rel, ty) in expected {
+                let e = find(kind, topic);
+                eprintln!("{kind} {topic}: {} {} {} user data {}", e["reliability"], e["durability"], e["history"], e["user_data"]);
+                assert_eq!(e["type"], ty, "{e}");
+                assert!(e["reliability"].as_str().unwrap().starts_with(rel), "{e}");
+                assert_eq!(e["durability"], "Policy.Durability.Volatile", "{e}");
+                // Not announced: read as the default.
+                assert_eq!(e["history"], "Policy.History.KeepLast(depth=1)", "{e}");
+                assert!(e["user_data"].is_null(), "{e}");
+            }
+        }
+    });
+}
