@@ -395,23 +395,16 @@ pub fn normalise(q: &msg::Quaternion) -> Option<(msg::Quaternion, f64)> {
 }
 
 fn speed_ok(b: &Bounds, field: &str, nu: Vector2<f64>) -> Result<(), Rejection> {
-    if nu[0].abs() > b.max_speed {
-        return Err(reject(
-            Reason::Speed,
-            format!("{field}.linear.x"),
-            num(nu[0]),
-            format!("|v| ≤ --max-speed = {} m/s", num(b.max_speed)),
-        ));
+    let checks = [
+        ("linear.x", nu[0], "|v| ≤ --max-speed", b.max_speed, "m/s"),
+        ("angular.z", nu[1], "|ω| ≤ --max-yaw-rate", b.max_yaw_rate, "rad/s"),
+    ];
+    match checks.into_iter().find(|c| c.1.abs() > c.3) {
+        Some((part, value, bound, max, unit)) => {
+            Err(reject(Reason::Speed, format!("{field}.{part}"), num(value), format!("{bound} = {} {unit}", num(max))))
+        }
+        None => Ok(()),
     }
-    if nu[1].abs() > b.max_yaw_rate {
-        return Err(reject(
-            Reason::Speed,
-            format!("{field}.angular.z"),
-            num(nu[1]),
-            format!("|ω| ≤ --max-yaw-rate = {} rad/s", num(b.max_yaw_rate)),
-        ));
-    }
-    Ok(())
 }
 
 /// Checks a joint state: its stamp (a time, not ahead of the node's clock by more than the

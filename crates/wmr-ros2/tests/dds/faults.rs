@@ -7,10 +7,10 @@
 //! on timing; its position RMS must stay within 10 % of the clean run's, and `track` must have
 //! said what it dropped.
 
-use crate::{in_netns, stderr, NodeProcess, TestDir};
+use crate::{in_netns, stderr, wait_for, NodeProcess, RobotTopics, TestDir};
 use std::time::{Duration, Instant};
 use wmr_ros2::msg;
-use wmr_ros2::node::{reliable, Pub, Remaps, RosNode, Sub};
+use wmr_ros2::node::{reliable, Remaps, RosNode, Sub};
 
 /// Which fault the relay injects at a tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,27 +31,21 @@ struct Relay {
     clock_in: Sub<msg::Clock>,
     joints_in: Sub<msg::JointState>,
     odom_in: Sub<msg::Odometry>,
-    clock: Pub<msg::Clock>,
-    joints: Pub<msg::JointState>,
-    odom: Pub<msg::Odometry>,
+    out: RobotTopics,
 }
 
 impl Relay {
     /// Publishers first, matched with `track`'s subscriptions, then the subscriptions `sim` waits for.
     fn new() -> Self {
         let mut node = RosNode::new("fault_relay", Remaps::default(), true).unwrap();
-        let clock = node.publisher("/clock", reliable(10)).unwrap();
-        let joints = node.publisher("/joint_states", reliable(10)).unwrap();
-        let odom = node.publisher("/odom", reliable(10)).unwrap();
-        let end = Instant::now() + Duration::from_secs(20);
-        while ["/clock", "/joint_states", "/odom"].iter().any(|t| node.subscribers(t) == 0) {
-            assert!(Instant::now() < end, "track did not subscribe");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let out = RobotTopics::new(&mut node);
+        wait_for("track to subscribe", Duration::from_secs(20), || {
+            ["/clock", "/joint_states", "/odom"].iter().all(|t| node.subscribers(t) > 0)
+        });
         let clock_in = node.subscription("/sim/clock", reliable(10)).unwrap();
         let joints_in = node.subscription("/sim/joint_states", reliable(10)).unwrap();
         let odom_in = node.subscription("/sim/odom", reliable(10)).unwrap();
-        Self { node, clock_in, joints_in, odom_in, clock, joints, odom }
+        Self { node, clock_in, joints_in, odom_in, out }
     }
 
     /// Forwards until `sim` exits: each tick's messages once all three came, with the fault of
@@ -72,22 +66,22 @@ impl Relay {
                 let pause = || std::thread::sleep(Duration::from_millis(20));
                 match fault {
                     Some(Fault::ClockReset) => {
-                        self.clock.send(msg::Clock { clock: msg::Time::default() }).unwrap();
+                        self.out.clock.send(msg::Clock { clock: msg::Time::default() }).unwrap();
                         pause();
                     }
                     Some(Fault::ClockAhead) => {
-                        self.clock.send(msg::Clock { clock: msg::Time::from_nanos(c.clock.nanos() + 3_600_000_000_000) }).unwrap();
+                        self.out.clock.send(msg::Clock { clock: msg::Time::from_nanos(c.clock.nanos() + 3_600_000_000_000) }).unwrap();
                         pause();
                     }
                     _ => {}
                 }
-                self.clock.send(c).unwrap();
+                self.out.clock.send(c).unwrap();
                 if fault == Some(Fault::NotFinite) {
                     let mut bad = j.clone();
                     bad.velocity[0] = f64::NAN;
-                    self.joints.send(bad).unwrap();
+                    self.out.joints.send(bad).unwrap();
                 }
-                self.joints.send(j).unwrap();
+                self.out.joints.send(j).unwrap();
                 let mut bad = o.clone();
                 match fault {
                     Some(Fault::FutureStamp) => bad.header.stamp = msg::Time::from_nanos(o.header.stamp.nanos() + 3_000_000_000),
@@ -96,9 +90,9 @@ impl Relay {
                     _ => {}
                 }
                 if bad != o {
-                    self.odom.send(bad).unwrap();
+                    self.out.odom.send(bad).unwrap();
                 }
-                self.odom.send(o).unwrap();
+                self.out.odom.send(o).unwrap();
             }
         }
     }

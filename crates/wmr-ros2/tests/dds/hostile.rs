@@ -5,7 +5,7 @@
 //! controller's where that is the question), that the watchdog publishes zero when the data the
 //! controller could use stop, that the node lives, and that it says what it dropped, briefly.
 
-use crate::{in_netns, in_netns_without_dds, stderr, NodeProcess, TestDir};
+use crate::{in_netns, in_netns_without_dds, stderr, wait_for, NodeProcess, RobotTopics, TestDir};
 use nalgebra::Vector2;
 use std::time::{Duration, Instant};
 use wmr_core::kinematics::{self, Pose};
@@ -53,9 +53,7 @@ fn track_args(extra: &[&'static str]) -> Vec<&'static str> {
 /// The robot's side of the link: publishes what `track` reads, collects what it publishes.
 struct Robot {
     node: RosNode,
-    odom: Pub<msg::Odometry>,
-    joints: Pub<msg::JointState>,
-    clock: Pub<msg::Clock>,
+    out: RobotTopics,
     cmd: Sub<msg::TwistStamped>,
     diag: Sub<msg::DiagnosticArray>,
     /// Commands received, with their arrival.
@@ -66,18 +64,12 @@ struct Robot {
 impl Robot {
     fn new() -> Self {
         let mut node = RosNode::new("hostile_test", Remaps::default(), true).unwrap();
-        let odom = node.publisher("/odom", reliable(10)).unwrap();
-        let joints = node.publisher("/joint_states", reliable(10)).unwrap();
-        let clock = node.publisher("/clock", reliable(10)).unwrap();
+        let out = RobotTopics::new(&mut node);
         let cmd = node.subscription("/cmd_vel", reliable(10)).unwrap();
         let diag = node.subscription("/diagnostics", reliable(10)).unwrap();
-        let end = Instant::now() + Duration::from_secs(20);
-        while node.subscribers("/odom") == 0 || node.publishers("/cmd_vel") == 0 {
-            assert!(Instant::now() < end, "track did not appear");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_for("track to appear", Duration::from_secs(20), || node.subscribers("/odom") > 0 && node.publishers("/cmd_vel") > 0);
         std::thread::sleep(Duration::from_millis(300));
-        Self { node, odom, joints, clock, cmd, diag, commands: Vec::new(), diagnostics: Vec::new() }
+        Self { node, out, cmd, diag, commands: Vec::new(), diagnostics: Vec::new() }
     }
 
     /// Collects for `seconds`.
@@ -99,11 +91,11 @@ impl Robot {
     }
 
     fn send(&self, o: msg::Odometry) {
-        self.odom.send(o).unwrap();
+        self.out.odom.send(o).unwrap();
     }
 
     fn send_clock(&self, t: Time) {
-        self.clock.send(msg::Clock { clock: t }).unwrap();
+        self.out.clock.send(msg::Clock { clock: t }).unwrap();
     }
 
     /// The stamps (ns) of the commands that answered odometry (not the watchdog's zeros).
@@ -115,6 +107,13 @@ impl Robot {
     fn zero_after(&self, after: Instant) -> Option<Instant> {
         self.commands.iter().find(|(at, c)| *at > after && c.twist.linear.x == 0.0 && c.twist.angular.z == 0.0).map(|(at, _)| *at)
     }
+}
+
+/// A fresh folder, `track` started in it with `track_args(extra)`, and the robot's node matched with it.
+fn start(name: &str, extra: &[&'static str]) -> (TestDir, NodeProcess, Robot) {
+    let dir = TestDir::new(name);
+    let track = NodeProcess::start(&dir, &track_args(extra));
+    (dir, track, Robot::new())
 }
 
 /// Stops `track` with SIGINT: exit code 0, its stderr.
@@ -137,9 +136,7 @@ fn ks(stamps: &[i64]) -> Vec<i64> {
 #[test]
 fn issue26_future_stamp_does_not_silence_track() {
     in_netns("hostile::issue26_future_stamp_does_not_silence_track", Duration::from_secs(60), || {
-        let d = TestDir::new("future-stamp");
-        let track = NodeProcess::start(&d, &track_args(&[]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("future-stamp", &[]);
         let future = Time::from_nanos(stamp(10).nanos() + 3_000_000_000);
         for k in 0..40 {
             if k == 10 {
@@ -170,9 +167,7 @@ fn issue26_future_stamp_does_not_silence_track() {
 #[test]
 fn issue26_implausible_stamps_do_not_count_as_fresh() {
     in_netns("hostile::issue26_implausible_stamps_do_not_count_as_fresh", Duration::from_secs(60), || {
-        let d = TestDir::new("old-stamps");
-        let track = NodeProcess::start(&d, &track_args(&[]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("old-stamps", &[]);
         for k in 0..10 {
             r.send(good(k));
             r.pump(PERIOD);
@@ -203,9 +198,7 @@ fn issue26_implausible_stamps_do_not_count_as_fresh() {
 #[test]
 fn issue26_a_clock_far_ahead_does_not_switch_off_the_watchdog() {
     in_netns("hostile::issue26_a_clock_far_ahead_does_not_switch_off_the_watchdog", Duration::from_secs(60), || {
-        let d = TestDir::new("clock-ahead");
-        let track = NodeProcess::start(&d, &track_args(&["--use-sim-time"]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("clock-ahead", &["--use-sim-time"]);
         for k in 0..30 {
             if k == 20 {
                 // Alone, so that the keep-last-1 clock subscription does not drop it unread.
@@ -236,9 +229,7 @@ fn issue26_a_clock_far_ahead_does_not_switch_off_the_watchdog() {
 #[test]
 fn issue26_a_simulator_reset_keeps_the_watchdog_and_restarts_tracking() {
     in_netns("hostile::issue26_a_simulator_reset_keeps_the_watchdog_and_restarts_tracking", Duration::from_secs(60), || {
-        let d = TestDir::new("clock-reset");
-        let track = NodeProcess::start(&d, &track_args(&["--use-sim-time"]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("clock-reset", &["--use-sim-time"]);
         for k in 0..40 {
             r.send_clock(stamp(k));
             r.send(good(k));
@@ -278,9 +269,7 @@ fn issue26_a_simulator_reset_keeps_the_watchdog_and_restarts_tracking() {
 #[test]
 fn issue26_non_finite_odometry_or_joint_state_is_dropped_and_the_node_lives() {
     in_netns("hostile::issue26_non_finite_odometry_or_joint_state_is_dropped_and_the_node_lives", Duration::from_secs(60), || {
-        let d = TestDir::new("nan");
-        let track = NodeProcess::start(&d, &track_args(&["--velocity-from", "joints"]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("nan", &["--velocity-from", "joints"]);
         let model = wmr_sim::scenario::builtin("line").unwrap().unwrap().model;
         let j = WheelJoints::default();
         for k in 0..30 {
@@ -288,7 +277,7 @@ fn issue26_non_finite_odometry_or_joint_state_is_dropped_and_the_node_lives() {
             if k == 8 {
                 phi[0] = f64::NAN;
             }
-            r.joints.send(j.joint_state(stamp(k), Vector2::zeros(), phi, Vector2::zeros())).unwrap();
+            r.out.joints.send(j.joint_state(stamp(k), Vector2::zeros(), phi, Vector2::zeros())).unwrap();
             std::thread::sleep(Duration::from_millis(2));
             let mut o = good(k);
             if k == 5 {
@@ -317,9 +306,7 @@ fn issue26_non_finite_odometry_or_joint_state_is_dropped_and_the_node_lives() {
 #[test]
 fn issue26_pose_glitches_and_bad_quaternions_do_not_reach_the_controller() {
     in_netns("hostile::issue26_pose_glitches_and_bad_quaternions_do_not_reach_the_controller", Duration::from_secs(60), || {
-        let d = TestDir::new("glitch");
-        let track = NodeProcess::start(&d, &track_args(&[]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("glitch", &[]);
         for k in 0..30 {
             let mut o = good(k);
             match k {
@@ -374,9 +361,7 @@ fn issue26_pose_glitches_and_bad_quaternions_do_not_reach_the_controller() {
 #[test]
 fn issue26_clamps_warn_and_diagnostics_report_the_health() {
     in_netns("hostile::issue26_clamps_warn_and_diagnostics_report_the_health", Duration::from_secs(60), || {
-        let d = TestDir::new("diagnostics");
-        let track = NodeProcess::start(&d, &track_args(&["--max-linear", "0.1"]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("diagnostics", &["--max-linear", "0.1"]);
         for k in 0..50 {
             r.send(good(k));
             r.pump(PERIOD);
@@ -404,9 +389,7 @@ fn issue26_clamps_warn_and_diagnostics_report_the_health() {
 #[test]
 fn issue26_odometry_in_other_frames_is_refused() {
     in_netns("hostile::issue26_odometry_in_other_frames_is_refused", Duration::from_secs(60), || {
-        let d = TestDir::new("frames");
-        let track = NodeProcess::start(&d, &track_args(&[]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("frames", &[]);
         for k in 0..20 {
             let mut o = good(k);
             if (5..10).contains(&k) {
@@ -431,13 +414,11 @@ fn issue26_odometry_in_other_frames_is_refused() {
 #[test]
 fn issue26_warnings_about_bad_messages_are_rate_limited() {
     in_netns("hostile::issue26_warnings_about_bad_messages_are_rate_limited", Duration::from_secs(60), || {
-        let d = TestDir::new("flood");
-        let track = NodeProcess::start(&d, &track_args(&["--velocity-from", "joints"]));
-        let mut r = Robot::new();
+        let (_dir, track, mut r) = start("flood", &["--velocity-from", "joints"]);
         let bad = msg::JointState { name: vec!["a".into(), "b".into()], velocity: vec![1.0, 2.0], ..Default::default() };
         for _ in 0..40 {
             for _ in 0..100 {
-                r.joints.send(bad.clone()).unwrap();
+                r.out.joints.send(bad.clone()).unwrap();
             }
             r.pump(0.025);
         }

@@ -18,6 +18,8 @@ mod stale;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use wmr_ros2::msg;
+use wmr_ros2::node::{reliable, Pub, RosNode};
 
 /// Inside the namespace: the body. Outside: re-runs this test alone in a new namespace.
 pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
@@ -167,6 +169,37 @@ impl Drop for TestDir {
     fn drop(&mut self) {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// Waits at most `limit` for `ok`, failing with `what` past it.
+pub fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let end = Instant::now() + limit;
+    while !ok() {
+        assert!(Instant::now() < end, "{what} within {limit:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The robot's publishers of a test node: odometry, joint states and `/clock` on their
+/// default topics (ROS 2's default QoS).
+pub struct RobotTopics {
+    /// `/odom`.
+    pub odom: Pub<msg::Odometry>,
+    /// `/joint_states`.
+    pub joints: Pub<msg::JointState>,
+    /// `/clock`.
+    pub clock: Pub<msg::Clock>,
+}
+
+impl RobotTopics {
+    /// The publishers on `node`.
+    pub fn new(node: &mut RosNode) -> Self {
+        Self {
+            odom: node.publisher("/odom", reliable(10)).unwrap(),
+            joints: node.publisher("/joint_states", reliable(10)).unwrap(),
+            clock: node.publisher("/clock", reliable(10)).unwrap(),
         }
     }
 }

@@ -3,7 +3,7 @@
 //! (half a period) `track` publishes zero, and not before the timeout. SIGINT then publishes a
 //! zero and exits with code 0.
 
-use crate::{in_netns, stderr, NodeProcess, TestDir};
+use crate::{in_netns, stderr, wait_for, NodeProcess, TestDir};
 use std::time::{Duration, Instant};
 use wmr_ros2::msg;
 use wmr_ros2::node::{reliable, Remaps, RosNode};
@@ -18,11 +18,7 @@ fn stale_odometry_gives_zero_within_the_timeout_and_sigint_stops_with_zero() {
         let mut node = RosNode::new("stale_test", Remaps::default(), true).unwrap();
         let odom = node.publisher::<msg::Odometry>("/odom", reliable(10)).unwrap();
         let cmd = node.subscription::<msg::TwistStamped>("/cmd_vel", reliable(10)).unwrap();
-        let end = Instant::now() + Duration::from_secs(20);
-        while node.subscribers("/odom") == 0 || node.publishers("/cmd_vel") == 0 {
-            assert!(Instant::now() < end, "track did not appear");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_for("track to appear", Duration::from_secs(20), || node.subscribers("/odom") > 0 && node.publishers("/cmd_vel") > 0);
         std::thread::sleep(Duration::from_millis(300));
         // 1 s of odometry along the reference (the line at 0.5 m/s), 0.1 m to its side.
         let mut commands = Vec::new();
