@@ -28,6 +28,163 @@ pub trait RosMessage: Serialize + DeserializeOwned {
     fn dds_type_name() -> String {
         format!("{}::msg::dds_::{}_", Self::TYPE.0, Self::TYPE.1)
     }
+
+    /// The ROS 2 type hash of the type ([`type_hash`]): `RIHS01_` and 64 hex digits.
+    fn type_hash() -> String {
+        type_hash(&Self::ros_type_name()).unwrap_or_else(|| unreachable!("every RosMessage has a type description"))
+    }
+}
+
+/// A field of a type description (REP 2011; `type_description_interfaces/msg/Field`): its name,
+/// its `FieldType` id, its array capacity and the nested type's name.
+struct Field(&'static str, u8, u32, &'static str);
+
+// `type_description_interfaces/msg/FieldType` ids.
+const NESTED: u8 = 1;
+const UINT8: u8 = 3;
+const INT32: u8 = 6;
+const UINT32: u8 = 7;
+const DOUBLE: u8 = 11;
+const BYTE: u8 = 16;
+const STRING: u8 = 17;
+/// Added to a type's id for a fixed array (`T[N]`).
+const ARRAY: u8 = 48;
+/// Added to a type's id for an unbounded sequence (`T[]`).
+const SEQUENCE: u8 = 144;
+
+/// The fields of every message the bridge speaks and of the types they contain, as rosidl
+/// describes them (Jazzy's `.msg` files; constants are not fields, and `std_msgs/Empty` has
+/// rosidl's placeholder).
+const DESCRIPTIONS: &[(&str, &[Field])] = &[
+    ("builtin_interfaces/msg/Time", &[Field("sec", INT32, 0, ""), Field("nanosec", UINT32, 0, "")]),
+    ("std_msgs/msg/Header", &[Field("stamp", NESTED, 0, "builtin_interfaces/msg/Time"), Field("frame_id", STRING, 0, "")]),
+    ("geometry_msgs/msg/Point", &[Field("x", DOUBLE, 0, ""), Field("y", DOUBLE, 0, ""), Field("z", DOUBLE, 0, "")]),
+    ("geometry_msgs/msg/Vector3", &[Field("x", DOUBLE, 0, ""), Field("y", DOUBLE, 0, ""), Field("z", DOUBLE, 0, "")]),
+    (
+        "geometry_msgs/msg/Quaternion",
+        &[Field("x", DOUBLE, 0, ""), Field("y", DOUBLE, 0, ""), Field("z", DOUBLE, 0, ""), Field("w", DOUBLE, 0, "")],
+    ),
+    (
+        "geometry_msgs/msg/Pose",
+        &[Field("position", NESTED, 0, "geometry_msgs/msg/Point"), Field("orientation", NESTED, 0, "geometry_msgs/msg/Quaternion")],
+    ),
+    (
+        "geometry_msgs/msg/PoseWithCovariance",
+        &[Field("pose", NESTED, 0, "geometry_msgs/msg/Pose"), Field("covariance", DOUBLE + ARRAY, 36, "")],
+    ),
+    (
+        "geometry_msgs/msg/Twist",
+        &[Field("linear", NESTED, 0, "geometry_msgs/msg/Vector3"), Field("angular", NESTED, 0, "geometry_msgs/msg/Vector3")],
+    ),
+    (
+        "geometry_msgs/msg/TwistWithCovariance",
+        &[Field("twist", NESTED, 0, "geometry_msgs/msg/Twist"), Field("covariance", DOUBLE + ARRAY, 36, "")],
+    ),
+    (
+        "geometry_msgs/msg/TwistStamped",
+        &[Field("header", NESTED, 0, "std_msgs/msg/Header"), Field("twist", NESTED, 0, "geometry_msgs/msg/Twist")],
+    ),
+    (
+        "nav_msgs/msg/Odometry",
+        &[
+            Field("header", NESTED, 0, "std_msgs/msg/Header"),
+            Field("child_frame_id", STRING, 0, ""),
+            Field("pose", NESTED, 0, "geometry_msgs/msg/PoseWithCovariance"),
+            Field("twist", NESTED, 0, "geometry_msgs/msg/TwistWithCovariance"),
+        ],
+    ),
+    (
+        "sensor_msgs/msg/JointState",
+        &[
+            Field("header", NESTED, 0, "std_msgs/msg/Header"),
+            Field("name", STRING + SEQUENCE, 0, ""),
+            Field("position", DOUBLE + SEQUENCE, 0, ""),
+            Field("velocity", DOUBLE + SEQUENCE, 0, ""),
+            Field("effort", DOUBLE + SEQUENCE, 0, ""),
+        ],
+    ),
+    ("std_msgs/msg/MultiArrayDimension", &[Field("label", STRING, 0, ""), Field("size", UINT32, 0, ""), Field("stride", UINT32, 0, "")]),
+    (
+        "std_msgs/msg/MultiArrayLayout",
+        &[Field("dim", NESTED + SEQUENCE, 0, "std_msgs/msg/MultiArrayDimension"), Field("data_offset", UINT32, 0, "")],
+    ),
+    (
+        "std_msgs/msg/Float64MultiArray",
+        &[Field("layout", NESTED, 0, "std_msgs/msg/MultiArrayLayout"), Field("data", DOUBLE + SEQUENCE, 0, "")],
+    ),
+    (
+        "geometry_msgs/msg/Transform",
+        &[Field("translation", NESTED, 0, "geometry_msgs/msg/Vector3"), Field("rotation", NESTED, 0, "geometry_msgs/msg/Quaternion")],
+    ),
+    (
+        "geometry_msgs/msg/TransformStamped",
+        &[
+            Field("header", NESTED, 0, "std_msgs/msg/Header"),
+            Field("child_frame_id", STRING, 0, ""),
+            Field("transform", NESTED, 0, "geometry_msgs/msg/Transform"),
+        ],
+    ),
+    ("tf2_msgs/msg/TFMessage", &[Field("transforms", NESTED + SEQUENCE, 0, "geometry_msgs/msg/TransformStamped")]),
+    ("rosgraph_msgs/msg/Clock", &[Field("clock", NESTED, 0, "builtin_interfaces/msg/Time")]),
+    ("std_msgs/msg/Empty", &[Field("structure_needs_at_least_one_member", UINT8, 0, "")]),
+    ("diagnostic_msgs/msg/KeyValue", &[Field("key", STRING, 0, ""), Field("value", STRING, 0, "")]),
+    (
+        "diagnostic_msgs/msg/DiagnosticStatus",
+        &[
+            Field("level", BYTE, 0, ""),
+            Field("name", STRING, 0, ""),
+            Field("message", STRING, 0, ""),
+            Field("hardware_id", STRING, 0, ""),
+            Field("values", NESTED + SEQUENCE, 0, "diagnostic_msgs/msg/KeyValue"),
+        ],
+    ),
+    (
+        "diagnostic_msgs/msg/DiagnosticArray",
+        &[Field("header", NESTED, 0, "std_msgs/msg/Header"), Field("status", NESTED + SEQUENCE, 0, "diagnostic_msgs/msg/DiagnosticStatus")],
+    ),
+];
+
+fn fields_of(type_name: &str) -> Option<&'static [Field]> {
+    DESCRIPTIONS.iter().find(|(n, _)| *n == type_name).map(|(_, f)| *f)
+}
+
+/// The JSON of one type's description, as rosidl writes it for hashing (no default values;
+/// Python's `json.dumps` with separators `", "` and `": "`).
+fn individual_json(type_name: &str, fields: &[Field]) -> String {
+    let fields: Vec<String> = fields
+        .iter()
+        .map(|Field(name, id, capacity, nested)| {
+            format!(
+                "{{\"name\": \"{name}\", \"type\": {{\"type_id\": {id}, \"capacity\": {capacity}, \"string_capacity\": 0, \"nested_type_name\": \"{nested}\"}}}}"
+            )
+        })
+        .collect();
+    format!("{{\"type_name\": \"{type_name}\", \"fields\": [{}]}}", fields.join(", "))
+}
+
+/// The ROS 2 type hash of `type_name` (`nav_msgs/msg/Odometry`), REP 2011's RIHS01: `RIHS01_`
+/// and the hex SHA-256 of the type description's canonical JSON — the type's fields, then every
+/// type it refers to, directly or not, sorted by name — as `rosidl_generator_type_description`
+/// computes it and rmw layers announce it (`typehash=…;` in an endpoint's USER_DATA). `None` for
+/// a type the bridge does not know.
+pub fn type_hash(type_name: &str) -> Option<String> {
+    use sha2::Digest;
+    let fields = fields_of(type_name)?;
+    let mut referenced = std::collections::BTreeSet::new();
+    let mut queue: Vec<&str> = fields.iter().map(|f| f.3).filter(|n| !n.is_empty()).collect();
+    while let Some(t) = queue.pop() {
+        if referenced.insert(t) {
+            queue.extend(fields_of(t)?.iter().map(|f| f.3).filter(|n| !n.is_empty()));
+        }
+    }
+    let refs: Vec<String> = referenced.iter().map(|t| fields_of(t).map(|f| individual_json(t, f))).collect::<Option<_>>()?;
+    let json = format!(
+        "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
+        individual_json(type_name, fields),
+        refs.join(", ")
+    );
+    let digest = sha2::Sha256::digest(json.as_bytes());
+    Some(format!("RIHS01_{}", digest.iter().map(|b| format!("{b:02x}")).collect::<String>()))
 }
 
 macro_rules! ros_message {
@@ -448,6 +605,39 @@ mod tests {
         assert_eq!(body.len(), 67);
         assert_eq!(decode::<DiagnosticArray>(&b).unwrap(), a);
         assert_eq!(DiagnosticArray::dds_type_name(), "diagnostic_msgs::msg::dds_::DiagnosticArray_");
+    }
+
+    /// The hashes rosidl generates for Jazzy's message packages (from generated
+    /// `*__description.c` files and rmw code that quote them).
+    #[test]
+    fn type_hashes_are_rosidls() {
+        let published = [
+            ("builtin_interfaces/msg/Time", "b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197"),
+            ("std_msgs/msg/Header", "f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"),
+            ("geometry_msgs/msg/Point", "6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881"),
+            ("geometry_msgs/msg/Quaternion", "8a765f66778c8ff7c8ab94afcc590a2ed5325a1d9a076ffff38fbce36f458684"),
+            ("nav_msgs/msg/Odometry", "3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0"),
+            ("sensor_msgs/msg/JointState", "a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"),
+            ("std_msgs/msg/MultiArrayDimension", "5e773a60a4c7fc8a54985f307c7837aa2994252a126c301957a24e31282c9cbe"),
+            ("std_msgs/msg/MultiArrayLayout", "4c66e6f78e740ac103a94cf63259f968e48c617e7699e829b63c21a5cb50dac6"),
+            ("std_msgs/msg/Float64MultiArray", "1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f"),
+            ("rosgraph_msgs/msg/Clock", "692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"),
+        ];
+        for (name, hex) in published {
+            assert_eq!(type_hash(name).as_deref(), Some(format!("RIHS01_{hex}").as_str()), "{name}");
+        }
+        assert_eq!(Odometry::type_hash(), type_hash("nav_msgs/msg/Odometry").unwrap());
+        assert_eq!(type_hash("nav_msgs/msg/Path"), None);
+        // Every message type has a description whose references are all described.
+        for name in [
+            Twist::ros_type_name(),
+            TwistStamped::ros_type_name(),
+            TfMessage::ros_type_name(),
+            Empty::ros_type_name(),
+            DiagnosticArray::ros_type_name(),
+        ] {
+            assert!(type_hash(&name).is_some_and(|h| h.len() == 7 + 64), "{name}");
+        }
     }
 
     #[test]
