@@ -4,9 +4,14 @@
 //! **QoS.** Odometry, joint states and commands are reliable, volatile, keep-last 10 by default
 //! (ROS 2's default profile, `rmw_qos_profile_default`; ros2-client's own default subscription is
 //! best-effort keep-last 1, so it is set explicitly), or as `--reliability` and `--depth` say;
-//! the start topic is reliable keep-last 10; `/tf` keeps 100, as tf2's broadcaster does. `/clock`
-//! is subscribed best-effort keep-last 1 (rclcpp's `ClockQoS`), which matches a reliable or a
-//! best-effort publisher.
+//! the start topic and `/diagnostics` are reliable keep-last 10; `/tf` keeps 100, as tf2's
+//! broadcaster does. `/clock` is subscribed best-effort keep-last 1 (rclcpp's `ClockQoS`), which
+//! matches a reliable or a best-effort publisher. Discovery announces reliability and durability
+//! but no history (RustDDS sends none: peers read keep-last 1) and no USER_DATA (docs/ros2.md §2).
+//!
+//! **What `track` steps on.** Every odometry message and joint state passes
+//! [`crate::guard`]'s checks first (a refused one is a rate-limited warning and a count on
+//! `/diagnostics`, never the end of the node); the watchdog judges the time since the last step.
 
 use crate::convert::{self, WheelJoints};
 use crate::guard::{self, Bounds, ClockEvent, OdomGuard, Rejection, SimClock, Warnings};
