@@ -11,14 +11,28 @@
 
 mod closed_loop;
 mod cyclone;
+mod faults;
+mod hostile;
 mod stale;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use wmr_ros2::msg;
+use wmr_ros2::node::{reliable, Pub, RosNode};
 
 /// Inside the namespace: the body. Outside: re-runs this test alone in a new namespace.
 pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
+    netns(test, limit, true, body)
+}
+
+/// [`in_netns`] for a test whose nodes must stop before they talk (bad options): nothing is
+/// expected on `lo`, and whatever a faulty node would send stays in the namespace.
+pub fn in_netns_without_dds(test: &str, limit: Duration, body: impl FnOnce()) {
+    netns(test, limit, false, body)
+}
+
+fn netns(test: &str, limit: Duration, traffic: bool, body: impl FnOnce()) {
     if std::env::var_os("WMR_IN_NETNS").is_some() {
         let ifaces: Vec<String> =
             std::fs::read_dir("/sys/class/net").unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
@@ -26,7 +40,9 @@ pub fn in_netns(test: &str, limit: Duration, body: impl FnOnce()) {
         let before = lo_tx_packets();
         body();
         let after = lo_tx_packets();
-        assert!(after > before, "no packets on lo: the test did not talk over DDS");
+        if traffic {
+            assert!(after > before, "no packets on lo: the test did not talk over DDS");
+        }
         eprintln!("lo: {} packets sent during the test, and no other interface exists", after - before);
         return;
     }
@@ -109,6 +125,11 @@ impl NodeProcess {
         assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
     }
 
+    /// Whether it has exited (its output is then read by [`NodeProcess::finish`]).
+    pub fn exited(&mut self) -> bool {
+        self.0.as_mut().unwrap().try_wait().unwrap().is_some()
+    }
+
     /// Waits at most `limit` for it to exit.
     pub fn finish(mut self, limit: Duration) -> std::process::Output {
         wait_limited(self.0.take().unwrap(), limit)
@@ -148,6 +169,37 @@ impl Drop for TestDir {
     fn drop(&mut self) {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// Waits at most `limit` for `ok`, failing with `what` past it.
+pub fn wait_for(what: &str, limit: Duration, mut ok: impl FnMut() -> bool) {
+    let end = Instant::now() + limit;
+    while !ok() {
+        assert!(Instant::now() < end, "{what} within {limit:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The robot's publishers of a test node: odometry, joint states and `/clock` on their
+/// default topics (ROS 2's default QoS).
+pub struct RobotTopics {
+    /// `/odom`.
+    pub odom: Pub<msg::Odometry>,
+    /// `/joint_states`.
+    pub joints: Pub<msg::JointState>,
+    /// `/clock`.
+    pub clock: Pub<msg::Clock>,
+}
+
+impl RobotTopics {
+    /// The publishers on `node`.
+    pub fn new(node: &mut RosNode) -> Self {
+        Self {
+            odom: node.publisher("/odom", reliable(10)).unwrap(),
+            joints: node.publisher("/joint_states", reliable(10)).unwrap(),
+            clock: node.publisher("/clock", reliable(10)).unwrap(),
         }
     }
 }
