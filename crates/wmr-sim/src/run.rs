@@ -11,7 +11,11 @@
 //!    inverse motor model when the plant has DC motors; torque limit if configured);
 //! 4. the controller advances its own state one tick (inside [`Controller::step`]); a controller
 //!    that reports a [fault](Controller::fault) (a failed solve) stops the run with status
-//!    `diverged` and the cause `controller fault: …`, before the tick is logged;
+//!    `diverged` and the cause `controller fault: …`, before the tick is logged; so does a
+//!    command the plant cannot take, whatever the controller: a number that is not finite
+//!    (`controller command torque [NaN, 0] N·m is not finite`) or motor voltages for a robot
+//!    without motors (`controller commanded motor voltages [1, 1] V, but the robot has no
+//!    [motors]: …`);
 //! 5. log row k (true state at `t_k`, the command of step 3), then integrate the plant n steps
 //!    of classic RK4 with the held command and the disturbance torques evaluated at each RK4
 //!    stage time (not after the last tick `k = N`).
@@ -98,8 +102,10 @@ impl Setup {
 pub enum RunStatus {
     /// All ticks ran.
     Completed,
-    /// The run was stopped: the true state became non-finite or left the physical bounds, or
-    /// the controller reported a fault (`cause` starts with `controller fault:`).
+    /// The run was stopped: the true state became non-finite or left the physical bounds, the
+    /// controller reported a fault (`cause` starts with `controller fault:`), or its command
+    /// could not be applied (`controller command …` not finite, `controller commanded motor
+    /// voltages …` without motors).
     Diverged {
         /// Tick time at which divergence was detected, s.
         t: f64,
@@ -275,7 +281,10 @@ where
             status = RunStatus::Diverged { t, cause: format!("controller fault: {cause}"), state: x.into() };
             break;
         }
-        let (input, torque_cmd, saturated) = actuator_input(setup, &plant, command, nu, &mut velocity_loop, dt);
+        let Some((input, torque_cmd, saturated)) = actuator_input(setup, &plant, command, nu, &mut velocity_loop, dt) else {
+            status = RunStatus::Diverged { t, cause: command_fault(&command), state: x.into() };
+            break;
+        };
         if LOG && k.is_multiple_of(setup.log_every) {
             let act = plant.actuate(&x, input);
             let error = TrackingError::between(&true_pose, &reference.pose);
@@ -319,8 +328,10 @@ where
 
 /// The actuate phase: turns the controller's command into the plant input, `(input, commanded
 /// torque, saturated)`. A velocity command goes through the wheel-speed loops first and is then
-/// a torque command. Inlined into the run loop (as a call it cost a few per cent of a
-/// computed-torque step).
+/// a torque command. `None` for a command the plant cannot take ([`command_fault`] says why): a
+/// number that is not finite, or motor voltages for a robot without motors (torques and
+/// velocities run on both kinds of actuator). Inlined into the run loop (as a call it cost a few
+/// per cent of a computed-torque step); the check costs two products and one compare.
 #[inline(always)]
 fn actuator_input(
     setup: &Setup,
@@ -329,14 +340,30 @@ fn actuator_input(
     nu_meas: Vector2<f64>,
     velocity_loop: &mut WheelPd,
     dt: f64,
-) -> (Vector2<f64>, Vector2<f64>, bool) {
-    let command = match command {
-        Command::Velocity(v_c) => Command::Torque(velocity_loop.torque(v_c, nu_meas, dt)),
-        c => c,
+) -> Option<(Vector2<f64>, Vector2<f64>, bool)> {
+    let value = command.value();
+    // `x·0 = 0` exactly for finite `x`, NaN otherwise (as in `state_ok`).
+    if value[0] * 0.0 + value[1] * 0.0 != 0.0 {
+        return None;
+    }
+    let tau = match command {
+        Command::Torque(tau) => tau,
+        Command::Velocity(v_c) => velocity_loop.torque(v_c, nu_meas, dt),
+        Command::Voltage(u) => {
+            return match &plant.actuator {
+                Actuator::Motor(true_motor) => {
+                    let lim = true_motor.voltage_limit;
+                    Some((u, Vector2::new(f64::NAN, f64::NAN), u.iter().any(|v| v.abs() >= lim)))
+                }
+                // Voltages need motors: applying them as torques (1 V as 1 N·m) would run a
+                // made-up plant.
+                Actuator::Ideal => None,
+            };
+        }
     };
-    match (&plant.actuator, command) {
-        (Actuator::Ideal, c) => {
-            let mut tau = c.value();
+    Some(match &plant.actuator {
+        Actuator::Ideal => {
+            let mut tau = tau;
             let mut sat = false;
             if let Some(l) = setup.torque_limit {
                 for v in tau.iter_mut() {
@@ -348,16 +375,12 @@ fn actuator_input(
             }
             (tau, tau, sat)
         }
-        (Actuator::Motor(true_motor), Command::Voltage(u)) => {
-            let lim = true_motor.voltage_limit;
-            (u, Vector2::new(f64::NAN, f64::NAN), u.iter().any(|v| v.abs() >= lim))
-        }
-        (Actuator::Motor(true_motor), c) => {
+        Actuator::Motor(true_motor) => {
             let m = setup.model_motors.unwrap_or(*true_motor);
             // The controller's side of the loop: the measured ν through the *model's* geometry
             // (as the PD wheel loops do), never the true robot's.
             let phi = kinematics::wheel_speeds(&setup.model, nu_meas);
-            let mut tau = c.value();
+            let mut tau = tau;
             if let Some(l) = setup.torque_limit {
                 tau = tau.map(|v| v.clamp(-l, l));
             }
@@ -365,6 +388,28 @@ fn actuator_input(
             let lim = true_motor.voltage_limit;
             (u, tau, u.iter().any(|v| v.abs() >= lim))
         }
+    })
+}
+
+/// Why [`actuator_input`] refused a command: `controller command torque [NaN, 0] N·m is not
+/// finite` (with the command's kind and unit), or, for motor voltages on a robot without
+/// motors, `controller commanded motor voltages [u_R, u_L] V, but the robot has no [motors]: …`.
+#[cold]
+fn command_fault(command: &Command) -> String {
+    let v = command.value();
+    let (kind, unit) = match command {
+        Command::Torque(_) => ("torque", "N·m"),
+        Command::Voltage(_) => ("voltage", "V"),
+        Command::Velocity(_) => ("velocity", "(m/s, rad/s)"),
+    };
+    if !(v[0].is_finite() && v[1].is_finite()) {
+        format!("controller command {kind} [{}, {}] {unit} is not finite", v[0], v[1])
+    } else {
+        format!(
+            "controller commanded motor voltages [{}, {}] V, but the robot has no [motors]: give the scenario a [motors] table, \
+             or command wheel torques or body velocities",
+            v[0], v[1]
+        )
     }
 }
 

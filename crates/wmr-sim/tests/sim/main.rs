@@ -2,6 +2,7 @@
 //! topic. `tests/fuzz.rs` (the fuzz harness) and `tests/no_alloc.rs` (a counting global allocator)
 //! stay binaries of their own.
 
+mod command_checks;
 mod common;
 mod controllers;
 mod disturbances;
