@@ -10,6 +10,7 @@ use crate::metrics::{Metrics, MetricsAccumulator, MetricsSettings};
 use crate::run::{RunStatus, Setup};
 use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use wmr_core::control::nn::NN_SIGNALS;
 use wmr_core::control::Controller;
@@ -96,6 +97,10 @@ pub enum RunError {
         /// The error.
         source: std::io::Error,
     },
+    /// The row callback of [`Prepared::run_streaming`] stopped the run (an interrupt, memory
+    /// that could not be had): it knows why.
+    #[error("the run was stopped by its caller")]
+    Stopped,
 }
 
 /// A scenario with all its controllers built: everything that can fail on input has been
@@ -199,7 +204,7 @@ impl Prepared {
     /// Runs controller `i` (see [`run_one`]).
     pub fn run(&self, i: usize, opts: &RunOptions) -> Result<RunRecord, RunError> {
         let (spec, ctrl) = &self.controllers[i];
-        run_one_impl(self, spec, ctrl.clone(), opts, None)
+        run_one_impl(self, spec, ctrl.clone(), opts, None, None)
     }
 
     /// [`run`](Self::run), calling `progress(n)` as the log rows are produced (with the number
@@ -207,7 +212,16 @@ impl Prepared {
     /// rows are `ticks / log_every + 1` (fewer if it diverges).
     pub fn run_with_progress(&self, i: usize, opts: &RunOptions, progress: &dyn Fn(u64)) -> Result<RunRecord, RunError> {
         let (spec, ctrl) = &self.controllers[i];
-        run_one_impl(self, spec, ctrl.clone(), opts, Some(progress))
+        run_one_impl(self, spec, ctrl.clone(), opts, Some(progress), None)
+    }
+
+    /// [`run`](Self::run), handing every logged row to `on_row` as it is produced (after the
+    /// metrics, the CSV and the kept rows have taken it), for callers that keep rows their own
+    /// way: `ControlFlow::Break` stops the run there and it returns [`RunError::Stopped`]
+    /// (nothing is written: a CSV being written is discarded).
+    pub fn run_streaming(&self, i: usize, opts: &RunOptions, on_row: &mut RowCallback<'_>) -> Result<RunRecord, RunError> {
+        let (spec, ctrl) = &self.controllers[i];
+        run_one_impl(self, spec, ctrl.clone(), opts, None, Some(on_row))
     }
 
     /// The decimation that keeps at most `max_hz` logged rows per simulated second: every
@@ -290,12 +304,64 @@ pub fn claim_csv_names(s: &LoadedScenario, dir: &str, names: &mut OutputNames) -
     Ok(())
 }
 
+/// Every `every`-th row of a stream of logged rows, and its last one: the rows a decimated log
+/// keeps ([`CsvLogs::every`]) — those whose index `k` (from 0) is a multiple of `every`, plus the
+/// stream's last row when it is not one of them.
+///
+/// ```
+/// use wmr_sim::runner::EveryKth;
+/// // 10 rows, every 4th: rows 0, 4, 8 and the last, 9.
+/// assert_eq!(EveryKth::kept(10, 4), 4);
+/// assert_eq!((EveryKth::kept(0, 4), EveryKth::kept(1, 4), EveryKth::kept(9, 4), EveryKth::kept(10, 1)), (0, 1, 3, 10));
+/// ```
+#[derive(Clone, Debug)]
+pub struct EveryKth {
+    every: u64,
+    index: u64,
+    pending: Option<LogRow>,
+}
+
+impl EveryKth {
+    /// Keeps every `every`-th row (0 counts as 1: every row).
+    pub fn new(every: u64) -> Self {
+        Self { every: every.max(1), index: 0, pending: None }
+    }
+
+    /// The stream's next row: `true` when it is kept now (its index is a multiple of `every`);
+    /// otherwise it is held as the possible last row, for [`finish`](Self::finish).
+    #[inline]
+    pub fn keep(&mut self, row: &LogRow) -> bool {
+        let keep = self.index.is_multiple_of(self.every);
+        self.index += 1;
+        self.pending = if keep { None } else { Some(*row) };
+        keep
+    }
+
+    /// The end of the stream: its last row, when [`keep`](Self::keep) did not keep it.
+    pub fn finish(self) -> Option<LogRow> {
+        self.pending
+    }
+
+    /// How many of a stream of `rows` rows are kept: `⌈(rows − 1)/every⌉ + 1` (none of none).
+    pub fn kept(rows: u64, every: u64) -> u64 {
+        match rows {
+            0 => 0,
+            n => (n - 1).div_ceil(every.max(1)) + 1,
+        }
+    }
+}
+
+/// Most rows [`RunOptions::keep_rows`] reserves room for before a run; more are made room for
+/// as they come, so that a run that diverges early, or a huge one, does not reserve its whole
+/// log up front.
+const RESERVED_ROWS: usize = 4096;
+
 /// Rows between two calls of a [`Prepared::run_with_progress`] callback.
 pub const PROGRESS_ROWS: u64 = 4096;
 
 /// Runs one controller of a prepared scenario.
 pub fn run_one(p: &Prepared, spec: &ControllerSpec, ctrl: AnyController, opts: &RunOptions) -> Result<RunRecord, RunError> {
-    run_one_impl(p, spec, ctrl, opts, None)
+    run_one_impl(p, spec, ctrl, opts, None, None)
 }
 
 fn run_one_impl(
@@ -304,6 +370,7 @@ fn run_one_impl(
     mut ctrl: AnyController,
     opts: &RunOptions,
     progress: Option<&dyn Fn(u64)>,
+    mut on_row: Option<&mut RowCallback<'_>>,
 ) -> Result<RunRecord, RunError> {
     let setup = &p.setup;
     let signals = ctrl.signals().to_vec();
@@ -322,7 +389,7 @@ fn run_one_impl(
                 let spacing = csv_every.saturating_mul(setup.log_every) as f64 * setup.control_period();
                 writeln!(f, "{}", decimation_comment(csv_every, spacing)).map_err(out_err(&path))?;
             }
-            Some((f, path))
+            Some((f, path, EveryKth::new(csv_every)))
         }
         None => None,
     };
@@ -330,10 +397,8 @@ fn run_one_impl(
     let mut acc = MetricsAccumulator::new(settings);
     let logged = p.rows_per_run();
     let keep_every = opts.keep_rows.map(|n| logged.div_ceil(n.max(1) as u64).max(1));
-    let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize)));
+    let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize).min(RESERVED_ROWS)));
     let mut index = 0u64;
-    // A decimated log's last row not written yet: the run's last logged row always is.
-    let mut pending: Option<LogRow> = None;
     let observer = crate::build::observer(&p.loaded, spec);
     let summary = ctrl.simulate(setup, observer, |row: &LogRow| {
         if settings.covers(row.t) {
@@ -344,36 +409,34 @@ fn run_one_impl(
                 rows.push(*row);
             }
         }
-        let write = index.is_multiple_of(csv_every);
         index += 1;
         if let Some(f) = progress {
             if index.is_multiple_of(PROGRESS_ROWS) {
                 f(PROGRESS_ROWS);
             }
         }
-        match &mut file {
-            Some((f, _)) if write => {
-                pending = None;
-                write_csv_row(f.writer(), cols, row)
+        if let Some((f, _, every)) = &mut file {
+            if every.keep(row) {
+                write_csv_row(f.writer(), cols, row).map_err(Stop::Io)?;
             }
-            Some(_) => {
-                pending = Some(*row);
-                Ok(())
-            }
-            None => Ok(()),
+        }
+        match on_row.as_mut().map(|o| o(row)) {
+            Some(ControlFlow::Break(())) => Err(Stop::Caller),
+            _ => Ok(()),
         }
     });
     if let Some(f) = progress {
         f(index % PROGRESS_ROWS);
     }
-    let summary = match (summary, &file) {
-        (Ok(s), _) => s,
-        (Err(e), Some((_, path))) => return Err(RunError::Output { path: path.clone(), source: e }),
-        (Err(e), None) => return Err(RunError::Output { path: PathBuf::new(), source: e }),
+    let summary = match summary {
+        Ok(s) => s,
+        Err(Stop::Caller) => return Err(RunError::Stopped),
+        Err(Stop::Io(source)) => return Err(RunError::Output { path: file.map(|(_, path, _)| path).unwrap_or_default(), source }),
     };
     let csv = match file {
-        Some((mut f, path)) => {
-            if let Some(row) = pending {
+        Some((mut f, path, every)) => {
+            // A decimated log's last row, when it was not written: the run's last logged row always is.
+            if let Some(row) = every.finish() {
                 write_csv_row(f.writer(), cols, &row).map_err(out_err(&path))?;
             }
             if let RunStatus::Diverged { .. } = summary.status {
@@ -392,4 +455,13 @@ fn run_one_impl(
         rows,
         csv,
     })
+}
+
+/// The row callback of [`Prepared::run_streaming`]: `Break` stops the run.
+pub type RowCallback<'a> = dyn FnMut(&LogRow) -> ControlFlow<()> + 'a;
+
+/// Why a run's row sink stopped it: writing its CSV failed, or the caller's row callback said so.
+enum Stop {
+    Io(std::io::Error),
+    Caller,
 }
