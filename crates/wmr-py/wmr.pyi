@@ -105,9 +105,21 @@ def run(
     controllers: Optional[Sequence[str]] = None,
     cache: StrPath = ".wmr-cache",
     allow_long: bool = False,
+    *,
+    every: int = 1,
+    columns: Optional[Sequence[str]] = None,
+    max_memory: Optional[int] = None,
 ) -> dict[str, Run]:
     """Runs every controller (or those named) of a scenario: `{run name: Run}`, the rows and
-    values `wmr run` writes. Runs without the GIL."""
+    values `wmr run` writes. Runs without the GIL.
+
+    `every=k` keeps every k-th logged row and the last (the metrics are those of every row);
+    `columns` keeps only the named columns (each run those it has). Before anything runs, the
+    arrays' size — rows × columns × 8 bytes over the runs — is checked against `max_memory`
+    (bytes; default half the memory the system has available): above it, `MemoryError` with
+    the estimate and how to proceed. Ctrl-C, and a `KeyboardInterrupt` or `SystemExit` (any
+    `BaseException` that is not an `Exception`) raised by a Python controller, stop the call
+    and are raised by it."""
 
 class Measurement:
     """What a Python controller's `step(t, measurement)` receives (SI units)."""
@@ -152,7 +164,8 @@ def velocity(v: float, omega: float) -> Command:
     """Body velocities (v m/s, ω rad/s), tracked by the simulator's wheel-speed loops."""
 
 def voltage(u_r: float, u_l: float) -> Command:
-    """Motor voltages (u_R, u_L), V (plants with DC motors)."""
+    """Motor voltages (u_R, u_L), V: only for robots with `[motors]` (on one without, the run
+    stops as diverged at that tick, as it does for any command that is not finite)."""
 
 class Context:
     """What a Python controller's factory receives besides its parameters."""

@@ -28,7 +28,7 @@ fn run_cli(py: Python<'_>, args: Vec<OsString>) -> PyResult<bool> {
     let registry = registry()?;
     let argv: Vec<OsString> = std::iter::once(OsString::from("wmr")).chain(args).collect();
     let r = py.detach(move || wmr_cli::run_from(argv, &registry).map(|o| o == wmr_cli::Outcome::Ok).map_err(Failure::of));
-    r.map_err(|e| e.into_py(py))
+    crate::controller::stopped(r)
 }
 
 /// Where a command's files go: the folder asked for, or a temporary one (removed when the

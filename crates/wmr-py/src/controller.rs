@@ -8,13 +8,18 @@
 //! which runs without the GIL, takes it, calls `step(t, measurement)` with a [`Measurement`] and
 //! reads back a [`PyCommand`]. An exception, or a return value that is not a command, stops the
 //! run as a controller fault: it is reported like a divergence (`diverged`, when, the true
-//! state, and the exception as the cause), never continued with a made-up command.
+//! state, and the exception as the cause), never continued with a made-up command. A
+//! `BaseException` that is not an `Exception` (`KeyboardInterrupt`, `SystemExit`,
+//! `GeneratorExit`) is no fault of the run: it stops the whole call, which re-raises it
+//! ([`stopped`]).
 
 use crate::convert::to_py;
+use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use wmr_core::control::{Command, ControlInput, Controller, TrackingError};
 use wmr_core::nalgebra::Vector2;
@@ -147,7 +152,8 @@ pub fn velocity(v: f64, omega: f64) -> PyCommand {
     PyCommand(Command::Velocity(Vector2::new(v, omega)))
 }
 
-/// Motor voltages `(u_R, u_L)`, V (only with DC motors).
+/// Motor voltages `(u_R, u_L)`, V: only for robots with `[motors]` (on one without, the run stops
+/// as diverged at that tick, as it does for any command that is not finite).
 #[pyfunction]
 pub fn voltage(u_r: f64, u_l: f64) -> PyCommand {
     PyCommand(Command::Voltage(Vector2::new(u_r, u_l)))
@@ -258,10 +264,15 @@ impl PyController {
 impl Controller for PyController {
     fn step(&mut self, input: &ControlInput) -> Command {
         if self.fault.is_none() {
-            let r = Python::attach(|py| self.step_py(py, input).map_err(|e| describe(py, &e)));
-            match r {
-                Ok(c) => return c,
-                Err(msg) => self.fault = Some(intern(format!("Python controller `{}`: {msg}", self.kind))),
+            if STOPPING.load(Ordering::Relaxed) {
+                self.fault = Some(STOPPED);
+            } else {
+                let r = Python::attach(|py| self.step_py(py, input).map_err(|e| fault_or_stop(py, e)));
+                match r {
+                    Ok(c) => return c,
+                    Err(None) => self.fault = Some(STOPPED),
+                    Err(Some(msg)) => self.fault = Some(intern(format!("Python controller `{}`: {msg}", self.kind))),
+                }
             }
         }
         Command::Torque(Vector2::zeros())
@@ -277,22 +288,52 @@ impl Controller for PyController {
     }
 }
 
-/// An exception in words: `Type: message (file:line)`, the innermost frame of its traceback.
+/// An exception in words: `Type: message (file:line)`, the innermost frame of its traceback;
+/// at most [`MAX_MESSAGE`] bytes of the message and [`MAX_FRAME`] of the frame are kept
+/// ([`cut`]).
 fn describe(py: Python<'_>, e: &PyErr) -> String {
-    let mut s = e.to_string();
+    let mut s = cut(&e.to_string(), MAX_MESSAGE);
     if let Some(frame) = e
         .traceback(py)
         .and_then(|tb| tb.format().ok())
         .and_then(|t| t.lines().rfind(|l| l.trim_start().starts_with("File ")).map(|l| l.trim().to_string()))
     {
-        s.push_str(&format!(" ({frame})"));
+        s.push_str(&format!(" ({})", cut(&frame, MAX_FRAME)));
     }
     s
 }
 
+/// Most bytes of an exception's message a fault keeps ([`describe`]).
+const MAX_MESSAGE: usize = 1000;
+
+/// Most bytes of the traceback's innermost frame a fault keeps.
+const MAX_FRAME: usize = 300;
+
+/// `text` when it has at most `max` bytes; else its first `max` bytes (back to a character
+/// boundary) and ` … [cut: the first MAX of N bytes]`.
+fn cut(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_string();
+    }
+    let end = (0..=max).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+    format!("{} … [cut: the first {max} of {} bytes]", &text[..end], text.len())
+}
+
+/// A failed call into Python: the fault's words (`Some`), or `None` for a `BaseException` that
+/// is not an `Exception`, which is kept to stop the call ([`stop`]).
+fn fault_or_stop(py: Python<'_>, e: PyErr) -> Option<String> {
+    if e.is_instance_of::<PyException>(py) {
+        Some(describe(py, &e))
+    } else {
+        stop(e);
+        None
+    }
+}
+
 /// The run loop reports a fault as a `&'static str`: each distinct message is stored once for
 /// the life of the process (a fault stops its run, so there is at most one per run), at most
-/// [`MAX_FAULTS`] of them.
+/// [`MAX_FAULTS`] of them, each at most [`MAX_MESSAGE`] + [`MAX_FRAME`] bytes and its prefix
+/// (about 1.5 MB in all).
 fn intern(msg: String) -> &'static str {
     static FAULTS: Mutex<BTreeSet<&'static str>> = Mutex::new(BTreeSet::new());
     let mut set = lock(&FAULTS);
@@ -309,6 +350,39 @@ fn intern(msg: String) -> &'static str {
 
 /// Most distinct fault messages kept ([`intern`]).
 const MAX_FAULTS: usize = 1000;
+
+/// The fault of a run stopped because a `BaseException` stops its call.
+const STOPPED: &str = "Python controller stopped: a KeyboardInterrupt, SystemExit or other BaseException stops the call";
+
+/// The `BaseException` (not an `Exception`) a Python controller raised, first one first, until
+/// the call that ran it re-raises it ([`stopped`]); [`STOPPING`] says one is pending, so that
+/// every Python controller stops at its next step (the other runs of a sweep or study).
+static STOP: Mutex<Option<PyErr>> = Mutex::new(None);
+static STOPPING: AtomicBool = AtomicBool::new(false);
+
+/// Keeps `e` to stop the call ([`STOP`]), unless one is kept already.
+fn stop(e: PyErr) {
+    let mut s = lock(&STOP);
+    s.get_or_insert(e);
+    STOPPING.store(true, Ordering::Relaxed);
+}
+
+/// The result of a call that may have run Python controllers: `r`, unless one of them raised a
+/// `BaseException` that is not an `Exception` (`KeyboardInterrupt`, `SystemExit`, …) since the
+/// last call returned — then that exception, whatever the call computed. The exception is kept
+/// per process: with wmr calls running in several Python threads at once, the first of them to
+/// return raises it.
+pub fn stopped<T, E: Into<PyErr>>(r: Result<T, E>) -> PyResult<T> {
+    let pending = {
+        let mut s = lock(&STOP);
+        STOPPING.store(false, Ordering::Relaxed);
+        s.take()
+    };
+    match pending {
+        Some(e) => Err(e),
+        None => r.map_err(Into::into),
+    }
+}
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
@@ -339,7 +413,12 @@ impl ControllerKind for PyKind {
             fault: None,
         };
         // The factory runs once here, so that bad parameters are reported before anything runs.
-        Python::attach(|py| c.make(py).map(drop).map_err(|e| format!("parameters the Python factory accepts ({})", describe(py, &e))))?;
+        Python::attach(|py| {
+            c.make(py).map(drop).map_err(|e| match fault_or_stop(py, e) {
+                Some(msg) => format!("parameters the Python factory accepts ({msg})"),
+                None => STOPPED.to_string(),
+            })
+        })?;
         Ok(c)
     }
 }

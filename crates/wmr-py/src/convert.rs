@@ -144,6 +144,12 @@ impl Failure {
     }
 }
 
+impl From<Failure> for PyErr {
+    fn from(f: Failure) -> Self {
+        Python::attach(|py| f.into_py(py))
+    }
+}
+
 /// A CSV file written by wmr (header first; `#` lines skipped; RFC 4180 quoting) as a dict of
 /// columns, in the file's order: a column whose every value is an integer is an `int64` (or
 /// `uint64`, for seeds above 2⁶³) numpy array, one whose every value is a number or empty a

@@ -37,6 +37,10 @@ create_exception!(
 #[pymodule]
 fn wmr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // numpy and its array API now, not lazily at the first array a run makes: a Ctrl-C pending
+    // then would fail that import, which rust-numpy reports as a panic.
+    py.import("numpy")?;
+    drop(numpy::PyArray1::<f64>::from_vec(py, Vec::new()));
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("Error", py.get_type::<Error>())?;

@@ -2,11 +2,17 @@
 
 use crate::convert::Failure;
 use numpy::PyArray1;
+use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{IntoPyDict, PyDict};
+use std::collections::TryReserveError;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use wmr_core::control::Controller;
+use wmr_sim::log::LogRow;
 use wmr_sim::run::RunStatus;
-use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
+use wmr_sim::runner::{EveryKth, Prepared, RunOptions, RunRecord};
 
 /// One controller's run: every logged column (the CSV columns of `wmr run`, docs/output.md) as a
 /// numpy array, the run's metrics and how it ended.
@@ -30,24 +36,18 @@ pub struct Run {
     metrics: Py<PyDict>,
     names: Vec<String>,
     arrays: Vec<Py<PyArray1<f64>>>,
+    rows: usize,
 }
 
 impl Run {
-    fn of(py: Python<'_>, p: &Prepared, rec: RunRecord) -> PyResult<Self> {
-        let cols = p.setup.columns(&rec.signals);
-        let names: Vec<String> = wmr_sim::log::csv_header(cols).split(',').map(str::to_string).collect();
-        let mut values: Vec<Vec<f64>> = names.iter().map(|_| Vec::with_capacity(rec.rows.len())).collect();
-        for row in &rec.rows {
-            let mut i = 0;
-            wmr_sim::log::row_values(cols, row, |x| {
-                values[i].push(x);
-                i += 1;
-            });
-        }
+    /// The run's object: its record (status, metrics) and the columns it kept.
+    fn of(py: Python<'_>, rec: RunRecord, log: Log) -> PyResult<Self> {
         // The vectors move into numpy (no copy), read-only: a run's log is what was simulated.
-        let arrays = values
+        let arrays = log
+            .columns
             .into_iter()
-            .map(|v| {
+            .map(|mut v| {
+                v.shrink_to_fit();
                 let a = PyArray1::from_vec(py, v);
                 a.call_method("setflags", (), Some(&[("write", false)].into_py_dict(py)?))?;
                 Ok(a.unbind())
@@ -67,7 +67,9 @@ impl Run {
             }
             _ => None,
         };
-        Ok(Self { name: rec.name, kind: rec.kind, status: rec.status.label(), divergence, metrics: metrics.unbind(), names, arrays })
+        let status = rec.status.label();
+        let (names, rows) = (log.names, log.len);
+        Ok(Self { name: rec.name, kind: rec.kind, status, divergence, metrics: metrics.unbind(), names, arrays, rows })
     }
 
     fn index(&self, column: &str) -> PyResult<usize> {
@@ -98,9 +100,9 @@ impl Run {
         self.names.iter().any(|n| n == column)
     }
 
-    /// Logged rows.
-    fn __len__(&self, py: Python<'_>) -> usize {
-        self.arrays.first().map_or(0, |a| a.bind(py).len().unwrap_or(0))
+    /// Logged rows (those kept: `every=`).
+    fn __len__(&self) -> usize {
+        self.rows
     }
 
     /// Every column: `{name: array}`, in order.
@@ -120,28 +122,49 @@ impl Run {
         pandas.call_method1("DataFrame", (self.arrays(py)?,))
     }
 
-    fn __repr__(&self, py: Python<'_>) -> String {
-        format!("wmr.Run({:?}, kind={:?}, status={:?}, rows={})", self.name, self.kind, self.status, self.__len__(py))
+    fn __repr__(&self) -> String {
+        format!("wmr.Run({:?}, kind={:?}, status={:?}, rows={})", self.name, self.kind, self.status, self.rows)
     }
 }
 
 /// Runs every controller of a scenario (a `wmr.Scenario`, a file, or a built-in name) and
-/// returns `{run name: wmr.Run}` in the scenario's order, each with every logged row: the same
+/// returns `{run name: wmr.Run}` in the scenario's order, each with its logged rows: the same
 /// runs, rows and values as `wmr run` writes to its CSVs.
 ///
 /// `controllers` keeps only the named runs. NN entries with `weights = "trained"` use the
 /// offline-trained weights of `cache` (trained there first if absent), as `wmr run` does.
 /// The simulation runs without the GIL. A run above the work limit (10¹⁰ plant steps) is refused
 /// unless `allow_long`.
+///
+/// Memory: each kept value is 8 bytes, streamed into its column as the run produces it.
+/// `every=k` keeps every k-th logged row and the last (the metrics are still those of every
+/// row); `columns=[...]` keeps only those columns. Before anything runs, the total — rows ×
+/// columns × 8 bytes over the runs — is compared with `max_memory` (bytes; default half the
+/// memory the system has available, [`default_max_memory`]): above it, `MemoryError` with the
+/// estimate and how to proceed.
+///
+/// Interrupts: Ctrl-C stops the call with `KeyboardInterrupt` (checked every [`SIGNAL_CHECK`]
+/// while a run logs, and between runs), and so does a `BaseException` that is not an
+/// `Exception` raised by a Python controller (`KeyboardInterrupt`, `SystemExit`, …), re-raised
+/// here.
 #[pyfunction]
-#[pyo3(signature = (scenario, controllers = None, cache = PathBuf::from(".wmr-cache"), allow_long = false))]
+#[pyo3(signature = (scenario, controllers = None, cache = PathBuf::from(".wmr-cache"), allow_long = false, *, every = 1,
+    columns = None, max_memory = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
     py: Python<'py>,
     scenario: Bound<'py, PyAny>,
     controllers: Option<Vec<String>>,
     cache: PathBuf,
     allow_long: bool,
+    every: i64,
+    columns: Option<Vec<String>>,
+    max_memory: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let every = u64::try_from(every)
+        .ok()
+        .filter(|&k| k >= 1)
+        .ok_or_else(|| PyValueError::new_err(format!("every = {every}: expected a whole number of logged rows ≥ 1 (1 keeps every row)")))?;
     let mut loaded = crate::scenario::resolve(py, &scenario)?;
     if let Some(keep) = &controllers {
         let names: Vec<String> = loaded.controllers().iter().map(|c| c.name().to_string()).collect();
@@ -156,19 +179,230 @@ pub fn run<'py>(
         }
         loaded.scenario.controllers = loaded.controllers().into_iter().filter(|c| keep.iter().any(|k| k == c.name())).collect();
     }
-    let result = py.detach(move || -> Result<(Prepared, Vec<RunRecord>), Failure> {
+    let prepared = py.detach(move || -> Result<Prepared, Failure> {
         wmr_sim::study::resolve_trained(&mut loaded, &cache, &|_| {}).map_err(Failure::of)?;
         let prepared = Prepared::new(loaded).map_err(Failure::Input)?;
         prepared.check_work("wmr.run", allow_long).map_err(Failure::of)?;
-        let opts = RunOptions { csv_dir: None, keep_rows: Some(usize::try_from(prepared.rows_per_run()).unwrap_or(usize::MAX)) };
-        let records = prepared.run_all(&opts).map_err(Failure::of)?;
-        Ok((prepared, records))
+        Ok(prepared)
     });
-    let (prepared, records) = result.map_err(|e| e.into_py(py))?;
+    let prepared = crate::controller::stopped(prepared)?;
+    let plans = plans(&prepared, columns.as_deref(), EveryKth::kept(prepared.rows_per_run(), every))?;
+    check_memory(&prepared, &plans, every, max_memory)?;
     let out = PyDict::new(py);
-    for rec in records {
-        let name = rec.name.clone();
-        out.set_item(name, Run::of(py, &prepared, rec)?)?;
+    for (i, plan) in plans.into_iter().enumerate() {
+        py.check_signals()?;
+        let (rec, log) = crate::controller::stopped(py.detach(|| run_one(&prepared, i, plan, every)))?;
+        out.set_item(rec.name.clone(), Run::of(py, rec, log)?)?;
     }
     Ok(out)
+}
+
+/// How often at most a running `wmr.run` takes the GIL to look for a pending signal (Ctrl-C).
+const SIGNAL_CHECK: Duration = Duration::from_millis(50);
+
+/// The columns one run keeps, filled row by row as the run produces them.
+struct Log {
+    /// The kept columns' names, in the CSV's order.
+    names: Vec<String>,
+    /// For each of the run's CSV columns, whether it is kept.
+    keep: Vec<bool>,
+    /// The kept columns' values.
+    columns: Vec<Vec<f64>>,
+    /// The rows the run keeps when it does not diverge (room is never made for more).
+    rows: usize,
+    /// The rows kept so far.
+    len: usize,
+}
+
+impl Log {
+    /// The columns of run `i` of `p` — all of them, or those of `only` it has — for `rows` rows.
+    fn plan(p: &Prepared, i: usize, only: Option<&[String]>, rows: u64) -> Self {
+        let signals = p.controllers[i].1.signals();
+        let all = wmr_sim::log::csv_header(p.setup.columns(signals));
+        let keep: Vec<bool> = all.split(',').map(|c| only.is_none_or(|o| o.iter().any(|n| n == c))).collect();
+        let names = all.split(',').zip(&keep).filter(|(_, k)| **k).map(|(c, _)| c.to_string()).collect::<Vec<_>>();
+        let rows = usize::try_from(rows).unwrap_or(usize::MAX);
+        Self { columns: names.iter().map(|_| Vec::new()).collect(), names, keep, rows, len: 0 }
+    }
+
+    /// Bytes of the run's arrays once it has kept `rows` rows.
+    fn bytes(&self, rows: u64) -> u64 {
+        rows.saturating_mul(self.names.len() as u64).saturating_mul(8)
+    }
+
+    /// Appends one row's kept values, making room first when the columns are full (doubling,
+    /// never beyond [`rows`](Self::rows) unless the estimate was short): `Err` when the memory
+    /// cannot be had, which leaves the log as it was.
+    fn push(&mut self, cols: wmr_sim::log::Columns<'_>, row: &LogRow) -> Result<(), TryReserveError> {
+        let len = self.len;
+        if self.columns.first().is_some_and(|c| c.capacity() == len) {
+            let target = (2 * len).max(1024).min(self.rows).max(len + 1);
+            for c in &mut self.columns {
+                c.try_reserve_exact(target - len)?;
+            }
+        }
+        let (mut i, mut j) = (0, 0);
+        wmr_sim::log::row_values(cols, row, |x| {
+            if self.keep[i] {
+                self.columns[j].push(x);
+                j += 1;
+            }
+            i += 1;
+        });
+        self.len += 1;
+        Ok(())
+    }
+}
+
+/// The columns of every run of `p` (all, or `only`), for `rows` rows each: `ValueError` for a
+/// name that is no run's column, or for an empty list.
+fn plans(p: &Prepared, only: Option<&[String]>, rows: u64) -> PyResult<Vec<Log>> {
+    let plans: Vec<Log> = (0..p.controllers.len()).map(|i| Log::plan(p, i, only, rows)).collect();
+    if let Some(only) = only {
+        if only.is_empty() {
+            return Err(PyValueError::new_err("columns = []: expected at least one column name (None keeps every column)"));
+        }
+        let mut every: Vec<String> = Vec::new();
+        for i in 0..p.controllers.len() {
+            for c in Log::plan(p, i, None, 0).names {
+                if !every.contains(&c) {
+                    every.push(c);
+                }
+            }
+        }
+        if let Some(m) = only.iter().find(|n| !every.contains(n)) {
+            return Err(PyValueError::new_err(format!("columns: {m:?} is not a column of any run (columns: {})", every.join(", "))));
+        }
+    }
+    Ok(plans)
+}
+
+/// Refuses, before anything runs, a call whose arrays would take more than `max_memory` bytes
+/// (default [`default_max_memory`]): `MemoryError` with the estimate and how to proceed.
+fn check_memory(p: &Prepared, plans: &[Log], every: u64, max_memory: Option<u64>) -> PyResult<()> {
+    let rows = p.rows_per_run();
+    let need = |every: u64| plans.iter().map(|l| l.bytes(EveryKth::kept(rows, every))).fold(0u64, u64::saturating_add);
+    let (cap, whose) = match max_memory {
+        Some(m) => (m, String::new()),
+        None => (default_max_memory(), " (the default: half the memory the system has available)".to_string()),
+    };
+    let bytes = need(every);
+    if bytes <= cap {
+        return Ok(());
+    }
+    // The smallest `every` that fits, if one does (the kept rows fall as `every` grows).
+    let fits = (need(rows.max(1)) <= cap).then(|| {
+        let (mut lo, mut hi) = (every, rows.max(1));
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if need(mid) <= cap {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        hi
+    });
+    let cols: usize = plans.iter().map(|l| l.names.len()).sum();
+    let thin = match fits {
+        Some(k) => format!("keep every k-th row with every= (every={k} fits)"),
+        None => "keep fewer rows with every=".to_string(),
+    };
+    Err(PyMemoryError::new_err(format!(
+        "wmr.run would keep about {} of logs in memory ({} rows a run × {cols} columns over the {} runs × 8 bytes = {bytes} bytes), \
+         more than max_memory = {cap} bytes{whose}: {thin}, fewer columns with columns=[...], fewer runs with controllers=[...], \
+         or raise simulation.log_every (now {}); or pass a larger max_memory= (bytes)",
+        human_bytes(bytes),
+        EveryKth::kept(rows, every),
+        plans.len(),
+        p.setup.log_every,
+    )))
+}
+
+/// `n` bytes for a reader: `12.3 GB`, `4.5 MB` (decimal units) or `n bytes`.
+fn human_bytes(n: u64) -> String {
+    match n as f64 {
+        x if x >= 1e9 => format!("{:.1} GB", x / 1e9),
+        x if x >= 1e6 => format!("{:.1} MB", x / 1e6),
+        _ => format!("{n} bytes"),
+    }
+}
+
+/// The default `max_memory` of `wmr.run`: half the memory the system has available now
+/// (`MemAvailable` of /proc/meminfo), or 4 GB where it does not say (not Linux).
+fn default_max_memory() -> u64 {
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        let line = t.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb.saturating_mul(1024))
+    });
+    available.map_or(4_000_000_000, |b| b / 2)
+}
+
+/// Why a run of `wmr.run` did not finish: the runner's error, a pending signal (the Python
+/// exception it raised), or memory that could not be had.
+enum Halt {
+    Failure(Failure),
+    Signal(PyErr),
+    Memory(String),
+}
+
+impl From<Halt> for PyErr {
+    fn from(h: Halt) -> Self {
+        match h {
+            Halt::Failure(f) => f.into(),
+            Halt::Signal(e) => e,
+            Halt::Memory(m) => PyMemoryError::new_err(m),
+        }
+    }
+}
+
+/// Runs controller `i` of `p` (without the GIL), streaming its rows into `log` — every
+/// `every`-th and the last — and looking for a pending signal every [`SIGNAL_CHECK`].
+fn run_one(p: &Prepared, i: usize, mut log: Log, every: u64) -> Result<(RunRecord, Log), Halt> {
+    let signals = p.controllers[i].1.signals().to_vec();
+    let cols = p.setup.columns(&signals);
+    let mut kept = EveryKth::new(every);
+    let mut halt = None;
+    // Rows between two looks at the clock: about 1024 plant steps.
+    let steps_per_row = p.setup.log_every.saturating_mul(u64::from(p.setup.substeps)).max(1);
+    let stride = (1024 / steps_per_row).max(1);
+    let (mut seen, mut last_check) = (0u64, Instant::now());
+    let mut on_row = |row: &LogRow| {
+        if kept.keep(row) {
+            if let Err(e) = log.push(cols, row) {
+                halt = Some(out_of_memory(p, i, &log, e));
+                return ControlFlow::Break(());
+            }
+        }
+        seen += 1;
+        if seen.is_multiple_of(stride) && last_check.elapsed() >= SIGNAL_CHECK {
+            last_check = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                halt = Some(Halt::Signal(e));
+                return ControlFlow::Break(());
+            }
+        }
+        ControlFlow::Continue(())
+    };
+    let rec = p.run_streaming(i, &RunOptions::default(), &mut on_row);
+    if let Some(h) = halt {
+        return Err(h);
+    }
+    let rec = rec.map_err(|e| Halt::Failure(Failure::of(e)))?;
+    if let Some(row) = kept.finish() {
+        log.push(cols, &row).map_err(|e| out_of_memory(p, i, &log, e))?;
+    }
+    Ok((rec, log))
+}
+
+/// The message of a run whose log could not grow.
+fn out_of_memory(p: &Prepared, i: usize, log: &Log, e: TryReserveError) -> Halt {
+    Halt::Memory(format!(
+        "wmr.run: run `{}` could not keep its log in memory ({e}; {} rows of {} columns kept so far, {} expected): \
+         keep fewer rows with every=, fewer columns with columns=[...], or raise simulation.log_every",
+        p.controllers[i].0.name(),
+        log.len,
+        log.names.len(),
+        log.rows,
+    ))
 }
