@@ -3,7 +3,7 @@
     python crates/wmr-py/benches/fault_memory.py
 
 A Python controller raises a distinct 4 MB message at its first step; after one warm-up run,
-60 more runs. Each distinct fault message is kept for the life of the process (the simulator's
+60 more runs (the cause of each is kept by its wmr.Run). Each distinct fault message is kept for the life of the process (the simulator's
 fault is a `&'static str`), so what each keeps is what grows the process. Linux only (reads
 /proc/self/statm).
 """
@@ -31,6 +31,9 @@ s.add_controller("py_big", name="big")
 s.keep_controllers(["big"])
 wmr.run(s)
 base = rss()
-for _ in range(60):
-    wmr.run(s)
-print(f"RSS after the warm-up run {base / 2**20:.1f} MiB, after 60 more {rss() / 2**20:.1f} MiB: +{(rss() - base) / 2**20:.1f} MiB")
+causes = [wmr.run(s)["big"].divergence["cause"] for _ in range(60)]
+grew = rss() - base
+print(f"RSS after the warm-up run {base / 2**20:.1f} MiB, after 60 more {(base + grew) / 2**20:.1f} MiB: +{grew / 2**20:.1f} MiB")
+# For tests/test_faults.py: the growth in bytes, the longest cause, how many differ, the first.
+print(grew, max(map(len, causes)), len(set(causes)))
+print(causes[0][:100], causes[0][-200:])

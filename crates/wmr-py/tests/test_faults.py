@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,6 +55,14 @@ def interrupted_child(script, timeout=CHILD_TIMEOUT):
         out, err = proc.communicate()
         pytest.fail(f"the child did not stop within {timeout} s of SIGINT; stderr: {err[-3000:]}")
     return proc.returncode, seen + out, err
+
+
+def assert_interrupted(code, out, err):
+    """The child ended on KeyboardInterrupt (its traceback, SIGINT's exit status), before the
+    call returned, and never on a panic."""
+    assert "KeyboardInterrupt" in err and "PanicException" not in err, err[-3000:]
+    assert "returned" not in out
+    assert code in (-signal.SIGINT, 128 + signal.SIGINT), (code, err[-3000:])
 
 
 # A scenario whose first controller is the Python kind `py_probe` (registered by the child) and
@@ -184,9 +193,7 @@ def test_issue26_14_ctrl_c_during_a_run_of_rust_controllers_raises_keyboard_inte
         """
         )
     )
-    assert "KeyboardInterrupt" in err and "PanicException" not in err, err[-3000:]
-    assert "returned" not in out
-    assert code in (-signal.SIGINT, 128 + signal.SIGINT), (code, err[-3000:])
+    assert_interrupted(code, out, err)
 
 
 @posix_only
@@ -211,9 +218,7 @@ def test_issue26_14_ctrl_c_in_a_python_controller_stops_the_call():
         """
         )
     )
-    assert "KeyboardInterrupt" in err and "PanicException" not in err, err[-3000:]
-    assert "returned" not in out
-    assert code in (-signal.SIGINT, 128 + signal.SIGINT), (code, err[-3000:])
+    assert_interrupted(code, out, err)
 
 
 def test_issue26_14_sys_exit_in_a_controller_exits_with_its_status():
@@ -328,35 +333,10 @@ def test_issue26_15_fault_messages_do_not_accumulate():
     """60 runs whose Python controller raises a distinct 4 MB message: each cause is cut to a
     bounded length that says so, and the process's resident memory grows by far less than the
     240 MB that keeping every message would take."""
-    code, out, err = child(
-        """
-        import os, wmr
-
-        def rss():
-            return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
-
-        calls = [0]
-
-        class Big:
-            def __init__(self, params, context):
-                pass
-            def step(self, t, m):
-                calls[0] += 1
-                raise ValueError(f"{calls[0]:06d}" + "x" * (4 << 20))
-
-        wmr.register_controller("py_big", Big)
-        s = wmr.scenario("line")
-        s["simulation.duration"] = 0.01
-        s.add_controller("py_big", name="big")
-        s.keep_controllers(["big"])
-        wmr.run(s)
-        base = rss()
-        causes = [wmr.run(s)["big"].divergence["cause"] for _ in range(60)]
-        print(rss() - base, max(map(len, causes)), len(set(causes)))
-        print(causes[0][:100], causes[0][-200:])
-        """
-    )
+    bench = Path(__file__).resolve().parents[1] / "benches" / "fault_memory.py"
+    code, out, err = child(bench.read_text())
     assert code == 0, err[-3000:]
+    out = out.split("\n", 1)[1]  # after the line for readers
     grew, longest, distinct = map(int, out.split("\n")[0].split())
     assert distinct == 60, out  # each message keeps its own start
     assert longest <= 1200, longest
