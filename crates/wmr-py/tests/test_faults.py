@@ -83,6 +83,15 @@ def probe_script(body):
     return textwrap.dedent(PROBE_FIRST) + textwrap.dedent(body)
 
 
+def available_memory():
+    """MemAvailable of /proc/meminfo, bytes (0 where the system does not say; wmr.run's default max_memory is then 4 GB)."""
+    try:
+        with open("/proc/meminfo") as f:
+            return next(int(line.split()[1]) * 1024 for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration):
+        return 0
+
+
 def line_with(kind, scenario="line", **params):
     s = wmr.scenario(scenario)
     s.add_controller(kind, name="python", params=params)
@@ -104,6 +113,10 @@ def test_issue26_13_a_run_too_large_for_memory_raises_memory_error_not_an_abort(
     """The reported case: 10⁸ ticks of `line` (under the 10¹⁰ work guard) used to reserve every
     row up front and abort the interpreter (SIGABRT). It must raise MemoryError before running,
     with the estimate — rows × columns × 8 bytes, summed over the runs — and how to proceed."""
+    rows = 10**8 + 1
+    expected = rows * sum(columns_of("line").values()) * 8
+    if available_memory() // 2 >= expected:
+        pytest.skip(f"this machine could hold the run's {expected / 1e9:.0f} GB under the default max_memory")
     code, out, err = child(
         """
         import wmr
@@ -117,8 +130,6 @@ def test_issue26_13_a_run_too_large_for_memory_raises_memory_error_not_an_abort(
     )
     assert code == 0, f"exit status {code}: {err[-3000:]}"
     assert "MemoryError:" in out, out
-    rows = 10**8 + 1
-    expected = rows * sum(columns_of("line").values()) * 8
     assert f"{expected / 1e9:.1f} GB" in out, (expected, out)
     assert f"{rows} rows" in out and "every=" in out and "max_memory=" in out, out
 

@@ -1,6 +1,6 @@
 //! Runs every controller of a scenario: CSV logs (optional, full-rate or decimated), streaming
-//! metrics (always over every logged row), and a decimated copy of the log for figures
-//! (optional).
+//! metrics (always over every logged row), a decimated copy of the log for figures (optional),
+//! and every logged row to a callback that may stop the run ([`Prepared::run_streaming`]).
 
 use crate::build::AnyController;
 use crate::error::InputError;
