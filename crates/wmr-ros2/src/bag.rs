@@ -273,20 +273,69 @@ fn mcap_error(file: &str, e: mcap::McapError) -> InputError {
     issue(file, "MCAP".into(), Some(text), format!("a readable rosbag2 MCAP file{hint}"))
 }
 
+/// How [`write_rows_with`] lays out a bag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WriteOptions {
+    /// Messages in chunks (the mcap crate's default, and rosbag2's with its default storage
+    /// profile); `false`: every record at the top level, no chunk.
+    pub chunked: bool,
+    /// CRCs of the chunks, the data section and the summary section; `false` writes zeros ("not
+    /// computed"). `chunked: false, crcs: false` is what rosbag2 writes with
+    /// `--storage-preset-profile fastwrite` ([`WriteOptions::FASTWRITE`]).
+    pub crcs: bool,
+    /// Other topics, as a bag records topics wmr does not read: `/other/K` for K = 0, 1, …, each
+    /// with its own schema and one message, written before the rows.
+    pub other_topics: usize,
+}
+
+impl WriteOptions {
+    /// rosbag2's `fastwrite` storage preset: no chunks, no CRCs.
+    pub const FASTWRITE: Self = Self { chunked: false, crcs: false, other_topics: 0 };
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        Self { chunked: true, crcs: true, other_topics: 0 }
+    }
+}
+
 /// Writes log rows as a rosbag2 MCAP file that [`read_training_rows`] reads back as the same
 /// rows (for converting a `wmr run` CSV log, and for tests): at each row a `JointState` (wheel
 /// speeds on `geometry`, and as efforts the torques of the row before, which acted up to this
 /// one), an `Odometry` (pose and twist) and then, 1 µs later in log time, the effort command.
-/// Stamps are the rows' times; uncompressed.
+/// Stamps are the rows' times; uncompressed; [`WriteOptions::default`].
 pub fn write_rows(path: &Path, rows: &[LogRow], topics: &BagTopics, geometry: &RobotParams) -> Result<(), String> {
+    write_rows_with(path, rows, topics, geometry, &WriteOptions::default())
+}
+
+/// [`write_rows`] with the layout of `options`.
+pub fn write_rows_with(
+    path: &Path,
+    rows: &[LogRow],
+    topics: &BagTopics,
+    geometry: &RobotParams,
+    options: &WriteOptions,
+) -> Result<(), String> {
     let err = |e: mcap::McapError| format!("{}: {e}", path.display());
     // Written whole or not at all: a temporary file renamed into place.
     let mut file = wmr_sim::io::AtomicFile::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut w = mcap::Writer::with_options(file.writer(), mcap::WriteOptions::new().compression(None).profile("ros2")).map_err(err)?;
+    let layout = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("ros2")
+        .use_chunks(options.chunked)
+        .calculate_chunk_crcs(options.crcs)
+        .calculate_data_section_crc(options.crcs)
+        .calculate_summary_section_crc(options.crcs);
+    let mut w = mcap::Writer::with_options(file.writer(), layout).map_err(err)?;
     let channel = |w: &mut mcap::Writer<_>, topic: &str, ty: String| -> Result<u16, String> {
         let schema = w.add_schema(&ty, "ros2msg", b"").map_err(err)?;
         w.add_channel(schema, topic, "cdr", &Default::default()).map_err(err)
     };
+    for k in 0..options.other_topics {
+        let id = channel(&mut w, &format!("/other/{k}"), format!("wmr_test/msg/Other{k}"))?;
+        let header = mcap::records::MessageHeader { channel_id: id, sequence: 0, log_time: 0, publish_time: 0 };
+        w.write_to_known_channel(&header, &msg::encode(&msg::Empty::default())).map_err(err)?;
+    }
     let odom = channel(&mut w, &topics.odom, msg::Odometry::ros_type_name())?;
     let joints = channel(&mut w, &topics.joint_states, msg::JointState::ros_type_name())?;
     let effort = channel(&mut w, &topics.effort, msg::Float64MultiArray::ros_type_name())?;
