@@ -144,7 +144,7 @@ pub fn decimation_comment(every: u64, spacing: f64) -> String {
         _ => "th",
     };
     format!(
-        "# decimated: every {every}{suffix} logged row (one row every {spacing:?} s); metrics are computed from the full-rate run; \
+        "{DECIMATED} every {every}{suffix} logged row (one row every {spacing:?} s); metrics are computed from the full-rate run; \
          --logs full writes every row"
     )
 }
@@ -210,10 +210,72 @@ pub fn write_csv_row(out: &mut impl Write, cols: Columns, r: &LogRow) -> io::Res
     out.write_all(b"\n")
 }
 
+/// A quantity of a logged run, for its physical bound ([`Logged::check`]): what
+/// [`read_training_columns`] and the rosbag2 reader of wmr-ros2 accept in a log for `wmr
+/// identify` and `wmr train`.
+///
+/// The bounds are far beyond any wheeled robot (the fastest wheeled vehicle ever, ThrustSSC,
+/// reached 341 m/s; a simulation diverges at `simulation.max_speed` = 50 m/s and
+/// `max_yaw_rate` = 500 rad/s unless told otherwise): they refuse corrupted values — a torque of
+/// 1e300 N m, a bit flipped in a float's exponent — not unusual robots.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Logged {
+    /// Forward speed `v`, m/s: at most [`Logged::max_abs`] = 1000 in magnitude.
+    Speed,
+    /// Yaw rate `ω`, rad/s: at most 10⁴ in magnitude.
+    YawRate,
+    /// A wheel torque, N m: at most 10⁶ in magnitude.
+    Torque,
+}
+
+impl Logged {
+    /// The largest magnitude accepted.
+    pub const fn max_abs(self) -> f64 {
+        match self {
+            Self::Speed => 1e3,
+            Self::YawRate => 1e4,
+            Self::Torque => 1e6,
+        }
+    }
+
+    /// The unit, as the messages write it.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Self::Speed => "m/s",
+            Self::YawRate => "rad/s",
+            Self::Torque => "N m",
+        }
+    }
+
+    /// `x` if it is finite and within ±[`max_abs`](Self::max_abs); otherwise what was expected,
+    /// in words (for an error message that also names the file, the place and the value).
+    pub fn check(self, x: f64) -> Result<f64, String> {
+        if x.is_finite() && x.abs() <= self.max_abs() {
+            return Ok(x);
+        }
+        let what = match self {
+            Self::Speed => "a speed",
+            Self::YawRate => "a yaw rate",
+            Self::Torque => "a wheel torque",
+        };
+        Err(format!(
+            "a finite number within ±{:e} {} ({what} of a wheeled robot; larger is a corrupted value)",
+            self.max_abs(),
+            self.unit()
+        ))
+    }
+}
+
 /// Reads the columns a training set needs (`t_s`, `v_mps`, `omega_radps`, `tau_r_Nm`,
 /// `tau_l_Nm`) from a run CSV written by `wmr run` (or any CSV with those columns), line by
 /// line. Other columns are ignored; `#` lines (e.g. a divergence note) are skipped. The rows
 /// returned carry only those fields.
+///
+/// Refused, with an error naming the file, line and column: a needed column written twice
+/// (both positions named), a value that is not a finite number or is beyond the bounds of
+/// [`Logged`] (`t_s` must only be finite), and a log that wmr marked as decimated
+/// ([`decimation_comment`]): identification and training difference consecutive rows under the
+/// torque of the first, so they need every control tick.
 pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crate::error::InputError> {
     use crate::error::{InputError, InputIssue};
     use std::io::BufRead;
@@ -222,9 +284,24 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
     let mut rows = Vec::new();
     let mut idx: Option<[usize; 5]> = None;
     const NEED: [&str; 5] = ["t_s", "v_mps", "omega_radps", "tau_r_Nm", "tau_l_Nm"];
+    const BOUND: [Option<Logged>; 5] = [None, Some(Logged::Speed), Some(Logged::YawRate), Some(Logged::Torque), Some(Logged::Torque)];
+    let refuse = |key: &str, value: String, expected: String, line: (usize, usize)| {
+        InputError::one(&name, InputIssue { key: key.into(), value: Some(value), expected, line: Some(line) })
+    };
     for (i, line) in f.lines().enumerate() {
         let line = line.map_err(|e| InputError::io(path, e))?;
         let l = line.trim();
+        if l.starts_with(DECIMATED) {
+            return Err(refuse(
+                "log",
+                format!("\"{l}\""),
+                "a log of every control tick: identification and training difference consecutive rows under the torque held \
+                 from the first, and a decimated log holds one tick in K; write a full log with `wmr run` (every tick unless \
+                 simulation.log_every > 1) or `wmr compare --logs full`"
+                    .into(),
+                (i + 1, 1),
+            ));
+        }
         if l.is_empty() || l.starts_with('#') {
             continue;
         }
@@ -232,17 +309,17 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
         let Some(ix) = idx else {
             let mut found = [0; 5];
             for (k, col) in NEED.iter().enumerate() {
-                found[k] = fields.iter().position(|f| f == col).ok_or_else(|| {
-                    InputError::one(
-                        &name,
-                        InputIssue {
-                            key: "header".into(),
-                            value: Some(format!("\"{l}\"")),
-                            expected: format!("a header with column `{col}`"),
-                            line: Some((i + 1, 1)),
-                        },
-                    )
-                })?;
+                let mut at = fields.iter().enumerate().filter(|(_, f)| *f == col).map(|(j, _)| j);
+                found[k] =
+                    at.next().ok_or_else(|| refuse("header", format!("\"{l}\""), format!("a header with column `{col}`"), (i + 1, 1)))?;
+                if let Some(again) = at.next() {
+                    return Err(refuse(
+                        "header",
+                        format!("`{col}` at columns {} and {}", found[k] + 1, again + 1),
+                        format!("each of the columns {} once", NEED.join(", ")),
+                        (i + 1, again + 1),
+                    ));
+                }
             }
             idx = Some(found);
             continue;
@@ -250,17 +327,13 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
         let mut v = [0.0; 5];
         for (k, &j) in ix.iter().enumerate() {
             let text = fields.get(j).copied().unwrap_or("");
-            v[k] = text.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                InputError::one(
-                    &name,
-                    InputIssue {
-                        key: NEED[k].into(),
-                        value: Some(format!("\"{text}\"")),
-                        expected: "a finite number".into(),
-                        line: Some((i + 1, j + 1)),
-                    },
-                )
-            })?;
+            let x = text.parse::<f64>().ok().filter(|x| x.is_finite());
+            v[k] = match (x, BOUND[k]) {
+                (Some(x), None) => Ok(x),
+                (Some(x), Some(b)) => b.check(x),
+                (None, _) => Err("a finite number".into()),
+            }
+            .map_err(|expected| refuse(NEED[k], format!("\"{text}\""), expected, (i + 1, j + 1)))?;
         }
         rows.push(LogRow { t: v[0], nu: [v[1], v[2]], torque: [v[3], v[4]], ..LogRow::default() });
     }
@@ -272,6 +345,9 @@ pub fn read_training_columns(path: &std::path::Path) -> Result<Vec<LogRow>, crat
     }
     Ok(rows)
 }
+
+/// How [`decimation_comment`]'s line starts.
+const DECIMATED: &str = "# decimated:";
 
 #[cfg(test)]
 mod tests {

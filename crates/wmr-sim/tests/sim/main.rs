@@ -8,6 +8,7 @@ mod disturbances;
 mod firmware;
 mod identify;
 mod io_safety;
+mod issue26_logs;
 mod kind_adaptive_ct;
 mod kind_computed_torque_pi;
 mod kind_feedback_linearization;
