@@ -128,3 +128,97 @@ fn bad_bags_are_errors_naming_file_topic_and_message() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("junk.mcap") && stderr(&o).contains("MCAP"), "{}", stderr(&o));
 }
+
+/// wmr under a memory limit (`ulimit -v`: 4 GiB of address space) and a watchdog (120 s), so
+/// that a reader that blocks or reads without bound fails the test instead of hanging it or
+/// exhausting the machine.
+#[cfg(unix)]
+fn wmr_guarded(args: &[&str], cwd: &Path) -> std::process::Output {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4194304; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_wmr"))
+        .args(args)
+        .current_dir(cwd)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run wmr");
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > std::time::Duration::from_secs(120) {
+            child.kill().unwrap();
+            panic!("wmr {args:?} did not end within 120 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Issue 26, item 8: a 17-byte file (the MCAP magic, an opcode, a record length of 2⁶⁴ − 1)
+/// made `wmr identify --bag` and `wmr train --bag` panic inside the mcap crate (exit code 101).
+/// Now an error naming the file and the record (exit code 2), no panic message, nothing written.
+#[test]
+fn issue26_8_17_byte_mcap_does_not_panic() {
+    let d = crate::TestDir::new("bag-cli-17");
+    std::fs::write(d.join("c.mcap"), b"\x89MCAP0\r\n\x01\xff\xff\xff\xff\xff\xff\xff\xff").unwrap();
+    for args in [&["identify", "--bag", "c.mcap"][..], &["train", "--bag", "c.mcap", "c.mcap", "--out", "w.json"][..]] {
+        let o = wmr(args, &d);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains("c.mcap") && e.contains("MCAP record 0") && !e.contains("panicked"), "{args:?}: {e}");
+    }
+    assert!(!d.join("w.json").exists());
+}
+
+/// Issue 26, item 9: `--bag` skipped the input checks of every other reader: a FIFO blocked it
+/// forever, `/dev/zero` was read until memory ran out, and so was any file however large. It
+/// reads regular files only, without blocking, and at most 16 GiB (the message says the cap and
+/// how to keep only the topics wmr reads); exit code 2, nothing written. Run under a memory
+/// limit and a watchdog: before the fix these ran out of memory or hung.
+#[cfg(unix)]
+#[test]
+fn issue26_9_fifo_device_folder_and_oversized_bags_are_refused() {
+    let d = crate::TestDir::new("bag-cli-devices");
+    assert!(std::process::Command::new("mkfifo").arg(d.join("pipe.mcap")).status().unwrap().success());
+    std::fs::create_dir_all(d.join("folder.mcap")).unwrap();
+    // A sparse file one byte over the cap (no disk used).
+    std::fs::File::create(d.join("big.mcap")).unwrap().set_len((16 << 30) + 1).unwrap();
+    for (bag, needles) in [
+        ("pipe.mcap", &["named pipe"][..]),
+        ("/dev/zero", &["character device"][..]),
+        ("folder.mcap", &["folder"][..]),
+        ("big.mcap", &["16 GiB", "mcap filter"][..]),
+    ] {
+        for args in [&["identify", "--bag", bag, "--out", "m.toml"][..], &["train", "--bag", bag, bag, "--out", "w.json"][..]] {
+            let o = wmr_guarded(args, &d);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+            assert!(e.contains(bag) && needles.iter().all(|n| e.contains(n)), "{args:?}: {e}");
+        }
+    }
+    assert!(!d.join("m.toml").exists() && !d.join("w.json").exists());
+}
+
+/// Issue 26, item 10: a torque corrupted to 1e300 inside a chunk was accepted, and `wmr identify`
+/// exited 0 with m = 4·10²⁹⁷ kg. The chunk's CRC catches it: exit code 2 naming the file and the
+/// chunk, neither --out nor --json written.
+#[test]
+fn issue26_10_corrupted_chunk_is_refused_and_nothing_is_written() {
+    let d = crate::TestDir::new("bag-cli-crc");
+    let l = logs(&d);
+    let mut b = std::fs::read(&l[0].1).unwrap();
+    let rows = wmr_sim::log::read_training_columns(&l[0].0).unwrap();
+    // The first effort command of the bag whose right torque is row 100's.
+    let tau = rows[100].torque[0].to_le_bytes();
+    let at = b.windows(8).position(|w| w == tau).unwrap();
+    b[at..at + 8].copy_from_slice(&1e300f64.to_le_bytes());
+    std::fs::write(d.join("corrupt.mcap"), b).unwrap();
+    let o = wmr(&["identify", "--bag", "corrupt.mcap", "--out", "m.toml", "--json", "r.json"], &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("corrupt.mcap") && e.contains("a chunk") && e.contains("CRC"), "{e}");
+    assert!(!d.join("m.toml").exists() && !d.join("r.json").exists());
+}
