@@ -98,6 +98,26 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     for w in &id.warnings {
         eprintln!("warning: {}", show::text(w));
     }
+    // An absurd fit (corrupted or inconsistent logs) is an error, not a result: nothing is written.
+    let absurd = id.implausible();
+    if !absurd.is_empty() {
+        return Err(format!(
+            "wmr identify ({}): the identified model is not physical, so nothing is written: {} (check the logs: the torque \
+             columns in N m, every tick of one robot with ideal actuators; docs/identify.md)",
+            show::name(&source),
+            absurd.join("; ")
+        )
+        .into());
+    }
+    let model = match &a.out {
+        Some(p) => {
+            let text = id.model_toml(&source);
+            // Checked by the scenario parser before anything is written (a defect if it fails).
+            identify::parse_model_toml(&text, &p.display().to_string())?;
+            Some((p, text))
+        }
+        None => None,
+    };
     if let Some(p) = &a.json {
         let mut v = serde_json::to_value(&id)?;
         if let Some(o) = v.as_object_mut() {
@@ -107,16 +127,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         write(p, serde_json::to_string_pretty(&v)?.as_bytes(), a.force)?;
         println!("wrote {}", p.display());
     }
-    if let Some(p) = &a.out {
-        // The model must be usable: refuse to write one that a scenario would reject.
-        let mut bad = Vec::new();
-        id.model.validate(&mut |v| bad.push(format!("model.{} = {} (expected {})", v.key, v.value, v.expected)));
-        if !bad.is_empty() {
-            return Err(format!("{}: not written: the identified model is not physical: {}", p.display(), bad.join("; ")).into());
-        }
-        let text = id.model_toml(&source);
-        // Checked by the scenario parser before it is written (a defect if it fails).
-        identify::parse_model_toml(&text, &p.display().to_string())?;
+    if let Some((p, text)) = model {
         write(p, text.as_bytes(), a.force)?;
         println!("wrote {}", p.display());
     }

@@ -186,6 +186,18 @@ impl Default for IdentifySettings {
 /// Below this R² (either wheel) [`fit`] warns that unlogged torques bias the estimates.
 pub const R2_WARN: f64 = 0.99;
 
+/// Largest platform mass ([`Identification::implausible`]), kg: 10⁶. The heaviest wheeled
+/// vehicles, mining haul trucks, weigh under 10⁶ kg loaded; a fit beyond it comes from corrupted
+/// or inconsistent logs (a torque column in the wrong unit, a log of another robot).
+pub const MAX_PLATFORM_MASS: f64 = 1e6;
+
+/// Largest platform yaw inertia, kg m²: 10⁸ (10⁶ kg spread evenly over a 30 m × 15 m
+/// footprint has 9.4·10⁷ kg m²).
+pub const MAX_PLATFORM_INERTIA: f64 = 1e8;
+
+/// Largest centre-of-mass offset |d|, m: 100.
+pub const MAX_COM_OFFSET: f64 = 100.0;
+
 /// Fewest usable pairs [`fit`] accepts.
 pub const MIN_SAMPLES: usize = 50;
 
@@ -619,6 +631,37 @@ fn sig(x: f64) -> String {
 }
 
 impl Identification {
+    /// Why the identified model cannot be used, one reason each (empty when it can): an estimate
+    /// that is not a finite number, a model that a scenario would refuse
+    /// ([`RobotParams::validate`]: a platform mass or inertia that is not positive), or a
+    /// platform mass, inertia or centre-of-mass offset beyond [`MAX_PLATFORM_MASS`],
+    /// [`MAX_PLATFORM_INERTIA`], [`MAX_COM_OFFSET`]. `wmr identify` refuses such a fit (exit
+    /// code 2, nothing written).
+    pub fn implausible(&self) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .estimates
+            .iter()
+            .filter(|e| !(e.value.is_finite() && e.std_error.is_finite()))
+            .map(|e| format!("{} = {} ± {} {} (expected finite numbers)", e.name, e.value, e.std_error, e.unit))
+            .collect();
+        self.model.validate(&mut |v| out.push(format!("model.{} = {} (expected {})", v.key, sig(v.value), v.expected)));
+        let m = &self.model;
+        for (key, value, max, unit) in [
+            ("platform_mass", m.platform_mass, MAX_PLATFORM_MASS, "kg"),
+            ("platform_inertia", m.platform_inertia, MAX_PLATFORM_INERTIA, "kg m^2"),
+            ("com_offset", m.com_offset, MAX_COM_OFFSET, "m"),
+        ] {
+            if value.abs() > max {
+                out.push(format!(
+                    "model.{key} = {} {unit} (expected at most {} {unit} in magnitude, beyond any wheeled robot)",
+                    sig(value),
+                    sig(max)
+                ));
+            }
+        }
+        out
+    }
+
     /// The estimate called `name` (see [`Estimate::name`]).
     pub fn estimate(&self, name: &str) -> Option<&Estimate> {
         self.estimates.iter().find(|e| e.name == name)

@@ -55,21 +55,26 @@ fn identify_from_builtin_excitation() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// A user's logs: a run CSV written by `wmr run` (the slalom excitation on the study robot)
-/// identifies the robot; the same log with a bad value is an error naming file, column, line.
-#[test]
-fn identify_from_logged_csv_and_bad_csv() {
-    let d = tmpdir("csv");
+/// The CSV log of `wmr run` on the slalom excitation (study robot: 25 kg platform, d = 0.0788 m,
+/// I_c = 0.5811, friction 0.04 / 0.15; ideal actuators, every tick), in `d/logs`.
+fn slalom_log(d: &Path) -> PathBuf {
     let slalom = wmr_sim::study::EXCITATION.iter().find(|(n, _)| *n == "excite_slalom").unwrap().1;
     let robot =
         "[robot]\nplatform_mass = 25.0\ncom_offset = 0.0788\nplatform_inertia = 0.5811\n[robot.friction]\nviscous = 0.04\ncoulomb = 0.15\n";
     let text =
         format!("{}\n{robot}\n[[controller]]\nkind = \"kinematic_pd\"\n", slalom.replace("[[controller]]\nkind = \"kinematic_pd\"", ""));
     std::fs::write(d.join("slalom.toml"), text).unwrap();
-    let o = wmr(&["run", "slalom.toml", "--out", "logs", "-q"], &d);
+    let o = wmr(&["run", "slalom.toml", "--out", "logs", "-q"], d);
     assert!(o.status.success(), "{}", stderr(&o));
-    let csv =
-        std::fs::read_dir(d.join("logs")).unwrap().map(|e| e.unwrap().path()).find(|p| p.extension().is_some_and(|e| e == "csv")).unwrap();
+    std::fs::read_dir(d.join("logs")).unwrap().map(|e| e.unwrap().path()).find(|p| p.extension().is_some_and(|e| e == "csv")).unwrap()
+}
+
+/// A user's logs: a run CSV written by `wmr run` (the slalom excitation on the study robot)
+/// identifies the robot; the same log with a bad value is an error naming file, column, line.
+#[test]
+fn identify_from_logged_csv_and_bad_csv() {
+    let d = tmpdir("csv");
+    let csv = slalom_log(&d);
     let o = wmr(&["identify", csv.to_str().unwrap(), "--out", "m.toml"], &d);
     assert!(o.status.success(), "{}", stderr(&o));
     let m = model_of(&d.join("m.toml"));
@@ -128,4 +133,92 @@ fn bags_without_the_feature_say_how_to_get_it() {
         assert!(e.contains("run.mcap") && e.contains("--features ros2"), "{e}");
     }
     assert!(!d.join("w.json").exists());
+}
+
+/// The log's lines with `f` applied to the fields of every data row (`header` is the first line).
+fn edit_rows(csv: &Path, mut f: impl FnMut(&[&str], &mut Vec<String>)) -> String {
+    let log = std::fs::read_to_string(csv).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut out = vec![header.join(",")];
+    for l in lines {
+        let mut fields: Vec<String> = l.split(',').map(str::to_string).collect();
+        if !l.starts_with('#') {
+            f(&header, &mut fields);
+        }
+        out.push(fields.join(","));
+    }
+    out.join("\n") + "\n"
+}
+
+/// Issue 26, item 10: `wmr identify` printed any fit and exited 0, however absurd (m =
+/// 4·10²⁹⁷ kg from one corrupted torque). The same log with every torque × 5·10⁴ (each still
+/// within the readers' bound of 10⁶ N m) identifies a 1.3·10⁶ kg platform: refused, exit code
+/// 2, naming the parameter and the bound, and neither --out nor --json written.
+#[test]
+fn issue26_10_identify_refuses_an_absurd_fit() {
+    let d = tmpdir("absurd");
+    let csv = slalom_log(&d);
+    let scaled = edit_rows(&csv, |h, f| {
+        for col in ["tau_r_Nm", "tau_l_Nm"] {
+            let j = h.iter().position(|c| *c == col).unwrap();
+            f[j] = format!("{:?}", f[j].parse::<f64>().unwrap() * 5e4);
+        }
+    });
+    std::fs::write(d.join("scaled.csv"), scaled).unwrap();
+    let o = wmr(&["identify", "scaled.csv", "--out", "m.toml", "--json", "r.json"], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("scaled.csv") && e.contains("not physical") && e.contains("model.platform_mass"), "{e}");
+    assert!(!d.join("m.toml").exists() && !d.join("r.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 26, item 12: a log that wmr marked `# decimated` (what `wmr compare` writes by default:
+/// every 10th tick) gave m = 25.1 kg for an 18 kg robot. `wmr identify` and `wmr train` refuse
+/// it, saying why and how to get a full log; nothing is written.
+#[test]
+fn issue26_12_identify_and_train_refuse_a_decimated_log() {
+    let d = tmpdir("decimated");
+    let csv = slalom_log(&d);
+    // As `wmr compare --logs decimated` writes it (tests/cli/logs_cli.rs checks that byte for byte).
+    let log = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = log.lines();
+    let mut text = format!("{}\n{}\n", lines.next().unwrap(), wmr_sim::log::decimation_comment(10, 0.01));
+    for l in lines.step_by(10) {
+        text.push_str(l);
+        text.push('\n');
+    }
+    std::fs::write(d.join("dec.csv"), text).unwrap();
+    for args in [&["identify", "dec.csv", "--out", "m.toml"][..], &["train", "--csv", "dec.csv", "dec.csv", "--out", "w.json"][..]] {
+        let o = wmr(args, &d);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("dec.csv:2:") && e.contains("decimated") && e.contains("every control tick"), "{args:?}: {e}");
+        assert!(e.contains("wmr run") && e.contains("--logs full"), "{args:?}: {e}");
+    }
+    assert!(!d.join("m.toml").exists() && !d.join("w.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Issue 26, item 12: a duplicated column was read from its first position, silently. Refused,
+/// naming the column and both positions.
+#[test]
+fn issue26_12_identify_refuses_a_duplicated_column() {
+    let d = tmpdir("dup");
+    let csv = slalom_log(&d);
+    let dup = edit_rows(&csv, |h, f| {
+        let j = h.iter().position(|c| *c == "tau_l_Nm").unwrap();
+        let v = f[j].clone();
+        f.push(v);
+    });
+    let (first, rest) = dup.split_once('\n').unwrap();
+    let n = first.split(',').count();
+    std::fs::write(d.join("dup.csv"), format!("{first},tau_l_Nm\n{rest}")).unwrap();
+    let o = wmr(&["identify", "dup.csv"], &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    let j = first.split(',').position(|c| c == "tau_l_Nm").unwrap();
+    assert!(e.contains("dup.csv:1:") && e.contains(&format!("`tau_l_Nm` at columns {} and {}", j + 1, n + 1)), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
 }
