@@ -192,6 +192,9 @@ fn read_rows(path: &Path, file: &str, topics: &BagTopics, geometry: &RobotParams
     ticks.rows()
 }
 
+/// A place in the file for an error message, formatted only when there is an error.
+type Key<'k> = &'k dyn Fn() -> String;
+
 /// What [`for_each_message`] hands on for each message.
 type Visit<'v> = dyn FnMut(&mcap::Channel<'static>, &MessageHeader, &[u8]) -> Result<(), InputError> + 'v;
 
@@ -310,7 +313,7 @@ fn for_each_message(path: &Path, file: &str, topics: &BagTopics, visit: &mut Vis
                     op::DATA_END => in_summary = true,
                     _ if in_summary => {}
                     op::CHUNK => chunk(file, here, data, &mut channels, visit)?,
-                    _ => channels.take(file, &here.key(""), opcode, data, visit)?,
+                    _ => channels.take(file, &|| here.key(""), opcode, data, visit)?,
                 }
             }
         }
@@ -382,11 +385,12 @@ fn chunk(file: &str, at: At, body: &[u8], channels: &mut Channels, visit: &mut V
     let mut rest: &[u8] = &data;
     let mut j = 0;
     while !rest.is_empty() {
-        let inner = format!("{key} record {j} in it");
+        let key = &key;
+        let inner = move || format!("{key} record {j} in it");
         if rest.len() < 9 {
             return Err(issue(
                 file,
-                inner,
+                inner(),
                 Some(format!("{} bytes", rest.len())),
                 "a record: an opcode and a 64-bit length, 9 bytes".into(),
             ));
@@ -397,7 +401,7 @@ fn chunk(file: &str, at: At, body: &[u8], channels: &mut Channels, visit: &mut V
         if len > left as u64 {
             return Err(issue(
                 file,
-                inner,
+                inner(),
                 Some(format!("a record of {len} bytes (opcode {opcode:#04x}, {})", record_name(opcode))),
                 format!("a record within its chunk: at most the {left} bytes left in it"),
             ));
@@ -430,8 +434,8 @@ fn compressed_chunk(
     }
     let records = mcap::read::ChunkReader::new(header, data).map_err(|e| mcap_error(file, key, e))?;
     for (j, r) in records.enumerate() {
-        let inner = format!("{key} record {j} in it");
-        let r = r.map_err(|e| mcap_error(file, &inner, e))?;
+        let inner = move || format!("{key} record {j} in it");
+        let r = r.map_err(|e| mcap_error(file, &inner(), e))?;
         channels.take_record(file, &inner, r, visit)?;
     }
     Ok(())
@@ -458,15 +462,15 @@ struct Channels(mcap::read::ChannelAccumulator<'static>);
 impl Channels {
     /// A record of the data section or of a chunk: schemas and channels are recorded, messages
     /// handed to `visit` with their channel; other records are skipped unparsed.
-    fn take(&mut self, file: &str, key: &str, opcode: u8, data: &[u8], visit: &mut Visit) -> Result<(), InputError> {
+    fn take(&mut self, file: &str, key: Key, opcode: u8, data: &[u8], visit: &mut Visit) -> Result<(), InputError> {
         if !matches!(opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
             return Ok(());
         }
-        let record = mcap::parse_record(opcode, data).map_err(|e| mcap_error(file, key, e))?;
+        let record = mcap::parse_record(opcode, data).map_err(|e| mcap_error(file, &key(), e))?;
         self.take_record(file, key, record, visit)
     }
 
-    fn take_record(&mut self, file: &str, key: &str, record: Record<'_>, visit: &mut Visit) -> Result<(), InputError> {
+    fn take_record(&mut self, file: &str, key: Key, record: Record<'_>, visit: &mut Visit) -> Result<(), InputError> {
         let r = match record {
             Record::Schema { header, data } => self.0.add_schema_from_slice(header, &data),
             Record::Channel(c) => self.0.add_channel(c),
@@ -474,7 +478,7 @@ impl Channels {
                 let Some(channel) = self.0.get(header.channel_id) else {
                     return Err(issue(
                         file,
-                        key.into(),
+                        key(),
                         Some(format!("a message on channel {}", header.channel_id)),
                         "messages on channels defined before them".into(),
                     ));
@@ -483,7 +487,7 @@ impl Channels {
             }
             _ => Ok(()),
         };
-        r.map_err(|e| mcap_error(file, key, e))
+        r.map_err(|e| mcap_error(file, &key(), e))
     }
 }
 

@@ -11,8 +11,8 @@
 //! four velocity × torque sources. Checked: no panic (the reader turns a panic of its own into
 //! an error that says so; that error fails the property too), every error names the file, and
 //! what is accepted is finite, within the physical bounds of `wmr_sim::log::Logged`, and starts
-//! at t = 0 with increasing times. Two more properties check correctness: a bag whose CRCs are
-//! all computed is refused after any single bit flip, and random valid rows read back as
+//! at t = 0 with increasing times. Two more properties check correctness: a bag is refused after any single
+//! bit flip under one of its CRCs, and random valid rows read back as
 //! written.
 //!
 //! Cases per property: `WMR_FUZZ_CASES` (default [`DEFAULT_CASES`]); seeds random per run,
@@ -159,8 +159,9 @@ struct Rec {
 /// A valid bag and its records (top level, then inside chunks), and where its CRCs are.
 struct Seed {
     bytes: Vec<u8>,
-    /// Every CRC computed: any change is detectable.
-    crcs: bool,
+    /// The bytes a CRC covers, where any change must be detected: the whole file when every CRC
+    /// is computed, the records of each chunk when only the chunks' are.
+    protected: Vec<std::ops::Range<usize>>,
     top: Vec<Rec>,
     all: Vec<Rec>,
     crc_fields: Vec<usize>,
@@ -182,15 +183,18 @@ fn walk(b: &[u8], mut at: usize, end: usize, out: &mut Vec<Rec>) {
 }
 
 impl Seed {
-    fn new(options: WriteOptions) -> Self {
+    /// A bag written with `options`; without `data_crc`, its data end record's CRC is zeroed
+    /// ("not computed"), so that only the chunks' CRCs guard the messages.
+    fn new(options: WriteOptions, data_crc: bool) -> Self {
         let path = scratch_file();
         bag::write_rows_with(&path, &seed_rows(), &BagTopics::default(), &RobotParams::default(), &options).unwrap();
-        let bytes = std::fs::read(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
         let _ = std::fs::remove_file(&path);
         let mut top = Vec::new();
         walk(&bytes, MAGIC.len(), bytes.len() - MAGIC.len(), &mut top);
         let mut all = top.clone();
         let mut crc_fields = Vec::new();
+        let mut chunks = Vec::new();
         for r in &top {
             match r.opcode {
                 // Chunk: start, end, uncompressed size, CRC, compression (u32 length + text), records length, records.
@@ -198,14 +202,22 @@ impl Seed {
                     crc_fields.push(r.body + 24);
                     let comp = u32::from_le_bytes(bytes[r.body + 28..r.body + 32].try_into().unwrap()) as usize;
                     let records = r.body + 32 + comp + 8;
-                    walk(&bytes, records, records + u64_at(&bytes, records - 8), &mut all);
+                    let end = records + u64_at(&bytes, records - 8);
+                    walk(&bytes, records, end, &mut all);
+                    chunks.push(records..end);
                 }
+                0x0f if !data_crc => bytes[r.body..r.body + 4].fill(0),
                 0x0f => crc_fields.push(r.body),
                 0x02 => crc_fields.push(r.body + 16),
                 _ => {}
             }
         }
-        Self { bytes, crcs: options.crcs, top, all, crc_fields }
+        let protected = match (options.crcs, data_crc) {
+            (false, _) => Vec::new(),
+            (true, true) => vec![0..bytes.len()],
+            (true, false) => chunks,
+        };
+        Self { bytes, protected, top, all, crc_fields }
     }
 
     /// Message records (their data starts 22 bytes into the body: channel, sequence, two times).
@@ -218,15 +230,16 @@ fn seeds() -> &'static [Seed] {
     static SEEDS: OnceLock<Vec<Seed>> = OnceLock::new();
     SEEDS.get_or_init(|| {
         [
-            WriteOptions::default(),
-            WriteOptions::FASTWRITE,
-            WriteOptions { crcs: false, ..WriteOptions::default() },
-            WriteOptions { chunked: false, ..WriteOptions::default() },
-            WriteOptions { other_topics: 3, ..WriteOptions::default() },
-            WriteOptions { other_topics: 3, ..WriteOptions::FASTWRITE },
+            (WriteOptions::default(), true),
+            (WriteOptions::default(), false),
+            (WriteOptions::FASTWRITE, true),
+            (WriteOptions { crcs: false, ..WriteOptions::default() }, true),
+            (WriteOptions { chunked: false, ..WriteOptions::default() }, true),
+            (WriteOptions { other_topics: 3, ..WriteOptions::default() }, true),
+            (WriteOptions { other_topics: 3, ..WriteOptions::FASTWRITE }, true),
         ]
         .into_iter()
-        .map(Seed::new)
+        .map(|(options, data_crc)| Seed::new(options, data_crc))
         .collect()
     })
 }
@@ -427,17 +440,19 @@ proptest! {
         stats("bag_mutated", check(&mutate(seed, &ops), source)?.is_ok());
     }
 
-    /// A bag whose CRCs are all computed, with one bit flipped anywhere (data, chunk, summary,
-    /// footer, magic): refused.
+    /// One bit flipped where a CRC covers it — anywhere in a bag whose CRCs are all computed
+    /// (data, chunks, summary, footer, magic), in a chunk's records when only the chunks' CRCs
+    /// are: refused.
     #[test]
-    fn bag_bit_flip_with_crcs_is_refused(seed in any::<Index>(), at in any::<Index>(), bit in 0..8u8, source in 0..4u8) {
-        let with_crcs: Vec<&Seed> = seeds().iter().filter(|s| s.crcs).collect();
-        let seed = *seed.get(&with_crcs);
+    fn bag_bit_flip_under_a_crc_is_refused(seed in any::<Index>(), at in any::<Index>(), bit in 0..8u8, source in 0..4u8) {
+        let guarded: Vec<&Seed> = seeds().iter().filter(|s| !s.protected.is_empty()).collect();
+        let seed = *seed.get(&guarded);
+        let bytes: Vec<usize> = seed.protected.iter().flat_map(|r| r.clone()).collect();
+        let k = *at.get(&bytes);
         let mut b = seed.bytes.clone();
-        let k = at.index(b.len());
         b[k] ^= 1 << bit;
         let r = check(&b, source)?;
-        prop_assert!(r.is_err(), "byte {k} bit {bit} flipped in a bag with CRCs, and it was accepted");
+        prop_assert!(r.is_err(), "byte {k} bit {bit} flipped under a CRC, and it was accepted");
     }
 
     /// Random valid rows, written in any layout, read back as written (t to the nanosecond;
