@@ -21,6 +21,12 @@
 //! Messages must be CDR (`message_encoding = "cdr"`), as rosbag2 writes them; compressed chunks
 //! need the crate feature `zstd` (a C build) — or record with `--storage-preset-profile
 //! fastwrite`, which writes none.
+//!
+//! **Checks** (issue 26; docs/ros2.md §8): a regular file of at most [`MAX_BAG_BYTES`], streamed;
+//! every record length against what is left of the file and of its chunk; the CRCs of the
+//! chunks, the data section and the summary where the file has them; the values against the
+//! physical bounds of [`Logged`]; and a panic of the MCAP parser, should one remain, caught at
+//! [`read_training_rows`]'s boundary. Every error is an [`InputError`] naming the file.
 
 use crate::convert::WheelJoints;
 use crate::msg::{self, RosMessage};
@@ -37,11 +43,11 @@ use wmr_sim::error::{InputError, InputIssue};
 use wmr_sim::log::{LogRow, Logged};
 
 /// Largest bag [`read_training_rows`] reads: 16 GiB. The file is streamed, not read whole, so
-/// memory is the largest record (at most [`MAX_RECORD_BYTES`]) plus the ticks kept (about 50
-/// bytes per message of the topics read); the cap bounds the time a mistaken or hostile input
-/// takes (about half a minute at 0.5 GB/s) and the rows (four hours of 1 kHz odometry, effort
-/// commands and joint states fit in well under it). A larger bag is refused with a message that
-/// says how to keep only the topics wmr reads (`mcap filter`).
+/// memory is the largest record (at most [`MAX_RECORD_BYTES`]) plus the ticks kept, whatever
+/// else the bag holds; the cap bounds the time a mistaken or hostile input takes and the ticks:
+/// 16 GiB is about 16 million ticks of odometry, joint states and effort commands (about 1 kB
+/// each), the order of the 4 GiB cap on CSV logs ([`wmr_sim::io::MAX_CSV_BYTES`]). A larger bag
+/// is refused with a message that says how to keep only the topics wmr reads (`mcap filter`).
 pub const MAX_BAG_BYTES: u64 = 16 << 30;
 
 /// Largest record held in memory at once, bytes: a chunk (rosbag2 writes chunks of about 4 MiB

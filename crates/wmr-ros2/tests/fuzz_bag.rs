@@ -15,7 +15,8 @@
 //! bit flip under one of its CRCs, and random valid rows read back as
 //! written.
 //!
-//! Cases per property: `WMR_FUZZ_CASES` (default [`DEFAULT_CASES`]); seeds random per run,
+//! Cases per property: `WMR_FUZZ_CASES` (default [`DEFAULT_CASES`]; a quarter of it for the
+//! round trip, whose every case syncs a file to disk); seeds random per run,
 //! `PROPTEST_RNG_SEED=<u64>` fixes one. Failures are not persisted: a bug found becomes a named
 //! test in `tests/bag_issue26.rs` (or a later issue's file).
 
@@ -32,9 +33,10 @@ use wmr_sim::log::{LogRow, Logged};
 /// Cases per property when `WMR_FUZZ_CASES` is not set.
 const DEFAULT_CASES: u32 = 2000;
 
-fn config() -> Config {
+/// Proptest settings: `WMR_FUZZ_CASES × scale` cases (at least 1), no failure persistence.
+fn config(scale: f64) -> Config {
     let n = std::env::var("WMR_FUZZ_CASES").ok().and_then(|s| s.trim().parse::<u32>().ok()).unwrap_or(DEFAULT_CASES);
-    Config { cases: n.max(1), failure_persistence: None, max_shrink_iters: 2048, ..Config::default() }
+    Config { cases: ((n as f64 * scale).round() as u32).max(1), failure_persistence: None, max_shrink_iters: 2048, ..Config::default() }
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -419,7 +421,7 @@ fn valid_rows() -> impl Strategy<Value = Vec<LogRow>> {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(config(1.0))]
 
     /// Arbitrary bytes: an error naming the file, never a panic.
     #[test]
@@ -454,6 +456,12 @@ proptest! {
         let r = check(&b, source)?;
         prop_assert!(r.is_err(), "byte {k} bit {bit} flipped under a CRC, and it was accepted");
     }
+
+}
+
+proptest! {
+    // A quarter of the cases: each writes its bag through `AtomicFile`, which syncs it to disk.
+    #![proptest_config(config(0.25))]
 
     /// Random valid rows, written in any layout, read back as written (t to the nanosecond;
     /// velocities from the odometry exactly, torques from the commands exactly).
