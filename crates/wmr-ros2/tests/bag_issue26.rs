@@ -118,30 +118,31 @@ fn issue26_9_fifo_and_folder_are_refused_without_blocking() {
 /// file and the chunk.
 #[test]
 fn issue26_10_chunk_crc_is_checked() {
-    let d = scratch("chunk-crc");
-    let p = d.join("chunk.mcap");
     for bad in [1e300, 2.5] {
-        write(&p, &rows(MARK), &WriteOptions::default());
-        assert_eq!(read(&p).unwrap()[7].torque[0], MARK);
-        patch(&p, MARK, bad);
-        let e = refused(&p);
+        let e = corrupted("chunk-crc", WriteOptions::default(), bad);
         assert!(e.contains("chunk") && e.contains("CRC"), "{e}");
     }
+}
+
+/// The error of reading a bag written with `options` whose torque `MARK` (row 7) was then
+/// overwritten with `bad` in the file.
+fn corrupted(tag: &str, options: WriteOptions, bad: f64) -> String {
+    let d = scratch(tag);
+    let p = d.join(format!("{tag}.mcap"));
+    write(&p, &rows(MARK), &options);
+    assert_eq!(read(&p).unwrap()[7].torque[0], MARK);
+    patch(&p, MARK, bad);
+    let e = refused(&p);
     let _ = std::fs::remove_dir_all(&d);
+    e
 }
 
 /// Issue 26, item 10: without chunks the data section's CRC (in the data end record) covers the
 /// messages: a corrupted torque is refused.
 #[test]
 fn issue26_10_data_section_crc_is_checked() {
-    let d = scratch("data-crc");
-    let p = d.join("flat.mcap");
-    write(&p, &rows(MARK), &WriteOptions { chunked: false, ..WriteOptions::default() });
-    assert_eq!(read(&p).unwrap()[7].torque[0], MARK);
-    patch(&p, MARK, 2.5);
-    let e = refused(&p);
+    let e = corrupted("data-crc", WriteOptions { chunked: false, ..WriteOptions::default() }, 2.5);
     assert!(e.contains("CRC") && e.to_lowercase().contains("data section"), "{e}");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 /// Issue 26, item 10: a byte changed in the summary section (after the data end record, up to

@@ -129,32 +129,18 @@ fn bad_bags_are_errors_naming_file_topic_and_message() {
     assert!(stderr(&o).contains("junk.mcap") && stderr(&o).contains("MCAP"), "{}", stderr(&o));
 }
 
-/// wmr under a memory limit (`ulimit -v`: 4 GiB of address space) and a watchdog (120 s), so
-/// that a reader that blocks or reads without bound fails the test instead of hanging it or
-/// exhausting the machine.
+/// wmr under a memory limit (`ulimit -v`: 4 GiB of address space) and coreutils' `timeout`
+/// (killed after 120 s, exit code 124), so that a reader that blocks or reads without bound fails
+/// the test instead of hanging it or exhausting the machine.
 #[cfg(unix)]
 fn wmr_guarded(args: &[&str], cwd: &Path) -> std::process::Output {
-    use std::process::{Command, Stdio};
-    let mut child = Command::new("sh")
-        .arg("-c")
-        .arg("ulimit -v 4194304; exec \"$0\" \"$@\"")
-        .arg(env!("CARGO_BIN_EXE_wmr"))
+    std::process::Command::new("timeout")
+        .args(["120", "sh", "-c", "ulimit -v 4194304; exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_wmr")])
         .args(args)
         .current_dir(cwd)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run wmr");
-    let t0 = std::time::Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > std::time::Duration::from_secs(120) {
-            child.kill().unwrap();
-            panic!("wmr {args:?} did not end within 120 s");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run wmr")
 }
 
 /// Issue 26, item 8: a 17-byte file (the MCAP magic, an opcode, a record length of 2⁶⁴ − 1)
