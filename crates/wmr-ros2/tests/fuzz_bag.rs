@@ -216,7 +216,7 @@ impl Seed {
         }
         let protected = match (options.crcs, data_crc) {
             (false, _) => Vec::new(),
-            (true, true) => vec![0..bytes.len()],
+            (true, true) => std::iter::once(0..bytes.len()).collect(),
             (true, false) => chunks,
         };
         Self { bytes, protected, top, all, crc_fields }
