@@ -11,7 +11,10 @@ fn tmpdir(tag: &str) -> crate::TestDir {
 /// The main job: the built-in study writes the report, every figure (SVG and PNG), per-run
 /// CSVs and the metrics as CSV and JSON, and prints the table and the verdicts; its outcomes do
 /// not depend on the master seed. (One test, so that the default study runs once in the suite.)
+/// It runs the main job twice (about a minute on two cores), so the README's test command skips
+/// it; `.ci/run` runs it: `cargo test --release -p wmr-cli --test cli -- --ignored`.
 #[test]
+#[ignore = "the main job, twice (about 1 min): .ci/run runs it with --ignored"]
 fn compare_on_builtin_defaults_writes_everything() {
     let dir = tmpdir("compare");
     let o = wmr(&["compare", "--out", "out", "--cache", "cache"], &dir);
