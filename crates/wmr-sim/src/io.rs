@@ -564,7 +564,7 @@ pub enum Existing {
 }
 
 /// How a [`StagedDir`] lands in place.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Landing {
     /// Renamed to the final name, which is absent or an empty folder.
     New,
@@ -712,21 +712,21 @@ impl StagedDir {
         // place) is locked: a second command on it is refused at its start, not at its end.
         let lock = if fs::symlink_metadata(dir).is_ok() { lock_dir(dir)? } else { None };
         let seen = if landing == Landing::Replace { identity(dir) } else { None };
-        let mut staged = Self {
+        let staged = |work: PathBuf, parents: Option<OutDir>, lock: Option<File>| Self {
             dest: dir.to_path_buf(),
-            work: dir.to_path_buf(),
+            work,
             landing,
             existing,
             seen,
             committed: false,
-            parents: None,
+            parents,
             _lock: lock,
             atomic: true,
             #[cfg(test)]
             halt_between_renames: false,
         };
-        if staged.landing == Landing::InPlace {
-            return Ok(staged);
+        if landing == Landing::InPlace {
+            return Ok(staged(dir.to_path_buf(), None, lock));
         }
         let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).ok_or_else(|| OutputError::Io {
             path: dir.to_path_buf(),
@@ -735,12 +735,13 @@ impl StagedDir {
         let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         let mut parents = OutDir { path: parent.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
         parents.create_all(parent)?;
-        staged.work = tempfile::Builder::new()
+        let work = tempfile::Builder::new()
             .prefix(&format!(".{name}.wmr-new-"))
             .tempdir_in(parent)
             .map_err(|source| OutputError::Io { path: parent.to_path_buf(), source })?
             .keep();
-        staged.parents = Some(parents);
+        // From here on, dropping it removes the staging folder (and only that).
+        let staged = staged(work, Some(parents), lock);
         write_marker(&staged.work, command)?;
         Ok(staged)
     }

@@ -45,8 +45,15 @@ pub fn files_under(dir: &Path) -> Vec<PathBuf> {
 pub struct TestDir(std::path::PathBuf);
 
 impl TestDir {
-    /// A fresh, empty folder named `name` (plus the process id).
+    /// A fresh, empty folder named `name` (plus the process id). Each name may be taken once per
+    /// test process: two tests with one name would empty each other's folder while they run (two
+    /// tests named `threads` once did).
     pub fn new(name: &str) -> Self {
+        static TAKEN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+        let mut taken = TAKEN.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        assert!(!taken.iter().any(|n| n == name), "TestDir `{name}` is used by two tests: give each its own name");
+        taken.push(name.to_string());
+        drop(taken);
         let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();

@@ -288,7 +288,7 @@ fn report_header_follows_the_setup() {
 /// The population's files are the same bytes whatever the thread count.
 #[test]
 fn population_files_do_not_depend_on_threads() {
-    let dir = tmpdir("threads");
+    let dir = tmpdir("population-threads");
     std::fs::write(
         dir.join("short.toml"),
         "name = 'short'\n[simulation]\nduration = 4.0\n[robot]\nplatform_mass = 22.0\n[model]\nplatform_mass = 17.0\n\
