@@ -53,6 +53,10 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
             }
         })
     });
+    // Evaluations stopped by a stop request (an interrupt of the Python module) are not results.
+    if wmr_sim::runner::stop_requested() {
+        return Err("wmr tune: stopped; nothing written".into());
+    }
     let snippet = tuning.snippet(&result);
     // Without --force nothing is replaced, not even a file another process wrote meanwhile.
     let write = if args.force { write_atomic } else { write_new_atomic };

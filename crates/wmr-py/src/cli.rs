@@ -27,7 +27,9 @@ pub fn cli(py: Python<'_>, args: Vec<OsString>) -> PyResult<u8> {
 fn run_cli(py: Python<'_>, args: Vec<OsString>) -> PyResult<bool> {
     let registry = registry()?;
     let argv: Vec<OsString> = std::iter::once(OsString::from("wmr")).chain(args).collect();
-    let r = py.detach(move || wmr_cli::run_from(argv, &registry).map(|o| o == wmr_cli::Outcome::Ok).map_err(Failure::of));
+    let r = crate::controller::interruptible(py, move || {
+        wmr_cli::run_from(argv, &registry).map(|o| o == wmr_cli::Outcome::Ok).map_err(Failure::of)
+    });
     crate::controller::stopped(r)
 }
 

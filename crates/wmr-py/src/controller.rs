@@ -384,6 +384,41 @@ pub fn stopped<T, E: Into<PyErr>>(r: Result<T, E>) -> PyResult<T> {
     }
 }
 
+/// How often a call that runs wmr's own code ([`interruptible`]) looks for a pending signal.
+const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
+
+/// Runs `f` — wmr's own code: the CLI's commands, training — without the GIL on a thread of its
+/// own, while this thread looks for a pending signal every 50 ms. On one (Ctrl-C: the
+/// `KeyboardInterrupt` of Python's handler), the exception is kept to stop the call
+/// ([`stopped`] raises it) and a stop is requested from wmr's runs
+/// (`wmr_sim::runner::request_stop`): each run stops at its next logged row, and the command
+/// returns without writing results of runs cut short (a sweep keeps the points it wrote).
+pub fn interruptible<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> T {
+    wmr_sim::runner::clear_stop();
+    let out = py.detach(|| {
+        std::thread::scope(|s| {
+            let (done, finished) = std::sync::mpsc::channel::<()>();
+            let worker = s.spawn(move || {
+                let r = f();
+                let _ = done.send(());
+                r
+            });
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_CHECK) {
+                if wmr_sim::runner::stop_requested() {
+                    continue;
+                }
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    stop(e);
+                    wmr_sim::runner::request_stop();
+                }
+            }
+            worker.join()
+        })
+    });
+    wmr_sim::runner::clear_stop();
+    out.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+}
+
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }

@@ -179,7 +179,7 @@ pub fn run<'py>(
         }
         loaded.scenario.controllers = loaded.controllers().into_iter().filter(|c| keep.iter().any(|k| k == c.name())).collect();
     }
-    let prepared = py.detach(move || -> Result<Prepared, Failure> {
+    let prepared = crate::controller::interruptible(py, move || -> Result<Prepared, Failure> {
         wmr_sim::study::resolve_trained(&mut loaded, &cache, &|_| {}).map_err(Failure::of)?;
         let prepared = Prepared::new(loaded).map_err(Failure::Input)?;
         prepared.check_work("wmr.run", allow_long).map_err(Failure::of)?;

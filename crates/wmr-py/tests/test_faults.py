@@ -208,6 +208,55 @@ def test_issue26_14_ctrl_c_during_a_run_of_rust_controllers_raises_keyboard_inte
 
 
 @posix_only
+def test_issue26_14_ctrl_c_during_compare_stops_the_call_and_writes_nothing(tmp_path):
+    """SIGINT during wmr.compare of built-in controllers only (the CLI's code, on rayon's
+    threads, which never looks for signals) stops the call with KeyboardInterrupt long before
+    the study ends, and leaves no output folder: its runs stop at their next logged row."""
+    out = tmp_path / "study"
+    code, stdout, err = interrupted_child(
+        f"""
+        import wmr
+        s = wmr.scenario("line")
+        s["simulation.duration"] = 600.0
+        print("inside", flush=True)
+        wmr.compare(s, out={str(out)!r}, replicates=40, sweep_replicates=0, figures=False, cache={str(tmp_path / "cache")!r})
+        print("returned", flush=True)
+        """
+    )
+    assert_interrupted(code, stdout, err)
+    assert not out.exists(), "a stopped study left its folder"
+    assert not [p.name for p in tmp_path.iterdir() if "wmr-new" in p.name], "a stopped study left its staging folder"
+
+
+@posix_only
+def test_issue26_14_ctrl_c_during_a_sweep_keeps_what_it_wrote_and_resumes(tmp_path):
+    """SIGINT during wmr.sweep raises KeyboardInterrupt; the runs file keeps only whole points
+    (no row of a run cut short), and the same call then resumes to the file of an uninterrupted
+    sweep."""
+    base = tmp_path / "base.toml"
+    base.write_text('name = "b"\n[simulation]\nduration = 100.0\n[[controller]]\nkind = "kinematic_pd"\nname = "pd"\n')
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text('base = "base.toml"\n[[axis]]\nkey = "robot.platform_mass"\nvalues = [' + ", ".join(str(10 + i / 100) for i in range(300)) + "]\n")
+    out = tmp_path / "out"
+    script = f"""
+        import wmr
+        print("inside", flush=True)
+        wmr.sweep({str(sweep)!r}, out={str(out)!r}, threads=2, report=False)
+        print("returned", flush=True)
+        """
+    code, stdout, err = interrupted_child(script)
+    assert_interrupted(code, stdout, err)
+    partial = out / "runs.csv.partial"
+    assert not (out / "runs.csv").exists(), "the interrupted sweep finished anyway (make it longer)"
+    rows = partial.read_text().splitlines()[2:] if partial.exists() else []
+    assert all(",completed," in r for r in rows), [r for r in rows if ",completed," not in r][:3]
+    resumed = wmr.sweep(str(sweep), out=out, threads=2, report=False)
+    assert resumed.completed
+    whole = wmr.sweep(str(sweep), out=tmp_path / "whole", threads=1, report=False)
+    assert (out / "runs.csv").read_bytes() == (tmp_path / "whole" / "runs.csv").read_bytes()
+
+
+@posix_only
 def test_issue26_14_ctrl_c_in_a_python_controller_stops_the_call():
     """SIGINT while a Python controller's `step` runs raises KeyboardInterrupt there; it must
     stop the whole call (not end that run as a fault and go on with the others)."""

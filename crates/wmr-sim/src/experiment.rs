@@ -409,6 +409,10 @@ pub fn run(
             r
         })
         .collect();
+    // Runs stopped early by a stop request are not results.
+    if crate::runner::stop_requested() {
+        return Err(StudyError::Run(crate::runner::RunError::Stopped));
+    }
     // Regroup by sweep (jobs are in sweep order, points in index order).
     let mut by_sweep: Vec<Vec<PointResult>> = plan.iter().map(|_| Vec::new()).collect();
     for (j, r) in jobs.iter().zip(results) {

@@ -12,6 +12,7 @@ use crate::scenario::{ControllerSpec, LoadedScenario};
 use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use wmr_core::control::nn::NN_SIGNALS;
 use wmr_core::control::Controller;
 
@@ -82,6 +83,29 @@ pub struct RunRecord {
     pub csv: Option<PathBuf>,
 }
 
+/// The process-wide stop request of [`request_stop`].
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every run in progress in this process to stop: an interrupt that a program embedding
+/// wmr saw (the Python module's Ctrl-C) while wmr's own code runs. Each logged run checks it at
+/// every logged row and ends with [`RunError::Stopped`]; the batches — a study's populations
+/// (`experiment::run`), a sweep's chunks (`sweep::run_to_file`, which keeps the points already
+/// written, so that the same command resumes), gain tuning and NN training — return an error
+/// instead of using results that runs stopped early. It holds until [`clear_stop`].
+pub fn request_stop() {
+    STOP_REQUESTED.store(true, Ordering::Relaxed);
+}
+
+/// Whether [`request_stop`] was called (and not cleared since).
+pub fn stop_requested() -> bool {
+    STOP_REQUESTED.load(Ordering::Relaxed)
+}
+
+/// Withdraws a stop request, before the next call that should run.
+pub fn clear_stop() {
+    STOP_REQUESTED.store(false, Ordering::Relaxed);
+}
+
 /// Errors of a batch of runs: bad input (before anything ran) or output failure.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -98,7 +122,7 @@ pub enum RunError {
         source: std::io::Error,
     },
     /// The row callback of [`Prepared::run_streaming`] stopped the run (an interrupt, memory
-    /// that could not be had): it knows why.
+    /// that could not be had: it knows why), or a stop was requested ([`request_stop`]).
     #[error("the run was stopped by its caller")]
     Stopped,
 }
@@ -400,7 +424,13 @@ fn run_one_impl(
     let mut rows = Vec::with_capacity(opts.keep_rows.map_or(0, |n| n.min(logged as usize).min(RESERVED_ROWS)));
     let mut index = 0u64;
     let observer = crate::build::observer(&p.loaded, spec);
+    if stop_requested() {
+        return Err(RunError::Stopped);
+    }
     let summary = ctrl.simulate(setup, observer, |row: &LogRow| {
+        if stop_requested() {
+            return Err(Stop::Caller);
+        }
         if settings.covers(row.t) {
             acc.push(row);
         }

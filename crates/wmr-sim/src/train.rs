@@ -261,6 +261,9 @@ pub const ADAM_EPSILON: f64 = 1e-8;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TrainError {
+    /// A stop was requested ([`crate::runner::request_stop`]) during training: no weights.
+    #[error("training stopped by a stop request (no weights)")]
+    Stopped,
     /// Not enough samples.
     #[error("too few {which} samples: {found}; need at least {needed}")]
     TooFewSamples {
@@ -562,6 +565,9 @@ pub fn train_split_with_progress(
     let mut order: Vec<usize> = (0..train.len()).collect();
     let mut g = SplitMix64::for_stream(settings.seed, 2);
     for epoch in 1..=settings.epochs {
+        if crate::runner::stop_requested() {
+            return Err(TrainError::Stopped);
+        }
         shuffle(&mut order, &mut g);
         let frac = settings.final_learning_rate_fraction;
         let c = frac + (1.0 - frac) * 0.5 * (1.0 + libm::cos(std::f64::consts::PI * (epoch - 1) as f64 / settings.epochs as f64));

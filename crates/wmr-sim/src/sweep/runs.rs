@@ -120,6 +120,10 @@ pub enum SweepError {
         /// Why.
         reason: String,
     },
+    /// A stop was requested ([`crate::runner::request_stop`]): the runs file keeps the points
+    /// written before; the same command resumes from there.
+    #[error("{}: stopped; the complete points are kept, and the same command resumes from there", .0.display())]
+    Stopped(PathBuf),
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -293,6 +297,11 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
                 })
                 .collect()
         });
+        // Runs stopped early by a stop request are not results: this chunk is not written.
+        if crate::runner::stop_requested() {
+            w.flush().map_err(io_err(&partial))?;
+            return Err(SweepError::Stopped(partial));
+        }
         for t in &texts {
             w.write_all(t.as_bytes()).map_err(io_err(&partial))?;
         }
