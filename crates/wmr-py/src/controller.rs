@@ -387,7 +387,7 @@ pub fn stopped<T, E: Into<PyErr>>(r: Result<T, E>) -> PyResult<T> {
 /// How often a call that runs wmr's own code ([`interruptible`]) looks for a pending signal.
 const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
 
-/// Runs `f` — wmr's own code: the CLI's commands, training — without the GIL on a thread of its
+/// Runs `f` — wmr's own code: the CLI's commands, training, `wmr.run`'s runs — without the GIL on a thread of its
 /// own, while this thread looks for a pending signal every 50 ms. On one (Ctrl-C: the
 /// `KeyboardInterrupt` of Python's handler), the exception is kept to stop the call
 /// ([`stopped`] raises it) and a stop is requested from wmr's runs

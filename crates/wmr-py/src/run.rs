@@ -8,7 +8,6 @@ use pyo3::types::{IntoPyDict, PyDict};
 use std::collections::TryReserveError;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
 use wmr_core::control::Controller;
 use wmr_sim::log::LogRow;
 use wmr_sim::run::RunStatus;
@@ -143,8 +142,9 @@ impl Run {
 /// memory the system has available, [`default_max_memory`]): above it, `MemoryError` with the
 /// estimate and how to proceed.
 ///
-/// Interrupts: Ctrl-C stops the call with `KeyboardInterrupt` (checked every [`SIGNAL_CHECK`]
-/// while a run logs, and between runs), and so does a `BaseException` that is not an
+/// Interrupts: Ctrl-C stops the call with `KeyboardInterrupt` (each run goes through
+/// [`crate::controller::interruptible`], which looks for a signal every 50 ms; and between
+/// runs), and so does a `BaseException` that is not an
 /// `Exception` raised by a Python controller (`KeyboardInterrupt`, `SystemExit`, …), re-raised
 /// here.
 #[pyfunction]
@@ -191,14 +191,11 @@ pub fn run<'py>(
     let out = PyDict::new(py);
     for (i, plan) in plans.into_iter().enumerate() {
         py.check_signals()?;
-        let (rec, log) = crate::controller::stopped(py.detach(|| run_one(&prepared, i, plan, every)))?;
+        let (rec, log) = crate::controller::stopped(crate::controller::interruptible(py, || run_one(&prepared, i, plan, every)))?;
         out.set_item(rec.name.clone(), Run::of(py, rec, log)?)?;
     }
     Ok(out)
 }
-
-/// How often at most a running `wmr.run` takes the GIL to look for a pending signal (Ctrl-C).
-const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 
 /// The columns one run keeps, filled row by row as the run produces them.
 struct Log {
@@ -338,11 +335,11 @@ fn default_max_memory() -> u64 {
     available.map_or(4_000_000_000, |b| b / 2)
 }
 
-/// Why a run of `wmr.run` did not finish: the runner's error, a pending signal (the Python
-/// exception it raised), or memory that could not be had.
+/// Why a run of `wmr.run` did not finish: the runner's error (a stop request after Ctrl-C
+/// among them, which [`crate::controller::stopped`] turns into the `KeyboardInterrupt`), or
+/// memory that could not be had.
 enum Halt {
     Failure(Failure),
-    Signal(PyErr),
     Memory(String),
 }
 
@@ -350,35 +347,22 @@ impl From<Halt> for PyErr {
     fn from(h: Halt) -> Self {
         match h {
             Halt::Failure(f) => f.into(),
-            Halt::Signal(e) => e,
             Halt::Memory(m) => PyMemoryError::new_err(m),
         }
     }
 }
 
 /// Runs controller `i` of `p` (without the GIL), streaming its rows into `log` — every
-/// `every`-th and the last — and looking for a pending signal every [`SIGNAL_CHECK`].
+/// `every`-th and the last.
 fn run_one(p: &Prepared, i: usize, mut log: Log, every: u64) -> Result<(RunRecord, Log), Halt> {
     let signals = p.controllers[i].1.signals().to_vec();
     let cols = p.setup.columns(&signals);
     let mut kept = EveryKth::new(every);
     let mut halt = None;
-    // Rows between two looks at the clock: about 1024 plant steps.
-    let steps_per_row = p.setup.log_every.saturating_mul(u64::from(p.setup.substeps)).max(1);
-    let stride = (1024 / steps_per_row).max(1);
-    let (mut seen, mut last_check) = (0u64, Instant::now());
     let mut on_row = |row: &LogRow| {
         if kept.keep(row) {
             if let Err(e) = log.push(cols, row) {
                 halt = Some(out_of_memory(p, i, &log, e));
-                return ControlFlow::Break(());
-            }
-        }
-        seen += 1;
-        if seen.is_multiple_of(stride) && last_check.elapsed() >= SIGNAL_CHECK {
-            last_check = Instant::now();
-            if let Err(e) = Python::attach(|py| py.check_signals()) {
-                halt = Some(Halt::Signal(e));
                 return ControlFlow::Break(());
             }
         }
