@@ -221,6 +221,11 @@ pub fn check_destination(dest: &Path) -> io::Result<()> {
     }
 }
 
+/// The folder that holds `p`: its parent, or `.` for a bare name (and for a root).
+fn parent_dir(p: &Path) -> &Path {
+    p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
 /// Syncs a folder so that a rename inside it is durable (best effort: not every platform can).
 fn sync_dir(dir: &Path) {
     let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
@@ -243,10 +248,7 @@ impl AtomicFile {
     pub fn create(dest: &Path) -> io::Result<Self> {
         check_destination(dest)?;
         let name = dest.file_name().ok_or_else(|| error(io::ErrorKind::InvalidInput, "names no file"))?;
-        let dir = match dest.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
+        let dir = parent_dir(dest);
         let prefix = format!(".{}.", name.to_string_lossy());
         let mut b = tempfile::Builder::new();
         b.prefix(&prefix).suffix(".tmp");
@@ -278,7 +280,7 @@ impl AtomicFile {
     pub fn commit(self) -> io::Result<PathBuf> {
         let (tmp, dest) = self.finish()?;
         tmp.persist(&dest).map_err(|e| e.error)?;
-        sync_dir(dest.parent().unwrap_or(Path::new(".")));
+        sync_dir(parent_dir(&dest));
         Ok(dest)
     }
 
@@ -293,7 +295,7 @@ impl AtomicFile {
                 e.error
             }
         })?;
-        sync_dir(dest.parent().unwrap_or(Path::new(".")));
+        sync_dir(parent_dir(&dest));
         Ok(dest)
     }
 }
@@ -575,6 +577,10 @@ enum Landing {
     InPlace,
 }
 
+/// The suffix of the name under which the two-rename replacement keeps the earlier output
+/// between its renames (`.NAME.wmr-new-XXXXXX-old`; [`StagedDir::recover`] looks for it).
+const ASIDE_SUFFIX: &str = "-old";
+
 /// A folder's identity (device, inode), to tell whether the folder at a name is still the one
 /// seen earlier; `None` where the platform does not say.
 fn identity(p: &Path) -> Option<(u64, u64)> {
@@ -674,8 +680,8 @@ impl StagedDir {
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}
             _ => return Ok(None),
         }
-        let (Some(name), Some(parent)) = (dir.file_name(), dir.parent()) else { return Ok(None) };
-        let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+        let Some(name) = dir.file_name() else { return Ok(None) };
+        let parent = parent_dir(dir);
         let prefix = format!(".{}.wmr-new-", name.to_string_lossy());
         let entries = match fs::read_dir(parent) {
             Ok(e) => e,
@@ -687,7 +693,7 @@ impl StagedDir {
             .filter(|e| {
                 let n = e.file_name();
                 let n = n.to_string_lossy();
-                n.starts_with(&prefix) && n.ends_with("-old") && e.file_type().is_ok_and(|t| t.is_dir()) && is_wmr_output(&e.path())
+                n.starts_with(&prefix) && n.ends_with(ASIDE_SUFFIX) && e.file_type().is_ok_and(|t| t.is_dir()) && is_wmr_output(&e.path())
             })
             .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
             .max();
@@ -699,7 +705,7 @@ impl StagedDir {
             Err(source) => return Err(io_err(dir, source)),
         }
         sync_dir(parent);
-        let staged = from.to_string_lossy().strip_suffix("-old").map(PathBuf::from);
+        let staged = from.to_string_lossy().strip_suffix(ASIDE_SUFFIX).map(PathBuf::from);
         Ok(Some(Recovered { from, unfinished: staged.filter(|p| p.is_dir()) }))
     }
 
@@ -732,7 +738,7 @@ impl StagedDir {
             path: dir.to_path_buf(),
             source: error(io::ErrorKind::InvalidInput, "expected a folder name (not `.`, `..` or a root)"),
         })?;
-        let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = parent_dir(dir);
         let mut parents = OutDir { path: parent.to_path_buf(), created: Vec::new(), keep: false, _lock: None };
         parents.create_all(parent)?;
         let work = tempfile::Builder::new()
@@ -788,14 +794,14 @@ impl StagedDir {
         if let Some(p) = self.parents.take() {
             p.keep();
         }
-        sync_dir(self.dest.parent().unwrap_or(Path::new(".")));
+        sync_dir(parent_dir(&self.dest));
         Ok(())
     }
 
     /// Whether the earlier output, now at `at` after the first move, is the one this command
-    /// set out to replace (always, with `--force`).
+    /// saw at its start (any output of wmr, with `--force`).
     fn is_the_one_seen(&self, at: &Path) -> bool {
-        self.existing == Existing::Force || self.landing != Landing::Replace || identity(at) == self.seen
+        self.existing == Existing::Force || identity(at) == self.seen
     }
 
     /// Swaps the staging folder with the earlier output at the final name, then removes the
@@ -821,7 +827,7 @@ impl StagedDir {
         // Two renames: the earlier output aside, the new one in (the old one back on failure).
         // `.NAME.wmr-new-XXXXXX-old`: unique, as the staging name is; `recover` finds it.
         let mut aside = self.work.clone().into_os_string();
-        aside.push("-old");
+        aside.push(ASIDE_SUFFIX);
         let aside = PathBuf::from(aside);
         fs::rename(&self.dest, &aside).map_err(|source| OutputError::Io { path: self.dest.clone(), source })?;
         #[cfg(test)]
@@ -847,7 +853,7 @@ impl StagedDir {
     /// the final one, and says so; where none can be had, it stays under its staging name.
     fn keep_aside(&mut self) -> OutputError {
         self.committed = true;
-        let parent = self.dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = parent_dir(&self.dest);
         let name = self.dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         for n in 2..1000 {
             let kept = parent.join(format!("{name}-{n}"));
