@@ -78,6 +78,30 @@ impl Bounds {
             accept_after: 10,
         }
     }
+
+    /// `stamp_tolerance`, ns.
+    fn tolerance_ns(&self) -> i64 {
+        (self.stamp_tolerance * 1e9).round() as i64
+    }
+}
+
+/// A message's stamp (ns) if it is a time (`nanosec` below 10⁹) at most `--stamp-tolerance`
+/// ahead of the node's clock `clock_ns` (on the stamps' time base): the check odometry and joint
+/// states share.
+fn stamp_on_clock(b: &Bounds, st: &msg::Time, clock_ns: i64) -> Result<i64, Rejection> {
+    if st.nanosec >= 1_000_000_000 {
+        return Err(reject(Reason::Stamp, "header.stamp.nanosec", st.nanosec.to_string(), "0 to 999999999"));
+    }
+    let stamp = st.nanos();
+    if stamp > clock_ns.saturating_add(b.tolerance_ns()) {
+        return Err(reject(
+            Reason::Stamp,
+            "header.stamp",
+            format!("{} s, {} s ahead of this node's clock", secs(stamp), secs(stamp - clock_ns)),
+            format!("at most --stamp-tolerance = {} s ahead (are the clocks synchronised?)", num(b.stamp_tolerance)),
+        ));
+    }
+    Ok(stamp)
 }
 
 /// What is wrong with a message: a class, the field, its value and what was expected.
@@ -203,7 +227,7 @@ impl OdomGuard {
     }
 
     fn tolerance_ns(&self) -> i64 {
-        (self.bounds.stamp_tolerance * 1e9).round() as i64
+        self.bounds.tolerance_ns()
     }
 
     /// Why `pose` at `stamp` cannot follow `a` (a jump), if it cannot.
@@ -327,20 +351,7 @@ impl OdomGuard {
         if b.use_twist {
             speed_ok(b, "twist.twist", nu)?;
         }
-        let st = &o.header.stamp;
-        if st.nanosec >= 1_000_000_000 {
-            return Err(reject(Reason::Stamp, "header.stamp.nanosec", st.nanosec.to_string(), "0 to 999999999"));
-        }
-        let stamp = st.nanos();
-        let tol = self.tolerance_ns();
-        if stamp > clock_ns.saturating_add(tol) {
-            return Err(reject(
-                Reason::Stamp,
-                "header.stamp",
-                format!("{} s, {} s ahead of this node's clock", secs(stamp), secs(stamp - clock_ns)),
-                format!("at most --stamp-tolerance = {} s ahead (are the clocks synchronised?)", num(b.stamp_tolerance)),
-            ));
-        }
+        let stamp = stamp_on_clock(b, &o.header.stamp, clock_ns)?;
         let lead = stamp - arrival_ns;
         let Some(a) = self.last else {
             self.last = Some(Anchor { stamp, arrival: arrival_ns, lead, pose });
@@ -418,19 +429,7 @@ pub fn check_joints(
     model: &wmr_core::params::RobotParams,
     clock_ns: i64,
 ) -> Result<(i64, Vector2<f64>), Rejection> {
-    let st = &j.header.stamp;
-    if st.nanosec >= 1_000_000_000 {
-        return Err(reject(Reason::Stamp, "header.stamp.nanosec", st.nanosec.to_string(), "0 to 999999999"));
-    }
-    let stamp = st.nanos();
-    if stamp > clock_ns.saturating_add((b.stamp_tolerance * 1e9).round() as i64) {
-        return Err(reject(
-            Reason::Stamp,
-            "header.stamp",
-            format!("{} s, {} s ahead of this node's clock", secs(stamp), secs(stamp - clock_ns)),
-            format!("at most --stamp-tolerance = {} s ahead", num(b.stamp_tolerance)),
-        ));
-    }
+    let stamp = stamp_on_clock(b, &j.header.stamp, clock_ns)?;
     let mut phi = Vector2::zeros();
     for (slot, name) in [(0, &joints.right), (1, &joints.left)] {
         let Some(i) = j.name.iter().position(|n| n == name) else {
