@@ -64,6 +64,10 @@ pub struct Args {
     /// Replicates per point of the gain sweeps (accuracy against effort; 0: no sweeps).
     #[arg(long, default_value_t = 3)]
     sweep_replicates: u64,
+    /// Share of the replicates by which one controller's failed (diverged) runs must exceed
+    /// the other's to decide a comparison against it (docs/study.md, "Failed runs count").
+    #[arg(long, default_value_t = wmr_sim::stats::FAILURE_SHARE)]
+    failure_share: f64,
     /// Leave out the study's extra rows (computed torque with an identified model, the NN's
     /// ablations and claim-2 variants).
     #[arg(long)]
@@ -121,11 +125,15 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     if i64::try_from(a.seed).is_err() {
         return Err(format!("--seed {}: expected a seed below 2^63", a.seed).into());
     }
+    if !(0.0..1.0).contains(&a.failure_share) {
+        return Err(format!("--failure-share {}: expected a share in [0, 1) of the replicates", a.failure_share).into());
+    }
     let settings = StudySettings {
         replicates: a.replicates,
         seed: a.seed,
         sweep_replicates: a.sweep_replicates,
         extra_rows: !a.no_extra_rows,
+        failure_share: a.failure_share,
         ..StudySettings::default()
     };
     // All input is read and checked before anything is trained, run or written.
@@ -426,7 +434,7 @@ fn print_population(studies: &[ScenarioStudy], settings: &StudySettings) {
                 a.rows.iter().enumerate().filter(|(_, r)| r.status != wmr_sim::sweep::RowStatus::Completed).collect();
             if let Some((i, first)) = failed.first() {
                 println!(
-                    "{} on {}: {} of {} replicates did not complete (first, replicate {}: {} {})",
+                    "{} on {}: {} of {} replicates did not complete (first, replicate {}, {}: {})",
                     show::name(&a.name),
                     show::name(&st.scenario.scenario.name),
                     failed.len(),
@@ -624,6 +632,10 @@ fn write_report(
                             confidence: i.map_or(v.evidence.confidence_each, |i| i.confidence),
                             margin: c.margin,
                             n: i.map_or(0, |i| i.n),
+                            replicates: c.completion.replicates,
+                            subject_completed: c.completion.subject_completed,
+                            opponent_completed: c.completion.opponent_completed,
+                            by_failures: c.decided_by == wmr_sim::stats::DecidedBy::Failures,
                             outcome: c.outcome,
                             matched_effort: c.matched_effort.as_ref().map_or(String::new(), |m| match m.opponent_error {
                                 Some(e) => format!(

@@ -34,6 +34,7 @@ mod cmd_compare;
 mod cmd_identify;
 mod cmd_run;
 mod cmd_sweep;
+mod cmd_tables;
 mod cmd_train;
 mod cmd_tune;
 mod progress;
@@ -85,6 +86,9 @@ enum Command {
     Sweep(cmd_sweep::Args),
     /// Search controller gains that minimise a metric over scenarios.
     Tune(cmd_tune::Args),
+    /// Markdown tables of a study's output (results, verdicts, comparisons, envelope): printed,
+    /// or written into / checked against the marked blocks of a document (docs/study.md).
+    Tables(cmd_tables::Args),
     /// Built-in scenarios.
     Scenario {
         #[command(subcommand)]
@@ -189,6 +193,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
         Command::Bench(a) => cmd_bench::main(a, registry),
         Command::Sweep(a) => cmd_sweep::main(a, registry),
         Command::Tune(a) => cmd_tune::main(a, registry),
+        Command::Tables(a) => cmd_tables::main(a),
         Command::Scenario { action: ScenarioAction::List } => {
             for (name, text) in wmr_sim::scenario::BUILTIN {
                 let desc = wmr_sim::scenario::parse(text, name, PathBuf::from(".")).map(|s| s.scenario.description).unwrap_or_default();

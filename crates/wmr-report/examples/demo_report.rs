@@ -78,6 +78,10 @@ fn compare(scenario: &str, subject: (&str, &[f64]), opponent: (&str, &[f64])) ->
         confidence: 0.95,
         margin,
         n: d.len(),
+        replicates: d.len(),
+        subject_completed: d.len(),
+        opponent_completed: d.len(),
+        by_failures: false,
         outcome,
         matched_effort: String::new(),
     }

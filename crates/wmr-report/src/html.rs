@@ -274,7 +274,10 @@ fn verdicts(h: &mut String, verdicts: &[Verdict]) {
     h.push_str(
         "<p class=\"muted\">Each claim is <b>reproduced</b> when the confidence interval of the paired difference lies beyond \
          the practical-significance margin on the claim's side, <b>refuted</b> when it lies beyond the margin on the other side, \
-         and <b>inconclusive</b> otherwise.</p>\n",
+         and <b>inconclusive</b> otherwise. A failed (diverged) run counts against the controller that failed: when one \
+         controller of a comparison fails in more replicates than the other, by more than the study's share of them, the \
+         failures decide it; otherwise the interval over the replicates both completed does. The matched-effort column is an \
+         indication from the gain sweeps' few replicates, without an interval, and no part of any verdict.</p>\n",
     );
     h.push_str("<table class=\"verdicts\">\n<thead><tr><th>Claim</th><th>Outcome</th><th>Evidence and setup</th></tr></thead>\n<tbody>\n");
     for (k, v) in verdicts.iter().enumerate() {
@@ -310,8 +313,8 @@ fn comparisons(h: &mut String, cs: &[Comparison]) {
     );
     h.push_str(
         "<table class=\"comparison\">\n<thead><tr><th>Scenario</th><th>Subject</th><th>Opponent</th><th>Subject mean</th>\
-         <th>Opponent mean</th><th>Mean difference</th><th>Confidence interval</th><th>Margin</th><th>n</th><th>Outcome</th>\
-         <th>At matched effort</th></tr></thead>\n<tbody>\n",
+         <th>Opponent mean</th><th>Mean difference</th><th>Confidence interval</th><th>Margin</th><th>Completed (subject, opponent)</th>\
+         <th>n pairs</th><th>Outcome</th><th>At matched effort (indication, not a verdict)</th></tr></thead>\n<tbody>\n",
     );
     for c in cs {
         let (class, text) = outcome_cell(c.outcome);
@@ -323,8 +326,8 @@ fn comparisons(h: &mut String, cs: &[Comparison]) {
         };
         let _ = writeln!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td>{}{}{}<td class=\"num\">{}[{}, {}]</td>{}<td class=\"num\">{}</td>\
-             <td class=\"verdict {class}\">{text}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td>{}{}{}<td class=\"num\">{}[{}, {}]</td>{}<td class=\"num\">{} / {}, {} / {}</td>\
+             <td class=\"num\">{}</td><td class=\"verdict {class}\">{text}{}</td><td>{}</td></tr>",
             esc(&c.scenario),
             esc(style::label(&c.subject)),
             esc(style::label(&c.opponent)),
@@ -335,7 +338,12 @@ fn comparisons(h: &mut String, cs: &[Comparison]) {
             esc(&format_number(c.ci_low)),
             esc(&format_number(c.ci_high)),
             n(c.margin),
+            c.subject_completed,
+            c.replicates,
+            c.opponent_completed,
+            c.replicates,
             c.n,
+            if c.by_failures { " (by failed runs)" } else { "" },
             esc(&c.matched_effort)
         );
     }

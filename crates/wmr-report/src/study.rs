@@ -40,8 +40,17 @@ pub struct Comparison {
     pub confidence: f64,
     /// Practical-significance margin (same unit as the metric).
     pub margin: f64,
-    /// Number of paired replicates.
+    /// Number of replicate pairs both completed (those the interval is over).
     pub n: usize,
+    /// Replicates of the comparison.
+    pub replicates: usize,
+    /// Replicates the subject completed (the others failed, or their scenario was invalid).
+    pub subject_completed: usize,
+    /// Replicates the opponent completed.
+    pub opponent_completed: usize,
+    /// Whether the failed runs decided the outcome (one controller failed in more replicates
+    /// than the other by more than the study's share), not the interval.
+    pub by_failures: bool,
     /// The comparison's outcome.
     pub outcome: Outcome,
     /// What happens at matched control effort (plain text; empty when not assessed).

@@ -24,7 +24,7 @@ use crate::error::{InputError, InputIssue};
 use crate::identify::Identification;
 use crate::population::{self, Arm, Front, Role};
 use crate::scenario::{BuiltinSpec, ControllerSpec, LoadedScenario};
-use crate::stats::{self, Claim, Describe, Margin, Outcome, PairedInterval};
+use crate::stats::{self, Claim, Completion, DecidedBy, Describe, Margin, Outcome, PairedInterval};
 use crate::study::{self, StudyError};
 use crate::sweep::{PointResult, Sweep};
 use rayon::prelude::*;
@@ -59,6 +59,9 @@ pub struct StudySettings {
     pub sweep_replicates: u64,
     /// Add the baselines and ablations of the module docs. Default true.
     pub extra_rows: bool,
+    /// Share of the replicates by which one controller's failed runs must exceed the other's
+    /// to decide a comparison against it ([`crate::stats`], "Failed runs count"). Default 0.05.
+    pub failure_share: f64,
 }
 
 impl StudySettings {
@@ -86,6 +89,7 @@ impl Default for StudySettings {
             gain_scales: vec![0.25, 0.5, 2.0, 4.0, 8.0],
             sweep_replicates: 3,
             extra_rows: true,
+            failure_share: stats::FAILURE_SHARE,
         }
     }
 }
@@ -377,7 +381,9 @@ pub fn run(
             plan.push(Planned {
                 scenario: k,
                 what: Planned2::Identified,
-                sweep: population::sweep(s, settings.replicates, settings.seed, None)?,
+                // The identified row runs on the main population's draws (its own [model]
+                // would centre the robot's draws elsewhere): paired replicate by replicate.
+                sweep: population::sweep_drawing(&crate::edit::scenario_table(s)?, &table, s, settings.replicates, settings.seed, None)?,
             });
         }
         let r = settings.sweep_count() as u64;
@@ -493,10 +499,14 @@ pub struct Comparison {
     pub claim: Claim,
     /// Metric compared.
     pub metric: &'static str,
-    /// The paired interval (`None`: fewer than two replicates completed for both).
+    /// The paired interval over the replicates both completed (`None`: fewer than two).
     pub interval: Option<PairedInterval>,
     /// The margin, m.
     pub margin: f64,
+    /// How the runs of both ended: completions and failures, per replicate pair.
+    pub completion: Completion,
+    /// Whether the failures or the errors of the completed pairs decided the outcome.
+    pub decided_by: DecidedBy,
     /// Outcome.
     pub outcome: Outcome,
     /// At matched effort, where both have gain sweeps.
@@ -506,8 +516,9 @@ pub struct Comparison {
 /// A claim, its outcome and its evidence.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verdict {
-    /// Short identifier (`claim_1`, `claim_2_untrained`, `claim_2_other_robot`, or
-    /// `kind_NAME`).
+    /// Short identifier: `claim_1` (as the paper wrote it: the NN against computed torque),
+    /// `claim_1_extension` (wmr's: against every other controller), `claim_2_untrained`,
+    /// `claim_2_other_robot`, or `kind_NAME`.
     pub id: String,
     /// The claim.
     pub claim: String,
@@ -537,8 +548,9 @@ pub struct Evidence {
 }
 
 /// The paired comparison of `subject − opponent` on the headline metric at `confidence`, with
-/// the margin of `settings` and, where the opponent has a gain sweep, at matched effort. `None`
-/// when either row is missing.
+/// the margin of `settings` and, where the opponent has a gain sweep, at matched effort. Failed
+/// runs count first ([`stats::decide_failures`]); the errors of the pairs both completed decide
+/// otherwise. `None` when either row is missing.
 pub fn comparison(
     st: &ScenarioStudy,
     subject: &str,
@@ -548,9 +560,16 @@ pub fn comparison(
     confidence: f64,
 ) -> Option<Comparison> {
     let (a, b) = (st.arm(subject)?, st.arm(opponent)?);
-    let interval = stats::paired_t(&a.values(HEADLINE), &b.values(HEADLINE), confidence);
-    let margin = settings.margin.of(interval.map_or(f64::NAN, |i| i.mean_b));
-    let outcome = interval.map_or(Outcome::Inconclusive, |i| stats::decide(i.low, i.high, margin, claim));
+    let opponent_values = b.values(HEADLINE);
+    let interval = stats::paired_t(&a.values(HEADLINE), &opponent_values, confidence);
+    // The opponent's mean over the pairs, or over its own completed runs when no pair is left.
+    let reference = interval.map_or_else(|| Describe::of(&opponent_values).map_or(0.0, |d| d.mean), |i| i.mean_b);
+    let margin = settings.margin.of(reference);
+    let completion = Completion::of(&a.ends(), &b.ends());
+    let (outcome, decided_by) = match stats::decide_failures(&completion, settings.failure_share) {
+        Some(o) => (o, DecidedBy::Failures),
+        None => (interval.map_or(Outcome::Inconclusive, |i| stats::decide(i.low, i.high, margin, claim)), DecidedBy::Errors),
+    };
     Some(Comparison {
         scenario: st.scenario.scenario.name.clone(),
         subject: subject.into(),
@@ -559,6 +578,8 @@ pub fn comparison(
         metric: HEADLINE,
         interval,
         margin,
+        completion,
+        decided_by,
         outcome,
         matched_effort: matched_effort(st, a, opponent, settings),
     })
@@ -590,7 +611,14 @@ fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &
 fn tally(comps: &[Comparison]) -> String {
     let count = |o: Outcome| comps.iter().filter(|c| c.outcome == o).count();
     let list = |o: Outcome| {
-        let v: Vec<String> = comps.iter().filter(|c| c.outcome == o).map(|c| format!("{} on {}", c.opponent, c.scenario)).collect();
+        let v: Vec<String> = comps
+            .iter()
+            .filter(|c| c.outcome == o)
+            .map(|c| match c.decided_by {
+                DecidedBy::Failures => format!("{} on {}, by failed runs", c.opponent, c.scenario),
+                DecidedBy::Errors => format!("{} on {}", c.opponent, c.scenario),
+            })
+            .collect();
         if v.is_empty() {
             String::new()
         } else {
@@ -598,19 +626,22 @@ fn tally(comps: &[Comparison]) -> String {
         }
     };
     let mut s = format!(
-        "{} comparisons: reproduced {}, refuted {}{}, inconclusive {}{}.",
+        "{} comparison{}: reproduced {}, refuted {}{}, inconclusive {}{}.",
         comps.len(),
+        if comps.len() == 1 { "" } else { "s" },
         count(Outcome::Reproduced),
         count(Outcome::Refuted),
         list(Outcome::Refuted),
         count(Outcome::Inconclusive),
         list(Outcome::Inconclusive)
     );
+    s.push(' ');
+    s.push_str(&failures(comps));
     let me: Vec<&MatchedEffort> = comps.iter().filter_map(|c| c.matched_effort.as_ref()).collect();
     if !me.is_empty() {
         let n = |w: &str| me.iter().filter(|m| m.result == w).count();
         s.push_str(&format!(
-            " At matched effort (gain sweeps, means of {} replicates, no interval): the subject's advantage holds in {}, is reversed in {}, within the margin in {}, not reached in {} of {}.",
+            " Indication at matched effort, not part of the verdict (gain sweeps, means of {} replicates, no interval): the subject's advantage holds in {}, is reversed in {}, within the margin in {}, not reached in {} of {}.",
             me[0].replicates,
             n("holds"),
             n("reversed"),
@@ -620,6 +651,30 @@ fn tally(comps: &[Comparison]) -> String {
         ));
     }
     s
+}
+
+/// The failed runs behind `comps`, in words: each controller's failures per scenario, once.
+fn failures(comps: &[Comparison]) -> String {
+    let mut seen: Vec<(String, String)> = Vec::new();
+    let mut parts = Vec::new();
+    for c in comps {
+        let n = c.completion.replicates;
+        for (name, failed) in [
+            (&c.subject, c.completion.subject_only_failed + c.completion.both_failed),
+            (&c.opponent, c.completion.opponent_only_failed + c.completion.both_failed),
+        ] {
+            let key = (name.clone(), c.scenario.clone());
+            if failed > 0 && !seen.contains(&key) {
+                parts.push(format!("{name} {failed} of {n} on {}", c.scenario));
+                seen.push(key);
+            }
+        }
+    }
+    if parts.is_empty() {
+        "Every run of both rows of every comparison completed.".into()
+    } else {
+        format!("Failed runs (counted against the controller that failed): {}.", parts.join(", "))
+    }
 }
 
 /// How the NN of a scenario was set up, in words, from the values used.
@@ -663,11 +718,16 @@ fn nn_setup(s: &LoadedScenario) -> String {
 fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> String {
     let scenarios: Vec<&LoadedScenario> = studies.iter().map(|s| &s.scenario).collect();
     let parts = grouped_setups(&scenarios);
+    let draws: Vec<String> =
+        studies.iter().map(|s| format!("{}: {}", s.scenario.scenario.name, population::describe_draws(&s.sweep))).collect();
     format!(
-        "{} replicates per scenario (master seed {}), drawing the start pose, disturbance times and sizes and the noise seed (docs/study.md); \
-         the same draws for every controller. Scenarios: {}.",
+        "Scope: {} replicates per scenario (master seed {}), each drawing, independently and uniformly (docs/study.md, \
+         \"The population\"): {}. The same draws for every controller (paired); fixed: the controllers' nominal model, their \
+         gains and the NN's offline weights. The intervals speak of this population of robots, references, starts and \
+         disturbances, not of others. Scenarios: {}.",
         settings.replicates,
         settings.seed,
+        draws.join(" — "),
         parts.join("; ")
     )
 }
@@ -716,44 +776,82 @@ pub fn scenario_setup(s: &LoadedScenario) -> String {
     format!("{model}; {dist}")
 }
 
+/// The opponents of a claim-1 verdict.
+#[derive(Clone, Copy)]
+enum Opponents {
+    /// `computed_torque` only (the paper's comparison).
+    ComputedTorque,
+    /// Every row that is not `nn` or one of its variants.
+    Every,
+}
+
+impl Opponents {
+    fn includes(self, a: &Arm) -> bool {
+        match self {
+            Opponents::ComputedTorque => a.name == "computed_torque",
+            Opponents::Every => a.name != "nn" && matches!(a.role, Role::Scenario | Role::Identified) && a.kind != "nn",
+        }
+    }
+}
+
 /// The verdicts on the seed's claims (module docs of [`crate::stats`] for the rules).
 pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verdict> {
     let mut out = Vec::new();
     let base_setup = population_setup(studies, settings);
     let nn_words = studies.iter().map(|s| nn_setup(&s.scenario)).find(|t| !t.is_empty()).unwrap_or_default();
-    // Claim 1: the NN against every other (non-NN-variant) row, on every scenario with model
-    // error or disturbances.
-    let mut pairs = Vec::new();
-    for st in studies.iter().filter(|s| has_mismatch(&s.scenario)) {
-        if st.arm("nn").is_none() {
-            continue;
-        }
-        for a in st.arms.iter().filter(|a| a.name != "nn" && matches!(a.role, Role::Scenario | Role::Identified) && a.kind != "nn") {
-            pairs.push((st, a.name.clone()));
-        }
-    }
-    let each = stats::bonferroni(settings.confidence, pairs.len());
-    let comps: Vec<Comparison> = pairs.iter().filter_map(|(st, o)| comparison(st, "nn", o, Claim::Lower, settings, each)).collect();
-    let mismatch: Vec<&str> = studies.iter().filter(|s| has_mismatch(&s.scenario)).map(|s| s.scenario.scenario.name.as_str()).collect();
-    let summary = if comps.is_empty() {
-        if mismatch.is_empty() {
-            "No scenario has model error or disturbances, so the claim has nothing to be judged on.".to_string()
+    // Claim 1 as the paper wrote it (NN against the backstepping computed torque of its Fig. 7),
+    // then wmr's extension (against every other controller of the study that is not an NN
+    // variant), on every scenario with model error or disturbances.
+    let mismatch: Vec<&ScenarioStudy> = studies.iter().filter(|s| has_mismatch(&s.scenario) && s.arm("nn").is_some()).collect();
+    let judged_on = {
+        let names: Vec<&str> = studies.iter().filter(|s| has_mismatch(&s.scenario)).map(|s| s.scenario.scenario.name.as_str()).collect();
+        if names.is_empty() {
+            "none".to_string()
         } else {
-            "No scenario with model error or disturbances runs an `nn` row and another controller.".to_string()
+            names.join(", ")
         }
-    } else {
-        tally(&comps)
     };
-    out.push(Verdict {
-        id: "claim_1".into(),
-        claim: "1. The NN controller deals with unmodelled bounded disturbances and unstructured unmodelled dynamics: \
-                its tracking error is lower than every other controller's, by more than the margin, wherever the robot \
-                differs from the model or is disturbed"
-            .into(),
-        outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
-        evidence: evidence(summary, comps, settings, each),
-        setup: format!("{base_setup} Judged on: {}. {nn_words}", if mismatch.is_empty() { "none".into() } else { mismatch.join(", ") }),
-    });
+    let nothing = if studies.iter().any(|s| has_mismatch(&s.scenario)) {
+        "No scenario with model error or disturbances runs an `nn` row and the opponents of this claim."
+    } else {
+        "No scenario has model error or disturbances, so the claim has nothing to be judged on."
+    };
+    for (id, claim, scope, opponents) in [
+        (
+            "claim_1",
+            "1. As the paper wrote it: the NN controller deals with unmodelled bounded disturbances and unstructured unmodelled \
+             dynamics better than the backstepping computed-torque controller it was compared with (seed Figs. 6–7): its tracking \
+             error is lower than computed torque's, by more than the margin, wherever the robot differs from the model or is disturbed",
+            "The paper's own comparison: `nn` against `computed_torque` (backstepping computed torque given the nominal model).",
+            Opponents::ComputedTorque,
+        ),
+        (
+            "claim_1_extension",
+            "1 (extension, wmr's, beyond the paper). The NN controller's tracking error is lower than every other controller's of \
+             the study (the seed's kinematic + PD and computed torque, computed torque with an identified model, and the trackers \
+             of the wider field), by more than the margin, wherever the robot differs from the model or is disturbed",
+            "wmr's extension, a stronger claim than the paper makes: `nn` against every other row that is not an NN variant \
+             (kinematic + PD, computed torque, computed torque with the identified model, and the six trackers of the wider field).",
+            Opponents::Every,
+        ),
+    ] {
+        let mut pairs = Vec::new();
+        for st in &mismatch {
+            for a in st.arms.iter().filter(|a| opponents.includes(a)) {
+                pairs.push((*st, a.name.clone()));
+            }
+        }
+        let each = stats::bonferroni(settings.confidence, pairs.len());
+        let comps: Vec<Comparison> = pairs.iter().filter_map(|(st, o)| comparison(st, "nn", o, Claim::Lower, settings, each)).collect();
+        let summary = if comps.is_empty() { nothing.to_string() } else { tally(&comps) };
+        out.push(Verdict {
+            id: id.into(),
+            claim: claim.into(),
+            outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
+            evidence: evidence(summary, comps, settings, each),
+            setup: format!("{scope} {base_setup} Judged on: {judged_on}. {nn_words}"),
+        });
+    }
     // Claim 2: NNs that start without the true robot's training against computed torque.
     for (id, row, words) in [
         ("claim_2_untrained", "nn_untrained", "an NN without any training (Ŵ = 0)"),
@@ -772,7 +870,7 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
             ),
             outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
             evidence: evidence(summary, comps, settings, each),
-            setup: format!("{base_setup} {nn_words}"),
+            setup: format!("As the paper compares: `{row}` against `computed_torque` (backstepping computed torque given the nominal model). {base_setup} {nn_words}"),
         });
     }
     // Registered kinds of users (not the library's, which claim 1 covers): at least as good as

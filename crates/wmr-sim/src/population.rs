@@ -11,7 +11,16 @@
 //! | initial heading `initial.pose[2]` | nominal ± [`START_HEADING_RAD`] |
 //! | every disturbance's `start`, `end`, `time` strictly inside the run | nominal ± [`TIME_JITTER_S`], kept inside `(0, duration)` |
 //! | every disturbance's size (`amplitude`, `std`, `delta`, `mass`, `viscous`, `coulomb`), each non-zero component | nominal × U[1 − [`SIZE_SPREAD`], 1 + [`SIZE_SPREAD`]] |
+//! | the true robot's `platform_mass`, `com_offset`, `platform_inertia`, `friction.viscous`, `friction.coulomb`, each that differs from `[model]` | its unmodelled part scaled by U[1 − [`MISMATCH_SPREAD`], 1 + [`MISMATCH_SPREAD`]]: `model + (robot − model) · U[0.5, 1.5]` |
+//! | the same five, for a scenario without `[model]` (the model is the true robot) | nominal × U[1 − [`ROBOT_SPREAD`], 1 + [`ROBOT_SPREAD`]] (the model follows: still exact) |
+//! | the reference's size and speed: `line` `speed`; `circle` `radius`, `speed`; `figure_eight` `amplitude`, `frequency` | nominal × U[1 − [`REFERENCE_SPREAD`], 1 + [`REFERENCE_SPREAD`]] |
 //! | `simulation.seed` (sensor and torque noise, the NN's random initial V̂) | a new seed per replicate ([`crate::sweep::Sweep::run_seed`]) |
+//!
+//! The controllers' nominal model (`[model]`, when the scenario has one), their gains, and the
+//! NN's offline weights (trained on the scenario's own true robot) stay fixed: the population is
+//! one of robots that differ from what the controllers were given, as a payload or the floor
+//! does. A parameter the model already knows (robot = model) is not drawn. A mass or inertia
+//! draw is kept above half the smaller of its true and model values, a friction draw above 0.
 //!
 //! The population of a scenario is a sweep with these random axes, `samples = N` and one seed
 //! per point, so replicate `i` of every variant of the scenario (another `[model]`, scaled
@@ -32,6 +41,22 @@ pub const START_HEADING_RAD: f64 = 0.1;
 pub const TIME_JITTER_S: f64 = 1.0;
 /// Relative half-width of the uniform draw of every disturbance size.
 pub const SIZE_SPREAD: f64 = 0.2;
+
+/// Relative half-width of the draw of each unmodelled part of the true robot (robot − model).
+pub const MISMATCH_SPREAD: f64 = 0.5;
+/// Relative half-width of the draw of the true robot's parameters when the model is exact.
+pub const ROBOT_SPREAD: f64 = 0.1;
+/// Relative half-width of the draw of the reference's size and speed.
+pub const REFERENCE_SPREAD: f64 = 0.1;
+
+/// The true robot's parameters a population draws (the robot table's key paths), and whether
+/// each must stay positive (a mass or inertia) rather than non-negative (a friction).
+const ROBOT_KEYS: [(&str, bool); 5] =
+    [("platform_mass", true), ("com_offset", false), ("platform_inertia", true), ("friction.viscous", false), ("friction.coulomb", false)];
+
+/// The reference keys a population draws, by reference kind.
+const REFERENCE_KEYS: [(&str, &[&str]); 3] =
+    [("line", &["speed"]), ("circle", &["radius", "speed"]), ("figure_eight", &["amplitude", "frequency"])];
 
 const TIME_KEYS: [&str; 3] = ["start", "end", "time"];
 const SIZE_KEYS: [&str; 6] = ["amplitude", "std", "delta", "mass", "viscous", "coulomb"];
@@ -64,6 +89,44 @@ pub fn axes(table: &toml::Table) -> Vec<Value> {
         for (j, half) in [START_OFFSET_M, START_OFFSET_M, START_HEADING_RAD].into_iter().enumerate() {
             if let Some(x) = pose.get(j).and_then(number) {
                 out.push(uniform_axis(format!("initial.pose[{j}]"), x - half, x + half));
+            }
+        }
+    }
+    let at = |t: &toml::Table, path: &str| -> Option<f64> {
+        let (head, tail) = path.split_once('.').map_or((path, None), |(h, t)| (h, Some(t)));
+        match tail {
+            None => t.get(head).and_then(number),
+            Some(rest) => t.get(head).and_then(Value::as_table).and_then(|inner| inner.get(rest)).and_then(number),
+        }
+    };
+    if let Some(Value::Table(robot)) = table.get("robot") {
+        let model = table.get("model").and_then(Value::as_table);
+        for (key, positive) in ROBOT_KEYS {
+            let Some(truth) = at(robot, key) else { continue };
+            let (lo, hi, floor) = match model.map(|m| at(m, key)) {
+                // The model names the parameter: draw its unmodelled part.
+                Some(Some(nominal)) if nominal != truth => {
+                    let d = truth - nominal;
+                    let floor = if positive { 0.5 * truth.min(nominal) } else { 0.0 };
+                    (nominal + d * (1.0 - MISMATCH_SPREAD), nominal + d * (1.0 + MISMATCH_SPREAD), floor)
+                }
+                // No model: the model is the robot, and follows the draw.
+                None if truth != 0.0 => (truth * (1.0 - ROBOT_SPREAD), truth * (1.0 + ROBOT_SPREAD), f64::NEG_INFINITY),
+                _ => continue,
+            };
+            let (lo, hi) = (lo.min(hi).max(floor), hi.max(lo).max(floor));
+            if lo < hi {
+                out.push(uniform_axis(format!("robot.{key}"), lo, hi));
+            }
+        }
+    }
+    if let Some(Value::Table(reference)) = table.get("reference") {
+        let kind = reference.get("kind").and_then(Value::as_str).unwrap_or("");
+        for (_, keys) in REFERENCE_KEYS.iter().filter(|(k, _)| *k == kind) {
+            for key in *keys {
+                if let Some(x) = reference.get(*key).and_then(number).filter(|x| *x != 0.0) {
+                    out.push(uniform_axis(format!("reference.{key}"), x * (1.0 - REFERENCE_SPREAD), x * (1.0 + REFERENCE_SPREAD)));
+                }
             }
         }
     }
@@ -127,6 +190,20 @@ pub fn sweep_of_table(
     seed: u64,
     controllers: Option<&[String]>,
 ) -> Result<Sweep, InputError> {
+    sweep_drawing(table, table, like, replicates, seed, controllers)
+}
+
+/// [`sweep_of_table`] with the draws of another table's population: replicate `i` runs `table`
+/// on the robot, reference, start and disturbances that replicate `i` of `draws_of`'s population
+/// draws (a variant with another `[model]`, such as an identified one, paired with the study's).
+pub fn sweep_drawing(
+    table: &toml::Table,
+    draws_of: &toml::Table,
+    like: &LoadedScenario,
+    replicates: u64,
+    seed: u64,
+    controllers: Option<&[String]>,
+) -> Result<Sweep, InputError> {
     let origin = format!("population of {}", like.origin);
     let seed = i64::try_from(seed).map_err(|_| not_toml(&origin, format!("seed {seed} is above 2^63 - 1")))?;
     let replicates = i64::try_from(replicates).map_err(|_| not_toml(&origin, "too many replicates"))?;
@@ -138,9 +215,52 @@ pub fn sweep_of_table(
     if let Some(c) = controllers {
         f.insert("controllers".into(), Value::Array(c.iter().cloned().map(Value::String).collect()));
     }
-    f.insert("axis".into(), Value::Array(axes(table)));
+    f.insert("axis".into(), Value::Array(axes(draws_of)));
     let text = toml::to_string(&f).map_err(|e| not_toml(&origin, e))?;
     Sweep::parse_with(&text, &origin, &like.base_dir, &like.registry)
+}
+
+/// What a population draws, in words, from its axes: `"robot.platform_mass in [21, 29]; …"`.
+pub fn describe_draws(sweep: &Sweep) -> String {
+    // Four decimals, trailing zeros trimmed: 21, 0.0644, 0.5591.
+    let g = |x: f64| {
+        let t = format!("{x:.4}");
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    let mut robot = Vec::new();
+    let mut reference = Vec::new();
+    let (mut start, mut disturbance) = (0, 0);
+    for a in &sweep.axes {
+        let key = a.column.as_str();
+        let range = match a.draw {
+            crate::sweep::Draw::Uniform { min, max } => format!("[{}, {}]", g(min), g(max)),
+            _ => String::new(),
+        };
+        if let Some(k) = key.strip_prefix("robot.") {
+            robot.push(format!("{k} {range}"));
+        } else if let Some(k) = key.strip_prefix("reference.") {
+            reference.push(format!("{k} {range}"));
+        } else if key.starts_with("initial.") {
+            start += 1;
+        } else if key.starts_with("disturbance[") {
+            disturbance += 1;
+        }
+    }
+    let mut parts = Vec::new();
+    if !robot.is_empty() {
+        parts.push(format!("the true robot's {}", robot.join(", ")));
+    }
+    if !reference.is_empty() {
+        parts.push(format!("the reference's {}", reference.join(", ")));
+    }
+    if start > 0 {
+        parts.push(format!("the start pose (±{START_OFFSET_M} m, ±{START_HEADING_RAD} rad)"));
+    }
+    if disturbance > 0 {
+        parts.push(format!("{disturbance} disturbance times and sizes (±{TIME_JITTER_S} s, ±{} %)", SIZE_SPREAD * 100.0));
+    }
+    parts.push("the noise seed".into());
+    parts.join("; ")
 }
 
 /// The keys, relative to a `[[controller]]` entry, that a gain sweep of a kind scales together:
@@ -243,6 +363,20 @@ impl Arm {
             .map(|r| match (&r.status, &r.metrics) {
                 (RowStatus::Completed, Some(m)) => metric(m, name).unwrap_or(f64::NAN),
                 _ => f64::NAN,
+            })
+            .collect()
+    }
+
+    /// How each replicate's run ended, in replicate order: a diverged run is a failure of the
+    /// controller; an invalid scenario (the same for every controller) is no run.
+    pub fn ends(&self) -> Vec<crate::stats::RunEnd> {
+        use crate::stats::RunEnd;
+        self.rows
+            .iter()
+            .map(|r| match r.status {
+                RowStatus::Completed => RunEnd::Completed,
+                RowStatus::Diverged => RunEnd::Failed,
+                RowStatus::Invalid => RunEnd::NotRun,
             })
             .collect()
     }
@@ -380,6 +514,48 @@ mod tests {
         assert!((a["min"].as_float().unwrap() + 1.8).abs() < 1e-12 && (a["max"].as_float().unwrap() + 1.2).abs() < 1e-12);
         let t15 = get("disturbance[0].start");
         assert_eq!((t15["min"].as_float(), t15["max"].as_float()), (Some(14.0), Some(16.0)));
+    }
+
+    /// The true robot's unmodelled parts are drawn around the study's mismatch (payload 4–12 kg
+    /// instead of 8, friction 50–150 %), the reference's size and speed ±10 %; parameters the
+    /// model knows are not drawn; without `[model]` the robot is drawn ±10 % and the model follows.
+    #[test]
+    fn populations_draw_robots_and_references() {
+        let range = |ax: &[Value], k: &str| {
+            let a = ax.iter().find(|a| a["key"].as_str() == Some(k)).unwrap_or_else(|| panic!("{k} not drawn"));
+            (a["min"].as_float().unwrap(), a["max"].as_float().unwrap())
+        };
+        let close = |(a, b): (f64, f64), (c, d): (f64, f64)| (a - c).abs() < 1e-12 && (b - d).abs() < 1e-12;
+        let t = table("study_line");
+        let ax = axes(&t);
+        assert!(close(range(&ax, "robot.platform_mass"), (21.0, 29.0)), "{:?}", range(&ax, "robot.platform_mass"));
+        assert!(close(range(&ax, "robot.com_offset"), (0.0644, 0.0932)));
+        assert!(close(range(&ax, "robot.friction.viscous"), (0.02, 0.06)));
+        assert!(close(range(&ax, "robot.friction.coulomb"), (0.075, 0.225)));
+        assert!(close(range(&ax, "reference.speed"), (0.45, 0.55)));
+        let keys: Vec<&str> = ax.iter().filter_map(|a| a["key"].as_str()).collect();
+        for k in ["robot.wheel_radius", "robot.half_track", "robot.friction.smoothing", "model.platform_mass"] {
+            assert!(!keys.contains(&k), "{k} must stay fixed: {keys:?}");
+        }
+        assert!(close(range(&axes(&table("study_eight")), "reference.amplitude"), (1.8, 2.2)));
+        assert!(close(range(&axes(&table("study_disturbed")), "reference.radius"), (1.8, 2.2)));
+        // The model known exactly for the mass: not drawn.
+        let mut known = t.clone();
+        known["model"].as_table_mut().unwrap().insert("platform_mass".into(), Value::Float(25.0));
+        assert!(!axes(&known).iter().any(|a| a["key"].as_str() == Some("robot.platform_mass")));
+        let mut exact = t.clone();
+        exact.remove("model");
+        assert!(close(range(&axes(&exact), "robot.platform_mass"), (22.5, 27.5)));
+        // The identified-model variant runs on the main population's robots.
+        let s = crate::scenario::builtin("study_line").unwrap().unwrap();
+        let mut other = t.clone();
+        other["model"].as_table_mut().unwrap().insert("platform_mass".into(), Value::Float(24.9));
+        let a = sweep(&s, 3, 5, None).unwrap();
+        let b = sweep_drawing(&other, &t, &s, 3, 5, None).unwrap();
+        for i in 0..3 {
+            assert_eq!(a.point(i), b.point(i));
+        }
+        assert!(describe_draws(&a).contains("platform_mass [21, 29]"), "{}", describe_draws(&a));
     }
 
     #[test]

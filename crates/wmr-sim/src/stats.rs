@@ -24,6 +24,19 @@
 //! decide a superiority claim, and a claim that rests on several comparisons uses intervals at
 //! the Bonferroni level `1 − α/k` ([`bonferroni`]), so that "all reproduced" and "one refuted"
 //! each hold at `1 − α` for the claim as a whole.
+//!
+//! **Failed runs count** ([`Completion`], [`decide_failures`]). A run that diverges is evidence
+//! against the controller that ran it, not a missing value: dropping its pair would favour the
+//! row that fails. So a comparison looks at the failures first. With `n` replicates, `s` of them
+//! where only the subject failed and `o` where only the opponent failed:
+//! - `s − o > share · n` (default share 5 %: two or more net failures of 20): **refuted** — a
+//!   controller that fails where the other completes neither tracks better nor as well;
+//! - `o − s > share · n`: **reproduced** — the opponent fails where the subject completes;
+//! - otherwise the comparison is judged on the pairs where both completed, as above (fewer than
+//!   two such pairs: inconclusive).
+//!
+//! Replicates where both failed, or whose scenario was invalid for both, carry no information on
+//! the difference and count in neither `s` nor `o`. Every comparison reports these counts.
 
 use serde::Serialize;
 
@@ -199,6 +212,85 @@ pub fn paired_t(a: &[f64], b: &[f64], confidence: f64) -> Option<PairedInterval>
         confidence,
         a_lower: pairs.iter().filter(|(x, y)| x < y).count(),
     })
+}
+
+/// Default share of the replicates by which one controller's failures must exceed the other's
+/// to decide a comparison (module docs).
+pub const FAILURE_SHARE: f64 = 0.05;
+
+/// How the runs of a paired comparison ended, per replicate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct Completion {
+    /// Replicates.
+    pub replicates: usize,
+    /// Replicates the subject completed.
+    pub subject_completed: usize,
+    /// Replicates the opponent completed.
+    pub opponent_completed: usize,
+    /// Replicates where the subject failed (diverged) and the opponent completed.
+    pub subject_only_failed: usize,
+    /// Replicates where the opponent failed and the subject completed.
+    pub opponent_only_failed: usize,
+    /// Replicates where both failed.
+    pub both_failed: usize,
+}
+
+/// How one run of a replicate ended, for [`Completion::of`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunEnd {
+    /// All ticks ran.
+    Completed,
+    /// The controller's run failed (diverged, or stopped by a limit of the scenario).
+    Failed,
+    /// The replicate's scenario was invalid: the run says nothing about the controller.
+    NotRun,
+}
+
+impl Completion {
+    /// The counts of paired runs: `subject[i]` and `opponent[i]` are replicate `i`'s.
+    pub fn of(subject: &[RunEnd], opponent: &[RunEnd]) -> Self {
+        let mut c = Completion { replicates: subject.len().max(opponent.len()), ..Completion::default() };
+        c.subject_completed = subject.iter().filter(|e| **e == RunEnd::Completed).count();
+        c.opponent_completed = opponent.iter().filter(|e| **e == RunEnd::Completed).count();
+        for (a, b) in subject.iter().zip(opponent) {
+            match (a, b) {
+                (RunEnd::Failed, RunEnd::Completed) => c.subject_only_failed += 1,
+                (RunEnd::Completed, RunEnd::Failed) => c.opponent_only_failed += 1,
+                (RunEnd::Failed, RunEnd::Failed) => c.both_failed += 1,
+                _ => {}
+            }
+        }
+        c
+    }
+
+    /// Whether any run of either controller failed.
+    pub fn any_failed(&self) -> bool {
+        self.subject_only_failed + self.opponent_only_failed + self.both_failed > 0
+    }
+}
+
+/// What decided a comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecidedBy {
+    /// One controller failed in more replicates than the other, by more than the share.
+    Failures,
+    /// The paired interval of the metric over the replicates both completed.
+    Errors,
+}
+
+/// The outcome decided by the failures alone (module docs), or `None` when the net failures are
+/// within `share` of the replicates and the errors of the completed pairs decide.
+pub fn decide_failures(c: &Completion, share: f64) -> Option<Outcome> {
+    let net = c.subject_only_failed as f64 - c.opponent_only_failed as f64;
+    let limit = share * c.replicates as f64;
+    if net > limit {
+        Some(Outcome::Refuted)
+    } else if -net > limit {
+        Some(Outcome::Reproduced)
+    } else {
+        None
+    }
 }
 
 /// The per-comparison confidence level that gives `family` for `k` comparisons (Bonferroni):
@@ -422,6 +514,39 @@ mod tests {
         assert_eq!(Outcome::all([Outcome::Inconclusive, Outcome::Refuted]), Outcome::Refuted);
         assert_eq!(Outcome::all([]), Outcome::Inconclusive);
         assert!((bonferroni(0.95, 10) - 0.995).abs() < 1e-15);
+    }
+
+    /// A controller that fails where the other completes loses, whatever the errors of the pairs
+    /// left; failures within the share leave the decision to the completed pairs.
+    #[test]
+    fn failures_decide_beyond_the_share() {
+        use RunEnd::{Completed as C, Failed as F, NotRun as N};
+        let all = |e: RunEnd| vec![e; 20];
+        // The subject fails everywhere, the opponent nowhere: refuted.
+        let c = Completion::of(&all(F), &all(C));
+        assert_eq!((c.subject_completed, c.opponent_completed, c.subject_only_failed), (0, 20, 20));
+        assert_eq!(decide_failures(&c, FAILURE_SHARE), Some(Outcome::Refuted));
+        // 13 of 20 against none: refuted; reversed roles: reproduced.
+        let mut s = all(C);
+        s[..13].fill(F);
+        assert_eq!(decide_failures(&Completion::of(&s, &all(C)), FAILURE_SHARE), Some(Outcome::Refuted));
+        assert_eq!(decide_failures(&Completion::of(&all(C), &s), FAILURE_SHARE), Some(Outcome::Reproduced));
+        // One failure of 20 is within 5 %; two are not.
+        let mut one = all(C);
+        one[3] = F;
+        assert_eq!(decide_failures(&Completion::of(&one, &all(C)), FAILURE_SHARE), None);
+        one[4] = F;
+        assert_eq!(decide_failures(&Completion::of(&one, &all(C)), FAILURE_SHARE), Some(Outcome::Refuted));
+        // Failures of both in the same replicates, or invalid replicates, decide nothing.
+        let c = Completion::of(&s, &s);
+        assert_eq!((c.both_failed, c.subject_only_failed, c.opponent_only_failed), (13, 0, 0));
+        assert_eq!(decide_failures(&c, FAILURE_SHARE), None);
+        assert_eq!(decide_failures(&Completion::of(&all(N), &all(C)), FAILURE_SHARE), None);
+        // Net failures: 5 against 4 is within the share.
+        let (mut a, mut b) = (all(C), all(C));
+        a[..5].fill(F);
+        b[10..14].fill(F);
+        assert_eq!(decide_failures(&Completion::of(&a, &b), FAILURE_SHARE), None);
     }
 
     #[test]

@@ -43,14 +43,15 @@ fn compare_on_builtin_defaults_writes_everything() {
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().map(Vec::len), Some(3 * 9));
     assert!(json[0]["metrics"]["pos_rms_m"].is_number());
-    // Claim 1 and claim 2 (untrained, trained on the nominal robot), each with one of the
-    // three outcomes, in verdicts.json with their evidence and setup.
+    // Claim 1 as written and its extension, claim 2 (untrained, trained on the nominal robot),
+    // each with one of the three outcomes, in verdicts.json with their evidence and setup.
     let verdicts: Vec<&str> = stdout.lines().filter(|l| l.starts_with('[')).collect();
-    assert_eq!(verdicts.len(), 3, "{stdout}");
+    assert_eq!(verdicts.len(), 4, "{stdout}");
     assert!(verdicts.iter().all(|l| ["[REPRODUCED]", "[REFUTED]", "[INCONCLUSIVE]"].iter().any(|w| l.starts_with(w))), "{verdicts:?}");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("verdicts.json")).unwrap()).unwrap();
     let v = v.as_array().unwrap();
-    assert_eq!(v.len(), 3);
+    let ids: Vec<&str> = v.iter().map(|x| x["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["claim_1", "claim_1_extension", "claim_2_untrained", "claim_2_other_robot"]);
     for x in v {
         assert!(["reproduced", "refuted", "inconclusive"].contains(&x["outcome"].as_str().unwrap()), "{x}");
         assert!(x["claim"].is_string() && x["setup"].as_str().unwrap().contains("replicates"), "{x}");
@@ -61,11 +62,32 @@ fn compare_on_builtin_defaults_writes_everything() {
         for k in ["n", "mean_a", "mean_b", "low", "high", "confidence"] {
             assert!(c["interval"][k].is_number(), "{k} missing in {c}");
         }
+        for k in ["replicates", "subject_completed", "opponent_completed", "subject_only_failed", "opponent_only_failed"] {
+            assert!(c["completion"][k].is_number(), "completion.{k} missing in {c}");
+        }
+        // The scope of the inference: what was drawn and what was fixed.
+        let setup = x["setup"].as_str().unwrap();
+        assert!(setup.contains("Scope:") && setup.contains("platform_mass") && setup.contains("fixed"), "{setup}");
         assert_eq!(x["evidence"]["replicates"], 20);
     }
-    // Claim 1 compares the NN with every other controller, the identified-model CT included.
-    let c1: Vec<&str> = v[0]["evidence"]["comparisons"].as_array().unwrap().iter().map(|c| c["opponent"].as_str().unwrap()).collect();
+    // Claim 1 as written compares the NN with computed torque; the extension with every other
+    // controller, the identified-model CT included.
+    let opponents = |k: usize| -> Vec<&str> {
+        v[k]["evidence"]["comparisons"].as_array().unwrap().iter().map(|c| c["opponent"].as_str().unwrap()).collect()
+    };
+    assert_eq!(opponents(0), ["computed_torque"; 3]);
+    let c1 = opponents(1);
     assert!(c1.contains(&"kinematic_pd") && c1.contains(&"mpc") && c1.contains(&"computed_torque_identified"), "{c1:?}");
+    // A population of robots: the replicates of the line differ after the transient by far more
+    // than start-pose jitter would (which left them within 1e-13 m of each other).
+    let stats: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("statistics.json")).unwrap()).unwrap();
+    let line_ct = stats
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["scenario"] == "study_line" && r["controller"] == "computed_torque" && r["metric"] == "pos_rms_after_transient_m")
+        .unwrap_or_else(|| panic!("no study_line computed_torque row in statistics.json"));
+    assert!(line_ct["stats"]["std"].as_f64().unwrap() > 1e-4, "{line_ct}");
     // The population: every replicate of every row, statistics, the gain sweeps and their figures.
     let rep = std::fs::read_to_string(out.join("replicates.csv")).unwrap();
     assert_eq!(rep.lines().count(), 1 + 3 * 20 * (9 + 6), "replicates.csv rows");

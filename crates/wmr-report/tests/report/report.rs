@@ -50,6 +50,10 @@ fn comparison(opponent: &str, subject_mean: f64, opponent_mean: f64, outcome: Ou
         confidence: 0.95,
         margin: 1e-3,
         n: 20,
+        replicates: 20,
+        subject_completed: 20,
+        opponent_completed: 20,
+        by_failures: false,
         outcome,
         matched_effort: "holds at 60 N²m²s".into(),
     }

@@ -10,6 +10,7 @@ mod firmware;
 mod identify;
 mod io_safety;
 mod issue26_logs;
+mod issue27_failures;
 mod kind_adaptive_ct;
 mod kind_computed_torque_pi;
 mod kind_feedback_linearization;

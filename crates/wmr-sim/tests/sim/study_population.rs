@@ -44,8 +44,16 @@ fn a_difference_below_the_margin_is_inconclusive() {
     let c = experiment::comparison(&st[0], "nn", "computed_torque", Claim::Lower, &settings, 0.95).unwrap();
     assert_eq!(c.outcome, Outcome::Reproduced, "{c:?}");
     let v = experiment::verdicts(&st, &settings);
-    assert_eq!(v[0].id, "claim_1");
-    assert_eq!(v[0].outcome, Outcome::Inconclusive, "one inconclusive comparison leaves claim 1 undecided: {:?}", v[0].evidence.summary);
+    // Claim 1 as the paper wrote it (against computed torque) is reproduced; the extension
+    // (against every controller) is left undecided by its one inconclusive comparison.
+    assert_eq!((v[0].id.as_str(), v[0].outcome), ("claim_1", Outcome::Reproduced), "{:?}", v[0].evidence.summary);
+    assert_eq!(v[1].id, "claim_1_extension");
+    assert_eq!(
+        v[1].outcome,
+        Outcome::Inconclusive,
+        "one inconclusive comparison leaves the extension undecided: {:?}",
+        v[1].evidence.summary
+    );
 }
 
 /// With the exact model on the figure-eight and no disturbance, computed torque tracks far
@@ -62,8 +70,10 @@ fn a_false_claim_is_refuted() {
     assert_eq!(c.outcome, Outcome::Refuted, "{c:?}");
     let v = experiment::verdicts(&st, &settings);
     let by_id = |id: &str| v.iter().find(|x| x.id == id).unwrap();
-    assert_eq!(by_id("claim_1").outcome, Outcome::Inconclusive);
-    assert!(by_id("claim_1").evidence.summary.contains("nothing to be judged"), "{}", by_id("claim_1").evidence.summary);
+    for id in ["claim_1", "claim_1_extension"] {
+        assert_eq!(by_id(id).outcome, Outcome::Inconclusive);
+        assert!(by_id(id).evidence.summary.contains("nothing to be judged"), "{}", by_id(id).evidence.summary);
+    }
     // The nominal robot is the true one here, so the NN trained on it is the trained NN.
     assert_eq!(by_id("claim_2_other_robot").outcome, Outcome::Refuted, "{:?}", by_id("claim_2_other_robot").evidence.summary);
     assert!(by_id("claim_2_other_robot").setup.contains("exact model"), "{}", by_id("claim_2_other_robot").setup);
