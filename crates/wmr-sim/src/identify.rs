@@ -115,6 +115,11 @@ pub struct Identification {
     /// Pairs of consecutive rows skipped (non-increasing time, e.g. where logs were
     /// concatenated, or non-finite values).
     pub skipped: usize,
+    /// Pairs of consecutive rows left out because a wheel's speed crossed the Coulomb
+    /// smoothing zone faster than the tick resolves (more than [`UNRESOLVED_FRACTION`]·ε in one
+    /// tick within 3ε of zero; a start from rest is one): the friction impulse of such a tick is
+    /// not what the model's integral over the tick gives (module docs).
+    pub unresolved: usize,
     /// How the intervals were computed, in words.
     pub interval_method: String,
 }
@@ -404,6 +409,7 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
         block_duration: block,
         t_critical: t_crit,
         skipped: fine.skipped,
+        unresolved: fine.unresolved,
         interval_method,
     })
 }
@@ -457,6 +463,46 @@ struct Regression {
     y: DVector<f64>,
     ticks: Vec<Tick>,
     skipped: usize,
+    unresolved: usize,
+}
+
+/// A tick in which a wheel's speed changes by more than this fraction of the Coulomb smoothing
+/// ε, within 3ε of zero, is left out of the regression ([`unresolved`]).
+pub const UNRESOLVED_FRACTION: f64 = 0.25;
+
+/// Whether a wheel whose speed goes from `a` to `b` (rad/s) in one tick crosses the Coulomb
+/// smoothing zone too fast for the tick to resolve it: it changes by more than
+/// [`UNRESOLVED_FRACTION`]·ε and comes within 3ε of zero (changes sign, or starts or ends within
+/// 3ε). Over such a tick `tanh(φ̇/ε)` is far from linear in time, so neither the straight-line
+/// mean of the regressor nor a plant's own integration of the step (RK4 samples it at four
+/// points) represent the friction impulse accurately: measured, the first tick of a start from
+/// rest (φ̇ from 0 to 0.94 rad/s with ε = 0.1) has an RK4 friction impulse 10 % below the exact
+/// one, and that one equation biased m by 10⁻⁵ relative — 30 standard errors.
+fn unresolved(a: f64, b: f64, eps: f64) -> bool {
+    (b - a).abs() > UNRESOLVED_FRACTION * eps && (a.signum() != b.signum() || a.abs().min(b.abs()) < 3.0 * eps)
+}
+
+/// The mean of `tanh(φ̇/ε)` over a tick in which `φ̇` goes linearly from `a` to `b`:
+/// `ε (ln cosh(b/ε) − ln cosh(a/ε)) / (b − a)`. With `ln cosh x = |x| − ln 2 + ln(1 + e^{−2|x|})`
+/// the difference is taken in two parts (the first exact, the second at most ln 2), so the
+/// saturated wheel (|φ̇| ≫ ε) gets ±1 to rounding; for a change below 10⁻⁴ ε, the mid-point
+/// expansion `tanh x̄ − tanh x̄ (1 − tanh² x̄) h²/12` (error O(h⁴)).
+fn mean_tanh(a: f64, b: f64, eps: f64) -> f64 {
+    let (xa, xb) = (a / eps, b / eps);
+    let h = xb - xa;
+    if h.abs() < 1e-4 {
+        let t = libm::tanh(0.5 * (xa + xb));
+        return t - t * (1.0 - t * t) * h * h / 12.0;
+    }
+    let tail = |x: f64| libm::log1p(libm::exp(-2.0 * x.abs()));
+    ((xb.abs() - xa.abs()) + (tail(xb) - tail(xa))) / h
+}
+
+/// The mean of `p(s) q(s)` over `s ∈ [0, 1]` for `p`, `q` linear from `pa`, `qa` to `pb`, `qb`:
+/// `(2 pa qa + pa qb + pb qa + 2 pb qb)/6` (exact; the mid-point product misses
+/// `(pb − pa)(qb − qa)/12`).
+fn mean_product(pa: f64, pb: f64, qa: f64, qb: f64) -> f64 {
+    (2.0 * pa * qa + pa * qb + pb * qa + 2.0 * pb * qb) / 6.0
 }
 
 struct Solution {
@@ -471,12 +517,19 @@ fn finite_row(r: &LogRow) -> bool {
 
 impl Regression {
     /// Pairs rows `k` and `k + step`; the torque is the time-weighted mean of the torques held
-    /// in between (exact for the integral of `B̄τ` under zero-order hold).
+    /// in between (exact for the integral of `B̄τ` under zero-order hold), the velocity-dependent
+    /// columns the exact means over the pair of their values along the straight line from `ν_k`
+    /// to `ν_{k+step}` ([`mean_tanh`], [`mean_product`]). A pair in which a wheel's speed
+    /// changes by more than [`UNRESOLVED_FRACTION`]·ε in one tick within 3ε of zero is left out
+    /// ([`unresolved`]).
     fn build(runs: &[&[LogRow]], g: &Geometry, step: usize) -> Self {
         let mut xs: Vec<[f64; N_THETA]> = Vec::new();
         let mut ys: Vec<f64> = Vec::new();
         let mut ticks = Vec::new();
         let mut skipped = 0;
+        let mut unresolved_pairs = 0;
+        let (r, l, eps) = (g.r, g.l, g.eps);
+        let wheels = |nu: [f64; 2]| ((nu[0] + l * nu[1]) / r, (nu[0] - l * nu[1]) / r);
         for (run, rows) in runs.iter().enumerate() {
             let mut k = 0;
             while k + step < rows.len() {
@@ -485,6 +538,14 @@ impl Regression {
                 if !ok {
                     skipped += 1;
                     k += 1;
+                    continue;
+                }
+                if w.windows(2).any(|p| {
+                    let ((ra, la), (rb, lb)) = (wheels(p[0].nu), wheels(p[1].nu));
+                    unresolved(ra, rb, eps) || unresolved(la, lb, eps)
+                }) {
+                    unresolved_pairs += 1;
+                    k += step;
                     continue;
                 }
                 let (a, b) = (&w[0], &w[step]);
@@ -496,11 +557,12 @@ impl Regression {
                     }
                 }
                 let (vd, wd) = ((b.nu[0] - a.nu[0]) / dt, (b.nu[1] - a.nu[1]) / dt);
-                let (v, om) = (0.5 * (a.nu[0] + b.nu[0]), 0.5 * (a.nu[1] + b.nu[1]));
-                let (r, l, eps) = (g.r, g.l, g.eps);
-                let (pr, pl) = ((v + l * om) / r, (v - l * om) / r);
-                let right = [0.5 * r * vd, 0.5 * r * wd / l, 0.5 * r * (-om * om + v * om / l), pr, libm::tanh(pr / eps), 0.0, 0.0];
-                let left = [0.5 * r * vd, -0.5 * r * wd / l, 0.5 * r * (-om * om - v * om / l), 0.0, 0.0, pl, libm::tanh(pl / eps)];
+                let ([va, wa], [vb, wb]) = (a.nu, b.nu);
+                let (w2, vw) = (mean_product(wa, wb, wa, wb), mean_product(va, vb, wa, wb));
+                let ((ra, la), (rb, lb)) = (wheels(a.nu), wheels(b.nu));
+                let (pr, pl) = (0.5 * (ra + rb), 0.5 * (la + lb));
+                let right = [0.5 * r * vd, 0.5 * r * wd / l, 0.5 * r * (-w2 + vw / l), pr, mean_tanh(ra, rb, eps), 0.0, 0.0];
+                let left = [0.5 * r * vd, -0.5 * r * wd / l, 0.5 * r * (-w2 - vw / l), 0.0, 0.0, pl, mean_tanh(la, lb, eps)];
                 if right.iter().chain(&left).all(|x| x.is_finite()) {
                     xs.push(right);
                     xs.push(left);
@@ -513,7 +575,7 @@ impl Regression {
             }
         }
         let x = DMatrix::from_fn(xs.len(), N_THETA, |i, j| xs[i][j]);
-        Self { x, y: DVector::from_vec(ys), ticks, skipped }
+        Self { x, y: DVector::from_vec(ys), ticks, skipped, unresolved: unresolved_pairs }
     }
 
     /// OLS by Householder QR of the column-scaled regressor.
@@ -732,10 +794,11 @@ impl Identification {
     pub fn report_text(&self) -> String {
         let mut s = String::new();
         s.push_str(&format!(
-            "{} samples ({} equations), {} skipped pairs; Coulomb smoothing ε = {} rad/s (fixed)\n",
+            "{} samples ({} equations), {} skipped pairs, {} left out (a wheel crossing the smoothing zone within a tick); Coulomb smoothing ε = {} rad/s (fixed)\n",
             self.samples,
             2 * self.samples,
             self.skipped,
+            self.unresolved,
             sig(self.smoothing)
         ));
         s.push_str(&format!("residual RMS: right {} N m, left {} N m\n", sig(self.rmse[0]), sig(self.rmse[1])));
