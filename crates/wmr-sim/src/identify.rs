@@ -16,7 +16,25 @@
 //!
 //! **Differencing** (as [`crate::train::Difference::Midpoint`]): tick `k` gives
 //! `ν̇ ≈ (ν_{k+1} − ν_k)/T` paired with the torque `τ_k` held over it (zero-order hold, §8), and
-//! the velocity-dependent columns at the mid-point velocity `(ν_k + ν_{k+1})/2`: O(T²) accurate.
+//! each velocity-dependent column is its exact mean over the tick along the straight line from
+//! `ν_k` to `ν_{k+1}`: the viscous columns the mid-point speed, the Coriolis columns
+//! `(2 p_k q_k + p_k q_{k+1} + p_{k+1} q_k + 2 p_{k+1} q_{k+1})/6` for the products `ω²`, `vω`, the
+//! Coulomb columns `ε (ln cosh(φ̇_{k+1}/ε) − ln cosh(φ̇_k/ε))/(φ̇_{k+1} − φ̇_k)`. What remains is
+//! the curvature of `ν(t)` within the tick: O(T²). A tick in which a wheel's speed crosses the
+//! smoothing zone faster than the tick resolves (a change of more than
+//! [`UNRESOLVED_FRACTION`]·ε within 3ε of zero: a start from rest, a fast reversal) is left out
+//! ([`Identification::unresolved`]): over it neither the straight line nor a plant's own RK4
+//! step represent the friction impulse.
+//!
+//! *Issue 27 §6.* Before, the Coulomb column was `tanh` of the mid-point speed and such ticks
+//! were kept. On a robot the tool had not seen (platform 23.5 kg, I_c 0.71 kg m², friction
+//! 0.05 / 0.2, a 20-s figure-eight from rest, `kinematic_pd`) the first tick alone — the wheels
+//! from 0 to 0.94 rad/s with ε = 0.1, where RK4's friction impulse is 10 % short of the exact
+//! one — put a 0.03 N m error on one equation and biased m by −2.4·10⁻⁴ kg: the interval
+//! [23.49960, 23.49992] of the platform mass missed 23.5, as did those of d and I_c. That error
+//! does not scale as T² (the crossing takes one tick at any T), so the allowance below, then
+//! `|θ̂_{2T} − θ̂_T|/3`, did not bound it. Now m_c = 23.499994 ∈ [23.49989, 23.50010]
+//! (`docs/identify.md` §2).
 //!
 //! **Solution**: ordinary least squares on the stacked `2N × 7` system, columns scaled to unit
 //! norm, by Householder QR (the normal equations would square the condition number); the SVD of
@@ -28,8 +46,14 @@
 //! with contiguous time blocks as clusters, and the critical value is Student's `t` with `G − 1`
 //! degrees of freedom (`G` blocks). To it is added an allowance for the discretisation bias
 //! (which no residual-based estimate sees, being a smooth error correlated with the regressor):
-//! the fit is repeated at twice the step, and `|θ̂_{2T} − θ̂_T|/3` (Richardson: the bias is
-//! O(T²)) widens each interval. Derived quantities (m, I, m_c, d, I_c) by the delta method.
+//! the fit is repeated at twice the step, and `|θ̂_{2T} − θ̂_T|` widens each interval. For a bias
+//! `β T²` that is `3|β| T²`, three times Richardson's estimate `|θ̂_{2T} − θ̂_T|/3` of it; with
+//! Richardson's estimate itself the truth sits at the edge of a noise-free interval, and over
+//! random robots and runs the intervals of I_c covered it in 95.5 % of 400 cases, of the wheels'
+//! viscous friction in 97 % (the bias is O(T²) only asymptotically: a fast torque change makes
+//! the 2T fit's error more, never less, than 4 times the T fit's). With `|θ̂_{2T} − θ̂_T|`:
+//! 98.75–100 % (test `identify_coverage`). Derived quantities (m, I, m_c, d, I_c) by the delta
+//! method.
 
 use crate::log::LogRow;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
@@ -72,7 +96,7 @@ pub struct Estimate {
     pub std_error: f64,
     /// 95 % confidence interval.
     pub ci95: [f64; 2],
-    /// Allowance for the discretisation bias (Richardson estimate `|θ̂_{2T} − θ̂_T|/3`, through
+    /// Allowance for the discretisation bias (`|θ̂_{2T} − θ̂_T|`, three times Richardson's estimate, through
     /// the delta method for derived quantities), same unit; included in `ci95`, which is
     /// `value ± (t·std_error + bias_allowance)`. Zero when the allowance is off.
     pub bias_allowance: f64,
@@ -178,7 +202,8 @@ pub struct IdentifySettings {
     /// Largest accepted condition number of the column-scaled regressor; above it the fit
     /// fails with [`IdentifyError::NotExcited`]. Default 1e5.
     pub max_condition: f64,
-    /// Widen the intervals by the Richardson estimate of the discretisation bias. Default true.
+    /// Widen the intervals by `|θ̂_{2T} − θ̂_T|`, a bound of the discretisation bias (three times
+    /// Richardson's estimate of it; module docs). Default true.
     pub bias_allowance: bool,
 }
 
@@ -268,11 +293,12 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
     let cov = sol.xtx_inv * meat * sol.xtx_inv * small;
     let t_crit = t975(n_blocks.saturating_sub(1).max(1));
 
-    // Discretisation-bias allowance: the same fit at twice the step (Richardson, O(T²)).
+    // Discretisation-bias allowance: the same fit at twice the step; for a bias O(T²) the
+    // difference is three times the fine fit's bias (module docs).
     let bias = if settings.bias_allowance {
         let coarse = Regression::build(runs, &g, 2);
         match coarse.solve(f64::INFINITY) {
-            Ok(c) if coarse.ticks.len() >= MIN_SAMPLES => (c.theta - sol.theta) / 3.0,
+            Ok(c) if coarse.ticks.len() >= MIN_SAMPLES => c.theta - sol.theta,
             _ => {
                 warnings.push("the fit at twice the step failed: no discretisation-bias allowance in the intervals".into());
                 Vec7::zeros()
@@ -394,7 +420,7 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
         sig(block),
         n_blocks.saturating_sub(1).max(1),
         sig(t_crit),
-        if settings.bias_allowance { ", plus a discretisation-bias allowance |θ(2T) − θ(T)|/3" } else { "" }
+        if settings.bias_allowance { ", plus a discretisation-bias allowance |θ(2T) − θ(T)|" } else { "" }
     );
     Ok(Identification {
         model,

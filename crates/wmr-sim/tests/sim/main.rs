@@ -8,6 +8,7 @@ mod controllers;
 mod disturbances;
 mod firmware;
 mod identify;
+mod identify_coverage;
 mod io_safety;
 mod issue26_logs;
 mod kind_adaptive_ct;
