@@ -33,7 +33,7 @@
 //! one — put a 0.03 N m error on one equation and biased m by −2.4·10⁻⁴ kg: the interval
 //! [23.49960, 23.49992] of the platform mass missed 23.5, as did those of d and I_c. That error
 //! does not scale as T² (the crossing takes one tick at any T), so the allowance below, then
-//! `|θ̂_{2T} − θ̂_T|/3`, did not bound it. Now m_c = 23.499994 ∈ [23.49989, 23.50010]
+//! `|θ̂_{2T} − θ̂_T|/3`, did not bound it. Now m_c = 23.499994 ∈ [23.49968, 23.50031]
 //! (`docs/identify.md` §2).
 //!
 //! **Solution**: ordinary least squares on the stacked `2N × 7` system, columns scaled to unit
@@ -493,7 +493,7 @@ struct Regression {
 }
 
 /// A tick in which a wheel's speed changes by more than this fraction of the Coulomb smoothing
-/// ε, within 3ε of zero, is left out of the regression ([`unresolved`]).
+/// ε, within 3ε of zero, is left out of the regression ([`Identification::unresolved`]).
 pub const UNRESOLVED_FRACTION: f64 = 0.25;
 
 /// Whether a wheel whose speed goes from `a` to `b` (rad/s) in one tick crosses the Coulomb
@@ -547,7 +547,7 @@ impl Regression {
     /// columns the exact means over the pair of their values along the straight line from `ν_k`
     /// to `ν_{k+step}` ([`mean_tanh`], [`mean_product`]). A pair in which a wheel's speed
     /// changes by more than [`UNRESOLVED_FRACTION`]·ε in one tick within 3ε of zero is left out
-    /// ([`unresolved`]).
+    /// ([`Identification::unresolved`]).
     fn build(runs: &[&[LogRow]], g: &Geometry, step: usize) -> Self {
         let mut xs: Vec<[f64; N_THETA]> = Vec::new();
         let mut ys: Vec<f64> = Vec::new();

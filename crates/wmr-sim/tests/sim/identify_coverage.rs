@@ -8,7 +8,8 @@
 //! Before issue 27 a start from rest (a wheel crossing the Coulomb smoothing zone within one
 //! tick, which neither the regressor's mid-point tanh nor the plant's RK4 resolve) biased the
 //! estimates by tens of standard errors and the allowance `|θ(2T) − θ(T)|/3` did not bound it:
-//! on these cases the intervals of m and m_c d covered the truth in about half of them.
+//! over the 1000 cases of `identify_coverage` the intervals covered the truth in 56 % (I) to 90 %
+//! (c_L) of them; now 98.7–99.7 % (docs/identify.md §6).
 
 use std::path::PathBuf;
 use wmr_core::rng::SplitMix64;
@@ -73,8 +74,8 @@ fn case(g: &mut SplitMix64) -> String {
     )
 }
 
-/// Runs `n` cases from `seed`; returns (cases fitted, per parameter the cases covered), and
-/// panics with the report of the first miss if `show_miss`.
+/// Runs `n` cases from `seed`; returns (cases fitted, per parameter the cases covered). With
+/// `WMR_COVERAGE_VERBOSE` set, each miss is printed with its scenario.
 fn coverage(seed: u64, n: usize) -> (usize, Vec<(&'static str, usize)>) {
     let mut g = SplitMix64::new(seed);
     let mut fitted = 0;
