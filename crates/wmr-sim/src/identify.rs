@@ -16,7 +16,25 @@
 //!
 //! **Differencing** (as [`crate::train::Difference::Midpoint`]): tick `k` gives
 //! `ν̇ ≈ (ν_{k+1} − ν_k)/T` paired with the torque `τ_k` held over it (zero-order hold, §8), and
-//! the velocity-dependent columns at the mid-point velocity `(ν_k + ν_{k+1})/2`: O(T²) accurate.
+//! each velocity-dependent column is its exact mean over the tick along the straight line from
+//! `ν_k` to `ν_{k+1}`: the viscous columns the mid-point speed, the Coriolis columns
+//! `(2 p_k q_k + p_k q_{k+1} + p_{k+1} q_k + 2 p_{k+1} q_{k+1})/6` for the products `ω²`, `vω`, the
+//! Coulomb columns `ε (ln cosh(φ̇_{k+1}/ε) − ln cosh(φ̇_k/ε))/(φ̇_{k+1} − φ̇_k)`. What remains is
+//! the curvature of `ν(t)` within the tick: O(T²). A tick in which a wheel's speed crosses the
+//! smoothing zone faster than the tick resolves (a change of more than
+//! [`UNRESOLVED_FRACTION`]·ε within 3ε of zero: a start from rest, a fast reversal) is left out
+//! ([`Identification::unresolved`]): over it neither the straight line nor a plant's own RK4
+//! step represent the friction impulse.
+//!
+//! *Issue 27 §6.* Before, the Coulomb column was `tanh` of the mid-point speed and such ticks
+//! were kept. On a robot the tool had not seen (platform 23.5 kg, I_c 0.71 kg m², friction
+//! 0.05 / 0.2, a 20-s figure-eight from rest, `kinematic_pd`) the first tick alone — the wheels
+//! from 0 to 0.94 rad/s with ε = 0.1, where RK4's friction impulse is 10 % short of the exact
+//! one — put a 0.03 N m error on one equation and biased m by −2.4·10⁻⁴ kg: the interval
+//! [23.49960, 23.49992] of the platform mass missed 23.5, as did those of d and I_c. That error
+//! does not scale as T² (the crossing takes one tick at any T), so the allowance below, then
+//! `|θ̂_{2T} − θ̂_T|/3`, did not bound it. Now m_c = 23.499994 ∈ [23.49968, 23.50031]
+//! (`docs/identify.md` §2).
 //!
 //! **Solution**: ordinary least squares on the stacked `2N × 7` system, columns scaled to unit
 //! norm, by Householder QR (the normal equations would square the condition number); the SVD of
@@ -28,8 +46,14 @@
 //! with contiguous time blocks as clusters, and the critical value is Student's `t` with `G − 1`
 //! degrees of freedom (`G` blocks). To it is added an allowance for the discretisation bias
 //! (which no residual-based estimate sees, being a smooth error correlated with the regressor):
-//! the fit is repeated at twice the step, and `|θ̂_{2T} − θ̂_T|/3` (Richardson: the bias is
-//! O(T²)) widens each interval. Derived quantities (m, I, m_c, d, I_c) by the delta method.
+//! the fit is repeated at twice the step, and `|θ̂_{2T} − θ̂_T|` widens each interval. For a bias
+//! `β T²` that is `3|β| T²`, three times Richardson's estimate `|θ̂_{2T} − θ̂_T|/3` of it; with
+//! Richardson's estimate itself the truth sits at the edge of a noise-free interval, and over
+//! random robots and runs the intervals of I_c covered it in 95.5 % of 400 cases, of the wheels'
+//! viscous friction in 97 % (the bias is O(T²) only asymptotically: a fast torque change makes
+//! the 2T fit's error more, never less, than 4 times the T fit's). With `|θ̂_{2T} − θ̂_T|`:
+//! 98.75–100 % (test `identify_coverage`). Derived quantities (m, I, m_c, d, I_c) by the delta
+//! method.
 
 use crate::log::LogRow;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
@@ -72,7 +96,7 @@ pub struct Estimate {
     pub std_error: f64,
     /// 95 % confidence interval.
     pub ci95: [f64; 2],
-    /// Allowance for the discretisation bias (Richardson estimate `|θ̂_{2T} − θ̂_T|/3`, through
+    /// Allowance for the discretisation bias (`|θ̂_{2T} − θ̂_T|`, three times Richardson's estimate, through
     /// the delta method for derived quantities), same unit; included in `ci95`, which is
     /// `value ± (t·std_error + bias_allowance)`. Zero when the allowance is off.
     pub bias_allowance: f64,
@@ -115,6 +139,11 @@ pub struct Identification {
     /// Pairs of consecutive rows skipped (non-increasing time, e.g. where logs were
     /// concatenated, or non-finite values).
     pub skipped: usize,
+    /// Pairs of consecutive rows left out because a wheel's speed crossed the Coulomb
+    /// smoothing zone faster than the tick resolves (more than [`UNRESOLVED_FRACTION`]·ε in one
+    /// tick within 3ε of zero; a start from rest is one): the friction impulse of such a tick is
+    /// not what the model's integral over the tick gives (module docs).
+    pub unresolved: usize,
     /// How the intervals were computed, in words.
     pub interval_method: String,
 }
@@ -173,7 +202,8 @@ pub struct IdentifySettings {
     /// Largest accepted condition number of the column-scaled regressor; above it the fit
     /// fails with [`IdentifyError::NotExcited`]. Default 1e5.
     pub max_condition: f64,
-    /// Widen the intervals by the Richardson estimate of the discretisation bias. Default true.
+    /// Widen the intervals by `|θ̂_{2T} − θ̂_T|`, a bound of the discretisation bias (three times
+    /// Richardson's estimate of it; module docs). Default true.
     pub bias_allowance: bool,
 }
 
@@ -263,11 +293,12 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
     let cov = sol.xtx_inv * meat * sol.xtx_inv * small;
     let t_crit = t975(n_blocks.saturating_sub(1).max(1));
 
-    // Discretisation-bias allowance: the same fit at twice the step (Richardson, O(T²)).
+    // Discretisation-bias allowance: the same fit at twice the step; for a bias O(T²) the
+    // difference is three times the fine fit's bias (module docs).
     let bias = if settings.bias_allowance {
         let coarse = Regression::build(runs, &g, 2);
         match coarse.solve(f64::INFINITY) {
-            Ok(c) if coarse.ticks.len() >= MIN_SAMPLES => (c.theta - sol.theta) / 3.0,
+            Ok(c) if coarse.ticks.len() >= MIN_SAMPLES => c.theta - sol.theta,
             _ => {
                 warnings.push("the fit at twice the step failed: no discretisation-bias allowance in the intervals".into());
                 Vec7::zeros()
@@ -389,7 +420,7 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
         sig(block),
         n_blocks.saturating_sub(1).max(1),
         sig(t_crit),
-        if settings.bias_allowance { ", plus a discretisation-bias allowance |θ(2T) − θ(T)|/3" } else { "" }
+        if settings.bias_allowance { ", plus a discretisation-bias allowance |θ(2T) − θ(T)|" } else { "" }
     );
     Ok(Identification {
         model,
@@ -404,6 +435,7 @@ pub fn fit_with(runs: &[&[LogRow]], geometry: &RobotParams, settings: &IdentifyS
         block_duration: block,
         t_critical: t_crit,
         skipped: fine.skipped,
+        unresolved: fine.unresolved,
         interval_method,
     })
 }
@@ -457,6 +489,46 @@ struct Regression {
     y: DVector<f64>,
     ticks: Vec<Tick>,
     skipped: usize,
+    unresolved: usize,
+}
+
+/// A tick in which a wheel's speed changes by more than this fraction of the Coulomb smoothing
+/// ε, within 3ε of zero, is left out of the regression ([`Identification::unresolved`]).
+pub const UNRESOLVED_FRACTION: f64 = 0.25;
+
+/// Whether a wheel whose speed goes from `a` to `b` (rad/s) in one tick crosses the Coulomb
+/// smoothing zone too fast for the tick to resolve it: it changes by more than
+/// [`UNRESOLVED_FRACTION`]·ε and comes within 3ε of zero (changes sign, or starts or ends within
+/// 3ε). Over such a tick `tanh(φ̇/ε)` is far from linear in time, so neither the straight-line
+/// mean of the regressor nor a plant's own integration of the step (RK4 samples it at four
+/// points) represent the friction impulse accurately: measured, the first tick of a start from
+/// rest (φ̇ from 0 to 0.94 rad/s with ε = 0.1) has an RK4 friction impulse 10 % below the exact
+/// one, and that one equation biased m by 10⁻⁵ relative — 30 standard errors.
+fn unresolved(a: f64, b: f64, eps: f64) -> bool {
+    (b - a).abs() > UNRESOLVED_FRACTION * eps && (a.signum() != b.signum() || a.abs().min(b.abs()) < 3.0 * eps)
+}
+
+/// The mean of `tanh(φ̇/ε)` over a tick in which `φ̇` goes linearly from `a` to `b`:
+/// `ε (ln cosh(b/ε) − ln cosh(a/ε)) / (b − a)`. With `ln cosh x = |x| − ln 2 + ln(1 + e^{−2|x|})`
+/// the difference is taken in two parts (the first exact, the second at most ln 2), so the
+/// saturated wheel (|φ̇| ≫ ε) gets ±1 to rounding; for a change below 10⁻⁴ ε, the mid-point
+/// expansion `tanh x̄ − tanh x̄ (1 − tanh² x̄) h²/12` (error O(h⁴)).
+fn mean_tanh(a: f64, b: f64, eps: f64) -> f64 {
+    let (xa, xb) = (a / eps, b / eps);
+    let h = xb - xa;
+    if h.abs() < 1e-4 {
+        let t = libm::tanh(0.5 * (xa + xb));
+        return t - t * (1.0 - t * t) * h * h / 12.0;
+    }
+    let tail = |x: f64| libm::log1p(libm::exp(-2.0 * x.abs()));
+    ((xb.abs() - xa.abs()) + (tail(xb) - tail(xa))) / h
+}
+
+/// The mean of `p(s) q(s)` over `s ∈ [0, 1]` for `p`, `q` linear from `pa`, `qa` to `pb`, `qb`:
+/// `(2 pa qa + pa qb + pb qa + 2 pb qb)/6` (exact; the mid-point product misses
+/// `(pb − pa)(qb − qa)/12`).
+fn mean_product(pa: f64, pb: f64, qa: f64, qb: f64) -> f64 {
+    (2.0 * pa * qa + pa * qb + pb * qa + 2.0 * pb * qb) / 6.0
 }
 
 struct Solution {
@@ -471,12 +543,19 @@ fn finite_row(r: &LogRow) -> bool {
 
 impl Regression {
     /// Pairs rows `k` and `k + step`; the torque is the time-weighted mean of the torques held
-    /// in between (exact for the integral of `B̄τ` under zero-order hold).
+    /// in between (exact for the integral of `B̄τ` under zero-order hold), the velocity-dependent
+    /// columns the exact means over the pair of their values along the straight line from `ν_k`
+    /// to `ν_{k+step}` ([`mean_tanh`], [`mean_product`]). A pair in which a wheel's speed
+    /// changes by more than [`UNRESOLVED_FRACTION`]·ε in one tick within 3ε of zero is left out
+    /// ([`Identification::unresolved`]).
     fn build(runs: &[&[LogRow]], g: &Geometry, step: usize) -> Self {
         let mut xs: Vec<[f64; N_THETA]> = Vec::new();
         let mut ys: Vec<f64> = Vec::new();
         let mut ticks = Vec::new();
         let mut skipped = 0;
+        let mut unresolved_pairs = 0;
+        let (r, l, eps) = (g.r, g.l, g.eps);
+        let wheels = |nu: [f64; 2]| ((nu[0] + l * nu[1]) / r, (nu[0] - l * nu[1]) / r);
         for (run, rows) in runs.iter().enumerate() {
             let mut k = 0;
             while k + step < rows.len() {
@@ -485,6 +564,14 @@ impl Regression {
                 if !ok {
                     skipped += 1;
                     k += 1;
+                    continue;
+                }
+                if w.windows(2).any(|p| {
+                    let ((ra, la), (rb, lb)) = (wheels(p[0].nu), wheels(p[1].nu));
+                    unresolved(ra, rb, eps) || unresolved(la, lb, eps)
+                }) {
+                    unresolved_pairs += 1;
+                    k += step;
                     continue;
                 }
                 let (a, b) = (&w[0], &w[step]);
@@ -496,11 +583,12 @@ impl Regression {
                     }
                 }
                 let (vd, wd) = ((b.nu[0] - a.nu[0]) / dt, (b.nu[1] - a.nu[1]) / dt);
-                let (v, om) = (0.5 * (a.nu[0] + b.nu[0]), 0.5 * (a.nu[1] + b.nu[1]));
-                let (r, l, eps) = (g.r, g.l, g.eps);
-                let (pr, pl) = ((v + l * om) / r, (v - l * om) / r);
-                let right = [0.5 * r * vd, 0.5 * r * wd / l, 0.5 * r * (-om * om + v * om / l), pr, libm::tanh(pr / eps), 0.0, 0.0];
-                let left = [0.5 * r * vd, -0.5 * r * wd / l, 0.5 * r * (-om * om - v * om / l), 0.0, 0.0, pl, libm::tanh(pl / eps)];
+                let ([va, wa], [vb, wb]) = (a.nu, b.nu);
+                let (w2, vw) = (mean_product(wa, wb, wa, wb), mean_product(va, vb, wa, wb));
+                let ((ra, la), (rb, lb)) = (wheels(a.nu), wheels(b.nu));
+                let (pr, pl) = (0.5 * (ra + rb), 0.5 * (la + lb));
+                let right = [0.5 * r * vd, 0.5 * r * wd / l, 0.5 * r * (-w2 + vw / l), pr, mean_tanh(ra, rb, eps), 0.0, 0.0];
+                let left = [0.5 * r * vd, -0.5 * r * wd / l, 0.5 * r * (-w2 - vw / l), 0.0, 0.0, pl, mean_tanh(la, lb, eps)];
                 if right.iter().chain(&left).all(|x| x.is_finite()) {
                     xs.push(right);
                     xs.push(left);
@@ -513,7 +601,7 @@ impl Regression {
             }
         }
         let x = DMatrix::from_fn(xs.len(), N_THETA, |i, j| xs[i][j]);
-        Self { x, y: DVector::from_vec(ys), ticks, skipped }
+        Self { x, y: DVector::from_vec(ys), ticks, skipped, unresolved: unresolved_pairs }
     }
 
     /// OLS by Householder QR of the column-scaled regressor.
@@ -732,10 +820,11 @@ impl Identification {
     pub fn report_text(&self) -> String {
         let mut s = String::new();
         s.push_str(&format!(
-            "{} samples ({} equations), {} skipped pairs; Coulomb smoothing ε = {} rad/s (fixed)\n",
+            "{} samples ({} equations), {} skipped pairs, {} left out (a wheel crossing the smoothing zone within a tick); Coulomb smoothing ε = {} rad/s (fixed)\n",
             self.samples,
             2 * self.samples,
             self.skipped,
+            self.unresolved,
             sig(self.smoothing)
         ));
         s.push_str(&format!("residual RMS: right {} N m, left {} N m\n", sig(self.rmse[0]), sig(self.rmse[1])));
