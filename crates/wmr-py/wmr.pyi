@@ -215,6 +215,7 @@ def compare(
     seed: int = 1,
     sweep_replicates: int = 3,
     extra_rows: bool = True,
+    failure_share: float = 0.05,
     figures: bool = True,
     logs: str = "decimated",
     cache: StrPath = ".wmr-cache",

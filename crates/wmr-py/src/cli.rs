@@ -212,12 +212,14 @@ impl Study {
 /// three) as a population of `replicates` paired replicates with every controller, the gain
 /// sweeps, three-outcome verdicts, and (unless `figures=False`) figures and report.html.
 ///
+/// `failure_share`: the share of the replicates by which one controller's failed runs must
+/// exceed the other's to decide a comparison (docs/study.md, "Failed runs count").
 /// `out`: the output folder (must be absent or empty unless `force`); None: a temporary folder,
 /// removed with the returned `wmr.Study`. `logs`: per-run CSVs under runs/ (`"decimated"`,
 /// `"full"` or `"none"`). Runs without the GIL, on every core (RAYON_NUM_THREADS).
 #[pyfunction]
 #[pyo3(signature = (scenarios = None, out = None, *, replicates = 20, seed = 1, sweep_replicates = 3, extra_rows = true,
-    figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
+    failure_share = wmr_sim::stats::FAILURE_SHARE, figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
     allow_long = false, allow_large_logs = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn compare(
@@ -228,6 +230,7 @@ pub fn compare(
     seed: u64,
     sweep_replicates: u64,
     extra_rows: bool,
+    failure_share: f64,
     figures: bool,
     logs: &str,
     cache: PathBuf,
@@ -246,6 +249,7 @@ pub fn compare(
     opt(&mut args, "--replicates", Some(replicates));
     opt(&mut args, "--seed", Some(seed));
     opt(&mut args, "--sweep-replicates", Some(sweep_replicates));
+    opt(&mut args, "--failure-share", Some(failure_share));
     opt(&mut args, "--logs", Some(logs));
     flag(&mut args, "--no-extra-rows", !extra_rows);
     flag(&mut args, "--no-figures", !figures);
