@@ -146,7 +146,10 @@ pub fn render_report(report: &Report, report_dir: Option<&Path>) -> Result<Strin
     h.push_str("</header>\n<main>\n");
     verdicts(&mut h, &report.verdicts);
     if let Some(f) = &report.pareto {
-        h.push_str("<section id=\"pareto\">\n<h2>Accuracy against effort</h2>\n");
+        h.push_str(
+            "<section id=\"pareto\">\n<h2>Accuracy against effort</h2>\n<p class=\"muted\">Each point is the mean of the gain \
+             sweep's first replicates, without an interval: an indication of what more effort buys, not part of any verdict.</p>\n",
+        );
         figure(&mut h, "pareto", f, report_dir)?;
         h.push_str("</section>\n");
     }
@@ -448,7 +451,7 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
         figure(h, &i.to_string(), f, report_dir)?;
     }
     if !(sc.budget.headers.is_empty() && sc.budget.rows.is_empty()) {
-        h.push_str("<h3>At the common effort budget</h3>\n");
+        h.push_str("<h3>At the common effort budget (an indication: gain-sweep means, no interval)</h3>\n");
         table(h, "budget", &sc.budget.headers, &sc.budget.rows);
     }
 

@@ -69,7 +69,7 @@ fn verdicts() -> Vec<Verdict> {
             comparisons: vec![
                 comparison("computed_torque", 0.01, 0.02, Outcome::Reproduced),
                 comparison("kinematic_pd", 1.9e-7, 2.0e-6, Outcome::Inconclusive),
-                comparison("nn_untrained", 0.05, 0.01, Outcome::Refuted),
+                Comparison { subject_completed: 7, by_failures: true, ..comparison("nn_untrained", 0.05, 0.01, Outcome::Refuted) },
             ],
         },
         Verdict { claim: "NN rejects disturbances".into(), outcome: Outcome::Refuted, evidence: "no".into(), ..Default::default() },
@@ -103,16 +103,19 @@ fn report_has_every_section_and_is_self_contained() {
         "<b>Setup.</b>",
         "20 replicates, paired",
         "<details><summary>3 paired comparisons: 1 reproduced, 1 refuted, 1 inconclusive</summary>",
-        // The comparison rows: labels, means, difference, interval, margin, n, outcome, effort.
+        // The comparison rows: labels, means, difference, interval, margin, completions, n,
+        // outcome, effort.
         "<td>circle</td><td>NN inverse model</td><td>backstepping CT</td><td class=\"num\">0.01000</td><td class=\"num\">0.02000</td>\
-         <td class=\"num\">-0.01000</td><td class=\"num\">95 %: [-0.01200, -0.008000]</td><td class=\"num\">0.001000</td><td class=\"num\">20</td>\
-         <td class=\"verdict reproduced\">✓ reproduced</td><td>holds at 60 N²m²s</td>",
+         <td class=\"num\">-0.01000</td><td class=\"num\">95 %: [-0.01200, -0.008000]</td><td class=\"num\">0.001000</td><td class=\"num\">20 / 20, 20 / 20</td>\
+         <td class=\"num\">20</td><td class=\"verdict reproduced\">✓ reproduced</td><td>holds at 60 N²m²s</td>",
         // Sub-millimetre means in scientific notation, never 0.0000.
         "<td class=\"num\">1.90e-7</td><td class=\"num\">2.00e-6</td><td class=\"num\">-1.81e-6</td><td class=\"num\">95 %: [-2.17e-6, -1.45e-6]</td>",
         "<td>NN untrained</td>",
+        // A comparison decided by failed runs says so, with the completions.
+        "<td class=\"num\">7 / 20, 20 / 20</td><td class=\"num\">20</td><td class=\"verdict refuted\">✗ refuted (by failed runs)</td>",
         "<h3>Across the replicates</h3>",
         "<th>mean [m]</th>",
-        "<h3>At the common effort budget</h3>",
+        "<h3>At the common effort budget (an indication: gain-sweep means, no interval)</h3>",
         "<th>error at 60 N²m²s [m]</th>",
         "id=\"fig-0-boxplots\"",
         "id=\"pareto\"",
