@@ -31,6 +31,7 @@ mod animation;
 mod bag;
 mod cmd_bench;
 mod cmd_compare;
+mod cmd_envelope;
 mod cmd_identify;
 mod cmd_run;
 mod cmd_sweep;
@@ -75,6 +76,9 @@ enum Command {
     /// Reproduce the seed study (built-in scenarios, or the given ones): all controllers, metrics,
     /// figures and an HTML report.
     Compare(cmd_compare::Args),
+    /// The study's robustness envelope: which changes to the scenarios (named variants of
+    /// key-path edits) flip which verdict (docs/envelope.md).
+    Envelope(cmd_envelope::Args),
     /// Train the NN inverse model offline from excitation runs or logged CSVs.
     Train(cmd_train::Args),
     /// Identify the robot's dynamic parameters (m, I, m_c d, wheel friction) from logged runs.
@@ -184,6 +188,7 @@ fn dispatch(cli: Cli, registry: &Registry) -> Result<Outcome, CliError> {
             cmd_run::run(&scenario, &out, force, cmd_run::Limits { allow_large_logs, allow_long }, quiet, &animation, registry)
         }
         Command::Compare(a) => cmd_compare::main(a, registry),
+        Command::Envelope(a) => cmd_envelope::main(a, registry),
         Command::Train(a) => cmd_train::main(a, registry),
         Command::Identify(a) => cmd_identify::main(a, registry),
         Command::Bench(a) => cmd_bench::main(a, registry),

@@ -49,6 +49,7 @@
 
 pub mod animation;
 mod data;
+pub mod envelope;
 mod figures;
 mod html;
 mod study;

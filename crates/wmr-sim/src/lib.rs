@@ -13,7 +13,7 @@
 //!   ([`disturbance`]), log rows ([`log`]), stored references ([`mod@reference`], [`spline`],
 //!   [`sampled`]) and logged-command playback ([`open_loop`]);
 //! - **study tools** — runs of a scenario ([`runner`]), metrics ([`metrics`]), the seed study
-//!   ([`study`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
+//!   ([`study`]) and its robustness envelope ([`envelope`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
 //!   ([`train`], [`weights`]), and the work estimates that guard every long job ([`work`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -22,6 +22,7 @@ pub mod build;
 pub mod diag;
 pub mod disturbance;
 pub mod edit;
+pub mod envelope;
 pub mod error;
 pub mod experiment;
 pub mod identify;
