@@ -222,10 +222,7 @@ fn grid(variants: &[Variant], claims: &[String], rows: &[Row], settings: &StudyS
         cells: variants
             .iter()
             .map(|v| {
-                claims
-                    .iter()
-                    .map(|c| row_of(rows, &v.name, c).map(|r| figure::Cell { outcome: r.outcome, text: cell_text(r) }))
-                    .collect()
+                claims.iter().map(|c| row_of(rows, &v.name, c).map(|r| figure::Cell { outcome: r.outcome, text: cell_text(r) })).collect()
             })
             .collect(),
         note: "n/m: comparisons with the claim's outcome / all comparisons of the claim (docs/envelope.md)".into(),

@@ -103,7 +103,8 @@ impl Drawing for Grid {
                 let (bg, fg) = cell.map_or((Rgb(0xf4, 0xf4, 0xf4), Rgb(0x66, 0x66, 0x66)), |c| colours(c.outcome));
                 root.draw(&Rectangle::new([(x, y), (x + CELL_W, y + CELL_H)], rgb(bg).filled())).map_err(err)?;
                 root.draw(&Rectangle::new([(x, y), (x + CELL_W, y + CELL_H)], grid_line.stroke_width(1))).map_err(err)?;
-                let (first, second) = cell.map_or(("—".to_string(), String::new()), |c| (word(c.outcome).to_string(), printable(&c.text, 30)));
+                let (first, second) =
+                    cell.map_or(("—".to_string(), String::new()), |c| (word(c.outcome).to_string(), printable(&c.text, 30)));
                 let fg = rgb(fg);
                 let style = font(15.0).color(&fg).pos(centre);
                 let mid = x + CELL_W / 2;

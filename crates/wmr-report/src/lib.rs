@@ -13,6 +13,8 @@
 //!   error-magnified x–y panel; [`FigureOptions`]).
 //! - [`write_boxplots`] and [`write_pareto`] draw the population study's figures: metrics across
 //!   replicates as box plots, and tracking error against control effort over gain sweeps.
+//! - [`envelope`] draws the robustness envelope of `wmr envelope`: a claim × variant grid of
+//!   the verdicts' outcomes, and its self-contained page.
 //! - [`write_report`] writes one HTML file with no external resources: verdicts with their
 //!   outcomes and paired comparisons, the Pareto figure, per-scenario
 //!   parameters, robot-vs-model differences, metrics, run statuses, the figures (SVG embedded as

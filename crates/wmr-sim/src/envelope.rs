@@ -142,7 +142,8 @@ pub struct Variant {
     pub name: String,
     /// What it changes, in words.
     pub description: String,
-    /// The edits: every `unset`, then every `set`, each in the order written.
+    /// The edits: every `unset` in the order written, then every `set` in key order (they do
+    /// not overlap, so their order does not matter).
     pub edits: Vec<Edit>,
     /// The file that defines it (`builtin:variants` for the built-in ones).
     #[serde(skip)]

@@ -5,6 +5,7 @@ mod animation_cli;
 mod bag_cli;
 mod cli;
 mod docs_commands;
+mod envelope_cli;
 mod extend;
 mod identify_cli;
 mod logs_cli;

@@ -1,0 +1,193 @@
+//! `wmr envelope` end to end: its files, a variant's edits taking effect, bad variants files,
+//! and the same bytes with one and two worker threads. Small (a 3 s scenario, 2 replicates, two
+//! variants): a few seconds. The default envelope (six variants of the three study scenarios,
+//! 20 replicates) is the ignored test at the end.
+
+use crate::{files_under, wmr};
+
+fn tmpdir(tag: &str) -> crate::TestDir {
+    crate::TestDir::new(&format!("envelope-cli-{tag}"))
+}
+
+/// A short scenario with the study's kind of model error (payload and friction unmodelled) and
+/// the seed's three controllers.
+const TINY: &str = r#"name = "tiny"
+[simulation]
+duration = 3.0
+plant_step = 0.001
+control_period = 0.001
+[robot]
+platform_mass = 25.0
+[robot.friction]
+viscous = 0.04
+coulomb = 0.15
+[model]
+platform_mass = 17.0
+[model.friction]
+viscous = 0.0
+coulomb = 0.0
+[initial]
+pose = [0.0, -0.5, 0.5236]
+[reference]
+kind = "line"
+speed = 0.5
+[[controller]]
+kind = "kinematic_pd"
+[[controller]]
+kind = "computed_torque"
+[[controller]]
+kind = "nn"
+"#;
+
+fn read(p: &std::path::Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn envelope_writes_its_files_applies_the_edits_and_is_the_same_with_any_thread_count() {
+    let dir = tmpdir("small");
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    let run = |out: &str, threads: &str| {
+        let args = [
+            "envelope",
+            "tiny.toml",
+            "--replicates",
+            "2",
+            "--sweep-replicates",
+            "0",
+            "--variant",
+            "default",
+            "--variant",
+            "exact_model",
+            "--out",
+            out,
+            "--cache",
+            "cache",
+            "-j",
+            threads,
+        ];
+        let o = wmr(&args, &dir);
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert_eq!(o.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+        stdout
+    };
+    let stdout = run("one", "1");
+    let out = dir.join("one");
+    for f in ["envelope.csv", "envelope.json", "envelope.html", "figures/envelope.svg", "figures/envelope.png", "verdicts/default.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // The terminal table: a header with the claims, one line per variant.
+    assert!(stdout.lines().any(|l| l.starts_with("variant") && l.contains("claim_1")), "{stdout}");
+    assert!(stdout.lines().any(|l| l.starts_with("exact_model")), "{stdout}");
+
+    let csv = read(&out.join("envelope.csv"));
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(wmr_sim::envelope::CSV_HEADER));
+    let rows: Vec<&str> = lines.collect();
+    let per = |v: &str| rows.iter().filter(|l| l.starts_with(&format!("{v},"))).count();
+    assert!(per("default") >= 3 && per("default") == per("exact_model") && rows.len() == 2 * per("default"), "{csv}");
+    assert!(rows.iter().any(|l| l.starts_with("exact_model,unset model,")), "{csv}");
+
+    // The edit took effect: the scenario under `exact_model` has no model error, and the
+    // verdicts' setup and the claim about model error say so.
+    let json: serde_json::Value = serde_json::from_str(&read(&out.join("envelope.json"))).unwrap();
+    let variants = json["variants"].as_array().unwrap();
+    assert_eq!(variants.len(), 2);
+    assert!(variants[0]["setup"].as_str().unwrap().contains("model error: platform_mass 25"), "{}", variants[0]);
+    assert!(variants[1]["setup"].as_str().unwrap().contains("exact model"), "{}", variants[1]);
+    assert_eq!(variants[1]["edits"][0]["op"], "unset");
+    let v: serde_json::Value = serde_json::from_str(&read(&out.join("verdicts/exact_model.json"))).unwrap();
+    assert!(v[0]["setup"].as_str().unwrap().contains("exact model"), "{v}");
+    let json_rows = json["rows"].as_array().unwrap();
+    assert_eq!(json_rows.len(), rows.len());
+    let claim1 = |variant: &str| json_rows.iter().find(|r| r["variant"] == variant && r["claim"] == "claim_1").unwrap().clone();
+    assert!(claim1("default")["comparisons"].as_u64().unwrap() > 0);
+    assert_eq!(claim1("exact_model")["comparisons"], 0, "claim 1 is about model error; the exact model has none");
+    let d = &claim1("default")["details"][0];
+    assert_eq!(d["subject_completed"], 2, "{d}");
+    assert_eq!(d["replicates"], 2, "{d}");
+    let html = read(&out.join("envelope.html"));
+    assert!(html.contains("exact_model") && html.contains("data:image/svg+xml;base64,") && !html.contains("http"), "self-contained");
+
+    // Two threads: the same bytes (the cache is warm now, which must not matter either).
+    run("two", "2");
+    let two = dir.join("two");
+    for f in ["envelope.csv", "envelope.json", "verdicts/default.json", "verdicts/exact_model.json"] {
+        assert!(read(&out.join(f)) == read(&two.join(f)), "{f} differs between 1 and 2 threads");
+    }
+    let names = |d: &std::path::Path| files_under(d).iter().map(|p| p.strip_prefix(d).unwrap().to_path_buf()).collect::<Vec<_>>();
+    assert_eq!(names(&out), names(&two));
+}
+
+#[test]
+fn bad_variants_are_clear_errors_before_anything_runs() {
+    let dir = tmpdir("bad");
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "unknown scenario key",
+            "[[variant]]\nname = \"typo\"\n[variant.set]\nrobot.platform_mas = 30.0\n",
+            &["v.toml:4:1", "key `variant[0].set.robot.platform_mas` = 30.0", "platform_mass", "tiny"],
+        ),
+        (
+            "wrong type",
+            "[[variant]]\nname = \"heavy\"\n[variant.set]\nrobot.platform_mass = \"heavy\"\n",
+            &["v.toml:4:1", "variant[0].set.robot.platform_mass", "\"heavy\"", "a number [kg]"],
+        ),
+        (
+            "no such controller",
+            "[[variant]]\nname = \"k\"\n[variant.set]\ncontroller.pid.gains.k4 = [1.0, 1.0]\n",
+            &["v.toml:4:1", "controller entry named or of kind `pid`", "kinematic_pd, computed_torque, nn"],
+        ),
+        (
+            "unknown variant key",
+            "[[variant]]\nname = \"x\"\nsett = 1\n",
+            &["v.toml:3:1", "variant[0].sett", "one of name, description, unset, set"],
+        ),
+        (
+            "unset of a missing key",
+            "[[variant]]\nname = \"x\"\nunset = [\"robot.nope\"]\n",
+            &["v.toml:3:1", "variant[0].unset[0]", "robot.nope"],
+        ),
+        ("malformed", "[[variant]\n", &["v.toml:1", "valid TOML"]),
+        ("taken name", "[[variant]]\nname = \"default\"\n", &["v.toml", "\"default\"", "replace = true"]),
+    ];
+    for (case, text, want) in cases {
+        std::fs::write(dir.join("v.toml"), text).unwrap();
+        let o = wmr(&["envelope", "tiny.toml", "--replicates", "2", "--variants", "v.toml", "--out", "o", "--cache", "cache", "-q"], &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{case}: {err}");
+        for w in *want {
+            assert!(err.contains(w), "{case}: `{w}` not in: {err}");
+        }
+        assert!(!dir.join("o").exists(), "{case}: nothing is written");
+        assert!(!dir.join("cache").exists(), "{case}: nothing is trained");
+    }
+    let o = wmr(&["envelope", "tiny.toml", "--variant", "nope", "--out", "o", "-q"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("\"nope\"") && err.contains("exact_model") && err.contains("stiff_k4"), "{err}");
+}
+
+/// The default envelope: six variants of the three study scenarios at 20 replicates (about
+/// 3 min on two cores, cold cache). `.ci/run` runs it:
+/// `cargo test --release -p wmr-cli --test cli -- --ignored envelope_default`.
+#[test]
+#[ignore = "the default envelope (minutes): .ci/run runs it with --ignored"]
+fn envelope_default_runs_every_builtin_variant() {
+    let dir = tmpdir("default");
+    let o = wmr(&["envelope", "--out", "out", "--cache", "cache"], &dir);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let csv = read(&dir.join("out/envelope.csv"));
+    for v in ["default", "exact_model", "friction_unmodelled", "payload_unmodelled", "stiff_k4", "heavy_payload_strong_friction"] {
+        assert!(csv.lines().filter(|l| l.starts_with(&format!("{v},"))).count() >= 3, "{v}: {csv}");
+        assert!(stdout.lines().any(|l| l.starts_with(v)), "{v}: {stdout}");
+    }
+    // The envelope's reason to be: some change flips some verdict.
+    let json: serde_json::Value = serde_json::from_str(&read(&dir.join("out/envelope.json"))).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    let outcome = |v: &str, claim: &str| rows.iter().find(|r| r["variant"] == v && r["claim"] == claim).map(|r| r["outcome"].clone());
+    let flipped = ["exact_model", "stiff_k4"].iter().any(|v| outcome("default", "claim_2_untrained") != outcome(v, "claim_2_untrained"));
+    assert!(flipped, "{csv}");
+}
