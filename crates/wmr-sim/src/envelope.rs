@@ -43,7 +43,7 @@
 //! // A key the schema does not have names the file, the key and what was expected.
 //! let bad = parse_variants("[[variant]]\nname = \"x\"\n[variant.set]\nrobot.platform_mas = 1.0\n", "v.toml").unwrap();
 //! let e = apply(&bad.variants[0], &line).unwrap_err().to_string();
-//! assert!(e.starts_with("v.toml:4:1: key `variant[0].set.robot.platform_mas` = 1.0: expected"), "{e}");
+//! assert!(e.starts_with("v.toml:4:7: key `variant[0].set.robot.platform_mas` = 1.0: expected"), "{e}");
 //! ```
 
 use crate::diag::{key_path, Document, Seg};
@@ -717,7 +717,7 @@ mod tests {
             apply(&v.variants[0], &s).unwrap_err().to_string()
         };
         let e = one("[[variant]]\nname = \"a\"\n[variant.set]\nmodel.platform_mass = \"heavy\"\n");
-        assert!(e.contains("v.toml:4:1: key `variant[0].set.model.platform_mass` = \"heavy\"") && e.contains("a number"), "{e}");
+        assert!(e.contains("v.toml:4:7: key `variant[0].set.model.platform_mass` = \"heavy\"") && e.contains("a number"), "{e}");
         let e = one("[[variant]]\nname = \"a\"\n[variant.set]\nrobot.platform_mass = -3.0\n");
         assert!(e.contains("variant[0].set.robot.platform_mass") && e.contains("> 0"), "{e}");
         let e = one("[[variant]]\nname = \"a\"\n[variant.set]\ncontroller.pid.gains.k4 = [1.0, 1.0]\n");
