@@ -1,7 +1,7 @@
 //! `wmr envelope` end to end: its files, a variant's edits taking effect, bad variants files,
 //! and the same bytes with one and two worker threads. Small (a 3 s scenario, 2 replicates, two
 //! variants): a few seconds. The default envelope (six variants of the three study scenarios,
-//! 20 replicates) is the ignored test at the end.
+//! 20 replicates) is run by `.ci/run`, whose `wmr tables --check` compares it with docs/study.md.
 
 use crate::{files_under, wmr};
 
@@ -169,25 +169,44 @@ fn bad_variants_are_clear_errors_before_anything_runs() {
     assert!(err.contains("\"nope\"") && err.contains("exact_model") && err.contains("stiff_k4"), "{err}");
 }
 
-/// The default envelope: six variants of the three study scenarios at 20 replicates (6.4 min
-/// wall, 304 s CPU, on the shared two-core machine with a cold weights cache). `.ci/run` runs it:
-/// `cargo test --release -p wmr-cli --test cli -- --ignored envelope_default`.
+/// `wmr tables` on a small compare and envelope: it prints every block; `--check` fails (exit 1)
+/// on a stale document naming the line, `--update` rewrites only the marked blocks, after which
+/// `--check` passes; a folder that is not wmr's output is a clear error (exit 2).
 #[test]
-#[ignore = "the default envelope (minutes): .ci/run runs it with --ignored"]
-fn envelope_default_runs_every_builtin_variant() {
-    let dir = tmpdir("default");
-    let o = wmr(&["envelope", "--out", "out", "--cache", "cache"], &dir);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    let csv = read(&dir.join("out/envelope.csv"));
-    for v in ["default", "exact_model", "friction_unmodelled", "payload_unmodelled", "stiff_k4", "heavy_payload_strong_friction"] {
-        assert!(csv.lines().filter(|l| l.starts_with(&format!("{v},"))).count() >= 3, "{v}: {csv}");
-        assert!(stdout.lines().any(|l| l.starts_with(v)), "{v}: {stdout}");
+fn tables_regenerate_and_check_the_marked_blocks_of_a_document() {
+    let dir = tmpdir("tables");
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    let common = ["tiny.toml", "--replicates", "2", "--sweep-replicates", "0", "--no-figures", "-q", "--cache", "cache"];
+    let o = wmr(&[&["compare", "--out", "cmp", "--logs", "none"][..], &common[..]].concat(), &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wmr(&[&["envelope", "--out", "env", "--variant", "default", "--variant", "exact_model"][..], &common[..]].concat(), &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wmr(&["tables", "cmp", "--envelope", "env"], &dir);
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    for b in ["results", "verdicts", "comparisons", "envelope"] {
+        assert!(printed.contains(&format!("<!-- wmr tables: {b} -->")), "{b}: {printed}");
     }
-    // The envelope's reason to be: some change flips some verdict.
-    let json: serde_json::Value = serde_json::from_str(&read(&dir.join("out/envelope.json"))).unwrap();
-    let rows = json["rows"].as_array().unwrap();
-    let outcome = |v: &str, claim: &str| rows.iter().find(|r| r["variant"] == v && r["claim"] == claim).map(|r| r["outcome"].clone());
-    let flipped = ["exact_model", "stiff_k4"].iter().any(|v| outcome("default", "claim_2_untrained") != outcome(v, "claim_2_untrained"));
-    assert!(flipped, "{csv}");
+    assert!(printed.contains("| `claim_1` |") && printed.contains("`exact_model`") && printed.contains("2/2 vs 2/2"), "{printed}");
+    let doc = "# Notes\n\nKept.\n\n<!-- wmr tables: verdicts -->\n| stale |\n<!-- /wmr tables -->\n\nAlso kept.\n";
+    std::fs::write(dir.join("doc.md"), doc).unwrap();
+    let o = wmr(&["tables", "cmp", "--check", "doc.md"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("doc.md:6:") && err.contains("| stale |") && err.contains("--update doc.md"), "{err}");
+    let o = wmr(&["tables", "cmp", "--update", "doc.md"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let new = read(&dir.join("doc.md"));
+    assert!(
+        new.starts_with("# Notes\n\nKept.\n\n<!-- wmr tables: verdicts -->\n| verdict | outcome |")
+            && new.ends_with("<!-- /wmr tables -->\n\nAlso kept.\n"),
+        "{new}"
+    );
+    assert!(!new.contains("stale"));
+    let o = wmr(&["tables", "cmp", "--check", "doc.md"], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wmr(&["tables", "nowhere"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("nowhere") && err.contains("verdicts.json") && err.contains("output folder of wmr"), "{err}");
 }
