@@ -128,37 +128,43 @@ fn s<'a>(v: &'a Value, key: &str) -> &'a str {
 fn results(stats: &[Value]) -> String {
     let headline = wmr_sim::experiment::HEADLINE;
     let effort = wmr_sim::experiment::EFFORT;
-    let mut scenarios: Vec<&str> = Vec::new();
-    let mut rows: Vec<&str> = Vec::new();
-    for r in stats {
-        if !scenarios.contains(&s(r, "scenario")) {
-            scenarios.push(s(r, "scenario"));
-        }
-        if !rows.contains(&s(r, "controller")) {
-            rows.push(s(r, "controller"));
-        }
-    }
     let find = |sc: &str, c: &str, m: &str| {
         stats.iter().find(|r| s(r, "scenario") == sc && s(r, "controller") == c && s(r, "metric") == m).map(|r| &r["stats"])
     };
-    let mut t = String::from("| row |");
-    for sc in &scenarios {
-        let _ = write!(t, " `{sc}` |");
+    grid("row", &distinct(stats, "controller"), &distinct(stats, "scenario"), |c, sc| match (find(sc, c, headline), find(sc, c, effort)) {
+        (Some(e), Some(w)) if !e.is_null() => {
+            format!("{} ± {} / {} (n = {})", num(f(e, "mean")), num(f(e, "std")), num(f(w, "mean")), f(e, "n").unwrap_or(0.0))
+        }
+        (Some(_), _) => "no completed run".into(),
+        _ => "–".into(),
+    })
+}
+
+/// The distinct values of `key` in `items`, in order of first appearance.
+fn distinct<'a>(items: &'a [Value], key: &str) -> Vec<&'a str> {
+    let mut out: Vec<&str> = Vec::new();
+    for x in items {
+        if !out.contains(&s(x, key)) {
+            out.push(s(x, key));
+        }
+    }
+    out
+}
+
+/// A Markdown table with one row per `rows` entry (first column `corner`) and one column per
+/// `columns` entry (names in backticks), each cell `cell(row, column)`.
+fn grid(corner: &str, rows: &[&str], columns: &[&str], cell: impl Fn(&str, &str) -> String) -> String {
+    let mut t = format!("| {corner} |");
+    for c in columns {
+        let _ = write!(t, " `{c}` |");
     }
     t.push_str("\n|---|");
-    t.push_str(&"---|".repeat(scenarios.len()));
+    t.push_str(&"---|".repeat(columns.len()));
     t.push('\n');
-    for c in rows {
-        let _ = write!(t, "| `{c}` |");
-        for sc in &scenarios {
-            let cell = match (find(sc, c, headline), find(sc, c, effort)) {
-                (Some(e), Some(w)) if !e.is_null() => {
-                    format!("{} ± {} / {} (n = {})", num(f(e, "mean")), num(f(e, "std")), num(f(w, "mean")), f(e, "n").unwrap_or(0.0))
-                }
-                (Some(_), _) => "no completed run".into(),
-                _ => "–".into(),
-            };
-            let _ = write!(t, " {cell} |");
+    for r in rows {
+        let _ = write!(t, "| `{r}` |");
+        for c in columns {
+            let _ = write!(t, " {} |", cell(r, c));
         }
         t.push('\n');
     }
@@ -270,42 +276,19 @@ fn comparisons(verdicts: &[Value]) -> String {
 /// `variant`, `claim` and `outcome`).
 fn envelope_table(env: &Value) -> Result<String, String> {
     let rows = env.get("rows").and_then(Value::as_array).ok_or("no `rows` list (expected what wmr envelope writes)")?;
-    let mut variants: Vec<&str> = Vec::new();
-    let mut claims: Vec<&str> = Vec::new();
-    for r in rows {
-        if !variants.contains(&s(r, "variant")) {
-            variants.push(s(r, "variant"));
-        }
-        if !claims.contains(&s(r, "claim")) {
-            claims.push(s(r, "claim"));
-        }
-    }
-    let mut t = String::from("| variant |");
-    for c in &claims {
-        let _ = write!(t, " `{c}` |");
-    }
-    t.push_str("\n|---|");
-    t.push_str(&"---|".repeat(claims.len()));
-    t.push('\n');
-    for v in variants {
-        let _ = write!(t, "| `{v}` |");
-        for c in &claims {
-            let cell = rows.iter().find(|r| s(r, "variant") == v && s(r, "claim") == *c).map_or("–".to_string(), |r| {
-                let deciding = r.get("deciding").and_then(Value::as_array).map_or(String::new(), |d| {
-                    let d: Vec<&str> = d.iter().filter_map(Value::as_str).collect();
-                    if d.is_empty() || s(r, "outcome") == "reproduced" {
-                        String::new()
-                    } else {
-                        format!(" ({})", d.join("; "))
-                    }
-                });
-                format!("{}{deciding}", outcome_word(s(r, "outcome")))
+    Ok(grid("variant", &distinct(rows, "variant"), &distinct(rows, "claim"), |v, c| {
+        rows.iter().find(|r| s(r, "variant") == v && s(r, "claim") == c).map_or("–".to_string(), |r| {
+            let deciding = r.get("deciding").and_then(Value::as_array).map_or(String::new(), |d| {
+                let d: Vec<&str> = d.iter().filter_map(Value::as_str).collect();
+                if d.is_empty() || s(r, "outcome") == "reproduced" {
+                    String::new()
+                } else {
+                    format!(" ({})", d.join("; "))
+                }
             });
-            let _ = write!(t, " {cell} |");
-        }
-        t.push('\n');
-    }
-    Ok(t)
+            format!("{}{deciding}", outcome_word(s(r, "outcome")))
+        })
+    }))
 }
 
 /// `doc` with every known block's body replaced, and the names replaced.
