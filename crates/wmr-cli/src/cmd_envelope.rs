@@ -152,7 +152,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         let verdicts = experiment::verdicts(&studies, &settings);
         let scenarios: Vec<&LoadedScenario> = studies.iter().map(|s| &s.scenario).collect();
         setups.push(experiment::grouped_setups(&scenarios).join("; "));
-        rows.extend(envelope::rows(v, &studies, &verdicts, &settings));
+        rows.extend(envelope::rows(v, &verdicts, &settings));
         verdicts_of.push(verdicts);
     }
 

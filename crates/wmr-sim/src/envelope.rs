@@ -49,7 +49,7 @@
 use crate::diag::{key_path, Document, Seg};
 use crate::edit::{parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue};
-use crate::experiment::{ScenarioStudy, StudySettings, Verdict};
+use crate::experiment::{StudySettings, Verdict};
 use crate::scenario::{self, LoadedScenario};
 use crate::stats::Outcome;
 use serde::Serialize;
@@ -586,10 +586,7 @@ pub struct Row {
 }
 
 /// The rows of variant `v`: one per verdict, in the verdicts' order.
-pub fn rows(v: &Variant, studies: &[ScenarioStudy], verdicts: &[Verdict], settings: &StudySettings) -> Vec<Row> {
-    let completed = |scenario: &str, arm: &str| {
-        studies.iter().find(|s| s.scenario.scenario.name == scenario).and_then(|s| s.arm(arm)).map_or(0, |a| a.completed())
-    };
+pub fn rows(v: &Variant, verdicts: &[Verdict], settings: &StudySettings) -> Vec<Row> {
     verdicts
         .iter()
         .map(|vd| {
@@ -606,8 +603,8 @@ pub fn rows(v: &Variant, studies: &[ScenarioStudy], verdicts: &[Verdict], settin
                     ci_low: c.interval.map(|i| i.low),
                     ci_high: c.interval.map(|i| i.high),
                     margin: c.margin,
-                    subject_completed: completed(&c.scenario, &c.subject),
-                    opponent_completed: completed(&c.scenario, &c.opponent),
+                    subject_completed: c.completion.subject_completed,
+                    opponent_completed: c.completion.opponent_completed,
                     replicates: settings.replicates,
                 })
                 .collect();
