@@ -54,8 +54,9 @@ pub struct Args {
     /// Skip figures and the HTML report (CSV and metrics only).
     #[arg(long)]
     no_figures: bool,
-    /// Replicates per scenario (at least 2): each draws the start pose, the disturbance times
-    /// and sizes and the noise seed (docs/study.md).
+    /// Replicates per scenario (at least 2): each draws its true robot's unmodelled parts, the
+    /// reference's size and speed, the start pose, the disturbance times and sizes and the
+    /// noise seed (docs/study.md, "The population").
     #[arg(long, default_value_t = 20)]
     replicates: u64,
     /// Master seed of the replicates' draws.
@@ -684,10 +685,12 @@ fn summary(studies: &[ScenarioStudy], settings: &StudySettings, notes: &[String]
     let scenarios: Vec<&LoadedScenario> = studies.iter().map(|s| &s.scenario).collect();
     let scen: Vec<String> = experiment::grouped_setups(&scenarios).into_iter().map(|g| format!("{g}.")).collect();
     format!(
-        "Each scenario is a population of {} replicates (master seed {}) that draw the start pose, the disturbance times and sizes and \
-         the noise seed; every controller runs on the same replicates (a paired design). {}\n\n\
-         A claim counts only where the paired {} % interval of the difference (Student t, Bonferroni over the claim's comparisons) clears \
-         a margin of max({} mm, {} % of the opponent's mean). Metrics are defined in docs/metrics.md; 'after transient' excludes the first 20 % of each run; \
+        "Each scenario is a population of {} replicates (master seed {}) that draw the true robot's unmodelled parts (payload, \
+         friction), the reference's size and speed, the start pose, the disturbance times and sizes and the noise seed; the \
+         controllers' model and gains stay fixed, and every controller runs on the same replicates (a paired design). {}\n\n\
+         A claim holds at {} % family-wise: each comparison's paired interval of the difference (Student t, Bonferroni over the \
+         claim's comparisons) must clear a margin of max({} mm, {} % of the opponent's mean), and a controller that fails in more \
+         replicates than the other, by more than {} % of them, loses the comparison. Metrics are defined in docs/metrics.md; 'after transient' excludes the first 20 % of each run; \
          the figures show the scenarios as written (one run each).\n\n{}",
         settings.replicates,
         settings.seed,
@@ -695,6 +698,7 @@ fn summary(studies: &[ScenarioStudy], settings: &StudySettings, notes: &[String]
         100.0 * settings.confidence,
         1e3 * settings.margin.absolute,
         100.0 * settings.margin.relative,
+        100.0 * settings.failure_share,
         notes.join(" ")
     )
 }

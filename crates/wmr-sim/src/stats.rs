@@ -3,7 +3,7 @@
 //! a claim against a practical-significance margin.
 //!
 //! **Paired design.** Every controller of a study scenario runs on the same replicates (the
-//! same initial-pose offset, disturbance times and sizes, noise seed), so the comparison of two
+//! same drawn robot, reference, initial-pose offset, disturbance times and sizes, noise seed), so the comparison of two
 //! controllers uses the per-replicate differences `dᵢ = aᵢ − bᵢ`, which removes the variation
 //! the replicates share.
 //!
