@@ -1,6 +1,8 @@
 //! `wmr envelope` end to end: its files, a variant's edits taking effect, bad variants files,
-//! and the same bytes with one and two worker threads. Small (a 3 s scenario, 2 replicates, two
-//! variants): a few seconds. The default envelope (six variants of the three study scenarios,
+//! and the same bytes with one and two worker threads; `wmr tables`. The two tests that run
+//! studies are `#[ignore]`d to keep the README's test command inside its budget; `.ci/run` runs
+//! them (`cargo test --release -p wmr-cli --test cli -- --ignored`). Small (a 3 s scenario, 2
+//! replicates, two variants): a few seconds. The default envelope (six variants of the three study scenarios,
 //! 20 replicates) is run by `.ci/run`, whose `wmr tables --check` compares it with docs/study.md.
 
 use crate::{files_under, wmr};
@@ -44,6 +46,7 @@ fn read(p: &std::path::Path) -> String {
 }
 
 #[test]
+#[ignore = "runs the study six times (a few seconds): .ci/run runs it with --ignored"]
 fn envelope_writes_its_files_applies_the_edits_and_is_the_same_with_any_thread_count() {
     let dir = tmpdir("small");
     std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
@@ -173,6 +176,7 @@ fn bad_variants_are_clear_errors_before_anything_runs() {
 /// on a stale document naming the line, `--update` rewrites only the marked blocks, after which
 /// `--check` passes; a folder that is not wmr's output is a clear error (exit 2).
 #[test]
+#[ignore = "runs a compare and an envelope (a few seconds): .ci/run runs it with --ignored"]
 fn tables_regenerate_and_check_the_marked_blocks_of_a_document() {
     let dir = tmpdir("tables");
     std::fs::write(dir.join("tiny.toml"), TINY).unwrap();

@@ -69,6 +69,7 @@ fn issue27_an_nn_that_fails_in_every_replicate_is_refuted() {
 /// pairs left); `nn_other_robot` failing in 15 of 20 loses claim 2 (it was "reproduced" on
 /// n = 5); one failure of 20 is within the 5 % share, and the 19 completed pairs decide.
 #[test]
+#[ignore = "a 20-replicate study (about 5 s): .ci/run runs it with --ignored"]
 fn issue27_partial_failures_count_against_the_controller_that_failed() {
     let settings = StudySettings { replicates: 20, sweep_replicates: 0, ..StudySettings::default() };
     let clean = study(line(10.0, None), &settings, "partial");
