@@ -46,7 +46,7 @@ fn read(p: &std::path::Path) -> String {
 }
 
 #[test]
-#[ignore = "runs the study six times (a few seconds): .ci/run runs it with --ignored"]
+#[ignore = "runs small envelopes (a few seconds): .ci/run runs it with --ignored"]
 fn envelope_writes_its_files_applies_the_edits_and_is_the_same_with_any_thread_count() {
     let dir = tmpdir("small");
     std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
