@@ -186,6 +186,34 @@ pub fn get_value<'a>(table: &'a toml::Table, path: &KeyPath) -> Option<&'a toml:
     Some(cur)
 }
 
+/// Removes the value at `path` (a table key or an existing array entry); `false` when it is not
+/// there.
+pub fn remove_value(table: &mut toml::Table, path: &KeyPath) -> bool {
+    let Some((last, parent)) = path.segments.split_last() else { return false };
+    let mut cur: Option<&mut toml::Value> = None;
+    for s in parent {
+        let next = match (s, cur) {
+            (Seg::Key(k), None) => table.get_mut(k),
+            (Seg::Key(k), Some(toml::Value::Table(t))) => t.get_mut(k),
+            (Seg::Index(i), Some(toml::Value::Array(a))) => a.get_mut(*i),
+            _ => None,
+        };
+        match next {
+            Some(n) => cur = Some(n),
+            None => return false,
+        }
+    }
+    match (last, cur) {
+        (Seg::Key(k), None) => table.remove(k).is_some(),
+        (Seg::Key(k), Some(toml::Value::Table(t))) => t.remove(k).is_some(),
+        (Seg::Index(i), Some(toml::Value::Array(a))) if *i < a.len() => {
+            a.remove(*i);
+            true
+        }
+        _ => false,
+    }
+}
+
 /// Sets the value at `path`, creating missing intermediate tables (so `robot.friction.viscous`
 /// works on a base without `[robot.friction]`). Arrays are never created or extended: an index
 /// must address an existing entry. The error says which part of the path failed and why.

@@ -47,7 +47,7 @@
 //! ```
 
 use crate::diag::{key_path, Document, Seg};
-use crate::edit::{parse_table, scenario_table, schema_problem, set_value, KeyPath};
+use crate::edit::{parse_table, remove_value, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue};
 use crate::experiment::{StudySettings, Verdict};
 use crate::scenario::{self, LoadedScenario};
@@ -415,34 +415,6 @@ fn resolve(table: &toml::Table, key: &str) -> Result<Vec<KeyPath>, String> {
     hits.iter().map(|i| KeyPath::parse(&format!("controller[{i}]{rest}"))).collect()
 }
 
-/// Removes the value at `path`; `false` when it is not there.
-fn remove(table: &mut toml::Table, path: &KeyPath) -> Result<bool, String> {
-    let segs = path.segments();
-    let (last, parent) = segs.split_last().ok_or("an empty key")?;
-    let mut cur: Option<&mut toml::Value> = None;
-    for s in parent {
-        let next = match (s, cur) {
-            (Seg::Key(k), None) => table.get_mut(k),
-            (Seg::Key(k), Some(toml::Value::Table(t))) => t.get_mut(k),
-            (Seg::Index(i), Some(toml::Value::Array(a))) => a.get_mut(*i),
-            _ => None,
-        };
-        match next {
-            Some(n) => cur = Some(n),
-            None => return Ok(false),
-        }
-    }
-    Ok(match (last, cur) {
-        (Seg::Key(k), None) => table.remove(k).is_some(),
-        (Seg::Key(k), Some(toml::Value::Table(t))) => t.remove(k).is_some(),
-        (Seg::Index(i), Some(toml::Value::Array(a))) if *i < a.len() => {
-            a.remove(*i);
-            true
-        }
-        _ => false,
-    })
-}
-
 /// Whether unsetting `path`, absent from `table`, is still a key of the schema: `model` and
 /// `motors` (optional tables), and a `[model]` key whose robot (or motor) counterpart exists.
 fn absent_is_fine(table: &toml::Table, path: &KeyPath) -> bool {
@@ -480,7 +452,7 @@ pub fn apply(v: &Variant, s: &LoadedScenario) -> Result<LoadedScenario, InputErr
         match e {
             Edit::Unset { key } => {
                 for p in paths.iter().rev() {
-                    let removed = remove(&mut t, p).map_err(|m| on(k, None, m))?;
+                    let removed = remove_value(&mut t, p);
                     if !removed && !absent_is_fine(&t, p) {
                         return Err(on(
                             k,

@@ -92,13 +92,7 @@ pub fn axes(table: &toml::Table) -> Vec<Value> {
             }
         }
     }
-    let at = |t: &toml::Table, path: &str| -> Option<f64> {
-        let (head, tail) = path.split_once('.').map_or((path, None), |(h, t)| (h, Some(t)));
-        match tail {
-            None => t.get(head).and_then(number),
-            Some(rest) => t.get(head).and_then(Value::as_table).and_then(|inner| inner.get(rest)).and_then(number),
-        }
-    };
+    let at = |t: &toml::Table, path: &str| KeyPath::parse(path).ok().and_then(|p| edit::get_value(t, &p)).and_then(number);
     if let Some(Value::Table(robot)) = table.get("robot") {
         let model = table.get("model").and_then(Value::as_table);
         for (key, positive) in ROBOT_KEYS {
