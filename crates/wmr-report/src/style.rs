@@ -1,17 +1,18 @@
 //! Colours and labels shared by the figures and the HTML playback.
 //!
 //! Every controller that ships with wmr has a fixed colour, and the first controller of any
-//! other kind gets the first colour of [`EXTRA`]: ten controllers and the reference in all. The
-//! seed's three keep their Okabe–Ito colours; the other seven were chosen (from the Okabe–Ito,
+//! other kind gets the first colour of [`EXTRA`]: eleven controllers and the reference in all. The
+//! seed's three keep their Okabe–Ito colours; the next seven were chosen (from the Okabe–Ito,
 //! Tol and ColorBrewer sets) to maximise the smallest CIEDE2000 difference between any two of
-//! the eleven lines — for normal vision and for simulated protanopia, deuteranopia and
+//! the eleven lines of that time — for normal vision and for simulated protanopia, deuteranopia and
 //! tritanopia (Machado, Oliveira & Fernandes 2009, severity 1) — among colours that stand out
 //! from the white background (ΔE₀₀ ≥ 25 in every vision) and from the black axes and text
 //! (lightness L* > 22). The smallest pairwise difference is 9.9 (the MPC's light green against
 //! the sky blue of the first other kind, under tritanopia); a test checks the bounds (ΔE₀₀ ≥ 9.5
 //! between lines, ≥ 25 against white). Further controllers take the rest of [`EXTRA`]
 //! in order of first appearance (cycling), without that guarantee. The reference is also drawn
-//! dashed.
+//! dashed. `nn_gain_tuning`'s dark aubergine came later, from a search of the 16-level RGB grid
+//! for the colour farthest from those eleven under the same constraints (ΔE₀₀ ≥ 15.8 from each).
 //!
 //! | key | legend label | colour |
 //! |---|---|---|
@@ -24,6 +25,7 @@
 //! | `sliding_mode` | sliding mode | reddish purple `#CC79A7` |
 //! | `ramsete` | RAMSETE | orange `#E69F00` |
 //! | `mpc` | MPC | light green `#7FBF7B` |
+//! | `nn_gain_tuning` | NN gain tuning | dark aubergine `#443344` |
 //! | first other kind | its name | sky blue `#56B4E9` |
 //! | reference | reference | grey `#666666`, dashed |
 //!
@@ -68,7 +70,7 @@ pub struct KnownController {
 
 /// The controllers that ship with wmr: the seed study's (kinematic law + PD, backstepping
 /// computed torque, NN inverse model), then the library's trackers.
-pub const KNOWN: [KnownController; 9] = [
+pub const KNOWN: [KnownController; 10] = [
     KnownController { key: "kinematic_pd", label: "kinematic + PD", colour: Rgb(0x00, 0x9e, 0x73) },
     KnownController { key: "computed_torque", label: "backstepping CT", colour: Rgb(0xd5, 0x5e, 0x00) },
     KnownController { key: "nn", label: "NN inverse model", colour: Rgb(0x00, 0x72, 0xb2) },
@@ -78,6 +80,7 @@ pub const KNOWN: [KnownController; 9] = [
     KnownController { key: "sliding_mode", label: "sliding mode", colour: Rgb(0xcc, 0x79, 0xa7) },
     KnownController { key: "ramsete", label: "RAMSETE", colour: Rgb(0xe6, 0x9f, 0x00) },
     KnownController { key: "mpc", label: "MPC", colour: Rgb(0x7f, 0xbf, 0x7b) },
+    KnownController { key: "nn_gain_tuning", label: "NN gain tuning", colour: Rgb(0x44, 0x33, 0x44) },
 ];
 
 /// The population study's baselines and NN ablations: fixed labels and colours outside the
@@ -229,7 +232,7 @@ mod tests {
         (x * x + y * y + z * z + rt * y * z).sqrt()
     }
 
-    /// Ten controllers and the reference stay apart for normal vision and the three
+    /// Eleven controllers and the reference stay apart for normal vision and the three
     /// dichromacies, and every line stands out from the white background.
     #[test]
     fn ten_controllers_are_distinguishable_for_colour_blind_readers() {
@@ -238,7 +241,7 @@ mod tests {
         let mut names: Vec<&str> = KNOWN.iter().map(|k| k.key).collect();
         names.push("my_kind");
         let mut lines = colours(names.iter().copied());
-        assert_eq!(lines.len(), 10);
+        assert_eq!(lines.len(), 11);
         lines.push(REFERENCE);
         for vision in [None, Some(&PROTAN), Some(&DEUTAN), Some(&TRITAN)] {
             let white = lab(Rgb(255, 255, 255), vision);
@@ -273,6 +276,7 @@ mod tests {
         }
         assert!(min < 8.5, "the documented smallest difference (7.9) is out of date: {min:.1}");
     }
+
 
     #[test]
     fn labels_and_hex() {

@@ -259,7 +259,8 @@ pub fn describe_draws(sweep: &Sweep) -> String {
 
 /// The keys, relative to a `[[controller]]` entry, that a gain sweep of a kind scales together:
 /// the feedback gain that sets the controller's stiffness (and so its effort). `None` for kinds
-/// without a documented knob (user kinds): they get no front.
+/// without a documented knob (user kinds, and `nn_gain_tuning`, which adapts its gains itself:
+/// scaling where it starts says little, and 8× K₄ would leave its box): they get no front.
 pub fn gain_knobs(kind: &str) -> Option<&'static [&'static str]> {
     Some(match kind {
         "kinematic_pd" => &["gains.kp", "gains.kd"],

@@ -166,6 +166,7 @@ fn library_kinds_go_through_run_sweep_and_tune() {
         ("sliding_mode", "p[0]", "4.0"),
         ("ramsete", "zeta", "0.8"),
         ("mpc", "horizon", "8"),
+        ("nn_gain_tuning", "tuning.rate", "0.5"),
     ];
     assert_eq!(params.map(|p| p.0), wmr_sim::kinds::LIBRARY_KINDS);
     let mut text =

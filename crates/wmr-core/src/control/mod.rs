@@ -13,7 +13,8 @@
 //! The trackers of the wider field are one module each too: computed torque with integral
 //! action ([`computed_torque_pi`]), adaptive computed torque ([`adaptive_ct`]), dynamic feedback
 //! linearisation ([`feedback_linearization`]), sliding mode ([`sliding_mode`]) and RAMSETE
-//! ([`ramsete`]); the MPC, which needs a QP solver (and so `std`), lives in `wmr-sim`.
+//! ([`ramsete`]), and the seed's announced online gain tuning through an NN direct model
+//! ([`gain_tuning`]); the MPC, which needs a QP solver (and so `std`), lives in `wmr-sim`.
 //! Their gains are typed structs with `validate()` ([`crate::params::Validate`]), as is what a
 //! model-based controller believes about the robot ([`crate::params::RobotParams`]).
 //!
@@ -86,6 +87,7 @@ pub mod adaptive_ct;
 pub mod computed_torque;
 pub mod computed_torque_pi;
 pub mod feedback_linearization;
+pub mod gain_tuning;
 pub mod kinematic;
 pub mod nn;
 pub mod pd;

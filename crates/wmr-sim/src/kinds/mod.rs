@@ -1,4 +1,5 @@
-//! The trackers of the wider field, beyond the seed's three: each a controller kind registered
+//! The trackers of the wider field, beyond the seed's three, and the controller the seed's conclusion
+//! announces (`nn_gain_tuning`): each a controller kind registered
 //! in [`Registry::builtin`](crate::registry::Registry::builtin), with its gains in the entry's
 //! `[controller.params]` (docs/scenarios.md) and its equations and sources in docs/model.md.
 //!
@@ -10,6 +11,7 @@
 //! | `sliding_mode` | torque | sliding surfaces with a boundary layer (Yang & Kim 1999) |
 //! | `ramsete` | velocity | the RAMSETE law (b, ζ) with the PD wheel loops |
 //! | `mpc` | velocity | linear time-varying MPC on the error dynamics, a QP per tick (clarabel) |
+//! | `nn_gain_tuning` | torque | computed torque whose gains adapt online through an NN direct model (the seed's announced controller) |
 //!
 //! The laws themselves are in `wmr_core::control` (no_std), except the MPC, whose QP solver
 //! needs `std` ([`mpc`]). Each file here is the kind's glue: parameters, validation, build.
@@ -17,6 +19,7 @@
 pub mod adaptive_ct;
 pub mod computed_torque_pi;
 pub mod feedback_linearization;
+pub mod gain_tuning;
 pub mod mpc;
 pub mod ramsete;
 pub mod sliding_mode;
@@ -36,8 +39,15 @@ pub(crate) fn kinematic_key(k: &'static str) -> &'static str {
 }
 
 /// The library's kinds, in the order they run and appear in legends (after the seed's three).
-pub const LIBRARY_KINDS: [&str; 6] =
-    ["computed_torque_pi", "adaptive_computed_torque", "dynamic_feedback_linearization", "sliding_mode", "ramsete", "mpc"];
+pub const LIBRARY_KINDS: [&str; 7] = [
+    "computed_torque_pi",
+    "adaptive_computed_torque",
+    "dynamic_feedback_linearization",
+    "sliding_mode",
+    "ramsete",
+    "mpc",
+    "nn_gain_tuning",
+];
 
 /// Registers every library kind (called once, by [`Registry::builtin`]).
 pub(crate) fn register(r: &mut Registry) {
@@ -47,4 +57,5 @@ pub(crate) fn register(r: &mut Registry) {
     sliding_mode::register(r);
     ramsete::register(r);
     mpc::register(r);
+    gain_tuning::register(r);
 }
