@@ -216,6 +216,7 @@ def compare(
     sweep_replicates: int = 3,
     extra_rows: bool = True,
     failure_share: float = 0.05,
+    trajectories: Optional[StrPath] = None,
     figures: bool = True,
     logs: str = "decimated",
     cache: StrPath = ".wmr-cache",

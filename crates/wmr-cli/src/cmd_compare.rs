@@ -17,6 +17,7 @@ use wmr_sim::runner::{Prepared, RunOptions, RunRecord};
 use wmr_sim::scenario::{self, LoadedScenario};
 use wmr_sim::stats::{self, Describe};
 use wmr_sim::study::{self, ScenarioResult};
+use wmr_sim::trajectories::{self, TrajectoryResult, TrajectorySet};
 
 /// The output folder when `--out` is not given.
 const DEFAULT_OUT: &str = "wmr-out";
@@ -78,6 +79,13 @@ pub struct Args {
     /// each: they come from the full-rate runs in memory (docs/output.md).
     #[arg(long, value_enum, default_value_t = Logs::Decimated)]
     logs: Logs,
+    /// Claim 3's trajectory set: a set file or the built-in `trajectories` (docs/study.md,
+    /// "Claim 3"). Runs by default when no scenarios are named, and whenever this is given.
+    #[arg(long, value_name = "SET")]
+    trajectories: Option<String>,
+    /// Leave out claim 3's trajectory population.
+    #[arg(long, conflicts_with = "trajectories")]
+    no_trajectories: bool,
     #[command(flatten)]
     animation: crate::animation::AnimationArgs,
 }
@@ -143,6 +151,11 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         loaded.push(study::trained_as_absent(show::warned(scenario::load_any_with(n, registry)?)));
     }
     study::check_names(&loaded)?;
+    let claim3 = match (&a.trajectories, a.no_trajectories || !a.scenarios.is_empty()) {
+        (Some(t), _) => Some(TrajectorySet::load_any(t, a.seed, registry)?),
+        (None, false) => Some(TrajectorySet::load_any("trajectories", a.seed, registry)?),
+        (None, true) => None,
+    };
     let mut steps = 0u64;
     let mut runs = 0u64;
     for s in &loaded {
@@ -237,13 +250,30 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     };
     let studies = pool.install(|| experiment::run(&studied, &settings, &on_progress))?;
     bar.finish_and_clear();
-    let verdicts = experiment::verdicts(&studies, &settings);
+    let mut verdicts = experiment::verdicts(&studies, &settings);
+    // Claim 3: the trajectory population (its own replicates: one per trajectory).
+    let trajectory_results = match &claim3 {
+        Some(set) => {
+            let bar = progress::bar(set.trajectories.len() as u64, "trajectories", a.quiet);
+            let r = pool.install(|| trajectories::run(set, &|done, _| bar.set_position(done)));
+            bar.finish_and_clear();
+            verdicts.extend(trajectories::verdicts(set, &r, &settings));
+            Some(r)
+        }
+        None => None,
+    };
 
     write_metrics(&root, &results)?;
     write_population(&root, &studies)?;
     write_atomic(&root.join("verdicts.json"), serde_json::to_string_pretty(&verdicts)?.as_bytes())?;
+    if let Some(r) = &trajectory_results {
+        write_atomic(&root.join("trajectories.csv"), trajectories_csv(r).as_bytes())?;
+    }
     if !a.quiet {
         print_population(&studies, &settings);
+        if let Some(r) = &trajectory_results {
+            print_trajectories(r);
+        }
         println!();
         for v in &verdicts {
             println!("[{}] {}\n    {}", v.outcome.label().to_uppercase(), v.claim, show::name(&v.evidence.summary));
@@ -267,6 +297,60 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         }
     }
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })
+}
+
+/// `trajectories.csv`: claim 3's rows, one line per trajectory and row (errors in m, efforts in
+/// N²m²s, the gains the row ran with or, for `nn_gain_tuning`, where they ended).
+fn trajectories_csv(results: &[TrajectoryResult]) -> String {
+    let mut out = String::from("trajectory,family,start_x_m,start_y_m,start_theta_rad,row,status,pos_rms_after_transient_m,torque_effort_N2m2_s,kx,ky,ktheta,k4v,k4w,tune_runs\n");
+    let num = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:e}"));
+    for r in results {
+        for row in &r.rows {
+            let g = row.gains.map_or(vec![String::new(); 5], |g| g.iter().map(|x| format!("{x:e}")).collect());
+            let runs = if row.row == "computed_torque_tuned" { r.tune_runs.to_string() } else { String::new() };
+            out.push_str(&format!(
+                "{},{},{:e},{:e},{:e},{},{},{},{},{},{}\n",
+                csv_field(&r.name),
+                csv_field(&r.family),
+                r.start[0],
+                r.start[1],
+                r.start[2],
+                row.row,
+                row.status,
+                num(row.error),
+                num(row.effort),
+                g.join(","),
+                runs
+            ));
+        }
+    }
+    out
+}
+
+/// Claim 3's rows on the terminal: the mean error of each row per family, and the offline
+/// tuning's cost (runs and wall-clock seconds, which vary run to run).
+fn print_trajectories(results: &[TrajectoryResult]) {
+    println!("\nclaim 3: {} trajectories; mean RMS after the transient [mm] per family", results.len());
+    let mut families: Vec<&str> = Vec::new();
+    for r in results {
+        if !families.contains(&r.family.as_str()) {
+            families.push(&r.family);
+        }
+    }
+    println!("{:<14} {:>16} {:>22} {:>15}", "family", "computed_torque", "computed_torque_tuned", "nn_gain_tuning");
+    for f in families {
+        let rs: Vec<&TrajectoryResult> = results.iter().filter(|r| r.family == f).collect();
+        let mean = |row: &str| {
+            let v: Vec<f64> = rs.iter().filter_map(|r| r.rows.iter().find(|x| x.row == row).and_then(|x| x.error)).collect();
+            let failed = rs.len() - v.len();
+            let m = if v.is_empty() { "-".to_string() } else { format!("{:.2}", 1e3 * v.iter().sum::<f64>() / v.len() as f64) };
+            if failed > 0 { format!("{m} ({failed} failed)") } else { m }
+        };
+        println!("{:<14} {:>16} {:>22} {:>15}", f, mean("computed_torque"), mean("computed_torque_tuned"), mean("nn_gain_tuning"));
+    }
+    let runs: usize = results.iter().map(|r| r.tune_runs).sum();
+    let secs: f64 = results.iter().map(|r| r.tune_seconds).sum();
+    println!("offline tuning (the step claim 3 would remove): {runs} runs, {secs:.1} s of one core ({:.2} s per trajectory)", secs / results.len().max(1) as f64);
 }
 
 /// The box-plot metrics: `(metric, label, log scale)`.

@@ -214,12 +214,14 @@ impl Study {
 ///
 /// `failure_share`: the share of the replicates by which one controller's failed runs must
 /// exceed the other's to decide a comparison (docs/study.md, "Failed runs count").
+/// `trajectories`: claim 3's trajectory set (a file or the built-in `"trajectories"`), which
+/// runs by default only when no scenarios are given (docs/study.md, "Claim 3").
 /// `out`: the output folder (must be absent or empty unless `force`); None: a temporary folder,
 /// removed with the returned `wmr.Study`. `logs`: per-run CSVs under runs/ (`"decimated"`,
 /// `"full"` or `"none"`). Runs without the GIL, on every core (RAYON_NUM_THREADS).
 #[pyfunction]
 #[pyo3(signature = (scenarios = None, out = None, *, replicates = 20, seed = 1, sweep_replicates = 3, extra_rows = true,
-    failure_share = wmr_sim::stats::FAILURE_SHARE, figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
+    failure_share = wmr_sim::stats::FAILURE_SHARE, trajectories = None, figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
     allow_long = false, allow_large_logs = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn compare(
@@ -231,6 +233,7 @@ pub fn compare(
     sweep_replicates: u64,
     extra_rows: bool,
     failure_share: f64,
+    trajectories: Option<PathBuf>,
     figures: bool,
     logs: &str,
     cache: PathBuf,
@@ -251,6 +254,7 @@ pub fn compare(
     opt(&mut args, "--sweep-replicates", Some(sweep_replicates));
     opt(&mut args, "--failure-share", Some(failure_share));
     opt(&mut args, "--logs", Some(logs));
+    opt(&mut args, "--trajectories", trajectories.as_ref().map(|p| p.display()));
     flag(&mut args, "--no-extra-rows", !extra_rows);
     flag(&mut args, "--no-figures", !figures);
     flag(&mut args, "--retrain", retrain);

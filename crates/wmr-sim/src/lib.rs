@@ -13,7 +13,8 @@
 //!   ([`disturbance`]), log rows ([`log`]), stored references ([`mod@reference`], [`spline`],
 //!   [`sampled`]) and logged-command playback ([`open_loop`]);
 //! - **study tools** — runs of a scenario ([`runner`]), metrics ([`metrics`]), the seed study
-//!   ([`study`]) and its robustness envelope ([`envelope`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
+//!   ([`study`]) and its robustness envelope ([`envelope`]), claim 3's trajectory population
+//!   ([`trajectories`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
 //!   ([`train`], [`weights`]), and the work estimates that guard every long job ([`work`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -44,6 +45,7 @@ pub mod stats;
 pub mod study;
 pub mod sweep;
 pub mod train;
+pub mod trajectories;
 pub mod tune;
 pub mod weights;
 pub mod work;

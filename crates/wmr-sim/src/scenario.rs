@@ -1256,6 +1256,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("study_line", include_str!("../scenarios/study_line.toml")),
     ("study_eight", include_str!("../scenarios/study_eight.toml")),
     ("study_disturbed", include_str!("../scenarios/study_disturbed.toml")),
+    ("study_trajectories", include_str!("../scenarios/study_trajectories.toml")),
 ];
 
 /// The built-in scenarios of the seed study (`wmr compare` with no arguments).

@@ -349,10 +349,31 @@ impl Tuning {
 
     /// [`parse`](Self::parse) with the registry's controller kinds.
     pub fn parse_with(text: &str, origin: &str, dir: &Path, registry: &Registry) -> Result<Self, InputError> {
+        Self::parse_inner(text, origin, dir, registry, None)
+    }
+
+    /// A tune file whose problem runs on `scenarios` (already loaded, e.g. made in memory)
+    /// instead of the file's own `scenarios` list, which must be empty (`scenarios = []`).
+    pub fn parse_for(text: &str, origin: &str, scenarios: Vec<crate::scenario::LoadedScenario>) -> Result<Self, InputError> {
+        let registry = scenarios.first().map_or_else(Registry::builtin, |s| s.registry.clone());
+        Self::parse_inner(text, origin, Path::new("."), &registry, Some(scenarios))
+    }
+
+    fn parse_inner(
+        text: &str,
+        origin: &str,
+        dir: &Path,
+        registry: &Registry,
+        given: Option<Vec<crate::scenario::LoadedScenario>>,
+    ) -> Result<Self, InputError> {
         let f: TuneFile = diag::from_str(text, origin, diag::tune_words)?;
         let mut issues = Vec::new();
         let iss = |k: String, v: &dyn std::fmt::Display, e: String| InputIssue::new(k, v, e);
-        if f.scenarios.is_empty() {
+        if let Some(g) = &given {
+            if !f.scenarios.is_empty() || g.is_empty() {
+                issues.push(iss("scenarios".into(), &format!("{:?}", f.scenarios), "[] (the scenarios are given by the caller)".into()));
+            }
+        } else if f.scenarios.is_empty() {
             issues.push(iss("scenarios".into(), &"[]", "at least one scenario (built-in name or path)".into()));
         }
         if f.gains.is_empty() {
@@ -461,8 +482,11 @@ impl Tuning {
         let located = |issue: InputIssue| InputError::Invalid { file: origin.to_string(), issues: locate(text, vec![issue]) };
         let mut scenarios = Vec::new();
         let mut warnings: Vec<InputWarning> = Vec::new();
-        for (i, s) in f.scenarios.iter().enumerate() {
-            let loaded = load_relative(s, dir, registry)?;
+        let loaded_all = match given {
+            Some(g) => g,
+            None => f.scenarios.iter().map(|s| load_relative(s, dir, registry)).collect::<Result<Vec<_>, _>>()?,
+        };
+        for (i, loaded) in loaded_all.into_iter().enumerate() {
             for w in &loaded.warnings {
                 if !warnings.contains(w) {
                     warnings.push(w.clone());

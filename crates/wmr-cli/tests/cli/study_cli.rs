@@ -39,19 +39,20 @@ fn compare_on_builtin_defaults_writes_everything() {
         }
     }
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3 * 9, "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 3 * 10, "{csv}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
-    assert_eq!(json.as_array().map(Vec::len), Some(3 * 9));
+    assert_eq!(json.as_array().map(Vec::len), Some(3 * 10));
     assert!(json[0]["metrics"]["pos_rms_m"].is_number());
     // Claim 1 as written and its extension, claim 2 (untrained, trained on the nominal robot),
-    // each with one of the three outcomes, in verdicts.json with their evidence and setup.
+    // claim 3 (online gain tuning, on the trajectory population), each with one of the three
+    // outcomes, in verdicts.json with their evidence and setup.
     let verdicts: Vec<&str> = stdout.lines().filter(|l| l.starts_with('[')).collect();
-    assert_eq!(verdicts.len(), 4, "{stdout}");
+    assert_eq!(verdicts.len(), 6, "{stdout}");
     assert!(verdicts.iter().all(|l| ["[REPRODUCED]", "[REFUTED]", "[INCONCLUSIVE]"].iter().any(|w| l.starts_with(w))), "{verdicts:?}");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("verdicts.json")).unwrap()).unwrap();
     let v = v.as_array().unwrap();
     let ids: Vec<&str> = v.iter().map(|x| x["id"].as_str().unwrap()).collect();
-    assert_eq!(ids, ["claim_1", "claim_1_extension", "claim_2_untrained", "claim_2_other_robot"]);
+    assert_eq!(ids, ["claim_1", "claim_1_extension", "claim_2_untrained", "claim_2_other_robot", "claim_3a", "claim_3b"]);
     for x in v {
         assert!(["reproduced", "refuted", "inconclusive"].contains(&x["outcome"].as_str().unwrap()), "{x}");
         assert!(x["claim"].is_string() && x["setup"].as_str().unwrap().contains("replicates"), "{x}");
@@ -68,8 +69,16 @@ fn compare_on_builtin_defaults_writes_everything() {
         // The scope of the inference: what was drawn and what was fixed.
         let setup = x["setup"].as_str().unwrap();
         assert!(setup.contains("Scope:") && setup.contains("platform_mass") && setup.contains("fixed"), "{setup}");
-        assert_eq!(x["evidence"]["replicates"], 20);
+        // Claim 3's replicates are the 32 trajectories of the built-in set.
+        let claim3 = x["id"].as_str().unwrap().starts_with("claim_3");
+        assert_eq!(x["evidence"]["replicates"], if claim3 { 32 } else { 20 });
     }
+    // Claim 3 per reference family, and every trajectory's three rows in trajectories.csv.
+    for k in [4, 5] {
+        let fams: Vec<&str> = v[k]["evidence"]["comparisons"].as_array().unwrap().iter().map(|c| c["scenario"].as_str().unwrap()).collect();
+        assert_eq!(fams, ["trajectories: line", "trajectories: circle", "trajectories: figure_eight", "trajectories: waypoints"]);
+    }
+    assert_eq!(std::fs::read_to_string(out.join("trajectories.csv")).unwrap().lines().count(), 1 + 32 * 3);
     // Claim 1 as written compares the NN with computed torque; the extension with every other
     // controller, the identified-model CT included.
     let opponents = |k: usize| -> Vec<&str> {
@@ -90,7 +99,7 @@ fn compare_on_builtin_defaults_writes_everything() {
     assert!(line_ct["stats"]["std"].as_f64().unwrap() > 1e-4, "{line_ct}");
     // The population: every replicate of every row, statistics, the gain sweeps and their figures.
     let rep = std::fs::read_to_string(out.join("replicates.csv")).unwrap();
-    assert_eq!(rep.lines().count(), 1 + 3 * 20 * (9 + 6), "replicates.csv rows");
+    assert_eq!(rep.lines().count(), 1 + 3 * 20 * (10 + 6), "replicates.csv rows");
     for f in ["statistics.csv", "statistics.json", "differences.csv", "pareto.csv", "figures/pareto.svg", "figures/pareto.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
@@ -278,6 +287,65 @@ fn compare_output_is_identical_on_1_and_2_threads() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{} differs from {}", x.display(), y.display());
     }
+}
+
+/// A trajectory set of one's own (`--trajectories`): claim 3 is decided on it, next to named
+/// scenarios, with the same bytes on 1 and 2 threads; a bad set is refused before anything runs,
+/// naming the file and the key.
+#[test]
+fn compare_decides_claim_3_on_a_trajectory_set_of_ones_own() {
+    let dir = tmpdir("claim3");
+    std::fs::write(
+        dir.join("set.toml"),
+        "scenario = 'study_trajectories'\nstart_offset = [0.2, 0.2, 0.3]\n\
+         [[trajectory]]\nname = 'east'\nreference = { kind = 'line', heading = 0.0, speed = 0.5 }\n\
+         [[trajectory]]\nname = 'north'\nreference = { kind = 'line', heading = 1.5708, speed = 0.4 }\n\
+         [[trajectory]]\nname = 'round'\nreference = { kind = 'circle', radius = 2.0, speed = 0.5 }\n\
+         [[trajectory]]\nname = 'round_cw'\nreference = { kind = 'circle', radius = 3.0, speed = 0.4, clockwise = true }\n",
+    )
+    .unwrap();
+    let run = |threads: &str, out: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_wmr"))
+            .args(["compare", "line", "--replicates", "2", "--sweep-replicates", "0", "--no-extra-rows", "--no-figures"])
+            .args(["--logs", "none", "--trajectories", "set.toml", "--out", out, "--cache", "cache"])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let stdout = run("1", "one");
+    run("2", "two");
+    assert!(stdout.contains("claim 3: 4 trajectories") && stdout.contains("offline tuning"), "{stdout}");
+    for f in ["verdicts.json", "trajectories.csv"] {
+        assert_eq!(std::fs::read(dir.join("one").join(f)).unwrap(), std::fs::read(dir.join("two").join(f)).unwrap(), "{f}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("one/verdicts.json")).unwrap()).unwrap();
+    let c3: Vec<&serde_json::Value> = v.as_array().unwrap().iter().filter(|x| x["id"].as_str().unwrap().starts_with("claim_3")).collect();
+    assert_eq!(c3.len(), 2);
+    for x in c3 {
+        let fams: Vec<&str> = x["evidence"]["comparisons"].as_array().unwrap().iter().map(|c| c["scenario"].as_str().unwrap()).collect();
+        assert_eq!(fams, ["trajectories: line", "trajectories: circle"]);
+        assert_eq!(x["evidence"]["replicates"], 4);
+    }
+    let csv = std::fs::read_to_string(dir.join("one/trajectories.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 3, "{csv}");
+    // The tuned row ran with the gains the tuner found, inside the box, after its 40 runs at most.
+    for l in csv.lines().filter(|l| l.contains(",computed_torque_tuned,")) {
+        let f: Vec<&str> = l.split(',').collect();
+        let runs: usize = f[14].parse().unwrap();
+        assert!((5..=40).contains(&runs), "{l}");
+        let kx: f64 = f[9].parse().unwrap();
+        assert!((0.5..=10.0).contains(&kx), "{l}");
+    }
+    // A bad set: the file, the key, the value, what was expected; nothing written.
+    std::fs::write(dir.join("bad.toml"), "scenario = 'study_trajectories'\nstart_offset = [0.2, -0.2, 0.3]\n[[trajectory]]\nname = 'a'\nreference = { kind = 'line' }\n").unwrap();
+    let o = wmr(&["compare", "--trajectories", "bad.toml", "--out", "bad_out"], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bad.toml") && stderr.contains("start_offset[1]") && stderr.contains("-0.2"), "{stderr}");
+    assert!(!dir.join("bad_out").exists());
 }
 
 /// The report's header and title are generated from the scenarios and controllers as run: with

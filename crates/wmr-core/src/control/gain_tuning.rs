@@ -39,20 +39,23 @@
 //! after `h_p` by `h_p J δτ`, and so the error by `h_p D J δτ`, with `D = ∂ė/∂ν =
 //! [[−1, e_y], [0, −e_x], [0, −1]]`. Through the computed-torque layer `∂τ/∂u = B̄⁻¹M̂`, and
 //! `∂u/∂K` is analytic from Kanayama's law (module source, `du_dk`). The relative gradient of
-//! gain `j` is `g_j = K_j ∇J_cᵀ h_p² D J B̄⁻¹M̂ ∂u/∂K_j` (m²).
+//! gain `j` is `g_j = ∇J_cᵀ φ_j`, `φ_j = K_j h_p² D J B̄⁻¹M̂ ∂u/∂K_j` (m²).
 //!
-//! **The step** is normalised by the cost, so that its rate does not depend on the scale of
-//! the error (`g` and `J_c` are both quadratic in it), with a floor `J₀ = ½ e₀²` below which
-//! adaptation fades (`e₀`, m: the error the designer tolerates), scaled down when the
-//! identifier is poor (`c = 1/(1 + (ε̄/trust)²)`), with a leak back to the initial gains `K⁰`:
+//! **The step** is normalised so that its rate depends neither on the scale of the error nor on
+//! the size of the sensitivity: it uses the cosine between the cost's gradient and gain `j`'s
+//! effect `φ_j = K_j h_p² D J B̄⁻¹M̂ ∂u/∂K_j` (both in `V₁`'s metric, `e_θ` weighted by `1/K_y⁰`),
+//! `cos_j = g_j/(‖∇J_c‖ ‖φ_j‖)`, faded below the tolerated error `e₀` (m) by `J_c/(J_c + J₀)`,
+//! `J₀ = ½ e₀²`, scaled down when the identifier is poor (`c = 1/(1 + (ε̄/trust)²)`), and with a
+//! leak back to the initial gains `K⁰`:
 //!
 //! ```text
-//! Δ_j = −η T_c c · clamp(g_j/(J_c + J₀), −1, 1) − σ T_c (K_j − K_j⁰)/K_j⁰
+//! Δ_j = −η T_c c · J_c/(J_c + J₀) · cos_j − σ T_c (K_j − K_j⁰)/K_j⁰
 //! K_j ← clamp(K_j (1 + Δ_j), K_min,j, K_max,j)
 //! ```
 //!
-//! So a gain changes by at most `(η + σ·span)` relative per second, never leaves its box, and
-//! returns to `K⁰` when the error stays below `e₀`.
+//! So a gain moves by at most `η` (plus the leak) relative per second, never leaves its box, and
+//! returns to `K⁰` when the error stays below `e₀`; where the error persists, it settles where
+//! the gradient's pull `η c cos_j` balances the leak `σ (K_j − K_j⁰)/K_j⁰`.
 //!
 //! **Stability.** For every constant `K` in the box (all entries > 0) computed torque with an
 //! exact model is Kanayama's closed loop plus `ė_c = −K₄ e_c`, exponentially stable (MODEL §7).
@@ -622,8 +625,9 @@ mod tests {
     }
 
     /// A poor identifier does not run the gains away. The first seconds (a start 0.4 m off
-    /// the reference, the prior 8 kg light): the trust falls while the prediction error is
-    /// large. A payload of 20 kg added at 5 s, with the identifier frozen at its prior (rate 0,
+    /// the reference, the prior 8 kg light): with the default or no learning the trust falls
+    /// while the prediction error is large (a fast identifier is good within a fraction of a
+    /// second). A payload of 20 kg added at 5 s, with the identifier frozen at its prior (rate 0,
     /// a model that stays wrong) or learning fast (rate 0.5): the gains stay in the box at every
     /// tick and the loop ends on the reference.
     #[test]
@@ -701,29 +705,5 @@ mod tests {
         let b: std::vec::Vec<[f64; 12]> = crate::test_support::circle_rows(truth32, c32, Pose::new(0.1, -2.1, 0.2), Vector2::zeros(), |_, _, _| {});
         let (d, col) = crate::test_support::worst_deviation(&a, &b, 0..12);
         assert!(d < 1e-2, "worst relative deviation {d} in column {col}");
-    }
-}
-#[cfg(test)]
-mod debug_probe {
-    use super::*;
-    use crate::closed_loop::ClosedLoop;
-    use crate::kinematics::Pose;
-    use crate::params::Friction;
-    #[test]
-    #[ignore]
-    fn probe() {
-        let truth = RobotParams { platform_mass: 25.0, com_offset: 0.0788, platform_inertia: 0.5811, friction: Friction { viscous: 0.04, coulomb: 0.15, smoothing: 0.1 }, ..Default::default() };
-        let law = KinematicLaw { kx: 0.5, ky: 16.0, ktheta: 8.0 };
-        let tuning = TuningGains { k4: [4.0, 4.0], ..TuningGains::default() };
-        let c = NnGainTuning::new(law, tuning, IdentifierGains::default(), RobotParams::default()).unwrap();
-        let mut l = ClosedLoop::new(truth, crate::test_support::circle(), c, Pose::new(0.3, -2.3, 0.3), Vector2::zeros(), 1e-3, 1);
-        for k in 0..20_000 {
-            l.tick().unwrap();
-            if k % 1000 == 0 {
-                let mut s = [0.0f64; 10];
-                l.controller.read_signals(&mut s);
-                std::println!("t={} e={:.4} {:?} ef={:.4}", k as f64 / 1000.0, l.position_error(), s.map(|x| (x * 1e4).round() / 1e4), l.controller.err_filtered);
-            }
-        }
     }
 }
