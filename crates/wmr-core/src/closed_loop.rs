@@ -28,6 +28,7 @@
 //! ```
 
 use crate::control::computed_torque::{ComputedTorque, CtGains};
+use crate::control::gain_tuning::{IdentifierGains, NnGainTuning, TuningGains};
 use crate::control::nn::{NnController, NnGains, NnWeights};
 use crate::control::pd::{KinematicPd, PdGains};
 use crate::control::{Command, ControlInput, Controller, KinematicLaw};
@@ -194,7 +195,9 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
 /// robot starting at rest 0.5 m to the side and heading 0.5236 rad off; the true robot and every
 /// controller's model the default 17 kg platform; ideal actuators, no disturbance, no noise;
 /// `T_c = h = 1 ms`. The three controllers with the scenario's default gains; the NN from its
-/// untrained start (10 hidden units, `V̂` uniform in ±1 from seed 1, `Ŵ = 0`).
+/// untrained start (10 hidden units, `V̂` uniform in ±1 from seed 1, `Ŵ = 0`). Beside them the
+/// NN gain tuning (`nn_gain_tuning`, not one of the scenario's default controllers) with its
+/// kind's defaults.
 ///
 /// The firmware example and the host-side test that checks it build their loops here, so
 /// both run the same set-up. In f64 the loop computes what `wmr run` computes for `line.toml`
@@ -235,6 +238,22 @@ impl SeedLine {
         ComputedTorque::new(KinematicLaw::default(), CtGains::default(), Self::robot())
     }
 
+    /// Computed torque whose gains adapt through an NN direct model
+    /// ([`NnGainTuning`]), as `kind = "nn_gain_tuning"` builds it with no `[controller.params]`:
+    /// the default kinematic law, [`TuningGains::default()`], [`IdentifierGains::default()`]
+    /// (`Ŵ = 0`, `V̂` from seed 7) and the robot as its model.
+    ///
+    /// Infallible, like its siblings: [`NnGainTuning::new`] fails only when the initial gains
+    /// lie outside the box `[k_min, k_max]`, and the defaults `(2, 16, 8, 10, 10)` lie inside
+    /// `[0.5, 10] × [4, 100] × [2, 40] × [4, 50] × [4, 50]` in any [`Real`] (every value is
+    /// exact in f32), so the `Err` arm is unreachable (the tests build it in f32 and f64).
+    pub fn nn_gain_tuning<T: Real>() -> NnGainTuning<T> {
+        match NnGainTuning::new(KinematicLaw::default(), TuningGains::default(), IdentifierGains::default(), Self::robot()) {
+            Ok(c) => c,
+            Err(_) => unreachable!("the default gains lie in the default box"),
+        }
+    }
+
     /// The NN controller sized for its 10 hidden units (the f64 draws of the simulator's
     /// initial weights, rounded to `T`).
     pub fn nn<T: Real>() -> NnController<T, { SeedLine::NN_HIDDEN }> {
@@ -254,8 +273,11 @@ impl SeedLine {
 mod tests {
     use super::*;
 
-    /// 10 s of each seed controller in f32 and in f64: the f32 loop stays within 1e-4 m of the
-    /// f64 one (the firmware's criterion against the host's f64) and both converge.
+    /// 10 s of each seed controller (and the NN gain tuning) in f32 and in f64: the f32 loop
+    /// stays within 1e-4 m of the f64 one (the firmware's criterion against the host's f64) and
+    /// both converge: the seed's three to below 1e-4 m at 10 s, the gain tuning to below 1 mm
+    /// (3.7e-4 m: on this exact-model line it lowers k_y and k₄ω below computed torque's, so it
+    /// converges more slowly).
     #[test]
     fn f32_loop_follows_f64_loop() {
         fn run<T: Real, C: Controller<T>>(c: C) -> (f64, f64) {
@@ -266,12 +288,13 @@ mod tests {
             (l.position_error().to_f64(), l.rms_position_error().to_f64())
         }
         let cases = [
-            ("pd", run::<f32, _>(SeedLine::pd()), run::<f64, _>(SeedLine::pd())),
-            ("ct", run::<f32, _>(SeedLine::computed_torque()), run::<f64, _>(SeedLine::computed_torque())),
-            ("nn", run::<f32, _>(SeedLine::nn()), run::<f64, _>(SeedLine::nn())),
+            ("pd", 1e-4, run::<f32, _>(SeedLine::pd()), run::<f64, _>(SeedLine::pd())),
+            ("ct", 1e-4, run::<f32, _>(SeedLine::computed_torque()), run::<f64, _>(SeedLine::computed_torque())),
+            ("nn", 1e-4, run::<f32, _>(SeedLine::nn()), run::<f64, _>(SeedLine::nn())),
+            ("gt", 1e-3, run::<f32, _>(SeedLine::nn_gain_tuning()), run::<f64, _>(SeedLine::nn_gain_tuning())),
         ];
-        for (name, (e32, rms32), (e64, rms64)) in cases {
-            assert!(e64 < 1e-4, "{name}: f64 final error {e64} m");
+        for (name, converged, (e32, rms32), (e64, rms64)) in cases {
+            assert!(e64 < converged, "{name}: f64 final error {e64} m");
             assert!((e32 - e64).abs() < 1e-4, "{name}: f32 {e32} m vs f64 {e64} m");
             assert!((rms32 - rms64).abs() < 1e-4, "{name}: RMS f32 {rms32} m vs f64 {rms64} m");
         }
