@@ -1,11 +1,12 @@
 //! # wmr-firmware — a wmr controller closing the loop alone on a Cortex-M4F
 //!
-//! Each binary (`pd`, `ct`, `nn`: one per controller of the seed study, so that `size` of
-//! each ELF gives its flash and RAM) builds its closed loop with
-//! [`SeedLine::closed_loop`] (the seed's line experiment, the built-in `line` scenario's
-//! set-up) and hands it to [`run`], which runs it for [`TICKS`] control periods on the chip, in
-//! QEMU's `mps2-an386` (a Cortex-M4F at [`CORE_CLOCK_HZ`]), and reports over semihosting. The
-//! scalar type is [`Scalar`]: `f32` (the FPU's precision), or `f64` with the feature `f64`.
+//! Each binary — `pd`, `ct`, `nn` (the seed study's three controllers) and `gt` (the NN gain
+//! tuning, `nn_gain_tuning`), one per controller so that `size` of each ELF gives its flash and
+//! RAM — builds its closed loop with [`SeedLine::closed_loop`] (the seed's line experiment,
+//! the built-in `line` scenario's set-up) and hands it to [`run`], which runs it for [`TICKS`]
+//! control periods on the chip, in QEMU's `mps2-an386` (a Cortex-M4F at [`CORE_CLOCK_HZ`]), and
+//! reports over semihosting. The scalar type is [`Scalar`]: `f32` (the FPU's precision), or
+//! `f64` with the feature `f64`.
 //!
 //! ## The loop
 //!
