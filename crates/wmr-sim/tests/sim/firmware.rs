@@ -1,7 +1,7 @@
 //! The on-chip closed loop (`wmr_core::closed_loop`) against the simulator, and the firmware
 //! example (`firmware/`, run in QEMU) against the host's f32 and f64 runs of the same loop.
 //!
-//! The firmware test builds and runs `firmware/run.sh` (six firmwares: three controllers × two
+//! The firmware test builds and runs `firmware/run.sh` (eight firmwares: four controllers × two
 //! scalar types, about 2 min), so it is `#[ignore]`d in the README's test command and run by
 //! `.ci/run` on its own: `cargo test --release -p wmr-sim --test sim firmware -- --ignored`. It
 //! needs `qemu-system-arm`, the `thumbv7em-none-eabihf` target and an ARM `size`
@@ -36,24 +36,28 @@ fn run_loop<T: Real, C: Controller<T>>(mut l: ClosedLoop<T, PreparedLine<T>, C>)
     (l, o)
 }
 
-/// The host's run of controller `name` (`pd`, `ct`, `nn`) in scalar type `T`.
+/// The host's run of controller `name` (`pd`, `ct`, `nn`, `gt`) in scalar type `T`.
 fn host<T: Real>(name: &str) -> Outcome {
     match name {
         "pd" => run_loop(SeedLine::closed_loop::<T, _>(SeedLine::pd())).1,
         "ct" => run_loop(SeedLine::closed_loop::<T, _>(SeedLine::computed_torque())).1,
         "nn" => run_loop(SeedLine::closed_loop::<T, _>(SeedLine::nn())).1,
+        "gt" => run_loop(SeedLine::closed_loop::<T, _>(SeedLine::nn_gain_tuning())).1,
         _ => unreachable!(),
     }
 }
 
 /// The on-chip loop in f64 is the simulator's loop: `wmr run` of the built-in `line` scenario
 /// (its set-up is [`SeedLine`]'s) gives the same pose and velocities at every tick, bit for
-/// bit, and the same RMS error (the metrics weight each row by T_c, so to rounding).
+/// bit, and the same RMS error (the metrics weight each row by T_c, so to rounding). The seed's
+/// three controllers are the scenario's defaults; `nn_gain_tuning`, with no
+/// `[controller.params]`, is [`SeedLine::nn_gain_tuning`].
 #[test]
 fn on_chip_loop_in_f64_is_the_simulators_line_run() {
     let text = builtin_text("line").replace("duration = 20.0", "duration = 10.0");
     assert!(text.contains("duration = 10.0"), "line.toml's duration changed: update this test");
-    let entries = "[[controller]]\nkind = \"kinematic_pd\"\n[[controller]]\nkind = \"computed_torque\"\n[[controller]]\nkind = \"nn\"\n";
+    let entries = "[[controller]]\nkind = \"kinematic_pd\"\n[[controller]]\nkind = \"computed_torque\"\n[[controller]]\nkind = \"nn\"\n\
+                   [[controller]]\nkind = \"nn_gain_tuning\"\n";
     let recs = run_text(&format!("{text}\n{entries}"));
     let check = |rec: &wmr_sim::runner::RunRecord, mut l: ClosedLoop<f64, PreparedLine<f64>, Box<dyn Controller>>| {
         assert!(rec.rows.len() as u32 >= TICKS, "{}: {} rows", rec.name, rec.rows.len());
@@ -71,6 +75,7 @@ fn on_chip_loop_in_f64_is_the_simulators_line_run() {
     check(by("kinematic_pd"), SeedLine::closed_loop(Box::new(SeedLine::pd()) as Box<dyn Controller>));
     check(by("computed_torque"), SeedLine::closed_loop(Box::new(SeedLine::computed_torque()) as Box<dyn Controller>));
     check(by("nn"), SeedLine::closed_loop(Box::new(SeedLine::nn()) as Box<dyn Controller>));
+    check(by("nn_gain_tuning"), SeedLine::closed_loop(Box::new(SeedLine::nn_gain_tuning()) as Box<dyn Controller>));
 }
 
 /// The result lines of `firmware/run.sh`, by (controller, scalar): their `key=value` fields.
@@ -94,7 +99,7 @@ fn bits(kv: &HashMap<String, String>, key: &str) -> u64 {
 /// f64; and, since both sides do the same IEEE operations in the same order, bit for bit equal
 /// to the host in the same scalar type (final error, RMS error and final state).
 #[test]
-#[ignore = "slow (builds six firmwares, about 2 min): .ci/run runs it with --ignored"]
+#[ignore = "slow (builds eight firmwares, about 2 min): .ci/run runs it with --ignored"]
 fn firmware_in_qemu_matches_the_host() {
     let required = std::env::var("WMR_REQUIRE_FIRMWARE").as_deref() == Ok("1");
     let skip = |why: &str| {
@@ -114,7 +119,7 @@ fn firmware_in_qemu_matches_the_host() {
     println!("{stdout}");
     assert!(out.status.success(), "firmware/run.sh failed ({}):\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     let results = parse(&stdout);
-    for name in ["pd", "ct", "nn"] {
+    for name in ["pd", "ct", "nn", "gt"] {
         let (h32, h64) = (host::<f32>(name), host::<f64>(name));
         for (scalar, h) in [("f32", h32), ("f64", h64)] {
             let fw = results.get(&(name.to_string(), scalar.to_string())).unwrap_or_else(|| panic!("no result line for {name} {scalar}"));
