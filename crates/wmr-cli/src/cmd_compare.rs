@@ -344,13 +344,20 @@ fn print_trajectories(results: &[TrajectoryResult]) {
             let v: Vec<f64> = rs.iter().filter_map(|r| r.rows.iter().find(|x| x.row == row).and_then(|x| x.error)).collect();
             let failed = rs.len() - v.len();
             let m = if v.is_empty() { "-".to_string() } else { format!("{:.2}", 1e3 * v.iter().sum::<f64>() / v.len() as f64) };
-            if failed > 0 { format!("{m} ({failed} failed)") } else { m }
+            if failed > 0 {
+                format!("{m} ({failed} failed)")
+            } else {
+                m
+            }
         };
         println!("{:<14} {:>16} {:>22} {:>15}", f, mean("computed_torque"), mean("computed_torque_tuned"), mean("nn_gain_tuning"));
     }
     let runs: usize = results.iter().map(|r| r.tune_runs).sum();
     let secs: f64 = results.iter().map(|r| r.tune_seconds).sum();
-    println!("offline tuning (the step claim 3 would remove): {runs} runs, {secs:.1} s of one core ({:.2} s per trajectory)", secs / results.len().max(1) as f64);
+    println!(
+        "offline tuning (the step claim 3 would remove): {runs} runs, {secs:.1} s of one core ({:.2} s per trajectory)",
+        secs / results.len().max(1) as f64
+    );
 }
 
 /// The box-plot metrics: `(metric, label, log scale)`.

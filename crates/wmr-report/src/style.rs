@@ -277,7 +277,6 @@ mod tests {
         assert!(min < 8.5, "the documented smallest difference (7.9) is out of date: {min:.1}");
     }
 
-
     #[test]
     fn labels_and_hex() {
         assert_eq!(label("nn"), "NN inverse model");

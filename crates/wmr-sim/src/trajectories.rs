@@ -149,7 +149,12 @@ impl TrajectorySet {
         let mut trajectories: Vec<Trajectory> = Vec::new();
         for (i, e) in f.trajectory.into_iter().enumerate() {
             if trajectories.iter().any(|t| t.name == e.name) || e.name.is_empty() {
-                return Err(issue(origin, format!("trajectory[{i}].name"), Some(format!("\"{}\"", e.name)), "a name not used before".into()));
+                return Err(issue(
+                    origin,
+                    format!("trajectory[{i}].name"),
+                    Some(format!("\"{}\"", e.name)),
+                    "a name not used before".into(),
+                ));
             }
             let here = format!("{origin}: trajectory[{i}] ({})", e.name);
             let family = e.reference.get("kind").and_then(|k| k.as_str()).unwrap_or("").to_string();
@@ -264,6 +269,31 @@ fn index_of(s: &LoadedScenario, name: &str) -> usize {
     s.controllers().iter().position(|c| c.name() == name).expect("checked when the set was loaded")
 }
 
+/// The offline step on one trajectory: the tuned scenario, the gains found, the runs taken.
+struct Tuned {
+    prepared: Result<Prepared, InputError>,
+    gains: [f64; 5],
+    runs: usize,
+}
+
+/// Runs `wmr tune`'s search ([`TUNE`]) on `s` alone and sets the best gains.
+fn tune_for(s: &LoadedScenario) -> Result<Tuned, InputError> {
+    let tuning = crate::tune::Tuning::parse_for(TUNE, "builtin:claim3_ct", vec![s.clone()])?;
+    let r = tuning.run(&mut |_, _| {});
+    let mut table = crate::edit::scenario_table(s)?;
+    let ci = index_of(s, "computed_torque");
+    for (g, v) in tuning.gains.iter().zip(&r.best.gains) {
+        for k in &g.keys {
+            let full = crate::edit::KeyPath::parse(&format!("controller[{ci}].{k}")).expect("valid");
+            crate::edit::set_value(&mut table, &full, toml::Value::Float(*v))
+                .map_err(|m| issue(&s.origin, k.to_string(), Some(v.to_string()), m))?;
+        }
+    }
+    let b = &r.best.gains;
+    let prepared = Prepared::new(crate::edit::parse_table(&table, &s.origin, &s.base_dir, &s.registry)?);
+    Ok(Tuned { prepared, gains: [b[0], b[1], b[2], b[3], b[3]], runs: r.evals })
+}
+
 /// Runs one trajectory: the default and online rows, the offline tuning, the tuned row.
 fn run_one(t: &Trajectory) -> TrajectoryResult {
     let s = &t.scenario;
@@ -272,31 +302,30 @@ fn run_one(t: &Trajectory) -> TrajectoryResult {
     let ct = row_result("computed_torque", &prepared, index_of(s, "computed_torque"), Some(defaults));
     let gt = row_result("nn_gain_tuning", &prepared, index_of(s, "nn_gain_tuning"), None);
     let started = std::time::Instant::now();
-    let tuned = (|| -> Result<(Result<Prepared, InputError>, [f64; 5], usize), InputError> {
-        let tuning = crate::tune::Tuning::parse_for(TUNE, "builtin:claim3_ct", vec![s.clone()])?;
-        let r = tuning.run(&mut |_, _| {});
-        let mut table = crate::edit::scenario_table(s)?;
-        let ci = index_of(s, "computed_torque");
-        for (g, v) in tuning.gains.iter().zip(&r.best.gains) {
-            for k in &g.keys {
-                let full = crate::edit::KeyPath::parse(&format!("controller[{ci}].{k}")).expect("valid");
-                crate::edit::set_value(&mut table, &full, toml::Value::Float(*v))
-                    .map_err(|m| issue(&s.origin, k.to_string(), Some(v.to_string()), m))?;
-            }
-        }
-        let b = &r.best.gains;
-        let gains = [b[0], b[1], b[2], b[3], b[3]];
-        Ok((Prepared::new(crate::edit::parse_table(&table, &s.origin, &s.base_dir, &s.registry)?), gains, r.evals))
-    })();
+    let tuned = tune_for(s);
     let tune_seconds = started.elapsed().as_secs_f64();
     let (tuned_row, tune_runs) = match tuned {
-        Ok((p, gains, evals)) => (row_result("computed_torque_tuned", &p, index_of(s, "computed_torque"), Some(gains)), evals),
+        Ok(t) => (row_result("computed_torque_tuned", &t.prepared, index_of(s, "computed_torque"), Some(t.gains)), t.runs),
         Err(e) => (
-            RowResult { row: "computed_torque_tuned", status: "invalid".into(), cause: Some(e.to_string()), error: None, effort: None, gains: None },
+            RowResult {
+                row: "computed_torque_tuned",
+                status: "invalid".into(),
+                cause: Some(e.to_string()),
+                error: None,
+                effort: None,
+                gains: None,
+            },
             0,
         ),
     };
-    TrajectoryResult { name: t.name.clone(), family: t.family.clone(), start: t.start, rows: vec![ct, tuned_row, gt], tune_runs, tune_seconds }
+    TrajectoryResult {
+        name: t.name.clone(),
+        family: t.family.clone(),
+        start: t.start,
+        rows: vec![ct, tuned_row, gt],
+        tune_runs,
+        tune_seconds,
+    }
 }
 
 /// Runs every trajectory of `set` on the current rayon pool (the results do not depend on the
@@ -336,7 +365,10 @@ fn comparison(
     let ends = |row: &str| -> Vec<RunEnd> { results.iter().map(|r| end_of(r.row(row))).collect() };
     let (a, b) = (values(subject), values(opponent));
     let interval = stats::paired_t(&a, &b, confidence);
-    let reference = interval.map_or_else(|| Describe::of(&b.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>()).map_or(0.0, |d| d.mean), |i| i.mean_b);
+    let reference = interval.map_or_else(
+        || Describe::of(&b.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>()).map_or(0.0, |d| d.mean),
+        |i| i.mean_b,
+    );
     let margin = settings.margin.of(reference);
     let completion = Completion::of(&ends(subject), &ends(opponent));
     let (outcome, decided_by) = match stats::decide_failures(&completion, settings.failure_share) {
@@ -360,11 +392,8 @@ fn comparison(
 
 /// What the trajectories drew and what stayed fixed, for the setup text.
 pub fn setup(set: &TrajectorySet, results: &[TrajectoryResult]) -> String {
-    let fams: Vec<String> = set
-        .families()
-        .iter()
-        .map(|f| format!("{} {f}", set.trajectories.iter().filter(|t| &t.family == f).count()))
-        .collect();
+    let fams: Vec<String> =
+        set.families().iter().map(|f| format!("{} {f}", set.trajectories.iter().filter(|t| &t.family == f).count())).collect();
     let runs: usize = results.iter().map(|r| r.tune_runs).sum();
     let o = set.start_offset;
     let robot = set.trajectories.first().map_or(String::new(), |t| crate::experiment::scenario_setup(&t.scenario));
@@ -488,11 +517,27 @@ mod tests {
         let r = Registry::builtin();
         let e = TrajectorySet::parse("scenario = \"study_trajectories\"\nstart_offset = [0.1, 0.1, -1.0]\n[[trajectory]]\nname = \"a\"\nreference = { kind = \"line\" }\n", "t.toml", Path::new("."), 1, &r).unwrap_err().to_string();
         assert!(e.contains("start_offset[2]") && e.contains("-1"), "{e}");
-        let e = TrajectorySet::parse("scenario = \"line\"\nstart_offset = [0.1, 0.1, 0.1]\n[[trajectory]]\nname = \"a\"\nreference = { kind = \"line\" }\n", "t.toml", Path::new("."), 1, &r).unwrap_err().to_string();
+        let e = TrajectorySet::parse(
+            "scenario = \"line\"\nstart_offset = [0.1, 0.1, 0.1]\n[[trajectory]]\nname = \"a\"\nreference = { kind = \"line\" }\n",
+            "t.toml",
+            Path::new("."),
+            1,
+            &r,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("nn_gain_tuning"), "{e}");
         let e = TrajectorySet::parse("scenario = \"study_trajectories\"\nstart_offset = [0.1, 0.1, 0.1]\n[[trajectory]]\nname = \"a\"\nreference = { kind = \"circle\", radius = -2.0 }\n", "t.toml", Path::new("."), 1, &r).unwrap_err().to_string();
         assert!(e.contains("trajectory[0] (a)") && e.contains("reference.radius"), "{e}");
-        let e = TrajectorySet::parse("scenario = \"study_trajectories\"\nstart_offset = [0.1, 0.1, 0.1]\nspeed = 3\n", "t.toml", Path::new("."), 1, &r).unwrap_err().to_string();
+        let e = TrajectorySet::parse(
+            "scenario = \"study_trajectories\"\nstart_offset = [0.1, 0.1, 0.1]\nspeed = 3\n",
+            "t.toml",
+            Path::new("."),
+            1,
+            &r,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("t.toml") && e.contains("speed"), "{e}");
     }
 }

@@ -340,7 +340,11 @@ fn compare_decides_claim_3_on_a_trajectory_set_of_ones_own() {
         assert!((0.5..=10.0).contains(&kx), "{l}");
     }
     // A bad set: the file, the key, the value, what was expected; nothing written.
-    std::fs::write(dir.join("bad.toml"), "scenario = 'study_trajectories'\nstart_offset = [0.2, -0.2, 0.3]\n[[trajectory]]\nname = 'a'\nreference = { kind = 'line' }\n").unwrap();
+    std::fs::write(
+        dir.join("bad.toml"),
+        "scenario = 'study_trajectories'\nstart_offset = [0.2, -0.2, 0.3]\n[[trajectory]]\nname = 'a'\nreference = { kind = 'line' }\n",
+    )
+    .unwrap();
     let o = wmr(&["compare", "--trajectories", "bad.toml", "--out", "bad_out"], &dir);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");

@@ -163,7 +163,14 @@ pub struct IdentifierGains<T: Real = f64> {
 
 impl<T: Real> Default for IdentifierGains<T> {
     fn default() -> Self {
-        Self { rate: T::of(0.01), clip: T::of(5.0), trust: T::of(0.1), w_max: T::of(20.0), scale: [T::one(), T::of(2.0), T::of(2.0)], seed: 7 }
+        Self {
+            rate: T::of(0.01),
+            clip: T::of(5.0),
+            trust: T::of(0.1),
+            w_max: T::of(20.0),
+            scale: [T::one(), T::of(2.0), T::of(2.0)],
+            seed: 7,
+        }
     }
 }
 
@@ -319,7 +326,12 @@ pub struct NnGainTuning<T: Real = f64> {
 impl<T: Real> NnGainTuning<T> {
     /// A controller starting from `law`'s gains and `tuning.k4`. `Err` (in words) when those
     /// lie outside the box `[k_min, k_max]`.
-    pub fn new(law: KinematicLaw<T>, tuning: TuningGains<T>, identifier: IdentifierGains<T>, model: RobotParams<T>) -> Result<Self, &'static str> {
+    pub fn new(
+        law: KinematicLaw<T>,
+        tuning: TuningGains<T>,
+        identifier: IdentifierGains<T>,
+        model: RobotParams<T>,
+    ) -> Result<Self, &'static str> {
         let k0 = [law.kx, law.ky, law.ktheta, tuning.k4[0], tuning.k4[1]];
         if (0..N_GAINS).any(|i| !(k0[i] >= tuning.k_min[i] && k0[i] <= tuning.k_max[i])) {
             return Err("the initial gains (kinematic.kx, ky, ktheta, tuning.k4) must lie in [tuning.k_min, tuning.k_max]");
@@ -356,7 +368,13 @@ impl<T: Real> NnGainTuning<T> {
 /// law (S-19, S-30): from `v_c = (v_r cos e_θ + k_x e_x, ω_r + k_y v_r e_y + k_θ v_r sin e_θ)`
 /// and its derivative (kinematic.rs), at error `e`, its rate `ed`, velocity error `e_c`.
 #[inline]
-fn du_dk<T: Real>(k: &[T; N_GAINS], e: &TrackingError<T>, ed: &TrackingError<T>, e_c: Vector2<T>, r: &crate::reference::RefPoint<T>) -> [Vector2<T>; N_GAINS] {
+fn du_dk<T: Real>(
+    k: &[T; N_GAINS],
+    e: &TrackingError<T>,
+    ed: &TrackingError<T>,
+    e_c: Vector2<T>,
+    r: &crate::reference::RefPoint<T>,
+) -> [Vector2<T>; N_GAINS] {
     let (s, c) = real::sincos(e.theta);
     let z = T::zero();
     [
@@ -419,7 +437,10 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         let rr = self.model.wheel_radius * T::of(0.5);
         let l = self.model.half_track;
         let q = Vector2::new(rr * (gj[0] + gj[1]) * m[0], rr * (gj[0] - gj[1]) / l * m[1]) * (hp * hp);
-        let e_c_old = Vector2::new(r.v * real::cos(e.theta) + self.k[0] * e.x, r.omega + self.k[1] * r.v * e.y + self.k[2] * r.v * real::sin(e.theta)) - nu;
+        let e_c_old = Vector2::new(
+            r.v * real::cos(e.theta) + self.k[0] * e.x,
+            r.omega + self.k[1] * r.v * e.y + self.k[2] * r.v * real::sin(e.theta),
+        ) - nu;
         let du = du_dk(&self.k, &e, &ed, e_c_old, r);
         let j0 = T::of(0.5) * tg.tolerance * tg.tolerance;
         let fade = cost / (cost + j0);
@@ -427,9 +448,9 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         // so that g_j/(‖∇J_c‖‖φ_j‖) is the cosine between the gradient and gain j's effect.
         let grad_norm = real::sqrt(grad_e[0] * grad_e[0] + grad_e[1] * grad_e[1] + grad_e[2] * grad_e[2] * ky0);
         let k_old = self.k;
-        for i in 0..N_GAINS {
-            let g = self.k[i] * q.dot(&du[i]);
-            let phi = self.k[i] * sensitivity_norm(&jac, &e, &self.model, hp, du[i], ky0);
+        for (i, du_i) in du.iter().enumerate() {
+            let g = self.k[i] * q.dot(du_i);
+            let phi = self.k[i] * sensitivity_norm(&jac, &e, &self.model, hp, *du_i, ky0);
             let cosine = if grad_norm * phi > T::zero() { g / (grad_norm * phi) } else { T::zero() };
             let step = -tg.rate * dt * self.trust * fade * real::clamp(cosine, -T::one(), T::one())
                 - tg.leak * dt * (self.k[i] - self.k0[i]) / self.k0[i];
@@ -534,7 +555,12 @@ mod tests {
         assert_eq!(a, crate::dynamics::acceleration(&p, nu, tau, Vector2::zeros()));
         let mut g = SplitMix64::new(3);
         for _ in 0..50 {
-            let f = id.predict(Vector2::new(g.uniform_in(-1.0, 1.0), g.uniform_in(-2.0, 2.0)), Vector2::new(g.uniform_in(-3.0, 3.0), g.uniform_in(-3.0, 3.0))).features;
+            let f = id
+                .predict(
+                    Vector2::new(g.uniform_in(-1.0, 1.0), g.uniform_in(-2.0, 2.0)),
+                    Vector2::new(g.uniform_in(-3.0, 3.0), g.uniform_in(-3.0, 3.0)),
+                )
+                .features;
             id.learn(&f, Vector2::new(g.uniform_in(-4.0, 4.0), g.uniform_in(-4.0, 4.0)));
         }
         assert!(id.weight_norm() > 0.1);
@@ -558,7 +584,15 @@ mod tests {
     #[test]
     fn identifier_learns_the_true_robot() {
         let truth = loaded();
-        let mut l = ClosedLoop::new(truth, crate::test_support::circle(), controller(KinematicLaw::default(), TuningGains::default()), Pose::new(0.0, -2.0, 0.0), Vector2::zeros(), 1e-3, 1);
+        let mut l = ClosedLoop::new(
+            truth,
+            crate::test_support::circle(),
+            controller(KinematicLaw::default(), TuningGains::default()),
+            Pose::new(0.0, -2.0, 0.0),
+            Vector2::zeros(),
+            1e-3,
+            1,
+        );
         let (mut first, mut last) = (0.0, 0.0);
         for k in 0..20_000 {
             l.tick().unwrap();
@@ -611,7 +645,15 @@ mod tests {
         let tuning = TuningGains { k4: [4.0, 4.0], ..TuningGains::default() };
         let fixed = TuningGains { rate: 0.0, ..tuning };
         let run = |t: TuningGains| {
-            let mut l = ClosedLoop::new(loaded(), crate::test_support::circle(), controller(law, t), Pose::new(0.3, -2.3, 0.3), Vector2::zeros(), 1e-3, 1);
+            let mut l = ClosedLoop::new(
+                loaded(),
+                crate::test_support::circle(),
+                controller(law, t),
+                Pose::new(0.3, -2.3, 0.3),
+                Vector2::zeros(),
+                1e-3,
+                1,
+            );
             for _ in 0..10_000 {
                 l.tick().unwrap();
             }
@@ -692,7 +734,8 @@ mod tests {
     #[test]
     fn f32_follows_f64() {
         let c64 = controller(KinematicLaw::default(), TuningGains::default());
-        let c32: NnGainTuning<f32> = NnGainTuning::new(KinematicLaw::default(), TuningGains::default(), IdentifierGains::default(), RobotParams::default()).unwrap();
+        let c32: NnGainTuning<f32> =
+            NnGainTuning::new(KinematicLaw::default(), TuningGains::default(), IdentifierGains::default(), RobotParams::default()).unwrap();
         let start = Pose::new(0.1, -2.1, 0.2);
         let a: std::vec::Vec<[f64; 12]> = crate::test_support::circle_rows(loaded(), c64, start, Vector2::zeros(), |_, _, _| {});
         let truth32 = RobotParams::<f32> {
@@ -702,7 +745,8 @@ mod tests {
             friction: Friction { viscous: 0.04, coulomb: 0.15, smoothing: 0.1 },
             ..Default::default()
         };
-        let b: std::vec::Vec<[f64; 12]> = crate::test_support::circle_rows(truth32, c32, Pose::new(0.1, -2.1, 0.2), Vector2::zeros(), |_, _, _| {});
+        let b: std::vec::Vec<[f64; 12]> =
+            crate::test_support::circle_rows(truth32, c32, Pose::new(0.1, -2.1, 0.2), Vector2::zeros(), |_, _, _| {});
         let (d, col) = crate::test_support::worst_deviation(&a, &b, 0..12);
         assert!(d < 1e-2, "worst relative deviation {d} in column {col}");
     }
