@@ -160,7 +160,7 @@ mod tests {
         assert!(EXTRA.iter().all(|e| !all.contains(e)));
         let mut keys: Vec<&str> = KNOWN.iter().chain(&VARIANTS).map(|k| k.key).collect();
         keys.dedup();
-        assert_eq!(keys.len(), 15, "a key is listed twice");
+        assert_eq!(keys.len(), 16, "a key is listed twice");
     }
 
     // Machado, Oliveira & Fernandes (2009), severity 1.0, linear RGB.

@@ -264,6 +264,16 @@ fn row_result(row: &'static str, p: &Result<Prepared, InputError>, i: usize, gai
     }
 }
 
+/// The gains `(k_x, k_y, k_θ, k₄ᵥ, k₄ω)` of `s`'s `computed_torque` entry, as written.
+fn ct_gains(s: &LoadedScenario) -> Option<[f64; 5]> {
+    s.controllers().into_iter().find(|c| c.name() == "computed_torque").and_then(|c| match c {
+        crate::scenario::ControllerSpec::Builtin(crate::scenario::BuiltinSpec::ComputedTorque { kinematic: k, gains: g, .. }) => {
+            Some([k.kx, k.ky, k.ktheta, g.k4[0], g.k4[1]])
+        }
+        _ => None,
+    })
+}
+
 /// The controller entry index of `name` in `s`.
 fn index_of(s: &LoadedScenario, name: &str) -> usize {
     s.controllers().iter().position(|c| c.name() == name).expect("checked when the set was loaded")
@@ -298,8 +308,7 @@ fn tune_for(s: &LoadedScenario) -> Result<Tuned, InputError> {
 fn run_one(t: &Trajectory) -> TrajectoryResult {
     let s = &t.scenario;
     let prepared = Prepared::new(s.clone());
-    let defaults = [2.0, 16.0, 8.0, 10.0, 10.0];
-    let ct = row_result("computed_torque", &prepared, index_of(s, "computed_torque"), Some(defaults));
+    let ct = row_result("computed_torque", &prepared, index_of(s, "computed_torque"), ct_gains(s));
     let gt = row_result("nn_gain_tuning", &prepared, index_of(s, "nn_gain_tuning"), None);
     let started = std::time::Instant::now();
     let tuned = tune_for(s);
@@ -397,13 +406,16 @@ pub fn setup(set: &TrajectorySet, results: &[TrajectoryResult]) -> String {
     let runs: usize = results.iter().map(|r| r.tune_runs).sum();
     let o = set.start_offset;
     let robot = set.trajectories.first().map_or(String::new(), |t| crate::experiment::scenario_setup(&t.scenario));
+    let gains = set.trajectories.first().and_then(|t| ct_gains(&t.scenario)).map_or("as its entry sets them".to_string(), |g| {
+        format!("kx {}, ky {}, ktheta {}, K4 [{}, {}]", g[0], g[1], g[2], g[3], g[4])
+    });
     format!(
         "Scope: {} trajectories of the set {} ({}), each a paired replicate, on the robot, model and timing of {} ({robot}; \
          the same robot on every trajectory, fixed). Each start pose is drawn within ±{} m along, ±{} m across and ±{} rad of the \
-         reference's start pose. `computed_torque` runs its fixed default gains (kx 2, ky 16, ktheta 8, K4 10); \
+         reference's start pose. `computed_torque` runs its fixed gains ({gains}); \
          `computed_torque_tuned` runs the gains `wmr tune` found for that trajectory and start alone (Nelder–Mead on kx, ky, \
          ktheta and K4 in nn_gain_tuning's gain box, for the headline metric, at most 40 runs: {runs} runs in all); \
-         `nn_gain_tuning` starts from the default gains. Compared per reference family, Bonferroni over the families.",
+         `nn_gain_tuning` starts from its entry's initial gains. Compared per reference family, Bonferroni over the families.",
         set.trajectories.len(),
         set.origin,
         fams.join(", "),

@@ -343,8 +343,8 @@ fn long_jobs_are_refused_without_allow_long() {
     assert!(!d.join("best.toml").exists());
     refused(
         &["bench", "long.toml", "--duration", "1e9", "--min-time", "0"],
-        // A scenario without controllers is benched with every kind (nine).
-        &["wmr bench", "9.00e12 plant steps", "9 controllers", "--allow-long", "--duration"],
+        // A scenario without controllers is benched with every kind (ten).
+        &["wmr bench", "1.00e13 plant steps", "10 controllers", "--allow-long", "--duration"],
     );
     std::fs::write(d.join("settings.toml"), "patience = 1\n").unwrap();
     refused(

@@ -366,16 +366,17 @@ impl<T: Real> NnGainTuning<T> {
 
 /// `∂u/∂K_j` for the five gains, `u = v̇_c + K₄(v_c − ν)` of computed torque with Kanayama's
 /// law (S-19, S-30): from `v_c = (v_r cos e_θ + k_x e_x, ω_r + k_y v_r e_y + k_θ v_r sin e_θ)`
-/// and its derivative (kinematic.rs), at error `e`, its rate `ed`, velocity error `e_c`.
+/// and its derivative (kinematic.rs), at error `e` (with `(sin e_θ, cos e_θ)`), its rate `ed`,
+/// velocity error `e_c`.
 #[inline]
 fn du_dk<T: Real>(
     k: &[T; N_GAINS],
     e: &TrackingError<T>,
+    (s, c): (T, T),
     ed: &TrackingError<T>,
     e_c: Vector2<T>,
     r: &crate::reference::RefPoint<T>,
 ) -> [Vector2<T>; N_GAINS] {
-    let (s, c) = real::sincos(e.theta);
     let z = T::zero();
     [
         Vector2::new(ed.x + k[3] * e.x, z),
@@ -419,15 +420,20 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
             None => self.identifier.predict(nu, Vector2::zeros()).jacobian,
         };
         // 2. The gains' normalised gradient step.
+        // One sine and cosine of each angle per tick (on the M4F, libm's f32 sin/cos work in
+        // f64 software and dominate the step).
         let e = TrackingError::between(&input.pose, &r.pose);
-        let ed = KinematicLaw::error_rate(&e, nu, r);
+        let sc = real::sincos(e.theta);
+        let (s, c) = sc;
+        let ed = KinematicLaw::error_rate_with(&e, sc, nu, r);
         let ky0 = self.k0[1];
-        self.v1 = super::kinematic::lyapunov_v1(&e, ky0);
+        self.v1 = T::of(0.5) * (e.x * e.x + e.y * e.y) + (T::one() - c) / ky0;
         let tg = &self.tuning;
         let hp = tg.horizon;
         let eh = TrackingError { x: e.x + hp * ed.x, y: e.y + hp * ed.y, theta: e.theta + hp * ed.theta };
-        let cost = super::kinematic::lyapunov_v1(&eh, ky0);
-        let grad_e = [eh.x, eh.y, real::sin(eh.theta) / ky0];
+        let (sh, ch) = real::sincos(eh.theta);
+        let cost = T::of(0.5) * (eh.x * eh.x + eh.y * eh.y) + (T::one() - ch) / ky0;
+        let grad_e = [eh.x, eh.y, sh / ky0];
         // ∇J_cᵀ D (a row over (v, ω)), D = ∂ė/∂ν.
         let gd = Vector2::new(-grad_e[0], grad_e[0] * e.y - grad_e[1] * e.x - grad_e[2]);
         // · h_p² J B̄⁻¹ M̂: q = h_p² (gdᵀ J) B̄⁻¹ diag(M̂).
@@ -437,11 +443,8 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         let rr = self.model.wheel_radius * T::of(0.5);
         let l = self.model.half_track;
         let q = Vector2::new(rr * (gj[0] + gj[1]) * m[0], rr * (gj[0] - gj[1]) / l * m[1]) * (hp * hp);
-        let e_c_old = Vector2::new(
-            r.v * real::cos(e.theta) + self.k[0] * e.x,
-            r.omega + self.k[1] * r.v * e.y + self.k[2] * r.v * real::sin(e.theta),
-        ) - nu;
-        let du = du_dk(&self.k, &e, &ed, e_c_old, r);
+        let e_c_old = Vector2::new(r.v * c + self.k[0] * e.x, r.omega + self.k[1] * r.v * e.y + self.k[2] * r.v * s) - nu;
+        let du = du_dk(&self.k, &e, sc, &ed, e_c_old, r);
         let j0 = T::of(0.5) * tg.tolerance * tg.tolerance;
         let fade = cost / (cost + j0);
         // ‖∇J_c‖ over the error, and ‖φ_j‖ = ‖K_j · (∂ê/∂u) ∂u/∂K_j‖ through the same chain,
@@ -463,14 +466,13 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         }
         // 3. Computed torque at the new gains; v̇_c includes K̇ ∂v_c/∂K.
         let law = KinematicLaw { kx: self.k[0], ky: self.k[1], ktheta: self.k[2] };
-        let out = law.evaluate(&input.pose, nu, r);
-        let sth = real::sin(e.theta);
+        let (v_c, v_c_dot) = law.command(&e, sc, &ed, r);
         let kdot = |i: usize| (self.k[i] - k_old[i]) / dt;
-        let v_c_dot = out.v_c_dot + Vector2::new(kdot(0) * e.x, kdot(1) * r.v * e.y + kdot(2) * r.v * sth);
+        let v_c_dot = v_c_dot + Vector2::new(kdot(0) * e.x, kdot(1) * r.v * e.y + kdot(2) * r.v * s);
         let k4 = Vector2::new(self.k[3], self.k[4]);
-        let u = v_c_dot + k4.component_mul(&(out.v_c - nu));
+        let u = v_c_dot + k4.component_mul(&(v_c - nu));
         let tau = crate::dynamics::computed_torque(&self.model, nu, u);
-        self.v_c = out.v_c;
+        self.v_c = v_c;
         if !(tau[0].is_finite() && tau[1].is_finite()) {
             self.fault = Some("nn_gain_tuning: non-finite torque (non-finite measurement or reference)");
             self.last = None;
@@ -625,7 +627,7 @@ mod tests {
         let e = TrackingError::between(&pose, &r.pose);
         let ed = KinematicLaw::error_rate(&e, nu, &r);
         let out = KinematicLaw { kx: k[0], ky: k[1], ktheta: k[2] }.evaluate(&pose, nu, &r);
-        let an = du_dk(&k, &e, &ed, out.v_c - nu, &r);
+        let an = du_dk(&k, &e, libm::sincos(e.theta), &ed, out.v_c - nu, &r);
         for j in 0..N_GAINS {
             let h = 1e-6 * k[j];
             let (mut kp, mut km) = (k, k);

@@ -99,7 +99,12 @@ impl<T: Real> KinematicLaw<T> {
     /// Error dynamics (S-20) at measured body velocities `nu`: `(ė_x, ė_y, ė_θ)`.
     #[inline]
     pub fn error_rate(e: &TrackingError<T>, nu: Vector2<T>, r: &RefPoint<T>) -> TrackingError<T> {
-        let (s, c) = real::sincos(e.theta);
+        Self::error_rate_with(e, real::sincos(e.theta), nu, r)
+    }
+
+    /// [`error_rate`](Self::error_rate) with `(sin e_θ, cos e_θ)` already computed.
+    #[inline(always)]
+    pub fn error_rate_with(e: &TrackingError<T>, (s, c): (T, T), nu: Vector2<T>, r: &RefPoint<T>) -> TrackingError<T> {
         TrackingError { x: nu[1] * e.y - nu[0] + r.v * c, y: -nu[1] * e.x + r.v * s, theta: r.omega - nu[1] }
     }
 
@@ -107,16 +112,25 @@ impl<T: Real> KinematicLaw<T> {
     #[inline(always)]
     pub fn evaluate(&self, pose: &Pose<T>, nu: Vector2<T>, r: &RefPoint<T>) -> KinematicOutput<T> {
         let e = TrackingError::between(pose, &r.pose);
-        let (s, c) = real::sincos(e.theta);
+        let sc = real::sincos(e.theta);
+        let ed = Self::error_rate_with(&e, sc, nu, r);
+        let (v_c, v_c_dot) = self.command(&e, sc, &ed, r);
+        // V₁ is not part of the output: no controller needs it at every tick (a `cos`); the
+        // logs compute it from the true error ([`lyapunov_v1`]).
+        KinematicOutput { error: e, v_c, v_c_dot }
+    }
+
+    /// `v_c` (S-19) and `v̇_c` from the error `e`, `(sin e_θ, cos e_θ)` and the error rate `ed`
+    /// ([`error_rate`](Self::error_rate)): what [`evaluate`](Self::evaluate) computes, for a
+    /// controller that has those already.
+    #[inline(always)]
+    pub fn command(&self, e: &TrackingError<T>, (s, c): (T, T), ed: &TrackingError<T>, r: &RefPoint<T>) -> (Vector2<T>, Vector2<T>) {
         let v_c = Vector2::new(r.v * c + self.kx * e.x, r.omega + self.ky * r.v * e.y + self.ktheta * r.v * s);
-        let ed = Self::error_rate(&e, nu, r);
         let v_c_dot = Vector2::new(
             r.v_dot * c - r.v * s * ed.theta + self.kx * ed.x,
             r.omega_dot + self.ky * (r.v_dot * e.y + r.v * ed.y) + self.ktheta * (r.v_dot * s + r.v * c * ed.theta),
         );
-        // V₁ is not part of the output: no controller needs it at every tick (a `cos`); the
-        // logs compute it from the true error ([`lyapunov_v1`]).
-        KinematicOutput { error: e, v_c, v_c_dot }
+        (v_c, v_c_dot)
     }
 }
 

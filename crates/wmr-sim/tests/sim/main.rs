@@ -15,6 +15,7 @@ mod issue27_failures;
 mod kind_adaptive_ct;
 mod kind_computed_torque_pi;
 mod kind_feedback_linearization;
+mod kind_gain_tuning;
 mod kind_mpc;
 mod kind_ramsete;
 mod kind_sliding_mode;
