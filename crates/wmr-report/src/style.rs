@@ -33,9 +33,11 @@
 //! identified-model computed torque in a light brown, and the NN's variants in blues and
 //! violets, related to the NN's blue. They are not in the set above. Chosen by the same greedy
 //! search restricted to those hues, they keep ΔE₀₀ ≥ 7.9 against every other line of the
-//! sixteen (the eleven above and each other) in all four visions, and ≥ 25 against white; a
+//! eighteen (the twelve above and each other) in all four visions, and ≥ 25 against white; a
 //! test checks ΔE₀₀ ≥ 7.5 and ≥ 25. That is less than the 9.5 of the tested set: when they
-//! share a figure with the others, tell them apart by the legend order and labels too.
+//! share a figure with the others, tell them apart by the legend order and labels too. The NN
+//! with its gains tuned online came later: its light green is the colour of the 16-level RGB grid
+//! farthest from all the lines before it (ΔE₀₀ ≥ 11.5 in the four visions).
 //!
 //! | key | legend label | colour |
 //! |---|---|---|
@@ -45,6 +47,7 @@
 //! | `nn_offline_only` | NN offline only | pure blue `#0000EE` |
 //! | `nn_no_robust` | NN no robust term | violet `#9922FF` |
 //! | `nn_no_emod` | NN no e-mod | indigo `#3300AA` |
+//! | `nn_gain_tuned` | NN, gains tuned online | light green `#77FF66` |
 
 /// An sRGB colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -85,13 +88,14 @@ pub const KNOWN: [KnownController; 10] = [
 
 /// The population study's baselines and NN ablations: fixed labels and colours outside the
 /// colour-blind-tested set of [`KNOWN`] (module docs).
-pub const VARIANTS: [KnownController; 6] = [
+pub const VARIANTS: [KnownController; 7] = [
     KnownController { key: "computed_torque_identified", label: "CT (identified model)", colour: Rgb(0xaa, 0x77, 0x55) },
     KnownController { key: "nn_untrained", label: "NN untrained", colour: Rgb(0x88, 0x77, 0xff) },
     KnownController { key: "nn_other_robot", label: "NN trained on nominal robot", colour: Rgb(0x77, 0x55, 0x88) },
     KnownController { key: "nn_offline_only", label: "NN offline only", colour: Rgb(0x00, 0x00, 0xee) },
     KnownController { key: "nn_no_robust", label: "NN no robust term", colour: Rgb(0x99, 0x22, 0xff) },
     KnownController { key: "nn_no_emod", label: "NN no e-mod", colour: Rgb(0x33, 0x00, 0xaa) },
+    KnownController { key: "nn_gain_tuned", label: "NN, gains tuned online", colour: Rgb(0x77, 0xff, 0x66) },
 ];
 
 /// Colours for other controller names, handed out in order; only the first is part of the
@@ -160,7 +164,7 @@ mod tests {
         assert!(EXTRA.iter().all(|e| !all.contains(e)));
         let mut keys: Vec<&str> = KNOWN.iter().chain(&VARIANTS).map(|k| k.key).collect();
         keys.dedup();
-        assert_eq!(keys.len(), 16, "a key is listed twice");
+        assert_eq!(keys.len(), 17, "a key is listed twice");
     }
 
     // Machado, Oliveira & Fernandes (2009), severity 1.0, linear RGB.

@@ -107,7 +107,7 @@ pub enum AnyController {
     Nn(Box<NnController>),
     /// Open-loop playback.
     OpenLoop(OpenLoop),
-    /// A kind from a [`crate::registry::Registry`].
+    /// A kind from a [`crate::registry::Registry`], or the NN with `[controller.tuning]`.
     Custom(Box<dyn DynController>),
 }
 
@@ -191,7 +191,7 @@ pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyContro
         BuiltinSpec::ComputedTorque { kinematic, gains, .. } => {
             AnyController::ComputedTorque(ComputedTorque::new(*kinematic, *gains, s.model))
         }
-        BuiltinSpec::Nn { kinematic, gains, network, .. } => {
+        BuiltinSpec::Nn { kinematic, gains, network, tuning, .. } => {
             let w = match &network.weights {
                 // The literal must have been replaced by a weight file before the build.
                 Some(_) if network.wants_trained() => {
@@ -223,7 +223,17 @@ pub fn controller(s: &LoadedScenario, spec: &ControllerSpec) -> Result<AnyContro
                 }
                 None => NnWeights::random(network.hidden, network.init_scale, network.seed.unwrap_or(s.scenario.simulation.seed)),
             };
-            AnyController::Nn(Box::new(NnController::new(*kinematic, *gains, s.model, w)))
+            let nn = NnController::new(*kinematic, *gains, s.model, w);
+            match tuning {
+                None => AnyController::Nn(Box::new(nn)),
+                // The NN whose kinematic gains adapt (checked in the box by the validation).
+                Some(t) => AnyController::Custom(Box::new(
+                    wmr_core::control::gain_tuning::NnGainTuned::new(nn, **t, Default::default(), s.model).map_err(|e| {
+                        let index = s.scenario.controllers.iter().position(|x| x == spec).unwrap_or(0);
+                        InputError::one(&s.origin, InputIssue::new(format!("controller[{index}].tuning"), "", e))
+                    })?,
+                )),
+            }
         }
         BuiltinSpec::OpenLoop { path, input, .. } => {
             let channel = match input {

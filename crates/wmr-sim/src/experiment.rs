@@ -16,6 +16,7 @@
 //! | `nn_offline_only` | the trained NN with `f = g = 0`: no online update |
 //! | `nn_no_robust` | the trained NN with `kz = 0`: no robustifying term |
 //! | `nn_no_emod` | the trained NN with `kappa = 0`: no e-modification |
+//! | `nn_gain_tuned` | the trained NN with its kinematic gains tuned online through an NN direct model (`[controller.tuning]`, defaults) — claim 3's question for the NN |
 //!
 //! **The headline metric** is the RMS position error after the transient
 //! (`pos_rms_after_transient_m`, docs/metrics.md); the effort is `torque_effort_N2m2_s`.
@@ -38,8 +39,8 @@ pub const HEADLINE: &str = "pos_rms_after_transient_m";
 pub const EFFORT: &str = "torque_effort_N2m2_s";
 
 /// The names of the rows the study adds, in order.
-pub const EXTRA_ROWS: [&str; 6] =
-    ["computed_torque_identified", "nn_untrained", "nn_other_robot", "nn_offline_only", "nn_no_robust", "nn_no_emod"];
+pub const EXTRA_ROWS: [&str; 7] =
+    ["computed_torque_identified", "nn_untrained", "nn_other_robot", "nn_offline_only", "nn_no_robust", "nn_no_emod", "nn_gain_tuned"];
 
 /// Settings of the population study.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -223,6 +224,11 @@ pub fn prepare(
                 }));
                 extra.push(ablate("nn_no_robust", |g| g.kz = 0.0));
                 extra.push(ablate("nn_no_emod", |g| g.kappa = 0.0));
+                extra.push(with_name(&nn, "nn_gain_tuned", |b| {
+                    if let BuiltinSpec::Nn { tuning, .. } = b {
+                        *tuning = Some(Default::default());
+                    }
+                }));
                 for e in extra {
                     if taken(e.name()) {
                         notes.push(format!(
@@ -308,6 +314,7 @@ pub fn role_of(name: &str) -> Role {
         "computed_torque_identified" => Role::Identified,
         "nn_untrained" | "nn_other_robot" => Role::Claim2,
         "nn_offline_only" | "nn_no_robust" | "nn_no_emod" => Role::Ablation,
+        "nn_gain_tuned" => Role::Tuned,
         _ => Role::Scenario,
     }
 }

@@ -321,17 +321,20 @@ pub enum Role {
     Claim2,
     /// An NN ablation.
     Ablation,
+    /// The NN with its kinematic gains tuned online (claim 3's question for the NN).
+    Tuned,
 }
 
 impl Role {
-    /// `scenario`, `identified`, `claim2` or `ablation` (as in `replicates.csv` and the JSON
-    /// files).
+    /// `scenario`, `identified`, `claim2`, `ablation` or `tuned` (as in `replicates.csv` and the
+    /// JSON files).
     pub fn label(self) -> &'static str {
         match self {
             Role::Scenario => "scenario",
             Role::Identified => "identified",
             Role::Claim2 => "claim2",
             Role::Ablation => "ablation",
+            Role::Tuned => "tuned",
         }
     }
 }

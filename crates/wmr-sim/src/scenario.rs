@@ -398,6 +398,12 @@ pub enum BuiltinSpec {
         /// Network size and initial weights.
         #[serde(default)]
         network: NnInit,
+        /// `[controller.tuning]`: the kinematic gains adapt online through an NN direct model
+        /// (`wmr_core::control::gain_tuning::NnGainTuned`, wmr's extension; its keys are those
+        /// of `nn_gain_tuning`'s `[controller.params.tuning]`, without `k4`, whose last two box
+        /// entries are not used). Absent: the seed's NN, fixed gains.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tuning: Option<Box<wmr_core::control::gain_tuning::TuningGains>>,
     },
     /// Playback of logged commands (CSV `t,left,right`, zero-order hold).
     OpenLoop {
@@ -466,8 +472,14 @@ impl ControllerSpec {
         vec![
             BuiltinSpec::KinematicPd { name: None, kinematic: KinematicLaw::default(), gains: PdGains::default() }.into(),
             BuiltinSpec::ComputedTorque { name: None, kinematic: KinematicLaw::default(), gains: CtGains::default() }.into(),
-            BuiltinSpec::Nn { name: None, kinematic: KinematicLaw::default(), gains: NnGains::default(), network: NnInit::default() }
-                .into(),
+            BuiltinSpec::Nn {
+                name: None,
+                kinematic: KinematicLaw::default(),
+                gains: NnGains::default(),
+                network: NnInit::default(),
+                tuning: None,
+            }
+            .into(),
         ]
     }
 
@@ -1065,8 +1077,28 @@ impl LoadedScenario {
             match b {
                 BuiltinSpec::KinematicPd { gains, .. } => gains.validate(&mut collect(&format!("{p}gains."), &mut issues)),
                 BuiltinSpec::ComputedTorque { gains, .. } => gains.validate(&mut collect(&format!("{p}gains."), &mut issues)),
-                BuiltinSpec::Nn { gains, network, .. } => {
+                BuiltinSpec::Nn { gains, network, tuning, kinematic, .. } => {
                     gains.validate(&mut collect(&format!("{p}gains."), &mut issues));
+                    if let Some(t) = tuning {
+                        let mut v = Vec::new();
+                        t.validate(&mut |x| v.push(x));
+                        for x in v.into_iter().filter(|x| !x.key.starts_with("k4")) {
+                            issues.push(InputIssue::new(format!("{p}tuning.{}", x.key), x.value, x.expected));
+                        }
+                        let k = [kinematic.kx, kinematic.ky, kinematic.ktheta];
+                        for (j, key) in ["kx", "ky", "ktheta"].iter().enumerate() {
+                            if !(k[j] >= t.k_min[j] && k[j] <= t.k_max[j]) {
+                                issues.push(InputIssue::new(
+                                    format!("{p}kinematic.{key}"),
+                                    k[j],
+                                    format!(
+                                        "a gain in the tuning box [{}, {}] (tuning.k_min[{j}], tuning.k_max[{j}])",
+                                        t.k_min[j], t.k_max[j]
+                                    ),
+                                ));
+                            }
+                        }
+                    }
                     if !(1..=wmr_core::control::nn::MAX_HIDDEN).contains(&network.hidden) {
                         issues.push(InputIssue::new(
                             format!("{p}network.hidden"),

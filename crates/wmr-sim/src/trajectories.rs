@@ -406,9 +406,10 @@ pub fn setup(set: &TrajectorySet, results: &[TrajectoryResult]) -> String {
     let runs: usize = results.iter().map(|r| r.tune_runs).sum();
     let o = set.start_offset;
     let robot = set.trajectories.first().map_or(String::new(), |t| crate::experiment::scenario_setup(&t.scenario));
-    let gains = set.trajectories.first().and_then(|t| ct_gains(&t.scenario)).map_or("as its entry sets them".to_string(), |g| {
-        format!("kx {}, ky {}, ktheta {}, K4 [{}, {}]", g[0], g[1], g[2], g[3], g[4])
-    });
+    let gains =
+        set.trajectories.first().and_then(|t| ct_gains(&t.scenario)).map_or("as its entry sets them".to_string(), |g| {
+            format!("kx {}, ky {}, ktheta {}, K4 [{}, {}]", g[0], g[1], g[2], g[3], g[4])
+        });
     format!(
         "Scope: {} trajectories of the set {} ({}), each a paired replicate, on the robot, model and timing of {} ({robot}; \
          the same robot on every trajectory, fixed). Each start pose is drawn within ±{} m along, ±{} m across and ±{} rad of the \

@@ -99,7 +99,7 @@ fn compare_on_builtin_defaults_writes_everything() {
     assert!(line_ct["stats"]["std"].as_f64().unwrap() > 1e-4, "{line_ct}");
     // The population: every replicate of every row, statistics, the gain sweeps and their figures.
     let rep = std::fs::read_to_string(out.join("replicates.csv")).unwrap();
-    assert_eq!(rep.lines().count(), 1 + 3 * 20 * (10 + 6), "replicates.csv rows");
+    assert_eq!(rep.lines().count(), 1 + 3 * 20 * (10 + 7), "replicates.csv rows");
     for f in ["statistics.csv", "statistics.json", "differences.csv", "pareto.csv", "figures/pareto.svg", "figures/pareto.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }

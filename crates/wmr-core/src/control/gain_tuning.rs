@@ -63,6 +63,7 @@
 //! for the time-varying loop — the property tests check boundedness over random references,
 //! starts and payload steps, and the study measures the rest.
 
+use super::nn::{NnController, NN_SIGNALS};
 use super::{Command, ControlInput, Controller, KinematicLaw, Signal, TrackingError};
 use crate::params::{check_non_negative, check_positive, RobotParams, Validate, Violation};
 use crate::real::{self, Real};
@@ -301,15 +302,13 @@ struct Last<T: Real> {
     prediction: Prediction<T>,
 }
 
-/// Computed torque whose gains adapt online through the NN direct model (module docs).
+/// The tuner shared by [`NnGainTuning`] and [`NnGainTuned`]: the identifier and the gains'
+/// normalised gradient step (module docs), without the torque layer.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NnGainTuning<T: Real = f64> {
-    /// The initial kinematic gains `(k_x, k_y, k_θ)`.
-    pub law: KinematicLaw<T>,
-    /// How the gains adapt, and the initial `K₄`.
+pub struct GainTuner<T: Real = f64> {
+    /// How the gains adapt.
     pub tuning: TuningGains<T>,
-    /// What the controller believes the robot is (the computed-torque layer and the
-    /// identifier's prior).
+    /// The nominal model (the identifier's prior, `∂τ/∂u = B̄⁻¹M̂`).
     pub model: RobotParams<T>,
     identifier: DirectModel<T>,
     k0: [T; N_GAINS],
@@ -319,25 +318,34 @@ pub struct NnGainTuning<T: Real = f64> {
     err_filtered: T,
     trust: T,
     v1: T,
-    v_c: Vector2<T>,
-    fault: Option<&'static str>,
 }
 
-impl<T: Real> NnGainTuning<T> {
-    /// A controller starting from `law`'s gains and `tuning.k4`. `Err` (in words) when those
-    /// lie outside the box `[k_min, k_max]`.
+/// What [`GainTuner::adapt`] computed that the torque layer reuses.
+#[derive(Clone, Copy, Debug)]
+pub struct Adapted<T: Real> {
+    /// The tracking error (S-18).
+    pub error: TrackingError<T>,
+    /// `(sin e_θ, cos e_θ)`.
+    pub sincos: (T, T),
+    /// Its rate (S-20) at the measured velocity.
+    pub rate: TrackingError<T>,
+    /// The gains before this tick's step.
+    pub before: [T; N_GAINS],
+}
+
+impl<T: Real> GainTuner<T> {
+    /// A tuner starting from `k0 = (k_x, k_y, k_θ, k₄ᵥ, k₄ω)`. `Err` (in words) when `k0` lies
+    /// outside the box `[k_min, k_max]`.
     pub fn new(
-        law: KinematicLaw<T>,
+        k0: [T; N_GAINS],
         tuning: TuningGains<T>,
         identifier: IdentifierGains<T>,
         model: RobotParams<T>,
     ) -> Result<Self, &'static str> {
-        let k0 = [law.kx, law.ky, law.ktheta, tuning.k4[0], tuning.k4[1]];
         if (0..N_GAINS).any(|i| !(k0[i] >= tuning.k_min[i] && k0[i] <= tuning.k_max[i])) {
             return Err("the initial gains (kinematic.kx, ky, ktheta, tuning.k4) must lie in [tuning.k_min, tuning.k_max]");
         }
         Ok(Self {
-            law,
             tuning,
             model,
             identifier: DirectModel::new(model, identifier),
@@ -348,8 +356,6 @@ impl<T: Real> NnGainTuning<T> {
             err_filtered: T::zero(),
             trust: T::one(),
             v1: T::zero(),
-            v_c: Vector2::zeros(),
-            fault: None,
         })
     }
 
@@ -362,48 +368,42 @@ impl<T: Real> NnGainTuning<T> {
     pub fn identifier(&self) -> &DirectModel<T> {
         &self.identifier
     }
-}
 
-/// `∂u/∂K_j` for the five gains, `u = v̇_c + K₄(v_c − ν)` of computed torque with Kanayama's
-/// law (S-19, S-30): from `v_c = (v_r cos e_θ + k_x e_x, ω_r + k_y v_r e_y + k_θ v_r sin e_θ)`
-/// and its derivative (kinematic.rs), at error `e` (with `(sin e_θ, cos e_θ)`), its rate `ed`,
-/// velocity error `e_c`.
-#[inline]
-fn du_dk<T: Real>(
-    k: &[T; N_GAINS],
-    e: &TrackingError<T>,
-    (s, c): (T, T),
-    ed: &TrackingError<T>,
-    e_c: Vector2<T>,
-    r: &crate::reference::RefPoint<T>,
-) -> [Vector2<T>; N_GAINS] {
-    let z = T::zero();
-    [
-        Vector2::new(ed.x + k[3] * e.x, z),
-        Vector2::new(z, r.v_dot * e.y + r.v * ed.y + k[4] * r.v * e.y),
-        Vector2::new(z, r.v_dot * s + r.v * c * ed.theta + k[4] * r.v * s),
-        Vector2::new(e_c[0], z),
-        Vector2::new(z, e_c[1]),
-    ]
-}
+    /// The identifier's trust `c` (1: good; → 0 while its prediction error is large).
+    pub fn trust(&self) -> T {
+        self.trust
+    }
 
-/// `‖φ‖` of the error change `φ = h_p² D J B̄⁻¹M̂ δu` caused by an input change `δu`, in the
-/// metric of the cost (`e_θ` weighted by `1/K_y⁰`, as in `V₁`), m.
-#[inline]
-fn sensitivity_norm<T: Real>(jac: &[[T; 2]; 2], e: &TrackingError<T>, model: &RobotParams<T>, hp: T, du: Vector2<T>, ky0: T) -> T {
-    let m = model.m_bar();
-    let tau = model.b_bar_inv(Vector2::new(m[0] * du[0], m[1] * du[1]));
-    let dnu = Vector2::new(jac[0][0] * tau[0] + jac[0][1] * tau[1], jac[1][0] * tau[0] + jac[1][1] * tau[1]) * (hp * hp);
-    let d = [-dnu[0] + e.y * dnu[1], -e.x * dnu[1], -dnu[1]];
-    real::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] / ky0)
-}
+    /// The last prediction error `ε`, (m/s², rad/s²).
+    pub fn prediction_error(&self) -> Vector2<T> {
+        self.err
+    }
 
-impl<T: Real> Controller<T> for NnGainTuning<T> {
-    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
+    /// `V₁` with the initial `k_y` at this tick's error, m².
+    pub fn v1(&self) -> T {
+        self.v1
+    }
+
+    /// Back to the initial gains and the nominal model.
+    pub fn reset(&mut self) {
+        self.identifier.reset();
+        self.k = self.k0;
+        self.last = None;
+        self.err = Vector2::zeros();
+        self.err_filtered = T::zero();
+        self.trust = T::one();
+        self.v1 = T::zero();
+    }
+
+    /// Steps 1–2 of a tick: the identifier learns from the last period's prediction, then the
+    /// gains take one normalised gradient step. `k4` is the velocity loop's bandwidth (1/s)
+    /// through which the command acts: the tuner's own `k₄` for computed torque, `K_v/M̂` for
+    /// the NN controller. `gains` is how many of `(k_x, k_y, k_θ, k₄ᵥ, k₄ω)` adapt (5, or 3
+    /// to leave the velocity loop alone).
+    pub fn adapt(&mut self, input: &ControlInput<T>, k4: Vector2<T>, gains: usize) -> Adapted<T> {
         let dt = input.dt;
         let nu = input.nu;
         let r = &input.reference;
-        // 1. The identifier learns from the last period's prediction.
         let jac = match self.last {
             Some(last) => {
                 let a = (nu - last.nu) / dt;
@@ -419,7 +419,6 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
             }
             None => self.identifier.predict(nu, Vector2::zeros()).jacobian,
         };
-        // 2. The gains' normalised gradient step.
         // One sine and cosine of each angle per tick (on the M4F, libm's f32 sin/cos work in
         // f64 software and dominate the step).
         let e = TrackingError::between(&input.pose, &r.pose);
@@ -444,54 +443,140 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         let l = self.model.half_track;
         let q = Vector2::new(rr * (gj[0] + gj[1]) * m[0], rr * (gj[0] - gj[1]) / l * m[1]) * (hp * hp);
         let e_c_old = Vector2::new(r.v * c + self.k[0] * e.x, r.omega + self.k[1] * r.v * e.y + self.k[2] * r.v * s) - nu;
-        let du = du_dk(&self.k, &e, sc, &ed, e_c_old, r);
+        let du = du_dk(k4, &e, sc, &ed, e_c_old, r);
         let j0 = T::of(0.5) * tg.tolerance * tg.tolerance;
         let fade = cost / (cost + j0);
         // ‖∇J_c‖ over the error, and ‖φ_j‖ = ‖K_j · (∂ê/∂u) ∂u/∂K_j‖ through the same chain,
         // so that g_j/(‖∇J_c‖‖φ_j‖) is the cosine between the gradient and gain j's effect.
         let grad_norm = real::sqrt(grad_e[0] * grad_e[0] + grad_e[1] * grad_e[1] + grad_e[2] * grad_e[2] * ky0);
-        let k_old = self.k;
-        for (i, du_i) in du.iter().enumerate() {
+        let before = self.k;
+        for (i, du_i) in du.iter().enumerate().take(gains.min(N_GAINS)) {
             let g = self.k[i] * q.dot(du_i);
             let phi = self.k[i] * sensitivity_norm(&jac, &e, &self.model, hp, *du_i, ky0);
             let cosine = if grad_norm * phi > T::zero() { g / (grad_norm * phi) } else { T::zero() };
             let step = -tg.rate * dt * self.trust * fade * real::clamp(cosine, -T::one(), T::one())
                 - tg.leak * dt * (self.k[i] - self.k0[i]) / self.k0[i];
             let next = self.k[i] * (T::one() + step);
-            // A non-finite step (a non-finite measurement) keeps the gain; the torque below
+            // A non-finite step (a non-finite measurement) keeps the gain; the torque layer
             // then reports the fault.
             if next.is_finite() {
                 self.k[i] = real::clamp(next, tg.k_min[i], tg.k_max[i]);
             }
         }
+        Adapted { error: e, sincos: sc, rate: ed, before }
+    }
+
+    /// Step 4: the identifier's prediction for the next period from the torque `tau` held
+    /// over it (a non-finite `tau` forgets the period: the next tick learns nothing).
+    pub fn record(&mut self, nu: Vector2<T>, tau: Vector2<T>) {
+        self.last = if tau[0].is_finite() && tau[1].is_finite() {
+            Some(Last { nu, tau, prediction: self.identifier.predict(nu, tau) })
+        } else {
+            None
+        };
+    }
+}
+
+/// Computed torque whose gains adapt online through the NN direct model (module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NnGainTuning<T: Real = f64> {
+    /// The initial kinematic gains `(k_x, k_y, k_θ)`.
+    pub law: KinematicLaw<T>,
+    /// What the controller believes the robot is (the computed-torque layer and the
+    /// identifier's prior).
+    pub model: RobotParams<T>,
+    tuner: GainTuner<T>,
+    v_c: Vector2<T>,
+    fault: Option<&'static str>,
+}
+
+impl<T: Real> NnGainTuning<T> {
+    /// A controller starting from `law`'s gains and `tuning.k4`. `Err` (in words) when those
+    /// lie outside the box `[k_min, k_max]`.
+    pub fn new(
+        law: KinematicLaw<T>,
+        tuning: TuningGains<T>,
+        identifier: IdentifierGains<T>,
+        model: RobotParams<T>,
+    ) -> Result<Self, &'static str> {
+        let k0 = [law.kx, law.ky, law.ktheta, tuning.k4[0], tuning.k4[1]];
+        Ok(Self { law, model, tuner: GainTuner::new(k0, tuning, identifier, model)?, v_c: Vector2::zeros(), fault: None })
+    }
+
+    /// The current gains `(k_x, k_y, k_θ, k₄ᵥ, k₄ω)`.
+    pub fn gains(&self) -> [T; N_GAINS] {
+        self.tuner.k
+    }
+
+    /// The tuner (identifier, gains, trust).
+    pub fn tuner(&self) -> &GainTuner<T> {
+        &self.tuner
+    }
+}
+
+/// `∂u/∂K_j` for the five gains, `u = v̇_c + K₄(v_c − ν)` of computed torque with Kanayama's
+/// law (S-19, S-30): from `v_c = (v_r cos e_θ + k_x e_x, ω_r + k_y v_r e_y + k_θ v_r sin e_θ)`
+/// and its derivative (kinematic.rs), at error `e` (with `(sin e_θ, cos e_θ)`), its rate `ed`,
+/// velocity error `e_c`, with the velocity loop's bandwidth `k4` (1/s).
+#[inline]
+fn du_dk<T: Real>(
+    k4: Vector2<T>,
+    e: &TrackingError<T>,
+    (s, c): (T, T),
+    ed: &TrackingError<T>,
+    e_c: Vector2<T>,
+    r: &crate::reference::RefPoint<T>,
+) -> [Vector2<T>; N_GAINS] {
+    let z = T::zero();
+    [
+        Vector2::new(ed.x + k4[0] * e.x, z),
+        Vector2::new(z, r.v_dot * e.y + r.v * ed.y + k4[1] * r.v * e.y),
+        Vector2::new(z, r.v_dot * s + r.v * c * ed.theta + k4[1] * r.v * s),
+        Vector2::new(e_c[0], z),
+        Vector2::new(z, e_c[1]),
+    ]
+}
+
+/// `‖φ‖` of the error change `φ = h_p² D J B̄⁻¹M̂ δu` caused by an input change `δu`, in the
+/// metric of the cost (`e_θ` weighted by `1/K_y⁰`, as in `V₁`), m.
+#[inline]
+fn sensitivity_norm<T: Real>(jac: &[[T; 2]; 2], e: &TrackingError<T>, model: &RobotParams<T>, hp: T, du: Vector2<T>, ky0: T) -> T {
+    let m = model.m_bar();
+    let tau = model.b_bar_inv(Vector2::new(m[0] * du[0], m[1] * du[1]));
+    let dnu = Vector2::new(jac[0][0] * tau[0] + jac[0][1] * tau[1], jac[1][0] * tau[0] + jac[1][1] * tau[1]) * (hp * hp);
+    let d = [-dnu[0] + e.y * dnu[1], -e.x * dnu[1], -dnu[1]];
+    real::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] / ky0)
+}
+
+impl<T: Real> Controller<T> for NnGainTuning<T> {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
+        let (dt, nu, r) = (input.dt, input.nu, &input.reference);
+        // 1–2. The identifier and the gains.
+        let k4 = Vector2::new(self.tuner.k[3], self.tuner.k[4]);
+        let a = self.tuner.adapt(input, k4, N_GAINS);
+        let (e, sc, ed, k_old) = (a.error, a.sincos, a.rate, a.before);
+        let k = self.tuner.k;
         // 3. Computed torque at the new gains; v̇_c includes K̇ ∂v_c/∂K.
-        let law = KinematicLaw { kx: self.k[0], ky: self.k[1], ktheta: self.k[2] };
+        let law = KinematicLaw { kx: k[0], ky: k[1], ktheta: k[2] };
         let (v_c, v_c_dot) = law.command(&e, sc, &ed, r);
-        let kdot = |i: usize| (self.k[i] - k_old[i]) / dt;
-        let v_c_dot = v_c_dot + Vector2::new(kdot(0) * e.x, kdot(1) * r.v * e.y + kdot(2) * r.v * s);
-        let k4 = Vector2::new(self.k[3], self.k[4]);
+        let kdot = |i: usize| (k[i] - k_old[i]) / dt;
+        let v_c_dot = v_c_dot + Vector2::new(kdot(0) * e.x, kdot(1) * r.v * e.y + kdot(2) * r.v * sc.0);
+        let k4 = Vector2::new(k[3], k[4]);
         let u = v_c_dot + k4.component_mul(&(v_c - nu));
         let tau = crate::dynamics::computed_torque(&self.model, nu, u);
         self.v_c = v_c;
-        if !(tau[0].is_finite() && tau[1].is_finite()) {
-            self.fault = Some("nn_gain_tuning: non-finite torque (non-finite measurement or reference)");
-            self.last = None;
-            return Command::Torque(tau);
-        }
-        self.fault = None;
-        // 4. The identifier's prediction for the next period (and its Jacobian there).
-        self.last = Some(Last { nu, tau, prediction: self.identifier.predict(nu, tau) });
+        // 4. The identifier's prediction for the next period.
+        self.tuner.record(nu, tau);
+        self.fault = if tau[0].is_finite() && tau[1].is_finite() {
+            None
+        } else {
+            Some("nn_gain_tuning: non-finite torque (non-finite measurement or reference)")
+        };
         Command::Torque(tau)
     }
 
     fn reset(&mut self) {
-        self.identifier.reset();
-        self.k = self.k0;
-        self.last = None;
-        self.err = Vector2::zeros();
-        self.err_filtered = T::zero();
-        self.trust = T::one();
-        self.v1 = T::zero();
+        self.tuner.reset();
         self.v_c = Vector2::zeros();
         self.fault = None;
     }
@@ -505,16 +590,118 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
     }
 
     fn read_signals(&self, out: &mut [T]) {
-        out[..N_GAINS].copy_from_slice(&self.k);
-        out[5] = self.err[0];
-        out[6] = self.err[1];
-        out[7] = self.trust;
-        out[8] = self.v1;
-        out[9] = self.identifier.weight_norm();
+        let t = &self.tuner;
+        out[..N_GAINS].copy_from_slice(&t.k);
+        out[5] = t.err[0];
+        out[6] = t.err[1];
+        out[7] = t.trust;
+        out[8] = t.v1;
+        out[9] = t.identifier.weight_norm();
     }
 
     fn fault(&self) -> Option<&'static str> {
         self.fault
+    }
+}
+
+/// The signals of [`NnGainTuned`]: the NN's ([`NN_SIGNALS`]), then the three adapted gains, the
+/// identifier's prediction errors and its trust.
+pub const NN_GAIN_TUNED_SIGNALS: [Signal; 14] = {
+    let mut out = [NN_SIGNALS[0]; 14];
+    let mut i = 0;
+    while i < NN_SIGNALS.len() {
+        out[i] = NN_SIGNALS[i];
+        i += 1;
+    }
+    let mut j = 0;
+    while j < 3 {
+        out[8 + j] = GAIN_TUNING_SIGNALS[j];
+        j += 1;
+    }
+    out[11] = GAIN_TUNING_SIGNALS[5];
+    out[12] = GAIN_TUNING_SIGNALS[6];
+    out[13] = GAIN_TUNING_SIGNALS[7];
+    out
+};
+
+/// The seed's NN inverse-model controller (S-34 … S-41) whose kinematic gains `(k_x, k_y, k_θ)`
+/// adapt by the same tuner: the question whether tuning the NN's own kinematic law helps it.
+///
+/// The chain rule is computed torque's with the NN's velocity loop in place of `K₄`: the NN's
+/// torque depends on `v_c` through `K_v e_c` and, once trained, through `f̂ ≈ M̄ v̇_c`, so
+/// `∂τ̄/∂v_c ≈ K_v` and `∂τ̄/∂v̇_c ≈ M̂`, i.e. `k₄ = K_v/M̂` (diagonal). `K_v` itself and the
+/// network's learning are the NN's own and do not adapt. Unlike [`NnGainTuning`], the NN's `v̇_c`
+/// leaves out `K̇ ∂v_c/∂K` (it is computed inside the NN from the law, which sees constant gains
+/// within a tick).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NnGainTuned<T: Real = f64, const H: usize = { super::nn::MAX_HIDDEN }> {
+    /// The NN controller; its `law` is set to the adapted gains before each step.
+    pub nn: NnController<T, H>,
+    tuner: GainTuner<T>,
+    k4: Vector2<T>,
+}
+
+impl<T: Real, const H: usize> NnGainTuned<T, H> {
+    /// Tunes `nn`'s kinematic gains from `nn.law`, in `tuning`'s box (its `k4` and the last
+    /// two entries of the box are not used), with the nominal `model` as the identifier's prior.
+    /// `Err` (in words) when `nn.law` lies outside the box.
+    pub fn new(
+        nn: NnController<T, H>,
+        tuning: TuningGains<T>,
+        identifier: IdentifierGains<T>,
+        model: RobotParams<T>,
+    ) -> Result<Self, &'static str> {
+        let m = model.m_bar();
+        let k4 = Vector2::new(nn.gains.kv[0] / m[0], nn.gains.kv[1] / m[1]);
+        let l = &nn.law;
+        // The velocity-loop entries are not adapted: they sit at their own values, in the box.
+        let k0 = [l.kx, l.ky, l.ktheta, tuning.k_min[3], tuning.k_min[4]];
+        Ok(Self { tuner: GainTuner::new(k0, tuning, identifier, model)?, nn, k4 })
+    }
+
+    /// The current kinematic gains `(k_x, k_y, k_θ)`.
+    pub fn gains(&self) -> [T; 3] {
+        let k = self.tuner.k;
+        [k[0], k[1], k[2]]
+    }
+}
+
+impl<T: Real, const H: usize> Controller<T> for NnGainTuned<T, H> {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
+        self.tuner.adapt(input, self.k4, 3);
+        let k = self.tuner.k;
+        self.nn.law = KinematicLaw { kx: k[0], ky: k[1], ktheta: k[2] };
+        let cmd = self.nn.step(input);
+        self.tuner.record(input.nu, cmd.value());
+        cmd
+    }
+
+    fn reset(&mut self) {
+        self.tuner.reset();
+        self.nn.reset();
+        let k = self.tuner.k;
+        self.nn.law = KinematicLaw { kx: k[0], ky: k[1], ktheta: k[2] };
+    }
+
+    fn velocity_command(&self) -> Option<Vector2<T>> {
+        self.nn.velocity_command()
+    }
+
+    fn signals(&self) -> &[Signal] {
+        &NN_GAIN_TUNED_SIGNALS
+    }
+
+    fn read_signals(&self, out: &mut [T]) {
+        self.nn.read_signals(&mut out[..NN_SIGNALS.len()]);
+        let t = &self.tuner;
+        out[8..11].copy_from_slice(&t.k[..3]);
+        out[11] = t.err[0];
+        out[12] = t.err[1];
+        out[13] = t.trust;
+    }
+
+    fn fault(&self) -> Option<&'static str> {
+        self.nn.fault()
     }
 }
 
@@ -598,7 +785,7 @@ mod tests {
         let (mut first, mut last) = (0.0, 0.0);
         for k in 0..20_000 {
             l.tick().unwrap();
-            let e = l.controller.err.norm();
+            let e = l.controller.tuner.err.norm();
             if (1..1000).contains(&k) {
                 first += e;
             } else if k >= 19_000 {
@@ -606,7 +793,7 @@ mod tests {
             }
         }
         assert!(last < 0.25 * first, "mean |ε| first second {} last second {}", first / 999.0, last / 1000.0);
-        let jac = l.controller.last.unwrap().prediction.jacobian;
+        let jac = l.controller.tuner.last.unwrap().prediction.jacobian;
         let true_j00 = 1.0 / (truth.wheel_radius * truth.m_bar()[0]);
         let prior_j00 = 1.0 / (nominal().wheel_radius * nominal().m_bar()[0]);
         assert!((jac[0][0] - true_j00).abs() < 0.5 * (prior_j00 - true_j00).abs(), "J00 {} true {true_j00} prior {prior_j00}", jac[0][0]);
@@ -627,7 +814,7 @@ mod tests {
         let e = TrackingError::between(&pose, &r.pose);
         let ed = KinematicLaw::error_rate(&e, nu, &r);
         let out = KinematicLaw { kx: k[0], ky: k[1], ktheta: k[2] }.evaluate(&pose, nu, &r);
-        let an = du_dk(&k, &e, libm::sincos(e.theta), &ed, out.v_c - nu, &r);
+        let an = du_dk(Vector2::new(k[3], k[4]), &e, libm::sincos(e.theta), &ed, out.v_c - nu, &r);
         for j in 0..N_GAINS {
             let h = 1e-6 * k[j];
             let (mut kp, mut km) = (k, k);
@@ -687,10 +874,10 @@ mod tests {
                 }
                 l.tick().unwrap();
                 let g = l.controller.gains();
-                let t = &l.controller.tuning;
+                let t = &l.controller.tuner.tuning;
                 assert!((0..N_GAINS).all(|i| g[i] >= t.k_min[i] && g[i] <= t.k_max[i]), "rate {rate}: {g:?}");
                 if k < 3000 {
-                    min_trust = min_trust.min(l.controller.trust);
+                    min_trust = min_trust.min(l.controller.tuner.trust);
                 }
             }
             // A fast identifier is good within a fraction of a second; the others are not.
@@ -725,11 +912,36 @@ mod tests {
                 }
                 prop_assert!(l.tick().is_ok());
                 let g = l.controller.gains();
-                let t = &l.controller.tuning;
+                let t = &l.controller.tuner.tuning;
                 prop_assert!((0..N_GAINS).all(|i| g[i] >= t.k_min[i] && g[i] <= t.k_max[i]), "{:?}", g);
             }
             prop_assert!(l.position_error() < 0.05, "final error {}", l.position_error());
         }
+    }
+
+    /// The NN wrapper changes nothing but the gains: with the tuner frozen (`rate = leak = 0`) it
+    /// is the seed's NN to the bit; tuning, its gains move, stay in the box, and the loop ends on
+    /// the reference.
+    #[test]
+    fn nn_gain_tuned_is_the_nn_when_frozen() {
+        use crate::control::nn::{NnController, NnGains, NnWeights};
+        let nn = || NnController::<f64, 10>::new(KinematicLaw::default(), NnGains::default(), nominal(), NnWeights::random(10, 1.0, 3));
+        let frozen = TuningGains { rate: 0.0, leak: 0.0, ..TuningGains::default() };
+        let start = Pose::new(0.2, -2.2, 0.3);
+        let a: std::vec::Vec<[f64; 9]> = crate::test_support::circle_rows(loaded(), nn(), start, Vector2::zeros(), |_, _, _| {});
+        let tuned = NnGainTuned::new(nn(), frozen, IdentifierGains::default(), nominal()).unwrap();
+        let b: std::vec::Vec<[f64; 9]> = crate::test_support::circle_rows(loaded(), tuned, start, Vector2::zeros(), |_, _, _| {});
+        assert_eq!(a, b);
+        let tuned = NnGainTuned::new(nn(), TuningGains::default(), IdentifierGains::default(), nominal()).unwrap();
+        let mut l = ClosedLoop::new(loaded(), crate::test_support::circle(), tuned, start, Vector2::zeros(), 1e-3, 1);
+        for _ in 0..20_000 {
+            l.tick().unwrap();
+            let g = l.controller.gains();
+            let t = TuningGains::<f64>::default();
+            assert!((0..3).all(|i| g[i] >= t.k_min[i] && g[i] <= t.k_max[i]), "{g:?}");
+        }
+        assert_ne!(l.controller.gains(), [2.0, 16.0, 8.0]);
+        assert!(l.position_error() < 0.05, "final error {}", l.position_error());
     }
 
     /// The f32 instance follows the f64 one on the loaded robot's circle (the firmware's type).

@@ -103,9 +103,9 @@ fn boxplots_drop_what_they_cannot_draw() {
 }
 
 #[test]
-fn seventeen_controllers_keep_apart_labels() {
+fn eighteen_controllers_keep_apart_labels() {
     let names: Vec<String> = style::KNOWN.iter().chain(&style::VARIANTS).map(|k| k.key.to_string()).chain(["extra".to_string()]).collect();
-    assert_eq!(names.len(), 17);
+    assert_eq!(names.len(), 18);
     let groups: Vec<(&str, Vec<f64>)> = names.iter().enumerate().map(|(i, n)| (n.as_str(), ramp(10, 0.001 * (i + 1) as f64))).collect();
     let dir = tempfile::tempdir().unwrap();
     let fig = write_boxplots(dir.path(), "many", &[samples("RMS error [m]", false, &groups)]).unwrap().unwrap();
@@ -114,7 +114,7 @@ fn seventeen_controllers_keep_apart_labels() {
     // In the given order, top to bottom, at least a 14 px font's height apart.
     assert!(ys.windows(2).all(|w| w[1] - w[0] >= 20.0), "{ys:?}");
     ys.dedup();
-    assert_eq!(ys.len(), 17);
+    assert_eq!(ys.len(), 18);
     // The variants' fixed labels.
     for want in
         ["CT (identified model)", "NN untrained", "NN trained on nominal robot", "NN offline only", "NN no robust term", "NN no e-mod"]

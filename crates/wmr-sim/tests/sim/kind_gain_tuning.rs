@@ -41,7 +41,10 @@ fn converges_on_every_builtin_scenario() {
 fn bad_parameters_name_their_key() {
     let base = builtin_text("line");
     for (params, key) in [
-        ("[controller.params.tuning]\nk_max = [1.0, 100.0, 40.0, 50.0, 50.0]\nk_min = [2.0, 4.0, 2.0, 4.0, 4.0]\n", "controller[0].params.tuning.k_max[0]"),
+        (
+            "[controller.params.tuning]\nk_max = [1.0, 100.0, 40.0, 50.0, 50.0]\nk_min = [2.0, 4.0, 2.0, 4.0, 4.0]\n",
+            "controller[0].params.tuning.k_max[0]",
+        ),
         ("[controller.params.identifier]\nrate = 3.0\n", "controller[0].params.identifier.rate"),
         ("[controller.params.tuning]\nhorizon = -0.1\n", "controller[0].params.tuning.horizon"),
         ("[controller.params.kinematic]\nkx = 20.0\n", "controller[0].params"),
