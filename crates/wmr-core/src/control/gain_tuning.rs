@@ -36,7 +36,7 @@
 //! **The gains' gradient.** The cost is Kanayama's `V₁` with the initial `K_y⁰` one horizon
 //! `h_p` ahead, `J_c = ½(ê_x² + ê_y²) + (1 − cos ê_θ)/K_y⁰`, with the error predicted at the
 //! current velocity, `ê = e + h_p ė(e, ν)` (S-20). A change of the torque moves the velocity
-//! after `h_p` by `h_p J δτ`, and so the error by `h_p D J δτ`, with `D = ∂ė/∂ν =
+//! after `h_p` by `h_p J δτ`, and so the error by `h_p² D J δτ`, with `D = ∂ė/∂ν =
 //! [[−1, e_y], [0, −e_x], [0, −1]]`. Through the computed-torque layer `∂τ/∂u = B̄⁻¹M̂`, and
 //! `∂u/∂K` is analytic from Kanayama's law (module source, `du_dk`). The relative gradient of
 //! gain `j` is `g_j = ∇J_cᵀ φ_j`, `φ_j = K_j h_p² D J B̄⁻¹M̂ ∂u/∂K_j` (m²).
@@ -56,6 +56,10 @@
 //! So a gain moves by at most `η` (plus the leak) relative per second, never leaves its box, and
 //! returns to `K⁰` when the error stays below `e₀`; where the error persists, it settles where
 //! the gradient's pull `η c cos_j` balances the leak `σ (K_j − K_j⁰)/K_j⁰`.
+//!
+//! **The same tuner on the NN** ([`NnGainTuned`]): the seed's NN inverse-model controller whose
+//! kinematic gains `(k_x, k_y, k_θ)` adapt by this tuner ([`GainTuner`]), with the NN's velocity
+//! loop `K_v/M̂` in place of `K₄` in the chain rule.
 //!
 //! **Stability.** For every constant `K` in the box (all entries > 0) computed torque with an
 //! exact model is Kanayama's closed loop plus `ė_c = −K₄ e_c`, exponentially stable (MODEL §7).
