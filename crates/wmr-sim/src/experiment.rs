@@ -567,20 +567,37 @@ pub fn comparison(
     confidence: f64,
 ) -> Option<Comparison> {
     let (a, b) = (st.arm(subject)?, st.arm(opponent)?);
-    let opponent_values = b.values(HEADLINE);
-    let interval = stats::paired_t(&a.values(HEADLINE), &opponent_values, confidence);
+    let sides = [(a.values(HEADLINE), a.ends()), (b.values(HEADLINE), b.ends())];
+    let mut c = paired_comparison(st.scenario.scenario.name.clone(), [subject, opponent], &sides, claim, settings, confidence);
+    c.matched_effort = matched_effort(st, a, opponent, settings);
+    Some(c)
+}
+
+/// The comparison of `names[0] − names[1]` from each side's headline values and run ends,
+/// replicate by replicate: failed runs first ([`stats::decide_failures`]), then the paired
+/// interval of the pairs both completed, against the margin of `settings`. No matched effort.
+pub fn paired_comparison(
+    scenario: String,
+    names: [&str; 2],
+    sides: &[(Vec<f64>, Vec<stats::RunEnd>); 2],
+    claim: Claim,
+    settings: &StudySettings,
+    confidence: f64,
+) -> Comparison {
+    let [(a, a_ends), (b, b_ends)] = sides;
+    let interval = stats::paired_t(a, b, confidence);
     // The opponent's mean over the pairs, or over its own completed runs when no pair is left.
-    let reference = interval.map_or_else(|| Describe::of(&opponent_values).map_or(0.0, |d| d.mean), |i| i.mean_b);
+    let reference = interval.map_or_else(|| Describe::of(b).map_or(0.0, |d| d.mean), |i| i.mean_b);
     let margin = settings.margin.of(reference);
-    let completion = Completion::of(&a.ends(), &b.ends());
+    let completion = Completion::of(a_ends, b_ends);
     let (outcome, decided_by) = match stats::decide_failures(&completion, settings.failure_share) {
         Some(o) => (o, DecidedBy::Failures),
         None => (interval.map_or(Outcome::Inconclusive, |i| stats::decide(i.low, i.high, margin, claim)), DecidedBy::Errors),
     };
-    Some(Comparison {
-        scenario: st.scenario.scenario.name.clone(),
-        subject: subject.into(),
-        opponent: opponent.into(),
+    Comparison {
+        scenario,
+        subject: names[0].into(),
+        opponent: names[1].into(),
         claim,
         metric: HEADLINE,
         interval,
@@ -588,8 +605,8 @@ pub fn comparison(
         completion,
         decided_by,
         outcome,
-        matched_effort: matched_effort(st, a, opponent, settings),
-    })
+        matched_effort: None,
+    }
 }
 
 fn matched_effort(st: &ScenarioStudy, subject: &Arm, opponent: &str, settings: &StudySettings) -> Option<MatchedEffort> {

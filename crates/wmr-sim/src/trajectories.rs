@@ -22,13 +22,13 @@
 //! margin and its failure rule ([`crate::stats`]).
 
 use crate::error::{InputError, InputIssue};
-use crate::experiment::{Comparison, Evidence, StudySettings, Verdict, HEADLINE};
+use crate::experiment::{Comparison, Evidence, StudySettings, Verdict};
 use crate::metrics::Metrics;
 use crate::registry::Registry;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
 use crate::scenario::LoadedScenario;
-use crate::stats::{self, Claim, Completion, DecidedBy, Describe, Outcome, RunEnd};
+use crate::stats::{self, Claim, DecidedBy, Outcome, RunEnd};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -370,33 +370,17 @@ fn comparison(
     settings: &StudySettings,
     confidence: f64,
 ) -> Comparison {
-    let values = |row: &str| -> Vec<f64> { results.iter().map(|r| r.row(row).error.unwrap_or(f64::NAN)).collect() };
-    let ends = |row: &str| -> Vec<RunEnd> { results.iter().map(|r| end_of(r.row(row))).collect() };
-    let (a, b) = (values(subject), values(opponent));
-    let interval = stats::paired_t(&a, &b, confidence);
-    let reference = interval.map_or_else(
-        || Describe::of(&b.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>()).map_or(0.0, |d| d.mean),
-        |i| i.mean_b,
-    );
-    let margin = settings.margin.of(reference);
-    let completion = Completion::of(&ends(subject), &ends(opponent));
-    let (outcome, decided_by) = match stats::decide_failures(&completion, settings.failure_share) {
-        Some(o) => (o, DecidedBy::Failures),
-        None => (interval.map_or(Outcome::Inconclusive, |i| stats::decide(i.low, i.high, margin, claim)), DecidedBy::Errors),
+    let side = |row: &str| -> (Vec<f64>, Vec<RunEnd>) {
+        (results.iter().map(|r| r.row(row).error.unwrap_or(f64::NAN)).collect(), results.iter().map(|r| end_of(r.row(row))).collect())
     };
-    Comparison {
-        scenario: format!("trajectories: {family}"),
-        subject: subject.into(),
-        opponent: opponent.into(),
+    crate::experiment::paired_comparison(
+        format!("trajectories: {family}"),
+        [subject, opponent],
+        &[side(subject), side(opponent)],
         claim,
-        metric: HEADLINE,
-        interval,
-        margin,
-        completion,
-        decided_by,
-        outcome,
-        matched_effort: None,
-    }
+        settings,
+        confidence,
+    )
 }
 
 /// What the trajectories drew and what stayed fixed, for the setup text.
