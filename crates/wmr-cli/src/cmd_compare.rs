@@ -169,10 +169,15 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         steps = steps.saturating_add(p.plant_steps().saturating_mul(n));
         runs += n;
     }
+    let (claim3_runs, claim3_steps) = claim3.as_ref().map_or(Ok((0, 0)), TrajectorySet::work)?;
     wmr_sim::work::check_plant_steps(
         "wmr compare",
-        steps,
-        &format!("{runs} runs of {} scenarios ({} replicates each, gain sweeps)", loaded.len(), settings.replicates),
+        steps.saturating_add(claim3_steps),
+        &format!(
+            "{runs} runs of {} scenarios ({} replicates each, gain sweeps) and {claim3_runs} runs of claim 3's trajectories",
+            loaded.len(),
+            settings.replicates
+        ),
         "lower --replicates or --sweep-replicates, or shorten the scenarios' simulation.duration",
         a.allow_long,
     )?;

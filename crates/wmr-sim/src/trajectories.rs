@@ -177,6 +177,19 @@ impl TrajectorySet {
         Ok(Self { origin: origin.to_string(), base: base.origin.clone(), start_offset: f.start_offset, trajectories })
     }
 
+    /// `(runs, plant steps)` of [`run`] at most: per trajectory its two rows, the tuned row and
+    /// the tune file's evaluation budget.
+    pub fn work(&self) -> Result<(u64, u64), InputError> {
+        let per = 3 + crate::tune::Tuning::parse_for(TUNE, "builtin:claim3_ct", vec![self.trajectories[0].scenario.clone()])?
+            .search
+            .max_evals as u64;
+        let mut steps = 0u64;
+        for t in &self.trajectories {
+            steps = steps.saturating_add(Prepared::new(t.scenario.clone())?.plant_steps().saturating_mul(per));
+        }
+        Ok((per * self.trajectories.len() as u64, steps))
+    }
+
     /// The families in order of first appearance.
     pub fn families(&self) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
