@@ -293,6 +293,7 @@ fn compare_output_is_identical_on_1_and_2_threads() {
 /// scenarios, with the same bytes on 1 and 2 threads; a bad set is refused before anything runs,
 /// naming the file and the key.
 #[test]
+#[ignore = "two studies with 4 trajectories' tuning (about 5 s): .ci/run runs it with --ignored"]
 fn compare_decides_claim_3_on_a_trajectory_set_of_ones_own() {
     let dir = tmpdir("claim3");
     std::fs::write(
