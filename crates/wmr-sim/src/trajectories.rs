@@ -408,7 +408,7 @@ pub fn setup(set: &TrajectorySet, results: &[TrajectoryResult]) -> String {
             format!("kx {}, ky {}, ktheta {}, K4 [{}, {}]", g[0], g[1], g[2], g[3], g[4])
         });
     format!(
-        "Scope: {} trajectories of the set {} ({}), each a paired replicate, on the robot, model and timing of {} ({robot}; \
+        "Scope: {} trajectories of the set {} ({}), the claim's replicates (paired, one per trajectory), on the robot, model and timing of {} ({robot}; \
          the same robot on every trajectory, fixed). Each start pose is drawn within ±{} m along, ±{} m across and ±{} rad of the \
          reference's start pose. `computed_torque` runs its fixed gains ({gains}); \
          `computed_torque_tuned` runs the gains `wmr tune` found for that trajectory and start alone (Nelder–Mead on kx, ky, \
