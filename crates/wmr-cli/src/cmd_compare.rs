@@ -153,7 +153,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     study::check_names(&loaded)?;
     let claim3 = match (&a.trajectories, a.no_trajectories || !a.scenarios.is_empty()) {
         (Some(t), _) => Some(TrajectorySet::load_any(t, a.seed, registry)?),
-        (None, false) => Some(TrajectorySet::load_any("trajectories", a.seed, registry)?),
+        (None, false) => Some(TrajectorySet::load_any(trajectories::DEFAULT_SET, a.seed, registry)?),
         (None, true) => None,
     };
     let mut steps = 0u64;
@@ -276,8 +276,8 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     }
     if !a.quiet {
         print_population(&studies, &settings);
-        if let Some(r) = &trajectory_results {
-            print_trajectories(r);
+        if let (Some(set), Some(r)) = (&claim3, &trajectory_results) {
+            print_trajectories(set, r);
         }
         println!();
         for v in &verdicts {
@@ -334,16 +334,10 @@ fn trajectories_csv(results: &[TrajectoryResult]) -> String {
 
 /// Claim 3's rows on the terminal: the mean error of each row per family, and the offline
 /// tuning's cost (runs and wall-clock seconds, which vary run to run).
-fn print_trajectories(results: &[TrajectoryResult]) {
+fn print_trajectories(set: &TrajectorySet, results: &[TrajectoryResult]) {
     println!("\nclaim 3: {} trajectories; mean RMS after the transient [mm] per family", results.len());
-    let mut families: Vec<&str> = Vec::new();
-    for r in results {
-        if !families.contains(&r.family.as_str()) {
-            families.push(&r.family);
-        }
-    }
     println!("{:<14} {:>16} {:>22} {:>15}", "family", "computed_torque", "computed_torque_tuned", "nn_gain_tuning");
-    for f in families {
+    for f in set.families() {
         let rs: Vec<&TrajectoryResult> = results.iter().filter(|r| r.family == f).collect();
         let mean = |row: &str| {
             let v: Vec<f64> = rs.iter().filter_map(|r| r.rows.iter().find(|x| x.row == row).and_then(|x| x.error)).collect();

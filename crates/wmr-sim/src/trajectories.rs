@@ -35,8 +35,11 @@ use std::path::{Path, PathBuf};
 use wmr_core::reference::Reference;
 use wmr_core::rng::SplitMix64;
 
+/// The built-in set `wmr compare` runs by default.
+pub const DEFAULT_SET: &str = "trajectories";
+
 /// Built-in trajectory sets `(name, TOML)`.
-pub const BUILTIN_SETS: &[(&str, &str)] = &[("trajectories", include_str!("../trajectories/trajectories.toml"))];
+pub const BUILTIN_SETS: &[(&str, &str)] = &[(DEFAULT_SET, include_str!("../trajectories/trajectories.toml"))];
 
 /// The tune file of the offline step (`crates/wmr-sim/tunes/claim3_ct.toml`): its `scenarios`
 /// is empty and is replaced by each trajectory's scenario.
@@ -299,22 +302,13 @@ struct Tuned {
     runs: usize,
 }
 
-/// Runs `wmr tune`'s search ([`TUNE`]) on `s` alone and sets the best gains.
+/// Runs `wmr tune`'s search ([`TUNE`]) on `s` alone and prepares `s` at the best gains.
 fn tune_for(s: &LoadedScenario) -> Result<Tuned, InputError> {
     let tuning = crate::tune::Tuning::parse_for(TUNE, "builtin:claim3_ct", vec![s.clone()])?;
     let r = tuning.run(&mut |_, _| {});
-    let mut table = crate::edit::scenario_table(s)?;
-    let ci = index_of(s, "computed_torque");
-    for (g, v) in tuning.gains.iter().zip(&r.best.gains) {
-        for k in &g.keys {
-            let full = crate::edit::KeyPath::parse(&format!("controller[{ci}].{k}")).expect("valid");
-            crate::edit::set_value(&mut table, &full, toml::Value::Float(*v))
-                .map_err(|m| issue(&s.origin, k.to_string(), Some(v.to_string()), m))?;
-        }
-    }
     let b = &r.best.gains;
-    let prepared = Prepared::new(crate::edit::parse_table(&table, &s.origin, &s.base_dir, &s.registry)?);
-    Ok(Tuned { prepared, gains: [b[0], b[1], b[2], b[3], b[3]], runs: r.evals })
+    // The tune file's gains: kx, ky, ktheta, then k4 with both entries linked.
+    Ok(Tuned { prepared: tuning.prepare(0, b), gains: [b[0], b[1], b[2], b[3], b[3]], runs: r.evals })
 }
 
 /// Runs one trajectory: the default and online rows, the offline tuning, the tuned row.

@@ -599,8 +599,9 @@ impl Tuning {
         KeyPath::parse(&format!("controller[{controller}].{k}")).expect("valid by construction")
     }
 
-    /// Scenario `si` with the gains set.
-    fn prepare(&self, si: usize, gains: &[f64]) -> Result<Prepared, InputError> {
+    /// Scenario `si` (in the order of the tune file's `scenarios`) with the gains set, ready to
+    /// run: what each evaluation runs, and what a caller runs again at the best gains.
+    pub fn prepare(&self, si: usize, gains: &[f64]) -> Result<Prepared, InputError> {
         let s = &self.scenarios[si];
         let mut table = s.table.clone();
         for (g, v) in self.gains.iter().zip(gains) {

@@ -484,11 +484,8 @@ impl<T: Real> GainTuner<T> {
 /// Computed torque whose gains adapt online through the NN direct model (module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NnGainTuning<T: Real = f64> {
-    /// The initial kinematic gains `(k_x, k_y, k_θ)`.
-    pub law: KinematicLaw<T>,
-    /// What the controller believes the robot is (the computed-torque layer and the
+    /// The gains, the identifier and the nominal model (the computed-torque layer's and the
     /// identifier's prior).
-    pub model: RobotParams<T>,
     tuner: GainTuner<T>,
     v_c: Vector2<T>,
     fault: Option<&'static str>,
@@ -504,7 +501,7 @@ impl<T: Real> NnGainTuning<T> {
         model: RobotParams<T>,
     ) -> Result<Self, &'static str> {
         let k0 = [law.kx, law.ky, law.ktheta, tuning.k4[0], tuning.k4[1]];
-        Ok(Self { law, model, tuner: GainTuner::new(k0, tuning, identifier, model)?, v_c: Vector2::zeros(), fault: None })
+        Ok(Self { tuner: GainTuner::new(k0, tuning, identifier, model)?, v_c: Vector2::zeros(), fault: None })
     }
 
     /// The current gains `(k_x, k_y, k_θ, k₄ᵥ, k₄ω)`.
@@ -567,7 +564,7 @@ impl<T: Real> Controller<T> for NnGainTuning<T> {
         let v_c_dot = v_c_dot + Vector2::new(kdot(0) * e.x, kdot(1) * r.v * e.y + kdot(2) * r.v * sc.0);
         let k4 = Vector2::new(k[3], k[4]);
         let u = v_c_dot + k4.component_mul(&(v_c - nu));
-        let tau = crate::dynamics::computed_torque(&self.model, nu, u);
+        let tau = crate::dynamics::computed_torque(&self.tuner.model, nu, u);
         self.v_c = v_c;
         // 4. The identifier's prediction for the next period.
         self.tuner.record(nu, tau);
