@@ -60,7 +60,7 @@ impl Run {
             RunStatus::Diverged { t, cause, state } => {
                 let d = PyDict::new(py);
                 d.set_item("t", t)?;
-                d.set_item("cause", cause)?;
+                d.set_item("cause", cause.to_string())?;
                 d.set_item("state", state.to_vec())?;
                 Some(d.unbind())
             }

@@ -388,7 +388,11 @@ fn run_sim(a: SimArgs, remaps: Remaps) -> Result<ExitCode, NodeError> {
     Ok(match &r.status {
         wmr_sim::run::RunStatus::Completed => ExitCode::SUCCESS,
         // A clean stop: the run ends where the signal came.
-        wmr_sim::run::RunStatus::Diverged { cause, .. } if cause.contains(node::STOPPED_BY_SIGNAL) => ExitCode::SUCCESS,
+        wmr_sim::run::RunStatus::Diverged { cause: wmr_sim::run::DivergeCause::ControllerFault(fault), .. }
+            if *fault == node::STOPPED_BY_SIGNAL =>
+        {
+            ExitCode::SUCCESS
+        }
         _ => ExitCode::from(1),
     })
 }

@@ -935,7 +935,7 @@ pub fn sim(
     opts: &SimOptions,
     log: Option<&std::path::Path>,
 ) -> Result<SimResult, NodeError> {
-    let mut setup = wmr_sim::run::Setup::new(s).map_err(|e| NodeError::Input(e.to_string()))?;
+    let mut setup = wmr_sim::build::setup(s).map_err(|e| NodeError::Input(e.to_string()))?;
     setup.log_every = 1;
     let odom = node.publisher::<msg::Odometry>(&opts.odom_topic, opts.qos.clone())?;
     let joint_states = node.publisher::<msg::JointState>(&opts.joint_states_topic, opts.qos.clone())?;

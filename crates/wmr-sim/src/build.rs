@@ -3,72 +3,103 @@
 //! timing, disturbances), the controllers ([`AnyController`]) and their observers.
 //!
 //! This is the only place where the schema meets the loop: `run.rs` imports nothing of the
-//! file format, so a library user can build a [`Setup`] and a controller by hand (or with
-//! [`crate::scenario::ScenarioBuilder`]) and call [`crate::run::simulate`] directly.
+//! file format, so a library user can build a [`Setup`] in code ([`Setup::builder`]) and a
+//! controller by hand, and call [`crate::run::simulate`] directly.
 
+use crate::disturbance::Disturbances;
+use crate::disturbance_spec::DisturbanceSpec;
 use crate::error::{InputError, InputIssue};
 use crate::open_loop::{Channel, OpenLoop};
-use crate::reference::{waypoint_spline, AnyReference};
+use crate::reference::AnyReference;
 use crate::registry::{BuildContext, DynController};
 use crate::run::{LyapunovObserver, Setup};
 use crate::scenario::{BuiltinSpec, ControllerSpec, IntegratorKind, LoadedScenario, OpenLoopInput, ReferenceSpec};
+use crate::spline::waypoint_spline;
 use nalgebra::Vector2;
-use wmr_core::actuator::Actuator;
 use wmr_core::control::computed_torque::ComputedTorque;
 use wmr_core::control::nn::{NnController, NnWeights};
 use wmr_core::control::pd::KinematicPd;
 use wmr_core::control::{Command, ControlInput, Controller, Signal};
-use wmr_core::plant::{self, Plant};
+use wmr_core::params::Friction;
 use wmr_core::reference::{Circle, FigureEight, Line};
+use wmr_core::rng::SplitMix64;
 
-impl Setup {
-    /// Builds the setup of a validated scenario (reads its reference CSV, if any).
-    pub fn new(s: &LoadedScenario) -> Result<Self, InputError> {
-        let sc = &s.scenario;
-        let sim = &sc.simulation;
-        let substeps = sim.substeps().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
-            InputError::one(
-                &s.origin,
-                InputIssue::new(
-                    "simulation.control_period",
-                    sim.control_period,
-                    format!("a whole multiple of simulation.plant_step (at most {} of them)", crate::scenario::MAX_SUBSTEPS),
-                ),
-            )
-        })?;
-        let actuator = match sc.motors {
-            Some(m) => Actuator::Motor(m),
-            None => Actuator::Ideal,
-        };
-        let p = sc.initial.pose;
-        Ok(Self {
-            plant: Plant { robot: sc.robot, actuator },
-            model_motors: s.model_motors.or(sc.motors),
-            model: s.model,
-            reference: reference(s)?,
-            plant_step: sim.plant_step,
-            substeps,
-            ticks: sim.ticks(),
-            log_every: sim.log_every,
-            torque_limit: sim.torque_limit,
-            max_speed: sim.max_speed,
-            max_yaw_rate: sim.max_yaw_rate,
-            initial: plant::state(wmr_core::Pose::new(p[0], p[1], p[2]), Vector2::from(sc.initial.velocity)),
-            disturbances: sc.disturbances.clone(),
-            seed: sim.seed,
-            dormand_prince: match sim.integrator {
-                IntegratorKind::Rk4 => None,
-                IntegratorKind::DormandPrince => Some(crate::integrate::DormandPrince {
-                    rtol: sim.rtol,
-                    atol: sim.atol,
-                    h_min: 1e-14 * sim.control_period.max(1.0),
-                    h_max: sim.control_period,
-                    max_steps: 100_000,
-                }),
-            },
-            velocity_loop: sim.velocity_loop,
-        })
+/// Builds the setup of a validated scenario (reads its reference CSV, if any), through
+/// [`Setup::builder`]: the scenario's sections are the builder's settings.
+pub fn setup(s: &LoadedScenario) -> Result<Setup, InputError> {
+    let sc = &s.scenario;
+    let sim = &sc.simulation;
+    let substeps = sim.substeps().and_then(|n| u32::try_from(n).ok()).ok_or_else(|| {
+        InputError::one(
+            &s.origin,
+            InputIssue::new(
+                "simulation.control_period",
+                sim.control_period,
+                format!("a whole multiple of simulation.plant_step (at most {} of them)", crate::scenario::MAX_SUBSTEPS),
+            ),
+        )
+    })?;
+    let mut b = Setup::builder()
+        .robot(sc.robot)
+        .model(s.model)
+        .reference(reference(s)?)
+        .timing(sim.plant_step, sim.control_period, sim.duration)
+        .log_every(sim.log_every)
+        .bounds(sim.max_speed, sim.max_yaw_rate)
+        .initial(sc.initial.pose, sc.initial.velocity)
+        .disturbances(disturbances(&sc.disturbances, sim.seed))
+        .velocity_loop(sim.velocity_loop);
+    if let Some(m) = sc.motors {
+        b = b.motors(m);
     }
+    if let Some(m) = s.model_motors.or(sc.motors) {
+        b = b.model_motors(m);
+    }
+    if let Some(l) = sim.torque_limit {
+        b = b.torque_limit(l);
+    }
+    if sim.integrator == IntegratorKind::DormandPrince {
+        b = b.dormand_prince(crate::integrate::DormandPrince {
+            rtol: sim.rtol,
+            atol: sim.atol,
+            h_min: 1e-14 * sim.control_period.max(1.0),
+            h_max: sim.control_period,
+            max_steps: 100_000,
+        });
+    }
+    // The scenario's validation checked every setting (with its file, key and line).
+    Ok(b.build_unchecked(substeps))
+}
+
+/// The run's disturbances from a scenario's `[[disturbance]]` entries: each entry one term,
+/// in file order; a random one draws from its own `seed`, or else from the stream
+/// `1000 + index` of the scenario's `seed` (`SplitMix64::for_stream`).
+pub fn disturbances(specs: &[DisturbanceSpec], seed: u64) -> Disturbances {
+    let mut d = Disturbances::none();
+    for (i, spec) in specs.iter().enumerate() {
+        let stream = |own: Option<u64>| own.map(SplitMix64::new).unwrap_or_else(|| SplitMix64::for_stream(seed, 1000 + i as u64));
+        match *spec {
+            DisturbanceSpec::TorqueStep { amplitude, start, end } => d.torque_step(amplitude, start, end),
+            DisturbanceSpec::TorquePulse { amplitude, period, width, start, end } => d.torque_pulse(amplitude, period, width, start, end),
+            DisturbanceSpec::TorqueSine { amplitude, frequency, phase, start, end } => {
+                d.torque_sine(amplitude, frequency, phase, start, end)
+            }
+            DisturbanceSpec::TorqueNoise { std, bandwidth, seed: own, start, end } => {
+                d.torque_noise(std, bandwidth, stream(own), start, end)
+            }
+            DisturbanceSpec::Friction { viscous, coulomb, smoothing, start, end } => {
+                d.friction(Friction { viscous, coulomb, smoothing }, start, end)
+            }
+            DisturbanceSpec::VelocityJump { time, delta } => d.velocity_jump(time, delta),
+            DisturbanceSpec::PoseJump { time, delta } => d.pose_jump(time, delta),
+            DisturbanceSpec::Payload { time, mass, offset, inertia } => d.payload(time, mass, offset, inertia),
+            DisturbanceSpec::SensorNoise { pose_std, velocity_std, seed: own, start, end } => {
+                d.sensor_noise(pose_std, velocity_std, stream(own), start, end)
+            }
+            DisturbanceSpec::Delay { ticks, start, end } => d.delay(ticks, start, end),
+        };
+    }
+    d
 }
 
 /// Builds the scenario's reference (reading its CSV, if any).

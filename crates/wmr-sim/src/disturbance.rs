@@ -1,449 +1,39 @@
-//! Disturbances and model changes during a run (`[[disturbance]]` entries).
+//! The disturbances of a run, ready to apply: the run layer's [`Disturbances`], built once per
+//! setup (from a scenario's `[[disturbance]]` entries by [`crate::build::disturbances`], or in
+//! code with its methods) and cloned fresh for every run.
 //!
-//! Each entry acts only inside its window `[start, end)` (or at its `time`), so a run with and
-//! without it is identical outside. Three ways they act, matching where they enter the loop:
+//! Each term acts only inside its window `[start, end)` (or at its `time`), so a run with and
+//! without it is identical outside. Three ways they act, matching where they enter the loop,
+//! and each has its own list in [`Disturbances`], so the loop asks the value what it needs:
 //!
-//! - **Wheel torques** (`torque_*`, `friction`) are added to the actuator torques inside the
-//!   plant's right-hand side, evaluated at every RK4 stage time (§8 step 5): `τ̄_d = −B̄ τ_d`.
-//! - **Events** (`velocity_jump`, `pose_jump`, `payload`) change the true state or plant at the
-//!   first control tick at or after their `time`, before that tick's measurement.
-//! - **Measurement** faults (`sensor_noise`, `delay`) change what the controller sees, not the
-//!   plant.
+//! - **Wheel torques** (step, pulse, sine, band-limited noise, friction) are added to the
+//!   actuator torques inside the plant's right-hand side, evaluated at every RK4 stage time
+//!   (§8 step 5): `τ̄_d = −B̄ τ_d` ([`Disturbances::torque`], [`Disturbances::torque_kind`]).
+//! - **Events** (velocity and pose jumps, payloads) change the true state or plant at the
+//!   first control tick at or after their `time`, before that tick's measurement
+//!   ([`Disturbances::apply_events`], [`Disturbances::has_events`]).
+//! - **Measurement** faults (sensor noise, delay) change what the controller sees, not the
+//!   plant ([`Disturbances::measure`], [`Disturbances::has_measurement`]).
 
-use crate::error::InputIssue;
+use crate::grid::{gate, in_window};
 use nalgebra::Vector2;
-use serde::Serialize;
 use std::collections::VecDeque;
 use wmr_core::kinematics::{self, Pose};
 use wmr_core::params::{Friction, RobotParams};
 use wmr_core::plant::{ix, PlantState};
 use wmr_core::rng::{SplitMix64, Ziggurat};
 
-fn inf() -> f64 {
-    f64::INFINITY
-}
-fn zero() -> f64 {
-    0.0
-}
-fn is_inf(x: &f64) -> bool {
-    x.is_infinite()
-}
-
-crate::diag::tagged_enum! {
-/// One `[[disturbance]]` entry, selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-#[non_exhaustive]
-pub enum DisturbanceSpec {
-    /// Constant wheel torques `amplitude` (N·m, `[right, left]`) over `[start, end)`.
-    TorqueStep {
-        /// `[τ_R, τ_L]`, N·m.
-        amplitude: [f64; 2],
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// A rectangular pulse train: `amplitude` for the first `width` s of every `period` s,
-    /// counted from `start`, inside `[start, end)`.
-    TorquePulse {
-        /// `[τ_R, τ_L]` during a pulse, N·m.
-        amplitude: [f64; 2],
-        /// Pulse period, s.
-        period: f64,
-        /// Pulse width, s (< period).
-        width: f64,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// `amplitude · sin(2π frequency (t − start) + phase)` inside `[start, end)`.
-    TorqueSine {
-        /// `[τ_R, τ_L]` peak, N·m.
-        amplitude: [f64; 2],
-        /// Frequency, Hz.
-        frequency: f64,
-        /// Phase, rad. Default 0.
-        #[serde(default)]
-        phase: f64,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// Band-limited noise with standard deviation `std` (N·m per wheel): a random-phase
-    /// multisine of 64 components with frequencies uniform in (0, bandwidth] Hz, a smooth,
-    /// deterministic function of time (so every RK4 stage sees a consistent value).
-    TorqueNoise {
-        /// Standard deviation per wheel `[σ_R, σ_L]`, N·m.
-        std: [f64; 2],
-        /// Highest frequency, Hz.
-        bandwidth: f64,
-        /// Seed; absent: derived from `simulation.seed` and the entry's index.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        seed: Option<u64>,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// Unmodelled wheel friction (viscous + smoothed Coulomb, per wheel) over `[start, end)`,
-    /// on top of `[robot.friction]` and unknown to the controllers.
-    Friction {
-        /// Viscous coefficient, N·m·s/rad. Default 0.
-        #[serde(default)]
-        viscous: f64,
-        /// Coulomb level, N·m. Default 0.
-        #[serde(default)]
-        coulomb: f64,
-        /// Smoothing speed, rad/s. Default 0.1.
-        #[serde(default = "default_smoothing")]
-        smoothing: f64,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// A sudden change of the body velocities (a wheel slip): `ν += delta` at `time`.
-    VelocityJump {
-        /// When, s.
-        time: f64,
-        /// `[Δv m/s, Δω rad/s]`.
-        delta: [f64; 2],
-    },
-    /// A sudden change of the pose (a bump): `q += delta` (world frame) at `time`.
-    PoseJump {
-        /// When, s.
-        time: f64,
-        /// `[Δx m, Δy m, Δθ rad]`.
-        delta: [f64; 3],
-    },
-    /// A payload placed on the platform at `time`: mass `mass` (kg) with its centre `offset` m
-    /// ahead of A and inertia `inertia` (kg·m²) about its own centre. The platform's mass,
-    /// centre of mass and inertia about C are updated by the parallel-axis theorem; ν is kept.
-    Payload {
-        /// When, s. Default 0 (present from the start).
-        #[serde(default = "zero")]
-        time: f64,
-        /// Mass, kg.
-        mass: f64,
-        /// Position of its centre ahead of A, m. Default 0.
-        #[serde(default)]
-        offset: f64,
-        /// Yaw inertia about its own centre, kg·m². Default 0 (a point mass).
-        #[serde(default)]
-        inertia: f64,
-    },
-    /// Gaussian white noise on the measured pose and velocities over `[start, end)`.
-    SensorNoise {
-        /// Standard deviations `[σ_x m, σ_y m, σ_θ rad]`. Default zeros.
-        #[serde(default)]
-        pose_std: [f64; 3],
-        /// Standard deviations `[σ_v m/s, σ_ω rad/s]`. Default zeros.
-        #[serde(default)]
-        velocity_std: [f64; 2],
-        /// Seed; absent: derived from `simulation.seed` and the entry's index.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        seed: Option<u64>,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-    /// The controller sees the measurement of `ticks` control periods ago over `[start, end)`
-    /// (before the run's first tick it sees the initial state).
-    Delay {
-        /// Delay in control ticks (1 ..= 10000).
-        ticks: u32,
-        /// Window start, s. Default 0.
-        #[serde(default = "zero")]
-        start: f64,
-        /// Window end, s. Default: end of run.
-        #[serde(default = "inf", skip_serializing_if = "is_inf")]
-        end: f64,
-    },
-}
-}
-
-fn default_smoothing() -> f64 {
-    0.1
-}
-
-impl DisturbanceSpec {
-    /// The `kind` as written in files.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Self::TorqueStep { .. } => "torque_step",
-            Self::TorquePulse { .. } => "torque_pulse",
-            Self::TorqueSine { .. } => "torque_sine",
-            Self::TorqueNoise { .. } => "torque_noise",
-            Self::Friction { .. } => "friction",
-            Self::VelocityJump { .. } => "velocity_jump",
-            Self::PoseJump { .. } => "pose_jump",
-            Self::Payload { .. } => "payload",
-            Self::SensorNoise { .. } => "sensor_noise",
-            Self::Delay { .. } => "delay",
-        }
-    }
-
-    fn window(&self) -> Option<(f64, f64)> {
-        match *self {
-            Self::TorqueStep { start, end, .. }
-            | Self::TorquePulse { start, end, .. }
-            | Self::TorqueSine { start, end, .. }
-            | Self::TorqueNoise { start, end, .. }
-            | Self::Friction { start, end, .. }
-            | Self::SensorNoise { start, end, .. }
-            | Self::Delay { start, end, .. } => Some((start, end)),
-            _ => None,
-        }
-    }
-
-    /// Reports every problem: finite values, non-negative levels, and a window (or time) inside
-    /// the run `[0, duration]`. With the run's `grid` (absent when the time steps themselves are
-    /// invalid), also that the entry will act: a `sensor_noise` or `delay` window must contain
-    /// a control tick (they act at ticks only), and with RK4 a torque window must contain an
-    /// RK4 stage time (a window narrower than half a plant step can fall between them). An
-    /// event (`time` in `[0, duration)`) always fires: at the first tick at or after its time,
-    /// the last tick included.
-    pub fn validate(&self, p: &str, duration: f64, grid: Option<&SampleGrid>, issues: &mut Vec<InputIssue>) {
-        let finite = |key: &str, xs: &[f64], issues: &mut Vec<InputIssue>| {
-            for (i, x) in xs.iter().enumerate() {
-                if !x.is_finite() {
-                    let k = if xs.len() > 1 { format!("{p}{key}[{i}]") } else { format!("{p}{key}") };
-                    issues.push(InputIssue::new(k, x, "a finite number"));
-                }
-            }
-        };
-        match self {
-            Self::TorqueStep { amplitude, .. } => finite("amplitude", amplitude, issues),
-            Self::TorquePulse { amplitude, period, width, .. } => {
-                finite("amplitude", amplitude, issues);
-                if !(period.is_finite() && *period > 0.0) {
-                    issues.push(InputIssue::new(format!("{p}period"), period, "a finite number > 0"));
-                } else if !(width.is_finite() && *width > 0.0 && width < period) {
-                    issues.push(InputIssue::new(format!("{p}width"), width, format!("a number in (0, period = {period})")));
-                }
-            }
-            Self::TorqueSine { amplitude, frequency, phase, .. } => {
-                finite("amplitude", amplitude, issues);
-                finite("phase", &[*phase], issues);
-                if !(frequency.is_finite() && *frequency > 0.0) {
-                    issues.push(InputIssue::new(format!("{p}frequency"), frequency, "a finite number > 0 (Hz)"));
-                }
-            }
-            Self::TorqueNoise { std, bandwidth, .. } => {
-                for (i, s) in std.iter().enumerate() {
-                    if !(s.is_finite() && *s >= 0.0) {
-                        issues.push(InputIssue::new(format!("{p}std[{i}]"), s, "a finite number >= 0"));
-                    }
-                }
-                if !(bandwidth.is_finite() && *bandwidth > 0.0) {
-                    issues.push(InputIssue::new(format!("{p}bandwidth"), bandwidth, "a finite number > 0 (Hz)"));
-                }
-            }
-            Self::Friction { viscous, coulomb, smoothing, .. } => {
-                let f = Friction { viscous: *viscous, coulomb: *coulomb, smoothing: *smoothing };
-                f.validate(&mut |v| {
-                    issues.push(InputIssue::new(format!("{p}{}", v.key.trim_start_matches("friction.")), v.value, v.expected))
-                });
-            }
-            Self::VelocityJump { delta, .. } => finite("delta", delta, issues),
-            Self::PoseJump { delta, .. } => finite("delta", delta, issues),
-            Self::Payload { mass, offset, inertia, .. } => {
-                if !(mass.is_finite() && *mass > 0.0) {
-                    issues.push(InputIssue::new(format!("{p}mass"), mass, "a finite number > 0 (kg)"));
-                }
-                finite("offset", &[*offset], issues);
-                if !(inertia.is_finite() && *inertia >= 0.0) {
-                    issues.push(InputIssue::new(format!("{p}inertia"), inertia, "a finite number >= 0 (kg m^2)"));
-                }
-            }
-            Self::SensorNoise { pose_std, velocity_std, .. } => {
-                for (i, s) in pose_std.iter().chain(velocity_std).enumerate() {
-                    if !(s.is_finite() && *s >= 0.0) {
-                        let key = if i < 3 { format!("{p}pose_std[{i}]") } else { format!("{p}velocity_std[{}]", i - 3) };
-                        issues.push(InputIssue::new(key, s, "a finite number >= 0"));
-                    }
-                }
-            }
-            Self::Delay { ticks, .. } => {
-                if !(1..=10_000).contains(ticks) {
-                    issues.push(InputIssue::new(format!("{p}ticks"), ticks, "an integer in 1..=10000"));
-                }
-            }
-        }
-        if let Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } = self {
-            if !(time.is_finite() && *time >= 0.0 && *time < duration) {
-                issues.push(InputIssue::new(format!("{p}time"), time, format!("a time inside the run, in [0, {duration}) s")));
-            }
-        }
-        if let Some((start, end)) = self.window() {
-            if !(start.is_finite() && start >= 0.0 && start < duration) {
-                issues.push(InputIssue::new(format!("{p}start"), start, format!("a time inside the run, in [0, {duration}) s")));
-            } else if !(end > start && (end <= duration || end.is_infinite())) {
-                issues.push(InputIssue::new(
-                    format!("{p}end"),
-                    end,
-                    format!("a time in (start = {start}, {duration}] s (or absent: end of run)"),
-                ));
-            } else if let Some(g) = grid {
-                let (key, value) = if end.is_finite() { (format!("{p}end"), end) } else { (format!("{p}start"), start) };
-                let kind = self.kind();
-                if matches!(self, Self::SensorNoise { .. } | Self::Delay { .. }) {
-                    let k = g.first_tick_at_or_after(start);
-                    if !(k <= g.ticks && g.tick(k) < end) {
-                        issues.push(InputIssue::new(
-                            key,
-                            value,
-                            format!(
-                                "a window [start, end) that contains a control tick: {kind} acts at ticks only (every {} s), \
-                                 and the first tick at or after start = {start} s is at {} s, not before end = {end} s",
-                                g.control_period,
-                                g.tick(k)
-                            ),
-                        ));
-                    }
-                } else if g.rk4 && !g.stage_in(start, end) {
-                    issues.push(InputIssue::new(
-                        key,
-                        value,
-                        format!(
-                            "a window [start, end) that contains an RK4 stage time: [{start}, {end}) s falls between two of them \
-                             (they are plant_step/2 = {} s apart), so the {kind} would never act; widen it",
-                            0.5 * g.plant_step
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-}
-
-/// The instants at which a run looks at its disturbances, computed exactly as the run loop
-/// computes them: control ticks `t_k = k·T_c` (`k = 0 … ticks`, `T_c = plant_step × substeps`)
-/// and, with RK4, the stage times of every plant step (`t₀`, `t₀ + h/2` and the left limit of
-/// `t₀ + h`; see [`Disturbances::torque`]). Used by [`DisturbanceSpec::validate`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SampleGrid {
-    /// Control period as the run uses it (`plant_step × substeps`), s.
-    pub control_period: f64,
-    /// Plant step h, s.
-    pub plant_step: f64,
-    /// Plant steps per control period (≥ 1).
-    pub substeps: u64,
-    /// Index N of the last tick (the run has ticks `0 … N`).
-    pub ticks: u64,
-    /// Whether the plant is integrated by fixed-step RK4 (then every stage time is known).
-    pub rk4: bool,
-}
-
-impl SampleGrid {
-    /// Time of tick `k`, as the run loop computes it.
-    #[inline]
-    pub fn tick(&self, k: u64) -> f64 {
-        k as f64 * self.control_period
-    }
-
-    /// The index of the first tick at or after `t` (`ticks + 1` or more when there is none; 0
-    /// for `t ≤ 0`).
-    pub fn first_tick_at_or_after(&self, t: f64) -> u64 {
-        if t.is_nan() || t == f64::INFINITY {
-            return u64::MAX;
-        }
-        let mut k = (t / self.control_period).ceil().max(0.0) as u64;
-        while k > 0 && self.tick(k - 1) >= t {
-            k -= 1;
-        }
-        while self.tick(k) < t && k < u64::MAX {
-            k += 1;
-        }
-        k
-    }
-
-    /// Whether an RK4 stage of some plant step of the run gates `[start, end)` open
-    /// (`start ≥ 0` finite, `end > start`).
-    pub fn stage_in(&self, start: f64, end: f64) -> bool {
-        let (dt, h, n) = (self.control_period, self.plant_step, self.substeps.max(1));
-        if end.min(self.tick(self.ticks)) - start >= h {
-            return true; // every half-step of the run holds a stage time
-        }
-        // The step holding `start`, its neighbours, and the stage times the loop gates with.
-        let k = ((start / dt).floor().max(0.0) as u64).min(self.ticks);
-        let j = (((start - self.tick(k)) / h).floor().max(0.0) as u64).min(n - 1);
-        let q = k.saturating_mul(n).saturating_add(j);
-        for q in q.saturating_sub(1)..=q.saturating_add(2) {
-            let (k, j) = (q / n, q % n);
-            if k >= self.ticks {
-                break; // no plant steps after the last tick
-            }
-            let t0 = self.tick(k) + j as f64 * h;
-            let t1 = t0 + h;
-            if [t0, t0 + 0.5 * h, t0 + h].iter().any(|&ts| in_window(gate(ts, t0, t1), start, end)) {
-                return true;
-            }
-        }
-        false
-    }
-}
-
 /// Which wheel-torque disturbances a run has: it decides how the plant steppers evaluate them
 /// (`crate::integrate::Rk4Plant`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TorqueKind {
-    /// No `torque_*` or `friction` entry: the disturbance torque is zero.
+    /// No wheel-torque term: the disturbance torque is zero.
     None,
-    /// Only terms that depend on time alone (`torque_step`, `torque_pulse`, `torque_sine`,
-    /// `torque_noise`): their value at a stage time can be cached.
+    /// Only terms that depend on time alone (step, pulse, sine, band-limited noise): their
+    /// value at a stage time can be cached.
     TimeOnly,
-    /// A `friction` entry: the torque depends on the state at each stage.
+    /// A term that depends on the state (friction): evaluated afresh at each stage.
     StateDependent,
-}
-
-impl TorqueKind {
-    /// The kind of a run with these disturbance entries.
-    pub fn of(specs: &[DisturbanceSpec]) -> Self {
-        use DisturbanceSpec as D;
-        if specs.iter().any(|d| matches!(d, D::Friction { .. })) {
-            TorqueKind::StateDependent
-        } else if specs
-            .iter()
-            .any(|d| matches!(d, D::TorqueStep { .. } | D::TorquePulse { .. } | D::TorqueSine { .. } | D::TorqueNoise { .. }))
-        {
-            TorqueKind::TimeOnly
-        } else {
-            TorqueKind::None
-        }
-    }
-}
-
-/// Where the on/off gates of windows and pulses are evaluated for RK4 stage time `t` of the
-/// step `[t0, t1)`: `t` clamped into the step, its end replaced by the left limit.
-#[inline]
-fn gate(t: f64, t0: f64, t1: f64) -> f64 {
-    if t >= t1 {
-        t0 + (t1 - t0) * (1.0 - 1e-9)
-    } else {
-        t.max(t0)
-    }
-}
-
-#[inline]
-fn in_window(t: f64, start: f64, end: f64) -> bool {
-    t >= start && t < end
 }
 
 /// A wheel-torque disturbance, ready to evaluate.
@@ -460,6 +50,14 @@ enum TorqueTerm {
 const NOISE_COMPONENTS: usize = 64;
 
 impl TorqueTerm {
+    /// Whether the term depends on the state (then it cannot be cached per stage time).
+    fn depends_on_state(&self) -> bool {
+        match self {
+            TorqueTerm::Step { .. } | TorqueTerm::Pulse { .. } | TorqueTerm::Sine { .. } | TorqueTerm::Noise { .. } => false,
+            TorqueTerm::Friction { .. } => true,
+        }
+    }
+
     #[inline]
     /// The term at time `t`; its window (and pulse) is tested at `gate` (see
     /// [`Disturbances::torque`]).
@@ -559,7 +157,9 @@ pub struct Disturbances {
     next_event: usize,
     noise: Vec<Noise>,
     delays: Vec<(u32, f64, f64)>,
+    /// The last `history_len` measurements (the longest delay + 1).
     history: VecDeque<(Pose, Vector2<f64>)>,
+    history_len: usize,
 }
 
 /// Adds a payload to the platform (parallel-axis theorem), returning the new parameters:
@@ -575,50 +175,112 @@ pub fn add_payload(robot: &RobotParams, mass: f64, offset: f64, inertia: f64) ->
 }
 
 impl Disturbances {
-    /// Builds the run-time disturbances; random ones are seeded from `seed` and their index
-    /// unless they carry their own seed.
-    pub fn new(specs: &[DisturbanceSpec], seed: u64) -> Self {
-        let mut d = Disturbances::default();
-        let mut max_delay = 0;
-        for (i, s) in specs.iter().enumerate() {
-            let stream = |own: Option<u64>| own.map(SplitMix64::new).unwrap_or_else(|| SplitMix64::for_stream(seed, 1000 + i as u64));
-            match s.clone() {
-                DisturbanceSpec::TorqueStep { amplitude, start, end } => {
-                    d.torques.push(TorqueTerm::Step { a: amplitude.into(), start, end })
-                }
-                DisturbanceSpec::TorquePulse { amplitude, period, width, start, end } => {
-                    d.torques.push(TorqueTerm::Pulse { a: amplitude.into(), period, width, start, end })
-                }
-                DisturbanceSpec::TorqueSine { amplitude, frequency, phase, start, end } => {
-                    d.torques.push(TorqueTerm::Sine { a: amplitude.into(), w: 2.0 * std::f64::consts::PI * frequency, phase, start, end })
-                }
-                DisturbanceSpec::TorqueNoise { std, bandwidth, seed: own, start, end } => {
-                    let mut g = stream(own);
-                    let tau = 2.0 * std::f64::consts::PI;
-                    let comps = (0..NOISE_COMPONENTS)
-                        .map(|_| (tau * bandwidth * (1.0 - g.uniform()), tau * g.uniform(), tau * g.uniform()))
-                        .collect();
-                    d.torques.push(TorqueTerm::Noise { std: std.into(), comps, start, end })
-                }
-                DisturbanceSpec::Friction { viscous, coulomb, smoothing, start, end } => {
-                    d.torques.push(TorqueTerm::Friction { f: Friction { viscous, coulomb, smoothing }, start, end })
-                }
-                DisturbanceSpec::VelocityJump { time, delta } => d.events.push(Event::Velocity { time, delta: delta.into() }),
-                DisturbanceSpec::PoseJump { time, delta } => d.events.push(Event::Pose { time, delta }),
-                DisturbanceSpec::Payload { time, mass, offset, inertia } => d.events.push(Event::Payload { time, mass, offset, inertia }),
-                DisturbanceSpec::SensorNoise { pose_std, velocity_std, seed: own, start, end } => {
-                    d.noise.push(Noise { pose_std, vel_std: velocity_std, rng: stream(own), start, end })
-                }
-                DisturbanceSpec::Delay { ticks, start, end } => {
-                    max_delay = max_delay.max(ticks);
-                    d.delays.push((ticks, start, end));
-                }
-            }
+    /// No disturbance: add terms with the methods below (each returns `&mut Self`, so they
+    /// chain). Windows are `[start, end)` in seconds (`end = f64::INFINITY`: to the end of the
+    /// run); times are tick times, s.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Constant wheel torques `amplitude` (N·m, `[right, left]`) over `[start, end)`.
+    pub fn torque_step(&mut self, amplitude: [f64; 2], start: f64, end: f64) -> &mut Self {
+        self.torques.push(TorqueTerm::Step { a: amplitude.into(), start, end });
+        self
+    }
+
+    /// A rectangular pulse train: `amplitude` (N·m) for the first `width` s of every `period`
+    /// s, counted from `start`, inside `[start, end)`.
+    pub fn torque_pulse(&mut self, amplitude: [f64; 2], period: f64, width: f64, start: f64, end: f64) -> &mut Self {
+        self.torques.push(TorqueTerm::Pulse { a: amplitude.into(), period, width, start, end });
+        self
+    }
+
+    /// `amplitude · sin(2π frequency (t − start) + phase)` (N·m, Hz, rad) inside `[start, end)`.
+    pub fn torque_sine(&mut self, amplitude: [f64; 2], frequency: f64, phase: f64, start: f64, end: f64) -> &mut Self {
+        self.torques.push(TorqueTerm::Sine { a: amplitude.into(), w: 2.0 * std::f64::consts::PI * frequency, phase, start, end });
+        self
+    }
+
+    /// Band-limited noise with standard deviation `std` (N·m per wheel) inside `[start, end)`:
+    /// a random-phase multisine of 64 components with frequencies uniform in (0, bandwidth] Hz
+    /// and phases, drawn from `rng` (three uniforms per component).
+    pub fn torque_noise(&mut self, std: [f64; 2], bandwidth: f64, mut rng: SplitMix64, start: f64, end: f64) -> &mut Self {
+        let tau = 2.0 * std::f64::consts::PI;
+        let comps =
+            (0..NOISE_COMPONENTS).map(|_| (tau * bandwidth * (1.0 - rng.uniform()), tau * rng.uniform(), tau * rng.uniform())).collect();
+        self.torques.push(TorqueTerm::Noise { std: std.into(), comps, start, end });
+        self
+    }
+
+    /// Unmodelled wheel friction (per wheel, on top of the robot's own) over `[start, end)`.
+    pub fn friction(&mut self, friction: Friction, start: f64, end: f64) -> &mut Self {
+        self.torques.push(TorqueTerm::Friction { f: friction, start, end });
+        self
+    }
+
+    /// A sudden change of the body velocities (a wheel slip): `ν += delta` (`[m/s, rad/s]`) at
+    /// `time`.
+    pub fn velocity_jump(&mut self, time: f64, delta: [f64; 2]) -> &mut Self {
+        self.event(Event::Velocity { time, delta: delta.into() })
+    }
+
+    /// A sudden change of the pose (a bump): `q += delta` (`[m, m, rad]`, world frame) at `time`.
+    pub fn pose_jump(&mut self, time: f64, delta: [f64; 3]) -> &mut Self {
+        self.event(Event::Pose { time, delta })
+    }
+
+    /// A payload placed on the platform at `time`: `mass` kg, its centre `offset` m ahead of A,
+    /// `inertia` kg·m² about its own centre ([`add_payload`]).
+    pub fn payload(&mut self, time: f64, mass: f64, offset: f64, inertia: f64) -> &mut Self {
+        self.event(Event::Payload { time, mass, offset, inertia })
+    }
+
+    /// Events in time order; a stable sort, so events at the same time apply in the order they
+    /// were added (a file's order).
+    fn event(&mut self, e: Event) -> &mut Self {
+        self.events.push(e);
+        self.events.sort_by(|a, b| a.time().total_cmp(&b.time()));
+        self
+    }
+
+    /// Gaussian white noise on the measured pose (`pose_std`: m, m, rad) and velocities
+    /// (`velocity_std`: m/s, rad/s) over `[start, end)`, five normals from `rng` per tick.
+    pub fn sensor_noise(&mut self, pose_std: [f64; 3], velocity_std: [f64; 2], rng: SplitMix64, start: f64, end: f64) -> &mut Self {
+        self.noise.push(Noise { pose_std, vel_std: velocity_std, rng, start, end });
+        self
+    }
+
+    /// The controller sees the measurement of `ticks` control periods ago over `[start, end)`
+    /// (before the run's first tick, the initial state).
+    pub fn delay(&mut self, ticks: u32, start: f64, end: f64) -> &mut Self {
+        self.delays.push((ticks, start, end));
+        let longest = self.delays.iter().map(|d| d.0).max().unwrap_or(0) as usize;
+        self.history = VecDeque::with_capacity(longest + 1);
+        self.history_len = longest + 1;
+        self
+    }
+
+    /// How the plant steppers must evaluate this run's wheel torques: not at all, once per
+    /// stage time (time-only terms), or afresh at each stage (a term depends on the state).
+    pub fn torque_kind(&self) -> TorqueKind {
+        if self.torques.iter().any(TorqueTerm::depends_on_state) {
+            TorqueKind::StateDependent
+        } else if self.torques.is_empty() {
+            TorqueKind::None
+        } else {
+            TorqueKind::TimeOnly
         }
-        // Stable sort: events at the same time apply in file order.
-        d.events.sort_by(|a, b| a.time().total_cmp(&b.time()));
-        d.history = VecDeque::with_capacity(max_delay as usize + 1);
-        d
+    }
+
+    /// Whether there are events ([`apply_events`](Self::apply_events) is the identity without).
+    pub fn has_events(&self) -> bool {
+        !self.events.is_empty()
+    }
+
+    /// Whether there is sensor noise or delay ([`measure`](Self::measure) is the identity
+    /// without).
+    pub fn has_measurement(&self) -> bool {
+        !(self.noise.is_empty() && self.delays.is_empty())
     }
 
     /// Whether there are any wheel-torque terms (lets the run loop skip their evaluation).
@@ -687,8 +349,7 @@ impl Disturbances {
         if self.delays.is_empty() {
             return (p, n);
         }
-        let cap = self.history.capacity().max(1);
-        if self.history.len() == cap {
+        if self.history.len() == self.history_len {
             self.history.pop_front();
         }
         self.history.push_back((p, n));
@@ -863,7 +524,8 @@ impl StageTorques {
                         };
                     }
                 }
-                _ => {
+                // Friction depends on the state: a run with it never comes here (`torque_kind`).
+                TorqueTerm::Step { .. } | TorqueTerm::Sine { .. } | TorqueTerm::Friction { .. } => {
                     for m in 0..3 {
                         out[m] += term.eval(times[m], gate(times[m], t0, t1), robot, Vector2::zeros());
                     }
@@ -880,6 +542,8 @@ impl StageTorques {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::build::disturbances;
+    use crate::disturbance_spec::DisturbanceSpec;
 
     #[test]
     fn payload_parallel_axis() {
@@ -896,7 +560,7 @@ mod tests {
 
     #[test]
     fn band_limited_noise_has_requested_std() {
-        let d = Disturbances::new(
+        let d = disturbances(
             &[DisturbanceSpec::TorqueNoise { std: [0.5, 0.2], bandwidth: 5.0, seed: Some(3), start: 0.0, end: f64::INFINITY }],
             0,
         );
@@ -925,7 +589,7 @@ mod tests {
             DisturbanceSpec::TorqueNoise { std: [0.1, 0.3], bandwidth: 2.0, seed: Some(4), start: 5.0005, end: 9.0 },
             DisturbanceSpec::TorqueSine { amplitude: [0.2, 0.1], frequency: 1.5, phase: 0.3, start: 0.0, end: f64::INFINITY },
         ];
-        let d = Disturbances::new(&specs, 0);
+        let d = disturbances(&specs, 0);
         let r = RobotParams::default();
         let (h, n, ticks) = (0.001, 2u32, 10_000u64);
         let dt = h * n as f64;
@@ -995,7 +659,7 @@ mod tests {
             start: 0.0,
             end: f64::INFINITY,
         };
-        let mut d = Disturbances::new(&[spec], 0);
+        let mut d = disturbances(&[spec], 0);
         let mut g = SplitMix64::new(9);
         let mut expected = Vec::new();
         let n = 40_000;
@@ -1022,7 +686,7 @@ mod tests {
 
     #[test]
     fn delay_returns_older_measurements() {
-        let mut d = Disturbances::new(&[DisturbanceSpec::Delay { ticks: 3, start: 0.0, end: f64::INFINITY }], 0);
+        let mut d = disturbances(&[DisturbanceSpec::Delay { ticks: 3, start: 0.0, end: f64::INFINITY }], 0);
         for k in 0..10 {
             let (p, _) = d.measure(k as f64, Pose::new(k as f64, 0.0, 0.0), Vector2::zeros());
             assert_eq!(p.x, (k as f64 - 3.0).max(0.0));

@@ -34,11 +34,3 @@ impl Reference for AnyReference {
         }
     }
 }
-
-/// The C² spline through `[t, x, y]` waypoints.
-pub fn waypoint_spline(points: &[[f64; 3]]) -> Result<crate::spline::WaypointSpline, crate::spline::SplineError> {
-    let t: Vec<f64> = points.iter().map(|p| p[0]).collect();
-    let x: Vec<f64> = points.iter().map(|p| p[1]).collect();
-    let y: Vec<f64> = points.iter().map(|p| p[2]).collect();
-    crate::spline::WaypointSpline::new(&t, &x, &y)
-}

@@ -151,7 +151,6 @@ impl Clone for Box<dyn DynController> {
 
 /// The object-safe face of a [`ControllerKind`].
 trait ErasedKind: Send + Sync {
-    fn kind(&self) -> &'static str;
     fn description(&self) -> &'static str;
     fn check(&self, params: &toml::Table, prefix: &str, values: bool) -> Vec<InputIssue>;
     fn default_params(&self) -> Result<toml::Table, String>;
@@ -183,9 +182,6 @@ impl<K: ControllerKind> Typed<K> {
 }
 
 impl<K: ControllerKind> ErasedKind for Typed<K> {
-    fn kind(&self) -> &'static str {
-        self.0.kind()
-    }
     fn description(&self) -> &'static str {
         self.0.description()
     }
@@ -255,6 +251,10 @@ pub enum RegistryError {
 #[derive(Clone)]
 pub struct Registry {
     custom: Arc<BTreeMap<&'static str, Arc<dyn ErasedKind>>>,
+    /// Registered kinds in the order they were registered.
+    order: Arc<Vec<&'static str>>,
+    /// How many of them are the library's ([`Registry::builtin`]): they list first, in order.
+    library: usize,
 }
 
 impl Default for Registry {
@@ -265,18 +265,15 @@ impl Default for Registry {
 }
 
 impl Registry {
-    /// Every kind that ships with wmr: the seed's ([`BUILTIN_KINDS`], whose parameters are the
-    /// entry's own keys) and the library's trackers ([`crate::kinds::LIBRARY_KINDS`], registered
-    /// kinds with `[controller.params]`).
-    pub fn builtin() -> Self {
-        static LIBRARY: std::sync::OnceLock<Registry> = std::sync::OnceLock::new();
-        LIBRARY
-            .get_or_init(|| {
-                let mut r = Registry { custom: Arc::default() };
-                crate::kinds::register(&mut r);
-                r
-            })
-            .clone()
+    /// No registered kind: only the seed's built-in kinds ([`BUILTIN_KINDS`]).
+    /// [`Registry::builtin`] (in `crate::kinds`) adds the library's trackers to it.
+    pub(crate) fn seed_only() -> Self {
+        Registry { custom: Arc::default(), order: Arc::default(), library: 0 }
+    }
+
+    /// Marks every kind registered so far as the library's (they list first, in order).
+    pub(crate) fn seal_library(&mut self) {
+        self.library = self.order.len();
     }
 
     /// Adds a kind. Refused when its name is taken (a built-in kind or one registered before)
@@ -292,6 +289,7 @@ impl Registry {
         let erased = Typed(kind);
         erased.default_params().map_err(|message| RegistryError::Params { kind: name.to_string(), message })?;
         Arc::make_mut(&mut self.custom).insert(name, Arc::new(erased));
+        Arc::make_mut(&mut self.order).push(name);
         Ok(self)
     }
 
@@ -301,14 +299,14 @@ impl Registry {
     }
 
     /// Every kind with its description: the seed's built-in ones first, then the library's
-    /// trackers in the order of [`crate::kinds::LIBRARY_KINDS`], then any other registered kind
-    /// by name.
+    /// trackers in the order they were registered (`crate::kinds::LIBRARY_KINDS`), then any
+    /// other registered kind by name.
     pub fn kinds(&self) -> Vec<(&'static str, &'static str)> {
-        let library = crate::kinds::LIBRARY_KINDS;
-        let rank = |k: &str| library.iter().position(|l| *l == k).unwrap_or(library.len());
-        let mut registered: Vec<_> = self.custom.values().map(|k| (k.kind(), k.description())).collect();
-        registered.sort_by_key(|(k, _)| (rank(k), *k));
-        BUILTIN_KINDS.iter().copied().chain(registered).collect()
+        let (library, others) = self.order.split_at(self.library);
+        let mut others = others.to_vec();
+        others.sort_unstable();
+        let described = |k: &&'static str| (*k, self.custom[k].description());
+        BUILTIN_KINDS.iter().copied().chain(library.iter().map(described)).chain(others.iter().map(described)).collect()
     }
 
     /// The problems of a registered kind's entry `prefix` (`controller[2]`): an unknown kind

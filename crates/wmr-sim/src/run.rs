@@ -32,69 +32,16 @@
 //! "not a bit": it is evaluated by rotating phasors, equal to the direct multisine to rounding
 //! (`disturbance::StageTorques`).
 
-use crate::disturbance::{Disturbances, TorqueKind};
-use crate::integrate::{DpPlant, Period, PlantStepper, Rk4Plant};
-use crate::log::{Columns, LogRow, SignalValues};
-use crate::reference::AnyReference;
+use crate::integrate::{DpPlant, IntegrationFailure, Period, PlantStepper, Rk4Plant};
+use crate::log::{LogRow, SignalValues};
+pub use crate::setup::{Setup, SetupBuilder, SetupError};
 use nalgebra::Vector2;
-use wmr_core::actuator::{Actuator, DcMotor};
-use wmr_core::control::pd::{PdGains, WheelPd};
-use wmr_core::control::{Command, ControlInput, Controller, Signal, TrackingError};
+use wmr_core::actuator::Actuator;
+use wmr_core::control::pd::WheelPd;
+use wmr_core::control::{Command, ControlInput, Controller, TrackingError};
 use wmr_core::kinematics;
 use wmr_core::plant::{self, Plant, PlantState};
 use wmr_core::reference::Reference;
-
-/// Everything a run needs that does not depend on the controller. Built once per scenario and
-/// shared (read-only) by the runs of all its controllers.
-#[derive(Clone, Debug)]
-pub struct Setup {
-    /// The true plant at t = 0.
-    pub plant: Plant,
-    /// Nominal motors used to turn torque commands into voltages (when the plant has motors).
-    pub model_motors: Option<DcMotor>,
-    /// The controllers' nominal robot (`[model]`): its geometry turns the measured ν into the
-    /// wheel speeds of the nominal inverse motor model (§5: controllers know only the model).
-    pub model: wmr_core::params::RobotParams,
-    /// The reference.
-    pub reference: AnyReference,
-    /// Plant step h, s.
-    pub plant_step: f64,
-    /// Plant steps per control period.
-    pub substeps: u32,
-    /// Control ticks N (the run logs N + 1 rows, t_0 … t_N).
-    pub ticks: u64,
-    /// Log every k-th tick.
-    pub log_every: u64,
-    /// Optional limit on commanded torques, N·m.
-    pub torque_limit: Option<f64>,
-    /// Divergence bound on |v|, m/s.
-    pub max_speed: f64,
-    /// Divergence bound on |ω|, rad/s.
-    pub max_yaw_rate: f64,
-    /// Initial true state.
-    pub initial: PlantState,
-    /// Disturbance specifications (instantiated per run).
-    pub disturbances: Vec<crate::disturbance::DisturbanceSpec>,
-    /// Seed of the run's random elements.
-    pub seed: u64,
-    /// Adaptive integrator settings, when the scenario asks for Dormand–Prince instead of RK4.
-    pub dormand_prince: Option<crate::integrate::DormandPrince>,
-    /// Gains of the wheel-speed loops that track a [`Command::Velocity`] (on the nominal
-    /// geometry of `model`).
-    pub velocity_loop: PdGains,
-}
-
-impl Setup {
-    /// Control period T_c, s.
-    pub fn control_period(&self) -> f64 {
-        self.plant_step * self.substeps as f64
-    }
-
-    /// The CSV columns of a run of this setup whose controller publishes `signals`.
-    pub fn columns<'a>(&self, signals: &'a [Signal]) -> Columns<'a> {
-        Columns { motors: matches!(self.plant.actuator, Actuator::Motor(_)), signals }
-    }
-}
 
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,17 +50,93 @@ pub enum RunStatus {
     /// All ticks ran.
     Completed,
     /// The run was stopped: the true state became non-finite or left the physical bounds, the
-    /// controller reported a fault (`cause` starts with `controller fault:`), or its command
-    /// could not be applied (`controller command …` not finite, `controller commanded motor
-    /// voltages …` without motors).
+    /// controller reported a fault, its command could not be applied, or the integrator failed
+    /// ([`DivergeCause`]).
     Diverged {
         /// Tick time at which divergence was detected, s.
         t: f64,
-        /// What was wrong, in words.
-        cause: String,
+        /// What was wrong (its `Display` is the sentence the logs and reports carry).
+        cause: DivergeCause,
         /// The true state `[x, y, θ, v, ω, i_R, i_L]` at that time.
         state: [f64; plant::STATE_DIM],
     },
+}
+
+/// Why a run was stopped ([`RunStatus::Diverged`]), in the order the loop checks: the state,
+/// the controller, its command, the integration.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum DivergeCause {
+    /// An entry of the true state is not finite.
+    NonFinite {
+        /// Its name (`x`, `y`, `theta`, `v`, `omega`, `i_R`, `i_L`).
+        state: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// `|v|` beyond `max_speed`, m/s.
+    Speed {
+        /// `|v|`, m/s.
+        speed: f64,
+        /// The bound, m/s.
+        limit: f64,
+    },
+    /// `|ω|` beyond `max_yaw_rate`, rad/s.
+    YawRate {
+        /// `|ω|`, rad/s.
+        yaw_rate: f64,
+        /// The bound, rad/s.
+        limit: f64,
+    },
+    /// The controller reported a fault ([`Controller::fault`]: a failed solve, a stop).
+    ControllerFault(&'static str),
+    /// The controller's command holds a number that is not finite.
+    CommandNotFinite(Command),
+    /// The controller commanded motor voltages `[u_R, u_L]` (V) to a robot without motors.
+    VoltageWithoutMotors([f64; 2]),
+    /// The plant integrator failed over the period.
+    Integration {
+        /// The integrator's name (`RK4`, `Dormand-Prince`).
+        integrator: &'static str,
+        /// What went wrong.
+        failure: IntegrationFailure,
+    },
+}
+
+impl std::fmt::Display for DivergeCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DivergeCause::NonFinite { state, value } => write!(f, "state {state} is not finite ({value})"),
+            DivergeCause::Speed { speed, limit } => write!(f, "|v| = {speed} m/s exceeds simulation.max_speed = {limit} m/s"),
+            DivergeCause::YawRate { yaw_rate, limit } => {
+                write!(f, "|omega| = {yaw_rate} rad/s exceeds simulation.max_yaw_rate = {limit} rad/s")
+            }
+            DivergeCause::ControllerFault(cause) => write!(f, "controller fault: {cause}"),
+            DivergeCause::CommandNotFinite(command) => {
+                let v = command.value();
+                let (kind, unit) = match command {
+                    Command::Torque(_) => ("torque", "N·m"),
+                    Command::Voltage(_) => ("voltage", "V"),
+                    Command::Velocity(_) => ("velocity", "(m/s, rad/s)"),
+                };
+                write!(f, "controller command {kind} [{}, {}] {unit} is not finite", v[0], v[1])
+            }
+            DivergeCause::VoltageWithoutMotors(u) => write!(
+                f,
+                "controller commanded motor voltages [{}, {}] V, but the robot has no [motors]: give the scenario a [motors] table, \
+                 or command wheel torques or body velocities",
+                u[0], u[1]
+            ),
+            DivergeCause::Integration { integrator, failure } => write!(f, "{integrator} integration failed: {failure}"),
+        }
+    }
+}
+
+/// Written as its sentence (the `Display` form), as the logs and JSON files carry it.
+impl serde::Serialize for DivergeCause {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 impl RunStatus {
@@ -158,17 +181,17 @@ fn state_ok(s: &PlantState, setup: &Setup) -> bool {
     zero == 0.0 && s[plant::ix::V].abs() <= setup.max_speed && s[plant::ix::OMEGA].abs() <= setup.max_yaw_rate
 }
 
-fn check_state(s: &PlantState, setup: &Setup) -> Option<String> {
+fn check_state(s: &PlantState, setup: &Setup) -> Option<DivergeCause> {
     const NAMES: [&str; plant::STATE_DIM] = ["x", "y", "theta", "v", "omega", "i_R", "i_L"];
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
-        return Some(format!("state {} is not finite ({})", NAMES[i], s[i]));
+        return Some(DivergeCause::NonFinite { state: NAMES[i], value: s[i] });
     }
     let (v, w) = (s[plant::ix::V], s[plant::ix::OMEGA]);
     if v.abs() > setup.max_speed {
-        return Some(format!("|v| = {} m/s exceeds simulation.max_speed = {} m/s", v.abs(), setup.max_speed));
+        return Some(DivergeCause::Speed { speed: v.abs(), limit: setup.max_speed });
     }
     if w.abs() > setup.max_yaw_rate {
-        return Some(format!("|omega| = {} rad/s exceeds simulation.max_yaw_rate = {} rad/s", w.abs(), setup.max_yaw_rate));
+        return Some(DivergeCause::YawRate { yaw_rate: w.abs(), limit: setup.max_yaw_rate });
     }
     None
 }
@@ -203,7 +226,7 @@ where
 macro_rules! with_stepper {
     ($setup:expr, $st:ident => $body:expr) => {{
         let setup: &Setup = $setup;
-        let torques = TorqueKind::of(&setup.disturbances);
+        let torques = setup.disturbances.torque_kind();
         match (&setup.dormand_prince, &setup.plant.actuator) {
             (Some(dp), _) => {
                 let $st = DpPlant::new(*dp, torques);
@@ -244,13 +267,11 @@ where
     let dt = setup.control_period();
     let mut plant = setup.plant;
     let mut m_bar = plant.robot.m_bar();
-    let mut dist = Disturbances::new(&setup.disturbances, setup.seed);
+    let mut dist = setup.disturbances.clone();
     stepper.start(&dist);
     // Which per-tick disturbance steps can do anything: without events `apply_events` and
     // without sensor noise or delay `measure` are the identity, so they are skipped.
-    use crate::disturbance::DisturbanceSpec as D;
-    let has_events = setup.disturbances.iter().any(|d| matches!(d, D::VelocityJump { .. } | D::PoseJump { .. } | D::Payload { .. }));
-    let has_measurement = setup.disturbances.iter().any(|d| matches!(d, D::SensorNoise { .. } | D::Delay { .. }));
+    let (has_events, has_measurement) = (dist.has_events(), dist.has_measurement());
     let mut x = setup.initial;
     // Tracks the set-points of a controller that commands body velocities (built for every run:
     // a few words, no allocation).
@@ -278,11 +299,11 @@ where
         let reference = setup.reference.eval(t);
         let command = controller.step(&ControlInput { t, dt, pose, nu, reference });
         if let Some(cause) = controller.fault() {
-            status = RunStatus::Diverged { t, cause: format!("controller fault: {cause}"), state: x.into() };
+            status = RunStatus::Diverged { t, cause: DivergeCause::ControllerFault(cause), state: x.into() };
             break;
         }
         let Some((input, torque_cmd, saturated)) = actuator_input(setup, &plant, command, nu, &mut velocity_loop, dt) else {
-            status = RunStatus::Diverged { t, cause: command_fault(&command), state: x.into() };
+            status = RunStatus::Diverged { t, cause: command_fault(command), state: x.into() };
             break;
         };
         if LOG && k.is_multiple_of(setup.log_every) {
@@ -317,7 +338,7 @@ where
         // Integrate the plant over [t, t + T_c) with the command held (one stepper call).
         let period = Period { plant: &plant, m_bar, input, dist: &dist, t, dt };
         if let Err(e) = stepper.advance(&period, &mut x) {
-            status = RunStatus::Diverged { t, cause: format!("{} integration failed: {e}", St::NAME), state: x.into() };
+            status = RunStatus::Diverged { t, cause: DivergeCause::Integration { integrator: St::NAME, failure: e }, state: x.into() };
             k += 1;
             break;
         }
@@ -391,25 +412,15 @@ fn actuator_input(
     })
 }
 
-/// Why [`actuator_input`] refused a command: `controller command torque [NaN, 0] N·m is not
-/// finite` (with the command's kind and unit), or, for motor voltages on a robot without
-/// motors, `controller commanded motor voltages [u_R, u_L] V, but the robot has no [motors]: …`.
+/// Why [`actuator_input`] refused a command: a number that is not finite, or motor voltages
+/// for a robot without motors.
 #[cold]
-fn command_fault(command: &Command) -> String {
+fn command_fault(command: Command) -> DivergeCause {
     let v = command.value();
-    let (kind, unit) = match command {
-        Command::Torque(_) => ("torque", "N·m"),
-        Command::Voltage(_) => ("voltage", "V"),
-        Command::Velocity(_) => ("velocity", "(m/s, rad/s)"),
-    };
-    if !(v[0].is_finite() && v[1].is_finite()) {
-        format!("controller command {kind} [{}, {}] {unit} is not finite", v[0], v[1])
+    if v[0].is_finite() && v[1].is_finite() {
+        DivergeCause::VoltageWithoutMotors(v.into())
     } else {
-        format!(
-            "controller commanded motor voltages [{}, {}] V, but the robot has no [motors]: give the scenario a [motors] table, \
-             or command wheel torques or body velocities",
-            v[0], v[1]
-        )
+        DivergeCause::CommandNotFinite(command)
     }
 }
 
@@ -451,7 +462,7 @@ mod tests {
 
     fn final_state(text: &str) -> (RunSummary, u64) {
         let s = crate::scenario::parse(text, "t", std::path::PathBuf::from(".")).unwrap();
-        let setup = Setup::new(&s).unwrap();
+        let setup = crate::build::setup(&s).unwrap();
         let spec = s.controllers()[1].clone();
         let mut c = crate::build::controller(&s, &spec).unwrap();
         let mut rows = 0;
@@ -516,9 +527,9 @@ mod tests {
         for (i, extra) in cases.iter().enumerate() {
             let text = format!("name='r'\n[simulation]\nduration=1.0\nplant_step=0.0005\ncontrol_period=0.001\n{extra}");
             let s = crate::scenario::parse(&text, "t", std::path::PathBuf::from(".")).unwrap();
-            let setup = Setup::new(&s).unwrap();
+            let setup = crate::build::setup(&s).unwrap();
             assert_eq!(setup.plant.actuator, Actuator::Ideal);
-            let torques = TorqueKind::of(&setup.disturbances);
+            let torques = setup.disturbances.torque_kind();
             for spec in s.controllers() {
                 let c = crate::build::controller(&s, &spec).unwrap();
                 let ky = crate::build::observer(&s, &spec);

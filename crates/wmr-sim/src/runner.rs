@@ -141,7 +141,7 @@ pub struct Prepared {
 impl Prepared {
     /// Builds the setup and every controller of a loaded scenario.
     pub fn new(loaded: LoadedScenario) -> Result<Self, InputError> {
-        let setup = Setup::new(&loaded)?;
+        let setup = crate::build::setup(&loaded)?;
         let mut controllers = Vec::new();
         for spec in loaded.controllers() {
             let c = crate::build::controller(&loaded, &spec)?;

@@ -51,7 +51,7 @@ pub struct Scenario {
     pub controllers: Vec<ControllerSpec>,
     /// Disturbances and model changes during the run.
     #[serde(default, rename = "disturbance", skip_serializing_if = "Vec::is_empty")]
-    pub disturbances: Vec<crate::disturbance::DisturbanceSpec>,
+    pub disturbances: Vec<crate::disturbance_spec::DisturbanceSpec>,
     /// How the runs are scored (`docs/metrics.md`).
     #[serde(default)]
     pub metrics: MetricsSpec,
@@ -74,8 +74,8 @@ pub struct MetricsSpec {
 
 impl MetricsSpec {
     /// The metrics settings of a run of this scenario (logged every `log_period` s).
-    pub fn settings(&self, log_period: f64, duration: f64, torque_limit: Option<f64>) -> crate::metrics::MetricsSettings {
-        let mut m = crate::metrics::MetricsSettings::new(log_period, duration);
+    pub fn settings(&self, log_period: f64, duration: f64, torque_limit: Option<f64>) -> crate::scoring::MetricsSettings {
+        let mut m = crate::scoring::MetricsSettings::new(log_period, duration);
         m.settling_tolerance = self.settling_tolerance.unwrap_or(m.settling_tolerance);
         m.transient = self.transient.unwrap_or(m.transient);
         m.steady_state_window = self.steady_state_window.unwrap_or(m.steady_state_window);
@@ -154,28 +154,12 @@ impl SimulationSpec {
     /// Plant steps per control period, if `control_period` is a whole multiple of `plant_step`
     /// (to 1e-9 relative).
     pub fn substeps(&self) -> Option<u64> {
-        if !(self.plant_step > 0.0 && self.control_period > 0.0) {
-            return None;
-        }
-        let n = (self.control_period / self.plant_step).round();
-        if n >= 1.0 && ((n * self.plant_step - self.control_period).abs() <= 1e-9 * self.control_period) {
-            Some(n as u64)
-        } else {
-            None
-        }
+        crate::grid::substeps(self.plant_step, self.control_period)
     }
 
-    /// Whether `duration` is a whole number of control periods, to 1e-9 relative — the rule
-    /// [`substeps`](Self::substeps) applies to `control_period / plant_step`, so `20.0 / 0.001`
-    /// (not exact in binary) passes and `1.0 / 0.3` does not. `None` when either is not a finite
-    /// number > 0, or the duration is shorter than one period.
+    /// Whether `duration` is a whole number of control periods ([`crate::grid::whole_ticks`]).
     pub fn whole_ticks(&self) -> Option<u64> {
-        let (d, tc) = (self.duration, self.control_period);
-        if !(d.is_finite() && d > 0.0 && tc.is_finite() && tc > 0.0) {
-            return None;
-        }
-        let n = (d / tc).round();
-        (n >= 1.0 && (n * tc - d).abs() <= 1e-9 * d).then_some(n as u64)
+        crate::grid::whole_ticks(self.duration, self.control_period)
     }
 
     /// The two durations nearest to `duration` that are whole numbers of control periods
@@ -190,7 +174,7 @@ impl SimulationSpec {
 
     /// Number of control ticks in the run: `round(duration / T_c)`.
     pub fn ticks(&self) -> u64 {
-        (self.duration / self.control_period).round().max(0.0) as u64
+        crate::grid::ticks(self.duration, self.control_period)
     }
 }
 
@@ -824,7 +808,7 @@ impl ScenarioBuilder {
     }
 
     /// Adds a disturbance or model change.
-    pub fn disturbance(mut self, d: crate::disturbance::DisturbanceSpec) -> Self {
+    pub fn disturbance(mut self, d: crate::disturbance_spec::DisturbanceSpec) -> Self {
         self.scenario.disturbances.push(d);
         self
     }
@@ -1142,7 +1126,7 @@ impl LoadedScenario {
         }
         // The instants the run samples disturbances at, when the time steps are valid.
         let grid = match (sim.substeps(), sim.whole_ticks()) {
-            (Some(n), Some(ticks)) if n <= u64::from(MAX_SUBSTEPS) && ticks <= MAX_TICKS => Some(crate::disturbance::SampleGrid {
+            (Some(n), Some(ticks)) if n <= u64::from(MAX_SUBSTEPS) && ticks <= MAX_TICKS => Some(crate::grid::SampleGrid {
                 control_period: sim.plant_step * n as f64,
                 plant_step: sim.plant_step,
                 substeps: n,
@@ -1187,7 +1171,7 @@ impl LoadedScenario {
                 check_pos("reference.frequency".into(), *frequency, issues);
             }
             ReferenceSpec::Waypoints { points } => {
-                if let Err(e) = crate::reference::waypoint_spline(points) {
+                if let Err(e) = crate::spline::waypoint_spline(points) {
                     issues.push(InputIssue { key: "reference.points".into(), value: None, expected: e.to_string(), line: None });
                 }
             }
@@ -1229,9 +1213,9 @@ impl LoadedScenario {
         }
         for (i, d) in s.disturbances.iter().enumerate() {
             match d {
-                crate::disturbance::DisturbanceSpec::TorqueSine { phase, .. } => angle(format!("disturbance[{i}].phase"), *phase),
-                crate::disturbance::DisturbanceSpec::PoseJump { delta, .. } => angle(format!("disturbance[{i}].delta[2]"), delta[2]),
-                crate::disturbance::DisturbanceSpec::SensorNoise { pose_std, .. } => {
+                crate::disturbance_spec::DisturbanceSpec::TorqueSine { phase, .. } => angle(format!("disturbance[{i}].phase"), *phase),
+                crate::disturbance_spec::DisturbanceSpec::PoseJump { delta, .. } => angle(format!("disturbance[{i}].delta[2]"), delta[2]),
+                crate::disturbance_spec::DisturbanceSpec::SensorNoise { pose_std, .. } => {
                     angle(format!("disturbance[{i}].pose_std[2]"), pose_std[2])
                 }
                 _ => {}
@@ -1270,7 +1254,7 @@ impl LoadedScenario {
             }
         }
         for (i, d) in s.disturbances.iter().enumerate() {
-            if let crate::disturbance::DisturbanceSpec::Payload { offset, .. } = d {
+            if let crate::disturbance_spec::DisturbanceSpec::Payload { offset, .. } = d {
                 length(format!("disturbance[{i}].offset"), *offset, (0.0, COM_OFFSET_MAX));
             }
         }

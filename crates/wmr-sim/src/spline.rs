@@ -395,6 +395,14 @@ fn solve_tridiagonal(a: &[f64], b: &[f64], c: &mut [f64], d: &mut [[f64; 2]]) {
     }
 }
 
+/// The C² spline through `[t, x, y]` waypoints.
+pub fn waypoint_spline(points: &[[f64; 3]]) -> Result<WaypointSpline, SplineError> {
+    let t: Vec<f64> = points.iter().map(|p| p[0]).collect();
+    let x: Vec<f64> = points.iter().map(|p| p[1]).collect();
+    let y: Vec<f64> = points.iter().map(|p| p[2]).collect();
+    WaypointSpline::new(&t, &x, &y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

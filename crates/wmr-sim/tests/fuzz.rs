@@ -727,7 +727,7 @@ fn run_bounded(mut loaded: LoadedScenario, input: &dyn Debug) -> Result<(), Test
         return Err(TestCaseError::fail(format!("validated scenario has no substeps: {sim:?}\n  input: {input:?}")));
     };
     // The run means what the file says: its control period and tick count.
-    if let Ok(setup) = no_panic("Setup::new", input, || Setup::new(&loaded))? {
+    if let Ok(setup) = no_panic("Setup::new", input, || wmr_sim::build::setup(&loaded))? {
         let tc = setup.control_period();
         prop_assert!(
             u64::from(setup.substeps) == sub
@@ -771,7 +771,7 @@ fn run_bounded(mut loaded: LoadedScenario, input: &dyn Debug) -> Result<(), Test
 
 fn check_status(s: &RunStatus, input: &dyn Debug) -> Result<(), TestCaseError> {
     if let RunStatus::Diverged { t, cause, .. } = s {
-        prop_assert!(t.is_finite() && !cause.trim().is_empty(), "bad divergence status {s:?}\n  input: {input:?}");
+        prop_assert!(t.is_finite() && !cause.to_string().trim().is_empty(), "bad divergence status {s:?}\n  input: {input:?}");
     }
     Ok(())
 }

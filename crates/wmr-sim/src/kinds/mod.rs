@@ -49,13 +49,25 @@ pub const LIBRARY_KINDS: [&str; 7] = [
     "nn_gain_tuning",
 ];
 
-/// Registers every library kind (called once, by [`Registry::builtin`]).
-pub(crate) fn register(r: &mut Registry) {
-    computed_torque_pi::register(r);
-    adaptive_ct::register(r);
-    feedback_linearization::register(r);
-    sliding_mode::register(r);
-    ramsete::register(r);
-    mpc::register(r);
-    gain_tuning::register(r);
+impl Registry {
+    /// Every kind that ships with wmr: the seed's ([`crate::registry::BUILTIN_KINDS`], whose
+    /// parameters are the entry's own keys) and the library's trackers ([`LIBRARY_KINDS`],
+    /// registered kinds with `[controller.params]`, in that order).
+    pub fn builtin() -> Self {
+        static LIBRARY: std::sync::OnceLock<Registry> = std::sync::OnceLock::new();
+        LIBRARY
+            .get_or_init(|| {
+                let mut r = Registry::seed_only();
+                computed_torque_pi::register(&mut r);
+                adaptive_ct::register(&mut r);
+                feedback_linearization::register(&mut r);
+                sliding_mode::register(&mut r);
+                ramsete::register(&mut r);
+                mpc::register(&mut r);
+                gain_tuning::register(&mut r);
+                r.seal_library();
+                r
+            })
+            .clone()
+    }
 }

@@ -5,7 +5,7 @@
 
 use wmr_core::control::{Command, ControlInput, Controller};
 use wmr_core::nalgebra::Vector2;
-use wmr_sim::run::{simulate, simulate_unlogged, LyapunovObserver, RunStatus, RunSummary, Setup};
+use wmr_sim::run::{simulate, simulate_unlogged, LyapunovObserver, RunStatus, RunSummary};
 
 /// Commands `early` before t = 0.5 s and `late` from then on.
 struct Scripted {
@@ -29,7 +29,7 @@ impl Controller for Scripted {
 fn run(name: &str, early: Command, late: Command) -> (RunSummary, usize) {
     let mut s = wmr_sim::scenario::builtin(name).unwrap().unwrap();
     s.scenario.simulation.duration = 1.0;
-    let setup = Setup::new(&s).unwrap();
+    let setup = wmr_sim::build::setup(&s).unwrap();
     let mut rows = 0;
     let logged = simulate(&setup, &mut Scripted { early, late }, LyapunovObserver::none(), |_| {
         rows += 1;
@@ -42,9 +42,9 @@ fn run(name: &str, early: Command, late: Command) -> (RunSummary, usize) {
     (logged, rows)
 }
 
-fn diverged(s: &RunSummary) -> (f64, &str, &[f64; 7]) {
+fn diverged(s: &RunSummary) -> (f64, String, &[f64; 7]) {
     match &s.status {
-        RunStatus::Diverged { t, cause, state } => (*t, cause.as_str(), state),
+        RunStatus::Diverged { t, cause, state } => (*t, cause.to_string(), state),
         other => panic!("expected a diverged run, got {other}"),
     }
 }

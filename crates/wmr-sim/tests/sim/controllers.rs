@@ -277,7 +277,7 @@ fn dormand_prince_runs_are_the_reference_and_report_collapse() {
     let stiff = run_all(&text("integrator = 'dormand_prince'\n[motors]\ninductance = 1e-15")).remove(0);
     match &stiff.status {
         wmr_sim::run::RunStatus::Diverged { cause, t, .. } => {
-            assert!(cause.contains("Dormand-Prince"), "{cause}");
+            assert!(matches!(cause, wmr_sim::run::DivergeCause::Integration { integrator: "Dormand-Prince", .. }), "{cause}");
             assert!(*t < 0.01, "collapse detected late: t = {t}");
         }
         s => panic!("stiff plant not reported: {s:?}"),

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use wmr_core::params::{Friction, RobotParams};
 use wmr_core::rng::SplitMix64;
-use wmr_sim::disturbance::DisturbanceSpec;
+use wmr_sim::disturbance_spec::DisturbanceSpec;
 use wmr_sim::identify::{self, Estimate, IdentifyError, IdentifySettings};
 use wmr_sim::log::LogRow;
 use wmr_sim::runner::{Prepared, RunOptions};

@@ -100,8 +100,11 @@ fn a_failed_solve_stops_the_run_as_a_controller_fault() {
     let rec = short_line(1.0, "max_iter = 1");
     match &rec.status {
         RunStatus::Diverged { t, cause, .. } => {
-            assert!(cause.starts_with("controller fault"), "{cause}");
-            assert!(cause.contains("MPC: QP not solved (max iterations)"), "{cause}");
+            assert!(
+                matches!(cause, wmr_sim::run::DivergeCause::ControllerFault(f) if f.contains("MPC: QP not solved (max iterations)")),
+                "{cause}"
+            );
+            assert!(cause.to_string().starts_with("controller fault"), "{cause}");
             assert_eq!(*t, 0.0, "the first solve already fails");
         }
         s => panic!("expected a controller fault, got {s}"),
@@ -174,7 +177,7 @@ fn reset_gives_a_fresh_controllers_run() {
         assert!(text.contains(pose));
         let s = wmr_sim::scenario::parse(&format!("{text}\n{}", entry("")), "t.toml", std::path::PathBuf::from(".")).unwrap();
         let c = wmr_sim::build::controller(&s, &s.controllers()[0]).unwrap();
-        (wmr_sim::run::Setup::new(&s).unwrap(), c)
+        (wmr_sim::build::setup(&s).unwrap(), c)
     };
     let rows = |setup: &wmr_sim::run::Setup, c: &mut wmr_sim::build::AnyController| {
         let mut out = Vec::new();

@@ -70,11 +70,11 @@ fn issue_tiny_plant_step_truncates_substeps() {
     // A scenario that skipped validation is refused by the run setup rather than truncated.
     let mut loaded = parse("name = \"x\"\n").unwrap();
     loaded.scenario.simulation.plant_step = 1e-308;
-    let e = wmr_sim::run::Setup::new(&loaded).unwrap_err().to_string();
+    let e = wmr_sim::build::setup(&loaded).unwrap_err().to_string();
     assert!(e.contains("simulation.control_period"), "{e}");
     // The largest accepted ratio still builds.
     let ok = parse("name = \"x\"\n[simulation]\nduration = 1.0\nplant_step = 0.25\ncontrol_period = 1.0\n").unwrap();
-    assert_eq!(wmr_sim::run::Setup::new(&ok).unwrap().substeps, 4);
+    assert_eq!(wmr_sim::build::setup(&ok).unwrap().substeps, 4);
 }
 
 /// Bug: `duration = 1e300` is a finite positive number, so validation accepted it; its tick
