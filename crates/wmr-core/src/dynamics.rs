@@ -3,10 +3,27 @@
 //! `M̄ ν̇ + V̄(ω) ν + F̄(ν) + Ḡ + τ̄_d = B̄ τ` on flat ground (Ḡ = 0), with the disturbance
 //! entered as wheel torques `τ_d` added to the motor torques, `τ̄_d = −B̄ τ_d`. Eliminating the
 //! constraint force with `S(q)ᵀ` (S-13) leaves this 2-dimensional system in ν = (v, ω).
+//!
+//! The friction term `F̄(ν)` is [`RobotParams::friction_force`], defined here rather than with
+//! the other terms in [`params`](crate::params): it turns ν into wheel speeds with
+//! [`kinematics::wheel_speeds`], and the parameters sit below the kinematics.
 
+use crate::kinematics;
 use crate::params::RobotParams;
 use crate::real::Real;
 use nalgebra::Vector2;
+
+impl<T: Real> RobotParams<T> {
+    /// Generalised friction `F̄(ν) = B̄ τ_f(φ̇_R, φ̇_L)` (§4).
+    #[inline]
+    pub fn friction_force(&self, nu: Vector2<T>) -> Vector2<T> {
+        if self.friction.is_zero() {
+            return Vector2::zeros();
+        }
+        let phi = kinematics::wheel_speeds(self, nu);
+        self.b_bar(Vector2::new(self.friction.torque(phi[0]), self.friction.torque(phi[1])))
+    }
+}
 
 /// Body acceleration `ν̇ = M̄⁻¹ (B̄(τ + τ_d) − V̄(ω)ν − F̄(ν))`, in (m/s², rad/s²).
 ///

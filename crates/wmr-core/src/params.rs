@@ -1,4 +1,10 @@
-//! Physical parameters of the robot (§2) and the quantities derived from them (§4).
+//! Physical parameters of the robot (§2) and the quantities derived from them (§4), and their
+//! validation ([`Validate`], [`Violation`] and the `check_*` helpers, which the actuators' and
+//! the controllers' parameters use too).
+//!
+//! The lowest layer of the model: it imports no other module but [`real`]. The one §4 quantity
+//! that needs the kinematics, the friction force `F̄(ν)` ([`RobotParams::friction_force`]), is
+//! therefore defined in [`dynamics`](crate::dynamics).
 //!
 //! Defaults are the 18 kg research platform of Dhaouadi & Abu Hatab (2013), the reference the
 //! project's model page uses.
@@ -208,16 +214,6 @@ impl<T: Real> RobotParams<T> {
         let r = self.wheel_radius;
         let t = tau_bar[1] / self.half_track;
         Vector2::new(T::of(0.5) * r * (tau_bar[0] + t), T::of(0.5) * r * (tau_bar[0] - t))
-    }
-
-    /// Generalised friction `F̄(ν) = B̄ τ_f(φ̇_R, φ̇_L)` (§4).
-    #[inline]
-    pub fn friction_force(&self, nu: Vector2<T>) -> Vector2<T> {
-        if self.friction.is_zero() {
-            return Vector2::zeros();
-        }
-        let phi = crate::kinematics::wheel_speeds(self, nu);
-        self.b_bar(Vector2::new(self.friction.torque(phi[0]), self.friction.torque(phi[1])))
     }
 
     /// Kinetic energy `½ νᵀ M̄ ν`, J.

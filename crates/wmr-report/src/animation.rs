@@ -24,7 +24,8 @@
 //! bytes.
 
 use crate::data;
-use crate::figures::{self, Dash, LegendEntry, Swatch};
+use crate::figures;
+use crate::plot::{self, Dash, LegendEntry, Swatch};
 use crate::style::{self, Rgb};
 use crate::{write_atomic, ReportError, Series};
 use plotters::coord::Shift;
@@ -99,7 +100,7 @@ pub fn render(scenario: &str, series: &[Series], options: &AnimationOptions) -> 
     let path = PathBuf::from(file_name(scenario));
     let err = |message: String| ReportError::Render { path: path.clone(), message };
     check(options).map_err(err)?;
-    if !figures::register_font() {
+    if !plot::register_font() {
         return Err(ReportError::Font { path });
     }
     let Some(plan) = Plan::new(scenario, series, options) else { return Ok(None) };
@@ -222,7 +223,7 @@ impl Plan {
             let samples = samples(s.rows, |r| r.pose);
             if has_position(&samples) {
                 legend.push(LegendEntry {
-                    label: figures::printable(style::label(s.controller), 60),
+                    label: plot::printable(style::label(s.controller), 60),
                     colour,
                     swatch: Swatch::Line(Dash::Solid),
                 });
@@ -243,7 +244,7 @@ impl Plan {
             return None;
         }
         let (times, speed) = frame_times(t0, t1, o);
-        let title = format!("{} — playback", figures::printable(scenario, 80));
+        let title = format!("{} — playback", plot::printable(scenario, 80));
         Some(Plan { title, legend, reference, robots, extent, times, speed })
     }
 }
@@ -302,23 +303,23 @@ impl Map {
 fn draw_static<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -> Result<Map, String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
-    let title = Text::new(plan.title.as_str(), (12, TITLE_HEIGHT as i32 / 2), figures::font(20.0).pos(Pos::new(HPos::Left, VPos::Center)));
+    let title = Text::new(plan.title.as_str(), (12, TITLE_HEIGHT as i32 / 2), plot::font(20.0).pos(Pos::new(HPos::Left, VPos::Center)));
     root.draw(&title).map_err(err)?;
     let (_, body) = root.split_vertically(TITLE_HEIGHT);
-    let body = figures::legend_strip(&body, &plan.legend)?;
-    let (pw, ph) = figures::plot_size(&body, "")?;
+    let body = plot::legend_strip(&body, &plan.legend)?;
+    let (pw, ph) = plot::plot_size(&body, "")?;
     let (mut x, mut y) = plan.extent.clone();
-    figures::equalise(&mut x, &mut y, pw, ph);
-    let (x_fmt, y_fmt) = (figures::tick_formatter(x.start, x.end, false), figures::tick_formatter(y.start, y.end, false));
-    let mut chart = figures::chart_builder(&body, "").build_cartesian_2d(x.clone(), y.clone()).map_err(err)?;
+    plot::equalise(&mut x, &mut y, pw, ph);
+    let (x_fmt, y_fmt) = (plot::tick_formatter(x.start, x.end, false), plot::tick_formatter(y.start, y.end, false));
+    let mut chart = plot::chart_builder(&body, "").build_cartesian_2d(x.clone(), y.clone()).map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
         .x_label_formatter(&x_fmt)
         .y_label_formatter(&y_fmt)
-        .label_style(figures::font(14.0))
-        .axis_desc_style(figures::font(16.0))
+        .label_style(plot::font(14.0))
+        .axis_desc_style(plot::font(16.0))
         .bold_line_style(RGBColor(215, 215, 215))
         .light_line_style(RGBColor(242, 242, 242))
         .x_labels(10)
@@ -330,7 +331,7 @@ fn draw_static<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -
     let sy = f64::from(b.1 - a.1) / (y.end - y.start);
     let map = Map { x: (f64::from(a.0) - sx * x.start, sx), y: (f64::from(a.1) - sy * y.start, sy) };
     if let Some(reference) = &plan.reference {
-        let shape = ShapeStyle::from(figures::rgb(style::REFERENCE)).stroke_width(TRAIL_WIDTH);
+        let shape = ShapeStyle::from(plot::rgb(style::REFERENCE)).stroke_width(TRAIL_WIDTH);
         for seg in data::path(reference, figures::MAX_POINTS_PER_SERIES, |p| (p[1], p[2])) {
             chart.draw_series(DashedLineSeries::new(seg, 9, 6, shape)).map_err(err)?;
         }
@@ -342,7 +343,7 @@ fn draw_static<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan) -
 fn draw_trail<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, map: &Map, s: &[Sample], shape: ShapeStyle) -> Result<(), String> {
     for seg in s.split(|p| !(p[1].is_finite() && p[2].is_finite())) {
         if seg.len() >= 2 {
-            figures::polyline(area, seg.iter().map(|p| map.pixel(p[1], p[2])), shape)?;
+            plot::polyline(area, seg.iter().map(|p| map.pixel(p[1], p[2])), shape)?;
         }
     }
     Ok(())
@@ -366,10 +367,10 @@ fn draw_body<DB: DrawingBackend>(
             ((cx + u * c + v * s).round() as i32, (cy - u * s + v * c).round() as i32)
         })
         .collect();
-    area.draw(&Polygon::new(pts.clone(), figures::rgb(colour).filled())).map_err(|e| e.to_string())?;
+    area.draw(&Polygon::new(pts.clone(), plot::rgb(colour).filled())).map_err(|e| e.to_string())?;
     let mut closed = pts;
     closed.push(closed[0]);
-    area.draw(&PathElement::new(closed, ShapeStyle::from(figures::rgb(OUTLINE)).stroke_width(1))).map_err(|e| e.to_string())
+    area.draw(&PathElement::new(closed, ShapeStyle::from(plot::rgb(OUTLINE)).stroke_width(1))).map_err(|e| e.to_string())
 }
 
 /// `t = 12.35 s (real time)` or `t = 12.35 s (2.5× real time)`.
@@ -378,7 +379,7 @@ fn time_stamp(t: f64, speed: f64) -> String {
         format!("t = {t:.2} s (real time)")
     } else {
         // Shortest round trip of the speed to 4 significant digits: `2`, `2.5`, `1.333`.
-        format!("t = {t:.2} s ({}× real time)", crate::html::format_number(speed).parse::<f64>().unwrap_or(speed))
+        format!("t = {t:.2} s ({}× real time)", plot::format_number(speed).parse::<f64>().unwrap_or(speed))
     }
 }
 
@@ -392,21 +393,21 @@ fn draw_moving<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, plan: &Plan, m
     let mut bodies = Vec::new();
     for r in &plan.robots {
         let Some((i, [x, y, th])) = state_at(&r.samples, time) else { continue };
-        let shape = ShapeStyle::from(figures::rgb(r.colour)).stroke_width(TRAIL_WIDTH);
+        let shape = ShapeStyle::from(plot::rgb(r.colour)).stroke_width(TRAIL_WIDTH);
         let last = r.samples[i];
-        figures::polyline(root, [map.pixel(last[1], last[2]), map.pixel(x, y)].into_iter(), shape)?;
+        plot::polyline(root, [map.pixel(last[1], last[2]), map.pixel(x, y)].into_iter(), shape)?;
         bodies.push((map.px(x, y), th, r.colour));
     }
     for (p, th, colour) in bodies {
         draw_body(root, p, th, colour, scale)?;
     }
     if let Some((_, [x, y, _])) = plan.reference.as_deref().and_then(|s| state_at(s, time)) {
-        let ring = ShapeStyle::from(figures::rgb(RING)).stroke_width(2);
+        let ring = ShapeStyle::from(plot::rgb(RING)).stroke_width(2);
         root.draw(&Circle::new(map.pixel(x, y), (5.5 * scale).round() as i32, ring)).map_err(err)?;
     }
     let stamp = time_stamp(time, plan.speed);
     let at = (i32::try_from(w).unwrap_or(i32::MAX) - 12, TITLE_HEIGHT as i32 / 2);
-    root.draw(&Text::new(stamp, at, figures::font(18.0).pos(Pos::new(HPos::Right, VPos::Center)))).map_err(err)
+    root.draw(&Text::new(stamp, at, plot::font(18.0).pos(Pos::new(HPos::Right, VPos::Center)))).map_err(err)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -527,7 +528,7 @@ fn encode(plan: &Plan, o: &AnimationOptions) -> Result<Animation, String> {
             for (r, done) in plan.robots.iter().zip(drawn.iter_mut()) {
                 if let Some(i) = index_at(&r.samples, time) {
                     if i > *done {
-                        let shape = ShapeStyle::from(figures::rgb(r.colour)).stroke_width(TRAIL_WIDTH);
+                        let shape = ShapeStyle::from(plot::rgb(r.colour)).stroke_width(TRAIL_WIDTH);
                         draw_trail(&root, &map, &r.samples[*done..=i], shape)?;
                         *done = i;
                     }

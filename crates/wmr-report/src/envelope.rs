@@ -20,8 +20,8 @@
 //! # Ok::<(), wmr_report::ReportError>(())
 //! ```
 
-use crate::figures::{font, printable, rgb, write_pair, Drawing};
 use crate::html::{base64, esc};
+use crate::plot::{font, printable, rgb, write_pair, Drawing};
 use crate::style::Rgb;
 use crate::{Outcome, ReportError};
 use plotters::coord::Shift;

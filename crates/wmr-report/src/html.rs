@@ -5,8 +5,14 @@
 //! SVG inside `<img>` cannot run scripts or restyle the page, and the file stays portable), and
 //! the playback data is a compact JSON block. A Content-Security-Policy forbids every fetch.
 //! All text that comes from the caller is HTML-escaped.
+//!
+//! Also the pieces the other pages (the envelope's, the sweep's) share with it: the style sheet,
+//! HTML escaping and base64. The verdicts and comparisons shown come from
+//! [`study`](crate::study), the figures from [`figures`](crate::figures) and the number format
+//! from [`plot`](crate::plot); none of those modules uses this one.
 
 use crate::figures::Figure;
+use crate::plot::format_number;
 use crate::study::{Comparison, Outcome, Verdict};
 use crate::style::{self, Rgb};
 use crate::{write_atomic, ReportError, Series};
@@ -184,44 +190,6 @@ const ERROR_HOOK: &str = r#"<script>
 })();
 </script>
 "#;
-
-/// A number for a table or a caption: four significant digits in fixed point
-/// (`0.02360`, `12.35`, `1234`), and three significant digits in scientific notation when its
-/// magnitude is below 10⁻³ or at least 10⁵ (`1.90e-7`, `2.35e5`), so a sub-millimetre length
-/// never shows as `0.0000`. Zero is `0`; NaN is `n/a`, infinities `inf` / `-inf`.
-///
-/// ```
-/// use wmr_report::format_number;
-/// assert_eq!(format_number(1.9e-7), "1.90e-7");
-/// assert_eq!(format_number(0.0236), "0.02360");
-/// assert_eq!(format_number(-12.345), "-12.35");
-/// assert_eq!(format_number(0.0), "0");
-/// assert_eq!(format_number(f64::NAN), "n/a");
-/// ```
-pub fn format_number(v: f64) -> String {
-    if v.is_nan() {
-        return "n/a".into();
-    }
-    if v.is_infinite() {
-        return if v > 0.0 { "inf".into() } else { "-inf".into() };
-    }
-    if v == 0.0 {
-        return "0".into();
-    }
-    let a = v.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.2e}");
-    }
-    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-    let s = format!("{v:.decimals$}");
-    // Rounding can carry into a new digit (9.9996 → 10.000): one decimal fewer then.
-    let digits = s.chars().filter(char::is_ascii_digit).skip_while(|c| *c == '0').count();
-    if digits > 4 && decimals > 0 {
-        let d = decimals - 1;
-        return format!("{v:.d$}");
-    }
-    s
-}
 
 /// HTML-escapes text for element content and quoted attribute values.
 pub(crate) fn esc(s: &str) -> String {
@@ -702,33 +670,6 @@ mod tests {
         let mut s = String::new();
         json_str(&mut s, "</script><!--\"\\\n\u{2028}");
         assert_eq!(s, r#""\u003c/script\u003e\u003c!--\"\\\n\u2028""#);
-    }
-
-    #[test]
-    fn numbers_for_tables_never_round_to_zero() {
-        for (v, want) in [
-            (1.9e-7, "1.90e-7"),
-            (-2.0e-6, "-2.00e-6"),
-            (9.996e-4, "1.00e-3"),
-            (1e-3, "0.001000"),
-            (0.0236, "0.02360"),
-            (9.9996, "10.00"),
-            (12.345, "12.35"),
-            (99999.0, "99999"),
-            (123456.0, "1.23e5"),
-            (0.0, "0"),
-            (f64::NAN, "n/a"),
-            (f64::INFINITY, "inf"),
-        ] {
-            assert_eq!(format_number(v), want, "{v}");
-        }
-        // Any non-zero value keeps at least three significant digits.
-        for k in -12..8 {
-            let v = 1.2345 * 10f64.powi(k);
-            let s = format_number(v);
-            let back: f64 = s.parse().unwrap();
-            assert!((back - v).abs() <= 0.005 * v, "{v} -> {s}");
-        }
     }
 
     #[test]

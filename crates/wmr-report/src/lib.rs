@@ -49,11 +49,16 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+// Layers, bottom up (no module uses one above it): `style` and `data`; `plot`, the plotting kit
+// (font, colours, legends, axes, number format, SVG/PNG backends); `figures` (a scenario's
+// figures, `Figure`, `FigureKind`); `study` (verdicts, box plots, Pareto figure); `html` (the
+// report page); `envelope`, `sweep` and `animation` on top.
 pub mod animation;
 mod data;
 pub mod envelope;
 mod figures;
 mod html;
+mod plot;
 mod study;
 pub mod style;
 pub mod sweep;
@@ -64,9 +69,8 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 pub use figures::{write_figures, write_figures_with, Figure, FigureKind, FigureOptions, MAX_POINTS_PER_SERIES};
-pub use html::{
-    format_number, render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ,
-};
+pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
+pub use plot::format_number;
 pub use study::{
     pareto_optimal, write_boxplots, write_pareto, BoxStats, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict,
 };

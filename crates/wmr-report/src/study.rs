@@ -2,8 +2,8 @@
 //! comparisons, box plots of metrics across replicates, and the accuracy-against-effort (Pareto)
 //! figure. The caller (`wmr compare`) computes every number; this module only draws and shows.
 
-use crate::figures::{chart_builder, font, legend_strip, padded, printable, rgb, tick_formatter, write_pair, Dash};
-use crate::figures::{polyline, Drawing, LegendEntry, Swatch};
+use crate::plot::{chart_builder, font, legend_strip, padded, printable, rgb, tick_formatter, write_pair, Dash};
+use crate::plot::{polyline, Drawing, LegendEntry, Swatch};
 use crate::style::{self, Rgb};
 use crate::{file_stem, Figure, FigureKind, ReportError};
 use plotters::coord::Shift;

@@ -28,8 +28,8 @@
 //! study report's style sheet and Content-Security-Policy (no fetch of any kind), embeds its
 //! figures as `data:` SVG images and escapes every string read from the runs file.
 
-use crate::figures::{font, printable, rgb, write_pair, Drawing};
-use crate::html::{base64, esc, format_number, CSS};
+use crate::html::{base64, esc, CSS};
+use crate::plot::{font, format_number, printable, rgb, write_pair, Drawing};
 use crate::style::Rgb;
 use crate::{write_atomic, Figure, MetricSamples, ReportError};
 use plotters::coord::Shift;
