@@ -44,6 +44,7 @@ pub mod spline;
 pub mod stats;
 pub mod study;
 pub mod sweep;
+pub mod text;
 pub mod train;
 pub mod trajectories;
 pub mod tune;

@@ -169,10 +169,11 @@ impl<K: ControllerKind> Typed<K> {
             Err(e) => {
                 // The value deserializer does not say where: re-read the table as a document,
                 // whose deserializer names the key path (and the expectation) of the problem.
+                // The kind's parameters are its own schema: no table of words describes them.
                 let text = toml::to_string(params).unwrap_or_default();
                 let located = crate::diag::Document::parse(&text)
                     .ok()
-                    .and_then(|doc| doc.deserialize::<K::Params>(crate::diag::scenario_words).err())
+                    .and_then(|doc| doc.deserialize::<K::Params>(|_| None).err())
                     .filter(|issues| !issues.is_empty());
                 Err(located.unwrap_or_else(|| {
                     vec![InputIssue { key: String::new(), value: None, expected: e.message().trim().to_string(), line: None }]

@@ -347,8 +347,7 @@ impl TrainSettings {
     pub fn parse(text: &str, origin: &str) -> Result<Self, crate::error::InputError> {
         use crate::error::{InputError, InputIssue};
         let doc = crate::diag::Document::parse(text).map_err(|i| InputError::one(origin, i))?;
-        let s: TrainSettings =
-            doc.deserialize(crate::diag::train_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+        let s: TrainSettings = doc.deserialize(train_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
         let issue = match s.validate() {
             Ok(()) => return Ok(s),
             Err(TrainError::Hidden { found, max }) => InputIssue::new("hidden", found, format!("an integer in 1..={max}")),
@@ -782,6 +781,30 @@ fn least_squares_w(net: &mut NnWeights, data: &[Sample], ridge: f64) {
             }
         }
     }
+}
+
+/// Words for the keys of training-settings files (`docs/training.md`).
+pub const TRAIN_WORDS: &[(&str, &str)] = &[
+    ("hidden", "a whole number in 1..=64"),
+    ("epochs", "a whole number >= 1"),
+    ("learning_rate", "a number > 0"),
+    ("final_learning_rate_fraction", "a number in [0, 1]"),
+    ("batch_size", "a whole number >= 1"),
+    ("validation_fraction", "a number in (0, 1)"),
+    ("validation_block", "a whole number of samples >= 1"),
+    ("seed", "a whole number >= 0"),
+    ("init_scale", "a number > 0"),
+    ("weight_decay", "a number >= 0"),
+    ("least_squares_init", "true or false"),
+    ("ridge", "a number >= 0"),
+    ("output_weighting", "\"inverse_variance\" or \"equal\""),
+    ("scale_output_steps", "true or false"),
+    ("patience", "a whole number of epochs >= 0"),
+];
+
+/// [`Words`](crate::diag::Words) of training-settings files.
+pub fn train_words(key: &str) -> Option<&'static str> {
+    crate::diag::table_words(TRAIN_WORDS, key)
 }
 
 #[cfg(test)]

@@ -366,7 +366,7 @@ impl Tuning {
         registry: &Registry,
         given: Option<Vec<crate::scenario::LoadedScenario>>,
     ) -> Result<Self, InputError> {
-        let f: TuneFile = diag::from_str(text, origin, diag::tune_words)?;
+        let f: TuneFile = diag::from_str(text, origin, tune_words)?;
         let mut issues = Vec::new();
         let iss = |k: String, v: &dyn std::fmt::Display, e: String| InputIssue::new(k, v, e);
         if let Some(g) = &given {
@@ -721,6 +721,31 @@ impl Tuning {
         text.push_str(&toml::to_string(&out).unwrap_or_default());
         text
     }
+}
+
+/// Words for the keys of tune files (`docs/sweeps.md`).
+pub const TUNE_WORDS: &[(&str, &str)] = &[
+    ("scenarios", "a list of scenario names or paths (strings)"),
+    ("scenarios[*]", "a scenario name or path (a string)"),
+    ("controller", "a controller name (a string)"),
+    ("objective", "a metric name (a string) or a table of weights { metric = weight, … }"),
+    ("aggregate", "\"mean\" or \"max\""),
+    ("max_evals", "a whole number in 1..=1000000"),
+    ("initial_step", "a number (a step in ln(gain))"),
+    ("duration", "a number of seconds [s]"),
+    ("xtol", "a number"),
+    ("ftol", "a number"),
+    ("gain", "an array of [[gain]] tables"),
+    ("gain[*]", "a [[gain]] table"),
+    ("gain[*].key", "a key inside the controller entry (a string such as \"gains.k4[0]\") or a list of them"),
+    ("gain[*].start", "a number > 0"),
+    ("gain[*].min", "a number > 0"),
+    ("gain[*].max", "a number"),
+];
+
+/// [`Words`](crate::diag::Words) of tune files.
+pub fn tune_words(key: &str) -> Option<&'static str> {
+    diag::table_words(TUNE_WORDS, key)
 }
 
 #[cfg(test)]

@@ -67,81 +67,9 @@ pub type Meta = serde_json::Map<String, Value>;
 /// Name used in errors of [`to_json_string`], which has no file.
 const IN_MEMORY: &str = "(weights in memory)";
 
-/// What can go wrong reading or writing a weight file. Every variant names the file (`file`: the
-/// path as given, or the name passed to [`from_json_str`]) and, where it applies, the key.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum WeightsError {
-    /// The file could not be read.
-    #[error("{file}: cannot read the weight file: {source}")]
-    Read {
-        /// The file.
-        file: String,
-        /// The I/O error.
-        source: io::Error,
-    },
-    /// The file (or its temporary file) could not be written or renamed into place.
-    #[error("{file}: cannot write the weight file: {source}")]
-    Write {
-        /// The file.
-        file: String,
-        /// The I/O error.
-        source: io::Error,
-    },
-    /// Not JSON, or not an object of the expected keys and types: syntax errors, missing keys,
-    /// unknown keys, wrong types, and numbers too large for an f64 (serde_json's message).
-    #[error("{file}: line {line}, column {column}: {message}")]
-    Json {
-        /// The file.
-        file: String,
-        /// 1-based line of the error (0 when serde_json gives none).
-        line: usize,
-        /// 1-based column of the error (0 when serde_json gives none).
-        column: usize,
-        /// serde_json's description.
-        message: String,
-    },
-    /// A key holds a well-typed but wrong value (`format`, `version`, `inputs`, `activation`,
-    /// `bias_unit`, `hidden`) or a number is not a number.
-    #[error("{file}: `{key}` is {found}; expected {expected}")]
-    Value {
-        /// The file.
-        file: String,
-        /// The key, e.g. `version` or `w[3][1]`.
-        key: String,
-        /// What was found, as written in the file.
-        found: String,
-        /// What was expected, in words.
-        expected: String,
-    },
-    /// `v` or `w` (or one of their rows, named `v[j]`/`w[k]`) has the wrong length.
-    #[error("{file}: `{key}` has {found} {unit}; expected {expected} ({why})")]
-    Shape {
-        /// The file.
-        file: String,
-        /// `v`, `w`, `v[j]` or `w[k]`.
-        key: String,
-        /// Length found.
-        found: usize,
-        /// Length expected.
-        expected: usize,
-        /// `rows` or `numbers`.
-        unit: &'static str,
-        /// Why that length.
-        why: String,
-    },
-    /// A weight is NaN or ±∞ (when saving), or `null` where a number belongs (when loading:
-    /// JSON has no NaN/∞ and some writers put `null` in their place).
-    #[error("{file}: `{key}` is {found}; expected a finite number")]
-    NonFinite {
-        /// The file.
-        file: String,
-        /// The entry, e.g. `v[2][5]`.
-        key: String,
-        /// What was found (`NaN`, `inf`, `null`).
-        found: String,
-    },
-}
+// The errors of weight files are defined in `crate::error` (a base module, so that `InputError`
+// can wrap them without importing this one) and re-exported here, at their old path.
+pub use crate::error::WeightsError;
 
 /// The file as parsed, before checking (numbers kept as JSON values for precise messages).
 #[derive(Deserialize)]

@@ -1817,7 +1817,7 @@ fn check_issue_keys(text: &str) -> Result<(), TestCaseError> {
             .ok_or_else(|| TestCaseError::fail(format!("issue key {:?} is not a key path\n  input: {text:?}", it.key)))?;
         let written = doc.contains(&it.key);
         prop_assert!(
-            written || diag::is_scenario_key(&it.key),
+            written || wmr_sim::scenario::is_scenario_key(&it.key),
             "issue key {:?} is neither in the file nor in the schema\n  input: {:?}",
             it.key,
             text

@@ -176,8 +176,7 @@ impl Sweep {
     /// [`parse`](Self::parse) with the registry's controller kinds.
     pub fn parse_with(text: &str, origin: &str, dir: &Path, registry: &Registry) -> Result<Self, InputError> {
         let doc = Document::parse(text).map_err(|i| InputError::one(origin, i))?;
-        let file: SweepFile =
-            doc.deserialize(diag::sweep_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
+        let file: SweepFile = doc.deserialize(sweep_words).map_err(|issues| InputError::Invalid { file: origin.to_string(), issues })?;
         let invalid = |issues: Vec<InputIssue>| InputError::Invalid { file: origin.to_string(), issues: doc.locate(issues) };
         // The base scenario.
         let base = match &file.base {
@@ -544,6 +543,35 @@ impl Axis {
             toml::Value::Float(x)
         }
     }
+}
+
+/// Words for the keys of sweep files (`docs/sweeps.md`).
+pub const SWEEP_WORDS: &[(&str, &str)] = &[
+    ("base", "a built-in scenario name, a scenario file path, or a [base] table"),
+    ("name", "a string"),
+    ("description", "a string"),
+    ("seed", "a whole number >= 0"),
+    ("seeds", "a whole number in 1..=1000000"),
+    ("samples", "a whole number >= 1"),
+    ("common_random_numbers", "true or false"),
+    ("controllers", "a list of controller names (strings)"),
+    ("controllers[*]", "a controller name (a string)"),
+    ("axis", "an array of [[axis]] tables"),
+    ("axis[*]", "an [[axis]] table"),
+    ("axis[*].key", "a scenario key (a string such as \"robot.platform_mass\") or a list of them"),
+    ("axis[*].name", "a string (the column name)"),
+    ("axis[*].values", "a list of values"),
+    ("axis[*].dist", "\"uniform\", \"normal\" or \"log_uniform\""),
+    ("axis[*].min", "a number"),
+    ("axis[*].max", "a number"),
+    ("axis[*].mean", "a number"),
+    ("axis[*].std", "a number"),
+    ("axis[*].integer", "true or false"),
+];
+
+/// [`Words`](crate::diag::Words) of sweep files.
+pub fn sweep_words(key: &str) -> Option<&'static str> {
+    diag::table_words(SWEEP_WORDS, key)
 }
 
 #[cfg(test)]
