@@ -55,16 +55,13 @@
 //! # Ok::<(), wmr_sim::sampled::SampledError>(())
 //! ```
 
-use std::io::{self, BufRead};
+use std::io::BufRead;
 use std::path::Path;
-use thiserror::Error;
 use wmr_core::reference::{RefPoint, Reference};
 use wmr_core::wrap_angle;
 
-use crate::spline::{SplineError, WaypointSpline, MIN_WAYPOINTS};
-
-/// Largest accepted `|wrap(theta − atan2(ẏ, ẋ))|` at a sample, rad (≈ 11.5°).
-pub const THETA_TOLERANCE: f64 = 0.2;
+pub use crate::error::{SampledError, THETA_TOLERANCE};
+use crate::spline::{SplineError, WaypointSpline};
 
 /// Below this speed of the spline at a sample, m/s, the direction of motion is too uncertain to
 /// check `theta` against.
@@ -72,187 +69,6 @@ pub const THETA_CHECK_MIN_SPEED: f64 = 1e-3;
 
 /// The header columns, in order (`theta` optional).
 const COLUMNS: [&str; 4] = ["t", "x", "y", "theta"];
-
-/// Why a CSV file cannot make a sampled reference. `file` is the path (or the name given to
-/// [`SampledReference::from_reader`]); `line` is 1-based.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum SampledError {
-    /// The file cannot be opened.
-    #[error("{file}: cannot open: {source}")]
-    Open {
-        /// File name.
-        file: String,
-        /// The I/O error.
-        source: io::Error,
-    },
-    /// Reading failed (including text that is not UTF-8).
-    #[error("{file}:{line}: cannot read: {source}")]
-    Read {
-        /// File name.
-        file: String,
-        /// Line being read.
-        line: usize,
-        /// The I/O error.
-        source: io::Error,
-    },
-    /// The file ends before a header line (empty, or only blank lines and comments).
-    #[error("{file}:{line}: end of file before the header line (expected \"t,x,y\" or \"t,x,y,theta\")")]
-    NoHeader {
-        /// File name.
-        file: String,
-        /// Last line of the file (1 for an empty file).
-        line: usize,
-    },
-    /// The first line that is not a comment holds data, not the header.
-    #[error("{file}:{line}: expected the header line \"t,x,y\" or \"t,x,y,theta\", found data \"{found}\"")]
-    MissingHeader {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// Its text.
-        found: String,
-    },
-    /// The header stops before a required column.
-    #[error("{file}:{line}: header lacks column \"{column}\" (expected \"t,x,y\" or \"t,x,y,theta\")")]
-    MissingColumn {
-        /// File name.
-        file: String,
-        /// The header line.
-        line: usize,
-        /// The missing column's name.
-        column: &'static str,
-    },
-    /// A header column has the wrong name (or is out of order).
-    #[error("{file}:{line}: header column {position} is \"{found}\", expected \"{expected}\"")]
-    WrongColumn {
-        /// File name.
-        file: String,
-        /// The header line.
-        line: usize,
-        /// 1-based position in the header.
-        position: usize,
-        /// The name found.
-        found: String,
-        /// The name expected there.
-        expected: &'static str,
-    },
-    /// The header has a column after `t,x,y,theta`.
-    #[error("{file}:{line}: header column {position} \"{found}\" is one too many (expected \"t,x,y\" or \"t,x,y,theta\")")]
-    ExtraColumn {
-        /// File name.
-        file: String,
-        /// The header line.
-        line: usize,
-        /// 1-based position in the header.
-        position: usize,
-        /// The name found.
-        found: String,
-    },
-    /// A data line has fewer fields than the header.
-    #[error("{file}:{line}: column \"{column}\" is missing (the line has {found} fields, the header {expected})")]
-    MissingField {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// The first missing column.
-        column: &'static str,
-        /// Number of fields on the line.
-        found: usize,
-        /// Number of header columns.
-        expected: usize,
-    },
-    /// A data line has more fields than the header.
-    #[error("{file}:{line}: column {position}: unexpected field \"{text}\" (the header has {expected} columns)")]
-    ExtraField {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// 1-based position of the first extra field.
-        position: usize,
-        /// Its text.
-        text: String,
-        /// Number of header columns.
-        expected: usize,
-    },
-    /// A field is not a number.
-    #[error("{file}:{line}: column \"{column}\": \"{text}\" is not a number")]
-    NotANumber {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// The column.
-        column: &'static str,
-        /// The field's text.
-        text: String,
-    },
-    /// A field is NaN or infinite.
-    #[error("{file}:{line}: column \"{column}\": {value} is not finite")]
-    NonFinite {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// The column.
-        column: &'static str,
-        /// The value.
-        value: f64,
-    },
-    /// A time is not greater than the one before.
-    #[error("{file}:{line}: column \"t\": t = {t} is not greater than the previous t = {prev} (line {prev_line})")]
-    NotIncreasing {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// The time on this line, s.
-        t: f64,
-        /// The previous time, s.
-        prev: f64,
-        /// The previous data line.
-        prev_line: usize,
-    },
-    /// Fewer data rows than a spline needs.
-    #[error("{file}:{line}: end of file after {rows} data row(s), at least {MIN_WAYPOINTS} are needed")]
-    TooFewRows {
-        /// File name.
-        file: String,
-        /// Last line of the file.
-        line: usize,
-        /// Number of data rows read.
-        rows: usize,
-    },
-    /// `theta` disagrees with the direction of motion of the spline through `(x, y)`.
-    #[error(
-        "{file}:{line}: column \"theta\": {theta} rad differs from the direction of motion {heading} rad by {diff} rad \
-         (more than {THETA_TOLERANCE} rad; is theta in degrees, or the robot driving backwards?)"
-    )]
-    ThetaMismatch {
-        /// File name.
-        file: String,
-        /// The line.
-        line: usize,
-        /// `theta` on this line, rad.
-        theta: f64,
-        /// `atan2(ẏ, ẋ)` of the spline at this sample, rad.
-        heading: f64,
-        /// `wrap(theta − heading)`, rad.
-        diff: f64,
-    },
-    /// A spline error that has no line (cannot happen for data read from a file; kept so that no
-    /// error is lost).
-    #[error("{file}: {source}")]
-    Spline {
-        /// File name.
-        file: String,
-        /// The spline's error.
-        source: SplineError,
-    },
-}
 
 /// A reference through sampled poses read from CSV (module docs): a [`WaypointSpline`] through the
 /// `(t, x, y)` samples, with `theta`, if given, checked against the direction of motion.
