@@ -240,6 +240,22 @@ pub enum WeightsError {
         found: String,
     },
 }
+/// Pushes an issue `key[i]` for each entry of `xs` that is not finite.
+pub(crate) fn check_finite_all(key: &str, xs: &[f64], issues: &mut Vec<InputIssue>) {
+    for (i, x) in xs.iter().enumerate() {
+        if !x.is_finite() {
+            issues.push(InputIssue::new(format!("{key}[{i}]"), x, "a finite number"));
+        }
+    }
+}
+
+/// Pushes an issue `key` when `x` is not a finite number > 0.
+pub(crate) fn check_pos(key: String, x: f64, issues: &mut Vec<InputIssue>) {
+    if !(x.is_finite() && x > 0.0) {
+        issues.push(InputIssue::new(key, x, "a finite number > 0"));
+    }
+}
+
 /// Largest accepted (by `crate::sampled`) `|wrap(theta − atan2(ẏ, ẋ))|` at a sample, rad (≈ 11.5°).
 pub const THETA_TOLERANCE: f64 = 0.2;
 
@@ -423,4 +439,3 @@ pub enum SampledError {
         source: SplineError,
     },
 }
-

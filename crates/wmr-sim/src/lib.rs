@@ -37,6 +37,7 @@ pub mod metrics;
 pub mod open_loop;
 pub mod population;
 pub mod reference;
+pub mod reference_spec;
 pub mod registry;
 pub mod run;
 pub mod runner;
