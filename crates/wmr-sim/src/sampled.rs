@@ -259,7 +259,7 @@ mod tests {
     impl TempFile {
         fn new(name: &str, contents: impl FnOnce(&mut dyn Write)) -> Self {
             let path = std::env::temp_dir().join(format!("wmr-sampled-{}-{name}", std::process::id()));
-            let mut out = io::BufWriter::new(std::fs::File::create(&path).unwrap());
+            let mut out = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
             contents(&mut out);
             out.flush().unwrap();
             Self(path)
