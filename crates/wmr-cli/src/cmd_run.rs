@@ -29,7 +29,7 @@ pub fn run(
 ) -> Result<Outcome, CliError> {
     // Everything that can fail on bad input is checked before anything is written.
     let mut loaded = show::warned(scenario::load_any_with(scenario_arg, registry)?);
-    crate::cmd_train::resolve_nn_weights(&mut loaded, Path::new(crate::cmd_train::DEFAULT_CACHE), quiet)?;
+    crate::trained::resolve_nn_weights(&mut loaded, Path::new(crate::trained::DEFAULT_CACHE), quiet)?;
     let prepared = Prepared::new(loaded)?;
     prepared.check_log_size(limits.allow_large_logs)?;
     prepared.check_work(&format!("wmr run {scenario_arg}"), limits.allow_long)?;

@@ -122,7 +122,7 @@ pub fn main(args: Args, registry: &Registry) -> Result<Outcome, CliError> {
     // `weights = "trained"`: the offline weights `wmr compare` trains for the base scenario's
     // true robot, resolved once; every point (a sampled robot too) runs with them.
     let mut base = sw.base.clone();
-    crate::cmd_train::resolve_nn_weights(&mut base, Path::new(crate::cmd_train::DEFAULT_CACHE), args.quiet)?;
+    crate::trained::resolve_nn_weights(&mut base, Path::new(crate::trained::DEFAULT_CACHE), args.quiet)?;
     if base.scenario.controllers != sw.base.scenario.controllers {
         sw.set_base(base)?;
     }

@@ -41,6 +41,7 @@ mod cmd_tune;
 mod progress;
 mod show;
 mod threads;
+mod trained;
 
 /// Trajectory-tracking control of wheeled mobile robots: simulate, compare, train, sweep.
 #[derive(Parser, Debug)]
