@@ -825,3 +825,20 @@ fn the_table_parser_checks_its_format() {
     assert!(parse_table("demo\n  base a\n").unwrap_err().contains("docs/layers.txt:2"));
     assert!(parse_table("demo\n  run base : a\n").is_err());
 }
+
+/// docs/architecture.md shows the layer table word for word: the fenced block after its
+/// `<!-- layers.txt` marker is docs/layers.txt without its comment lines, so the picture a
+/// reader sees is the table this file checks.
+#[test]
+fn architecture_page_shows_the_checked_table() {
+    let root = workspace_root();
+    let table = fs::read_to_string(root.join(TABLE_PATH)).unwrap_or_else(|e| panic!("reading {TABLE_PATH}: {e}"));
+    let page = fs::read_to_string(root.join("docs/architecture.md")).unwrap_or_else(|e| panic!("reading docs/architecture.md: {e}"));
+    let marker = page.find("<!-- layers.txt").expect("docs/architecture.md has no `<!-- layers.txt` marker before the layer table");
+    let after = &page[marker..];
+    let start = after.find("```text\n").expect("a ```text block after the marker") + "```text\n".len();
+    let end = after[start..].find("```").expect("the block's closing fence") + start;
+    let shown: Vec<&str> = after[start..end].lines().collect();
+    let expected: Vec<&str> = table.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(shown, expected, "docs/architecture.md's layer table differs from {TABLE_PATH}: copy the table (without comments) into the page");
+}
