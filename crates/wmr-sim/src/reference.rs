@@ -1,7 +1,28 @@
 //! The references a run can follow, dispatched statically ([`crate::build::reference`] builds
 //! one from a scenario's `[reference]` section).
 
+use wmr_core::reference::Line;
 use wmr_core::reference::{Circle, FigureEight, PreparedLine, RefPoint, Reference};
+
+/// Each reference type is an [`AnyReference`] (for [`crate::setup::SetupBuilder::reference`]).
+macro_rules! any_reference_from {
+    ($($t:ty => $v:ident),* $(,)?) => {
+        $(impl From<$t> for AnyReference {
+            fn from(r: $t) -> Self {
+                AnyReference::$v(r.into())
+            }
+        })*
+    };
+}
+
+any_reference_from!(
+    Line => Line,
+    PreparedLine => Line,
+    Circle => Circle,
+    FigureEight => FigureEight,
+    crate::spline::WaypointSpline => Spline,
+    crate::sampled::SampledReference => Sampled,
+);
 
 /// Any reference a scenario can name, dispatched statically (no virtual call per tick).
 #[derive(Clone, Debug)]

@@ -302,3 +302,34 @@ impl SetupBuilder {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The builder's defaults are the scenario file's: a file that sets nothing but its name
+    /// (and no controller-dependent section) gives the same setup, field for field.
+    #[test]
+    fn builder_defaults_are_the_file_defaults() {
+        let s = crate::scenario::parse("name = 'defaults'\n", "t", std::path::PathBuf::from(".")).unwrap();
+        let from_file = crate::build::setup(&s).unwrap();
+        let in_code = Setup::builder().build().unwrap();
+        assert_eq!(format!("{in_code:?}"), format!("{from_file:?}"));
+    }
+
+    /// Each refused setting is named by its scenario key, with its value and what was expected.
+    #[test]
+    fn build_names_the_refused_setting() {
+        let e = Setup::builder().timing(0.001, 0.0025, 1.0).build().unwrap_err();
+        assert_eq!(e.key, "simulation.control_period");
+        assert_eq!(e.value, "0.0025");
+        let e = Setup::builder().timing(0.001, 0.002, 1.001).build().unwrap_err();
+        assert_eq!(e.key, "simulation.duration");
+        let e = Setup::builder().robot(RobotParams { wheel_radius: -1.0, ..RobotParams::default() }).build().unwrap_err();
+        assert_eq!(e.key, "robot.wheel_radius");
+        let e = Setup::builder().bounds(f64::NAN, 1.0).build().unwrap_err();
+        assert_eq!(e.key, "simulation.max_speed");
+        let ok = Setup::builder().timing(0.0005, 0.002, 3.0).build().unwrap();
+        assert_eq!((ok.substeps, ok.ticks, ok.control_period()), (4, 1500, 0.002));
+    }
+}

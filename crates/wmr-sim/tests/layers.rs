@@ -840,5 +840,8 @@ fn architecture_page_shows_the_checked_table() {
     let end = after[start..].find("```").expect("the block's closing fence") + start;
     let shown: Vec<&str> = after[start..end].lines().collect();
     let expected: Vec<&str> = table.lines().filter(|l| !l.starts_with('#')).collect();
-    assert_eq!(shown, expected, "docs/architecture.md's layer table differs from {TABLE_PATH}: copy the table (without comments) into the page");
+    assert_eq!(
+        shown, expected,
+        "docs/architecture.md's layer table differs from {TABLE_PATH}: copy the table (without comments) into the page"
+    );
 }
