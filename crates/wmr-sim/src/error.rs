@@ -260,7 +260,7 @@ pub(crate) fn check_pos(key: String, x: f64, issues: &mut Vec<InputIssue>) {
 pub const THETA_TOLERANCE: f64 = 0.2;
 
 /// Why a CSV file cannot make a sampled reference. `file` is the path (or the name given to
-/// [`SampledReference::from_reader`]); `line` is 1-based.
+/// [`crate::sampled::SampledReference::from_reader`]); `line` is 1-based.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SampledError {

@@ -12,7 +12,7 @@
 //! Columns: `t` (s), `x` (m), `y` (m) and optionally `theta` (rad, wrapped or continuous). Fields
 //! are separated by commas; spaces around a field, blank lines, a trailing `\r` and a leading
 //! UTF-8 byte-order mark are ignored; there is no quoting. Times must be strictly increasing and
-//! at least [`MIN_WAYPOINTS`] rows are needed. The file is read line by line (streamed).
+//! at least [`crate::spline::MIN_WAYPOINTS`] rows are needed. The file is read line by line (streamed).
 //!
 //! # The reference
 //!

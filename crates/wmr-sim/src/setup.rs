@@ -49,7 +49,7 @@ pub struct Setup {
     pub disturbances: Disturbances,
     /// Adaptive integrator settings, when the scenario asks for Dormand–Prince instead of RK4.
     pub dormand_prince: Option<DormandPrince>,
-    /// Gains of the wheel-speed loops that track a [`Command::Velocity`] (on the nominal
+    /// Gains of the wheel-speed loops that track a [`wmr_core::control::Command::Velocity`] (on the nominal
     /// geometry of `model`).
     pub velocity_loop: PdGains,
 }
