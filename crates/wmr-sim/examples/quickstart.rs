@@ -1,16 +1,14 @@
-//! Run a built-in scenario with all three controllers and print their metrics.
+//! Run a built-in scenario with all three controllers and print their metrics: the front door's
+//! group (a), "load a scenario and run it" (the crate docs of `wmr_sim`).
 //!
 //! `cargo run --release -p wmr-sim --example quickstart`
 
-use std::path::PathBuf;
-use wmr_sim::runner::{Prepared, RunOptions};
-use wmr_sim::scenario;
+use wmr_sim::{scenario, Prepared, RunOptions};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    // A scenario from TOML text: the built-in line, shortened, with a 5 kg payload the
-    // controllers do not know about (robot ≠ model).
-    let text = scenario::BUILTIN.iter().find(|(n, _)| *n == "line").map(|(_, t)| *t).ok_or("no built-in line")?;
-    let mut loaded = scenario::parse(text, "builtin:line", PathBuf::from("."))?;
+    // A built-in scenario (its TOML text is `scenario::BUILTIN`'s "line"), shortened, with a
+    // 5 kg payload the controllers do not know about (robot ≠ model).
+    let mut loaded = scenario::builtin("line").ok_or("no built-in line")??;
     loaded.scenario.simulation.duration = 10.0;
     loaded.scenario.robot.platform_mass += 5.0;
     let prepared = Prepared::new(loaded)?;
