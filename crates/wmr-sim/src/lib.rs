@@ -43,22 +43,29 @@
 //!
 //! ## The layers
 //!
-//! The `std` layers over [`wmr_core`], each using only those below it (`docs/architecture.md`):
+//! The `std` layers over [`wmr_core`] (`docs/architecture.md`; the table is `docs/layers.txt`,
+//! checked against the imports by `tests/layers.rs`):
 //!
-//! - **schema** — the file format: scenario files ([`scenario`], also built from tables or in
-//!   code), the controller kinds they may name ([`registry`]), the located diagnostics
-//!   ([`diag`], [`error`]), editing by key path ([`edit`]), and every file read or written
-//!   ([`io`]);
-//! - **build** — a validated scenario into runtime objects: setup, reference, controllers,
-//!   observers ([`build`]);
-//! - **run** — the closed loop of the model page's §8 ([`run`]), which imports nothing of the
-//!   file format; integrators and plant steppers ([`integrate`]), disturbances
-//!   ([`disturbance`]), log rows ([`log`]), stored references ([`mod@reference`], [`spline`],
-//!   [`sampled`]) and logged-command playback ([`open_loop`]);
+//! - **base** — what every layer shares: input errors ([`error`]), every file read or written
+//!   ([`io`]), safe printing ([`text`]), the C² spline ([`spline`]), a run's time grid
+//!   ([`grid`]) and the metric settings (`scoring`, re-exported by [`metrics`]);
+//! - **schema** — the file format, beside **run** and importing none of it: scenario files
+//!   ([`scenario`], also built from tables or in code), their `[[disturbance]]` entries
+//!   ([`disturbance_spec`]) and `[reference]` ([`scenario::ReferenceSpec`]), the controller
+//!   kinds they may name ([`registry`]), the located diagnostics ([`diag`]) and editing by key
+//!   path ([`edit`]);
+//! - **run** — the closed loop of the model page's §8 ([`run`]) and its runtime objects,
+//!   importing nothing of the file format: the setup ([`Setup`], made in code by
+//!   [`Setup::builder`]), integrators and plant steppers ([`integrate`]), disturbances
+//!   ([`disturbance`]), log rows ([`log`]), references ([`mod@reference`], [`sampled`]),
+//!   logged-command playback ([`open_loop`]) and NN weight files ([`weights`]);
+//! - **build** — a validated scenario into runtime objects: setup, disturbances, reference,
+//!   controllers, observers ([`build`]), and the library's controller kinds ([`kinds`]);
 //! - **study tools** — runs of a scenario ([`runner`]), metrics ([`metrics`]), the seed study
-//!   ([`study`]) and its robustness envelope ([`envelope`]), claim 3's trajectory population
-//!   ([`trajectories`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
-//!   ([`train`], [`weights`]), and the work estimates that guard every long job ([`work`]).
+//!   ([`study`], [`experiment`], [`stats`], [`population`]) and its robustness envelope
+//!   ([`envelope`]), claim 3's trajectory population ([`trajectories`]), identification
+//!   ([`identify`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
+//!   ([`train`]), and the work estimates that guard every long job ([`work`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
