@@ -181,33 +181,34 @@ fn default_smoothing() -> f64 {
     0.1
 }
 
+/// When an entry acts, as its validation checks it. [`DisturbanceSpec::timing`] places every
+/// kind (an exhaustive match: a new kind is a compile error until it is placed).
+#[derive(Clone, Copy, Debug)]
+enum Timing {
+    /// Wheel torques over the window `[start, end)`: at the RK4 stage times inside it.
+    Stages { start: f64, end: f64 },
+    /// A measurement fault over the window `[start, end)`: at the control ticks inside it.
+    Ticks { start: f64, end: f64 },
+    /// An event at `time`: at the first control tick at or after it.
+    At { time: f64 },
+}
+
 impl DisturbanceSpec {
-    /// The `kind` as written in files.
+    /// The `kind` as written in files (one of [`Self::KINDS`], which `tagged_enum!` derives
+    /// from the variants' names).
     pub fn kind(&self) -> &'static str {
-        match self {
-            Self::TorqueStep { .. } => "torque_step",
-            Self::TorquePulse { .. } => "torque_pulse",
-            Self::TorqueSine { .. } => "torque_sine",
-            Self::TorqueNoise { .. } => "torque_noise",
-            Self::Friction { .. } => "friction",
-            Self::VelocityJump { .. } => "velocity_jump",
-            Self::PoseJump { .. } => "pose_jump",
-            Self::Payload { .. } => "payload",
-            Self::SensorNoise { .. } => "sensor_noise",
-            Self::Delay { .. } => "delay",
-        }
+        self.tagged_kind()
     }
 
-    fn window(&self) -> Option<(f64, f64)> {
+    fn timing(&self) -> Timing {
         match *self {
             Self::TorqueStep { start, end, .. }
             | Self::TorquePulse { start, end, .. }
             | Self::TorqueSine { start, end, .. }
             | Self::TorqueNoise { start, end, .. }
-            | Self::Friction { start, end, .. }
-            | Self::SensorNoise { start, end, .. }
-            | Self::Delay { start, end, .. } => Some((start, end)),
-            _ => None,
+            | Self::Friction { start, end, .. } => Timing::Stages { start, end },
+            Self::SensorNoise { start, end, .. } | Self::Delay { start, end, .. } => Timing::Ticks { start, end },
+            Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } => Timing::At { time },
         }
     }
 
@@ -285,12 +286,13 @@ impl DisturbanceSpec {
                 }
             }
         }
-        if let Self::VelocityJump { time, .. } | Self::PoseJump { time, .. } | Self::Payload { time, .. } = self {
-            if !(time.is_finite() && *time >= 0.0 && *time < duration) {
+        let timing = self.timing();
+        if let Timing::At { time } = timing {
+            if !(time.is_finite() && time >= 0.0 && time < duration) {
                 issues.push(InputIssue::new(format!("{p}time"), time, format!("a time inside the run, in [0, {duration}) s")));
             }
         }
-        if let Some((start, end)) = self.window() {
+        if let Timing::Stages { start, end } | Timing::Ticks { start, end } = timing {
             if !(start.is_finite() && start >= 0.0 && start < duration) {
                 issues.push(InputIssue::new(format!("{p}start"), start, format!("a time inside the run, in [0, {duration}) s")));
             } else if !(end > start && (end <= duration || end.is_infinite())) {
@@ -302,7 +304,7 @@ impl DisturbanceSpec {
             } else if let Some(g) = grid {
                 let (key, value) = if end.is_finite() { (format!("{p}end"), end) } else { (format!("{p}start"), start) };
                 let kind = self.kind();
-                if matches!(self, Self::SensorNoise { .. } | Self::Delay { .. }) {
+                if matches!(timing, Timing::Ticks { .. }) {
                     let k = g.first_tick_at_or_after(start);
                     if !(k <= g.ticks && g.tick(k) < end) {
                         issues.push(InputIssue::new(

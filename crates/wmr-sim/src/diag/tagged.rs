@@ -231,8 +231,20 @@ impl<'de, M: de::MapAccess<'de>> de::VariantAccess<'de> for TaggedVariant<M> {
 /// Write the enum as usual inside the macro, deriving `Serialize` (not `Deserialize`) with the
 /// container attribute `#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]`
 /// and only struct variants; field attributes (`default`, `skip_serializing_if`, docs) apply
-/// to both directions. The macro also derives a private externally tagged copy of the enum
-/// for the fields and converts it.
+/// to both directions (no `rename` on a variant: its kind is its name in snake case). The macro
+/// also derives a private externally tagged copy of the enum for the fields and converts it.
+///
+/// The kinds are named once, by the variants: the macro also generates
+///
+/// - `pub const KINDS: &'static [&'static str]`, every variant's `kind` as files write it
+///   (serde's `snake_case` of the variant's name: `TorqueStep` → `"torque_step"`), in
+///   declaration order — what a test or a message lists ("one of …"), and what
+///   `crates/wmr-sim/tests/kinds_documented.rs` checks `docs/scenarios.md` against;
+/// - `pub(crate) fn tagged_kind(&self) -> &'static str`, the entry's own `kind` (its variant's
+///   entry of `KINDS`), for the enum's `kind()` to return without naming the kinds again.
+///
+/// `crates/wmr-sim/tests/kinds_documented.rs` also checks that `KINDS` is exactly the list of
+/// names the derived `Deserialize` accepts (what an unknown `kind` is told to choose from).
 macro_rules! tagged_enum {
     (
         $(#[$meta:meta])*
@@ -291,7 +303,60 @@ macro_rules! tagged_enum {
                 }
             }
 
+            /// The length of `name` in snake case: one `_` before every inner capital.
+            const fn snake_len(name: &str) -> usize {
+                let b = name.as_bytes();
+                let (mut n, mut i) = (b.len(), 1);
+                while i < b.len() {
+                    if b[i].is_ascii_uppercase() {
+                        n += 1;
+                    }
+                    i += 1;
+                }
+                n
+            }
+
+            /// `name` in snake case, as serde's `rename_all = "snake_case"` spells a variant.
+            const fn snake<const N: usize>(name: &str) -> [u8; N] {
+                let b = name.as_bytes();
+                let mut out = [0u8; N];
+                let (mut i, mut j) = (0, 0);
+                while i < b.len() {
+                    if i > 0 && b[i].is_ascii_uppercase() {
+                        out[j] = b'_';
+                        j += 1;
+                    }
+                    out[j] = b[i].to_ascii_lowercase();
+                    j += 1;
+                    i += 1;
+                }
+                out
+            }
+
+            /// The variants, numbered in declaration order (their index in `KINDS`).
+            #[allow(dead_code)]
+            enum Index {
+                $( $variant, )*
+            }
+
             impl $name {
+                /// Every `kind` as files write it, one per variant, in declaration order.
+                pub const KINDS: &'static [&'static str] = &[$({
+                    const NAME: [u8; snake_len(stringify!($variant))] = snake(stringify!($variant));
+                    match ::core::str::from_utf8(&NAME) {
+                        Ok(name) => name,
+                        Err(_) => panic!("a variant name that is not ASCII"),
+                    }
+                }),*];
+
+                /// The entry's `kind` as files write it (its variant's entry of `KINDS`).
+                #[allow(dead_code)]
+                pub(crate) fn tagged_kind(&self) -> &'static str {
+                    Self::KINDS[match self {
+                        $( $name::$variant { .. } => Index::$variant as usize, )*
+                    }]
+                }
+
                 /// Deserialises an entry whose `kind` may also name something other than a
                 /// variant (see [`deserialize_tagged_or`](crate::diag::deserialize_tagged_or)).
                 #[allow(dead_code)]
