@@ -27,7 +27,7 @@ use serde::de::{value::MapDeserializer, DeserializeOwned};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use wmr_sim::disturbance_spec::DisturbanceSpec;
-use wmr_sim::reference_spec::ReferenceSpec;
+use wmr_sim::scenario::ReferenceSpec;
 use wmr_sim::run::{RunStatus, RunSummary};
 
 const DOC: &str = "docs/scenarios.md";
