@@ -27,8 +27,8 @@ use serde::de::{value::MapDeserializer, DeserializeOwned};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use wmr_sim::disturbance_spec::DisturbanceSpec;
-use wmr_sim::scenario::ReferenceSpec;
 use wmr_sim::run::{RunStatus, RunSummary};
+use wmr_sim::scenario::ReferenceSpec;
 
 const DOC: &str = "docs/scenarios.md";
 
