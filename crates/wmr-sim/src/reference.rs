@@ -1,8 +1,7 @@
 //! The references a run can follow, dispatched statically ([`crate::build::reference`] builds
 //! one from a scenario's `[reference]` section).
 
-use wmr_core::reference::Line;
-use wmr_core::reference::{Circle, FigureEight, PreparedLine, RefPoint, Reference};
+use wmr_core::reference::{Circle, FigureEight, Line, PreparedLine, RefPoint, Reference};
 
 /// Each reference type is an [`AnyReference`] (for [`crate::setup::SetupBuilder::reference`]).
 macro_rules! any_reference_from {
