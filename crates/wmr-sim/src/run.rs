@@ -181,6 +181,8 @@ fn state_ok(s: &PlantState, setup: &Setup) -> bool {
     zero == 0.0 && s[plant::ix::V].abs() <= setup.max_speed && s[plant::ix::OMEGA].abs() <= setup.max_yaw_rate
 }
 
+#[cold]
+#[inline(never)]
 fn check_state(s: &PlantState, setup: &Setup) -> Option<DivergeCause> {
     const NAMES: [&str; plant::STATE_DIM] = ["x", "y", "theta", "v", "omega", "i_R", "i_L"];
     if let Some(i) = s.iter().position(|x| !x.is_finite()) {
@@ -415,6 +417,7 @@ fn actuator_input(
 /// Why [`actuator_input`] refused a command: a number that is not finite, or motor voltages
 /// for a robot without motors.
 #[cold]
+#[inline(never)]
 fn command_fault(command: Command) -> DivergeCause {
     let v = command.value();
     if v[0].is_finite() && v[1].is_finite() {
