@@ -4,7 +4,7 @@
 //! A crate's modules are the top-level files and folders of its `src/` (`sweep/points.rs` belongs
 //! to `sweep`; `lib.rs` and `main.rs` are the crate root). An edge `m -> t` is a `crate::t` path
 //! (also `$crate::t`, a `t` inside `crate::{…}`, and a `super::…::t` that climbs to the crate root)
-//! in m's non-test code: everything before a file's first `#[cfg(test)]`, comments and string
+//! in m's non-test code: everything before a file's first top-level `#[cfg(test)]`, comments and string
 //! literals left out. Std only, so that the check costs no dependency.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -214,20 +214,34 @@ fn is(t: Option<&Token>, tok: &Tok) -> bool {
     t.is_some_and(|t| &t.tok == tok)
 }
 
-/// The tokens of a file's non-test code: those before its first `#[cfg(test)]` (or
-/// `#![cfg(test)]`) attribute; an attribute inside a comment or a string does not cut.
+/// The tokens of a file's non-test code: those before its first top-level `#[cfg(test)]` (or
+/// `#![cfg(test)]`) attribute, outside every brace; an attribute inside a comment or a string,
+/// or one on a struct field or an item inside a block (`{ … #[cfg(test)] field … }`), does not
+/// cut.
 fn non_test(mut toks: Vec<Token>) -> Vec<Token> {
-    let cut = (0..toks.len()).find(|&i| {
+    let mut depth = 0usize;
+    let mut cut = None;
+    for i in 0..toks.len() {
+        match &toks[i].tok {
+            Tok::Open('{') => depth += 1,
+            Tok::Close('}') => depth = depth.saturating_sub(1),
+            _ => {}
+        }
         let t = |k: usize| toks.get(i + k);
         let bang = usize::from(is(t(1), &Tok::Other('!')));
-        is(t(0), &Tok::Other('#'))
+        if depth == 0
+            && is(t(0), &Tok::Other('#'))
             && is(t(1 + bang), &Tok::Open('['))
             && is_ident(t(2 + bang), "cfg")
             && is(t(3 + bang), &Tok::Open('('))
             && is_ident(t(4 + bang), "test")
             && is(t(5 + bang), &Tok::Close(')'))
             && is(t(6 + bang), &Tok::Close(']'))
-    });
+        {
+            cut = Some(i);
+            break;
+        }
+    }
     if let Some(cut) = cut {
         toks.truncate(cut);
     }
@@ -844,4 +858,13 @@ fn architecture_page_shows_the_checked_table() {
         shown, expected,
         "docs/architecture.md's layer table differs from {TABLE_PATH}: copy the table (without comments) into the page"
     );
+}
+
+/// A `#[cfg(test)]` on a struct field (inside braces) does not end the non-test code: the
+/// `crate::` reference after the struct still counts (io.rs has such a field).
+#[test]
+fn a_test_only_field_does_not_cut_the_file() {
+    let (_, edges) =
+        synthetic(&[("a.rs", "pub struct S {\n    #[cfg(test)]\n    x: bool,\n}\nuse crate::b::B;\n"), ("b.rs", "pub struct B;\n")]);
+    assert!(edges.iter().any(|e| e.from == "a" && e.to == "b"), "{edges:?}");
 }
