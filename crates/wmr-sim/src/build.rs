@@ -52,7 +52,8 @@ pub fn setup(s: &LoadedScenario) -> Result<Setup, InputError> {
     if let Some(m) = sc.motors {
         b = b.motors(m);
     }
-    if let Some(m) = s.model_motors.or(sc.motors) {
+    // Absent, the builder takes the true motors as the nominal ones, as the file does.
+    if let Some(m) = s.model_motors {
         b = b.model_motors(m);
     }
     if let Some(l) = sim.torque_limit {
