@@ -283,6 +283,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
         for v in &verdicts {
             println!("[{}] {}\n    {}", v.outcome.label().to_uppercase(), v.claim, show::name(&v.evidence.summary));
         }
+        println!("\n{}", verdict_summary(&verdicts, &settings));
     }
     if !a.no_figures {
         let fig_dir = out_dir.subdir("figures")?;
@@ -695,16 +696,19 @@ fn write_report(
         });
     }
     let pareto = report::write_pareto(fig_dir, &panels)?;
-    let rep = report::Report {
-        title: title(results),
-        summary: summary(studies, settings, notes),
-        verdicts: verdicts
-            .iter()
-            .map(|v| report::Verdict {
+    let mut report_verdicts: Vec<report::Verdict> = verdicts
+        .iter()
+        .map(|v| {
+            let (own, shared) = v.setup_parts();
+            report::Verdict {
+                id: v.id.clone(),
+                title: v.title.clone(),
                 claim: v.claim.clone(),
                 outcome: v.outcome,
                 evidence: v.evidence.summary.clone(),
-                setup: v.setup.clone(),
+                setup: own.to_string(),
+                scope: shared.to_string(),
+                forest: None,
                 comparisons: v
                     .evidence
                     .comparisons
@@ -715,6 +719,7 @@ fn write_report(
                             scenario: c.scenario.clone(),
                             subject: c.subject.clone(),
                             opponent: c.opponent.clone(),
+                            claim: c.claim,
                             subject_mean: i.map_or(f64::NAN, |i| i.mean_a),
                             opponent_mean: i.map_or(f64::NAN, |i| i.mean_b),
                             diff_mean: i.map_or(f64::NAN, |i| i.diff),
@@ -744,13 +749,65 @@ fn write_report(
                         }
                     })
                     .collect(),
-            })
-            .collect(),
-        scenarios,
-        pareto,
-    };
+            }
+        })
+        .collect();
+    // The forest plots: one per claim (the report's first screen), and one of every claim on a
+    // common axis (`forest.svg`, the README's picture).
+    let options = report::ForestOptions::default();
+    for v in &mut report_verdicts {
+        v.forest = report::write_forest(fig_dir, &format!("forest_{}", v.id), &[&*v], &options)?;
+    }
+    let all: Vec<&report::Verdict> = report_verdicts.iter().collect();
+    report::write_forest(fig_dir, "forest", &all, &options)?;
+    let rep =
+        report::Report { title: title(results), summary: summary(studies, settings, notes), verdicts: report_verdicts, scenarios, pareto };
     report::write_report(&out.join("report.html"), &rep)?;
     Ok(())
+}
+
+/// The short summary `wmr compare` ends with: per claim its outcome, its short title and the
+/// one or two comparisons that decided it ([`experiment::Verdict::deciding`]), differences in mm.
+fn verdict_summary(verdicts: &[experiment::Verdict], settings: &StudySettings) -> String {
+    use std::fmt::Write as _;
+    let mut out = format!(
+        "Summary: {} claims at {} % family-wise, margin max({} mm, {} % of the opponent's mean); details above, in verdicts.json \
+         and report.html",
+        verdicts.len(),
+        100.0 * settings.confidence,
+        1e3 * settings.margin.absolute,
+        100.0 * settings.margin.relative
+    );
+    for v in verdicts {
+        let _ = write!(out, "\n  {:<13} {}", v.outcome.label(), show::name(&v.title));
+        let same = v.evidence.comparisons.iter().filter(|c| c.outcome == v.outcome).count();
+        let n = v.evidence.comparisons.len();
+        let (lead, shown) = match v.outcome {
+            stats::Outcome::Reproduced => (format!("all {n} reproduced; the closest:"), 1),
+            stats::Outcome::Refuted => (format!("refuted by {same} of {n}, the clearest:"), 2),
+            _ => (format!("{same} of {n} inconclusive, the furthest from reproduced:"), 2),
+        };
+        let deciding = v.deciding();
+        if deciding.is_empty() {
+            let _ = write!(out, "\n  {:<13} no comparison", "");
+            continue;
+        }
+        let _ = write!(out, "\n  {:<13} {lead}", "");
+        for c in deciding.iter().take(shown) {
+            let who = format!("{} − {} on {}", show::name(&c.subject), show::name(&c.opponent), show::name(&c.scenario));
+            let what = match c.interval {
+                Some(i) if c.decided_by == wmr_sim::stats::DecidedBy::Errors => {
+                    format!("{:+.2} mm [{:+.2}, {:+.2}], margin {:.2} mm", 1e3 * i.diff, 1e3 * i.low, 1e3 * i.high, 1e3 * c.margin)
+                }
+                _ => format!(
+                    "by failed runs ({} and {} of {} completed)",
+                    c.completion.subject_completed, c.completion.opponent_completed, c.completion.replicates
+                ),
+            };
+            let _ = write!(out, "\n  {:<15} {who}: {what}", "");
+        }
+    }
+    out
 }
 
 /// The page title from the controllers that ran: the first three by their labels, and how

@@ -16,8 +16,8 @@ mod common;
 use std::path::PathBuf;
 use std::time::Instant;
 use wmr_report::{
-    format_number, write_boxplots, write_figures, write_pareto, write_report, Comparison, Front, LogRow, MetricSamples, Outcome,
-    ParetoPanel, ParetoPoint, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
+    format_number, write_boxplots, write_figures, write_forest, write_pareto, write_report, Claim, Comparison, ForestOptions, Front,
+    LogRow, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
 };
 
 /// Replicates of the made-up population.
@@ -84,6 +84,7 @@ fn compare(scenario: &str, subject: (&str, &[f64]), opponent: (&str, &[f64])) ->
         by_failures: false,
         outcome,
         matched_effort: String::new(),
+        claim: Claim::Lower,
     }
 }
 
@@ -222,6 +223,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ),
                 setup: "Made-up replicates sharing a per-replicate factor (paired design).".into(),
                 comparisons,
+                ..Default::default()
             },
         ],
         pareto,
@@ -242,6 +244,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..Default::default()
         }],
     };
+    // The forest plot of each verdict with comparisons: the report's first screen.
+    let mut report = report;
+    for (k, v) in report.verdicts.iter_mut().enumerate() {
+        v.id = format!("claim_{}", k + 1);
+        v.forest = write_forest(&out, &format!("forest_{}", v.id), &[&*v], &ForestOptions::default())?;
+    }
     let start = Instant::now();
     let path = out.join("report.html");
     write_report(&path, &report)?;

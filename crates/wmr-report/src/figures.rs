@@ -58,6 +58,10 @@ pub enum FigureKind {
     /// Tracking error against control effort over each controller's gain sweep, one panel per
     /// scenario ([`crate::write_pareto`], file `pareto.svg`); not drawn by [`write_figures`].
     Pareto,
+    /// The paired differences of a verdict's comparisons with their intervals, against the
+    /// practical margin ([`crate::write_forest`], files `forest_{id}.svg`); not drawn by
+    /// [`write_figures`].
+    Forest,
 }
 
 impl FigureKind {
@@ -74,7 +78,7 @@ impl FigureKind {
     ];
 
     /// The part of the file name after the scenario: `trajectory`, `velocity_errors`,
-    /// `posture_errors`, `nn_weights`, `torques`, `lyapunov`, `signals`, `boxplots`, `pareto`.
+    /// `posture_errors`, `nn_weights`, `torques`, `lyapunov`, `signals`, `boxplots`, `pareto`, `forest`.
     pub fn slug(self) -> &'static str {
         match self {
             FigureKind::Trajectory => "trajectory",
@@ -86,6 +90,7 @@ impl FigureKind {
             FigureKind::Signals => "signals",
             FigureKind::BoxPlots => "boxplots",
             FigureKind::Pareto => "pareto",
+            FigureKind::Forest => "forest",
         }
     }
 
@@ -101,6 +106,7 @@ impl FigureKind {
             FigureKind::Signals => "controller signals",
             FigureKind::BoxPlots => "metrics across replicates",
             FigureKind::Pareto => "tracking error against control effort",
+            FigureKind::Forest => "paired differences against the margin",
         }
     }
 
@@ -111,7 +117,12 @@ impl FigureKind {
             FigureKind::VelocityErrors => Some("Figs. 9, 15"),
             FigureKind::PostureErrors => Some("Fig. 14"),
             FigureKind::NnWeights => Some("Figs. 10, 12, 16"),
-            FigureKind::Torques | FigureKind::Lyapunov | FigureKind::Signals | FigureKind::BoxPlots | FigureKind::Pareto => None,
+            FigureKind::Torques
+            | FigureKind::Lyapunov
+            | FigureKind::Signals
+            | FigureKind::BoxPlots
+            | FigureKind::Pareto
+            | FigureKind::Forest => None,
         }
     }
 
@@ -155,6 +166,13 @@ impl FigureKind {
                  log–log axes, points joined in order of gain scale. Filled markers are Pareto-optimal within their controller's \
                  sweep (no other gain scale has both less effort and less error), hollow ones are dominated; the ringed point is the \
                  default gains (scale 1); the dashed vertical line is the common effort budget at which errors are compared."
+            }
+            FigureKind::Forest => {
+                "One row per paired comparison: the mean difference subject − opponent over the replicates both completed (marker) \
+                 and its confidence interval (bar; Bonferroni over the claim's comparisons). The grey band is ± the comparison's \
+                 practical margin around zero. A superiority comparison is reproduced when its interval lies wholly left of the \
+                 band, a non-inferiority one when it lies wholly left of the band's right edge; either is refuted when the interval \
+                 lies wholly right of the band, and inconclusive otherwise. Colour, marker and the word on the right give the outcome."
             }
         }
     }
@@ -503,7 +521,7 @@ fn build(kind: FigureKind, scenario: &str, series: &[(Series, Rgb)], tr: &Transi
             }
             vec![p]
         }
-        FigureKind::BoxPlots | FigureKind::Pareto => return None,
+        FigureKind::BoxPlots | FigureKind::Pareto | FigureKind::Forest => return None,
     };
     let panels: Vec<Panel> = panels;
     let drawn: Vec<String> = series

@@ -36,7 +36,9 @@ const JS: &str = include_str!("report.js");
 pub struct Report<'a> {
     /// Page title and heading.
     pub title: String,
-    /// A paragraph under the heading (plain text; blank lines separate paragraphs).
+    /// How the study was set up, common to every claim: the first paragraphs of the Setup
+    /// section, before each verdict's distinct scope (plain text; blank lines separate
+    /// paragraphs).
     pub summary: String,
     /// The claims of the seed paper and their outcomes.
     pub verdicts: Vec<Verdict>,
@@ -147,10 +149,12 @@ pub fn render_report(report: &Report, report_dir: Option<&Path>) -> Result<Strin
     h.push_str(ERROR_HOOK);
     h.push_str("</head>\n<body>\n<header>\n");
     let _ = writeln!(h, "<h1>{title}</h1>");
-    paragraphs(&mut h, &report.summary);
+    lede(&mut h, &report.verdicts);
     contents(&mut h, report);
     h.push_str("</header>\n<main>\n");
+    glance(&mut h, &report.verdicts, report_dir)?;
     verdicts(&mut h, &report.verdicts);
+    setup_section(&mut h, report);
     if let Some(f) = &report.pareto {
         h.push_str(
             "<section id=\"pareto\">\n<h2>Accuracy against effort</h2>\n<p class=\"muted\">Each point is the mean of the gain \
@@ -176,7 +180,7 @@ pub fn render_report(report: &Report, report_dir: Option<&Path>) -> Result<Strin
 /// violations, rejected promises and `console.error`. Runs before anything else.
 const ERROR_HOOK: &str = r#"<script>
 (function () {
-  if (location.hash !== '#autotest') return;
+  if (location.hash !== '#autotest' && location.hash !== '#layout') return;
   var errs = window.__wmrErrors = [];
   window.addEventListener('error', function (ev) {
     var t = ev.target;
@@ -191,23 +195,7 @@ const ERROR_HOOK: &str = r#"<script>
 </script>
 "#;
 
-/// HTML-escapes text for element content and quoted attribute values.
-pub(crate) fn esc(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            // Control characters other than tab/newline are not allowed in HTML text.
-            c if c.is_control() && c != '\n' && c != '\t' && c != '\r' => out.push('\u{fffd}'),
-            c => out.push(c),
-        }
-    }
-    out
-}
+pub(crate) use crate::plot::esc;
 
 fn paragraphs(h: &mut String, text: &str) {
     for p in text.split("\n\n").map(str::trim).filter(|p| !p.is_empty()) {
@@ -215,8 +203,118 @@ fn paragraphs(h: &mut String, text: &str) {
     }
 }
 
+/// One sentence under the title: how many claims, and how they came out.
+fn lede(h: &mut String, verdicts: &[Verdict]) {
+    if verdicts.is_empty() {
+        h.push_str("<p class=\"lede\">No verdicts were given; the runs are below.</p>\n");
+        return;
+    }
+    let count = |o: Outcome| verdicts.iter().filter(|v| v.outcome == o).count();
+    let _ = writeln!(
+        h,
+        "<p class=\"lede\">What was found: of {} claim{}, <b>{} reproduced</b>, <b>{} refuted</b>, <b>{} inconclusive</b>. \
+         Pick a claim to see its forest plot; the evidence is under <a href=\"#verdicts\">Verdicts</a> and the setup, \
+         stated once, under <a href=\"#setup\">Setup</a>.</p>",
+        verdicts.len(),
+        if verdicts.len() == 1 { "" } else { "s" },
+        count(Outcome::Reproduced),
+        count(Outcome::Refuted),
+        verdicts.len() - count(Outcome::Reproduced) - count(Outcome::Refuted)
+    );
+}
+
+/// The first screen: each claim with its outcome (a tab), and the selected claim's forest plot.
+/// Without scripts (and in print) every forest plot is shown, one under the other.
+fn glance(h: &mut String, verdicts: &[Verdict], report_dir: Option<&Path>) -> Result<(), ReportError> {
+    if verdicts.is_empty() {
+        return Ok(());
+    }
+    h.push_str(
+        "<section id=\"glance\" aria-label=\"The claims at a glance\">\n<div class=\"claims\" role=\"tablist\" aria-label=\"Claims\">\n",
+    );
+    for (k, v) in verdicts.iter().enumerate() {
+        let (class, text) = outcome_cell(v.outcome);
+        let title = if v.title.is_empty() { &v.claim } else { &v.title };
+        let count = |o: Outcome| v.comparisons.iter().filter(|c| c.outcome == o).count();
+        let (pairs, replicates): (usize, usize) = v.comparisons.iter().fold((0, 0), |(a, b), c| (a + c.n, b + c.replicates));
+        let runs = if replicates == 0 {
+            String::new()
+        } else if pairs == replicates {
+            format!(" · all {replicates} replicate pairs completed")
+        } else {
+            format!(" · {pairs} of {replicates} replicate pairs completed")
+        };
+        let _ = writeln!(
+            h,
+            "<button type=\"button\" role=\"tab\" class=\"claim\" id=\"claim-tab-{k}\" aria-controls=\"forest-{k}\" \
+             aria-selected=\"{}\" tabindex=\"{}\"><span class=\"verdict {class} outcome\">{text}</span> \
+             <span class=\"claim-title\">{}</span><span class=\"claim-meta\">{} comparison{}: {} reproduced, {} refuted, \
+             {} inconclusive{runs}</span></button>",
+            k == 0,
+            if k == 0 { 0 } else { -1 },
+            esc(title),
+            v.comparisons.len(),
+            if v.comparisons.len() == 1 { "" } else { "s" },
+            count(Outcome::Reproduced),
+            count(Outcome::Refuted),
+            count(Outcome::Inconclusive),
+        );
+    }
+    h.push_str("</div>\n<div class=\"forests\">\n");
+    for (k, v) in verdicts.iter().enumerate() {
+        let _ = writeln!(h, "<figure class=\"forest\" id=\"forest-{k}\" role=\"tabpanel\" aria-labelledby=\"claim-tab-{k}\">");
+        match &v.forest {
+            Some(f) => {
+                let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure { path: f.svg.clone(), source })?;
+                let _ = write!(h, "<img alt=\"{}\" src=\"data:image/svg+xml;base64,", esc(&f.title));
+                base64(h, &svg);
+                let _ = write!(h, "\">\n<figcaption>{}", esc(f.kind.description()));
+                for note in &f.notes {
+                    let _ = write!(h, " {}.", esc(note.trim_end_matches('.')));
+                }
+                let _ = write!(h, " <a href=\"#verdict-{k}\">Evidence and comparisons</a>");
+                if let Some(dir) = report_dir {
+                    if let (Some(svg), Some(png)) = (relative_href(dir, &f.svg), relative_href(dir, &f.png)) {
+                        let _ = write!(h, " · <a href=\"{}\">SVG</a> · <a href=\"{}\">PNG</a>", esc(&svg), esc(&png));
+                    }
+                }
+                h.push_str("</figcaption>\n");
+            }
+            None => {
+                let _ = writeln!(h, "<p class=\"muted\">No comparison to plot. <a href=\"#verdict-{k}\">Evidence</a></p>");
+            }
+        }
+        h.push_str("</figure>\n");
+    }
+    h.push_str("</div>\n</section>\n");
+    Ok(())
+}
+
+/// The setup, once: the report's summary, then each distinct scope the verdicts share, naming
+/// the claims it applies to.
+fn setup_section(h: &mut String, report: &Report) {
+    let mut scopes: Vec<(&str, Vec<&Verdict>)> = Vec::new();
+    for v in report.verdicts.iter().filter(|v| !v.scope.trim().is_empty()) {
+        match scopes.iter_mut().find(|(s, _)| *s == v.scope.trim()) {
+            Some((_, vs)) => vs.push(v),
+            None => scopes.push((v.scope.trim(), vec![v])),
+        }
+    }
+    if report.summary.trim().is_empty() && scopes.is_empty() {
+        return;
+    }
+    h.push_str("<section id=\"setup\">\n<h2>Setup</h2>\n");
+    paragraphs(h, &report.summary);
+    for (scope, vs) in scopes {
+        let names: Vec<String> = vs.iter().map(|v| esc(if v.title.is_empty() { &v.claim } else { &v.title })).collect();
+        let _ = writeln!(h, "<h3>For {}</h3>", names.join("; "));
+        paragraphs(h, scope);
+    }
+    h.push_str("</section>\n");
+}
+
 fn contents(h: &mut String, report: &Report) {
-    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n");
+    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n<li><a href=\"#setup\">Setup</a></li>\n");
     if report.pareto.is_some() {
         h.push_str("<li><a href=\"#pareto\">Accuracy against effort</a></li>\n");
     }
@@ -256,7 +354,7 @@ fn verdicts(h: &mut String, verdicts: &[Verdict]) {
         let _ = write!(h, "<tr id=\"verdict-{k}\"><td>{}</td><td class=\"verdict {class}\">{text}</td><td>", esc(&v.claim));
         paragraphs(h, &v.evidence);
         if !v.setup.trim().is_empty() {
-            h.push_str("<div class=\"setup\"><b>Setup.</b> ");
+            h.push_str("<div class=\"setup\"><b>Compared.</b> ");
             paragraphs(h, &v.setup);
             h.push_str("</div>");
         }
@@ -283,7 +381,7 @@ fn comparisons(h: &mut String, cs: &[Comparison]) {
         count(Outcome::Inconclusive)
     );
     h.push_str(
-        "<table class=\"comparison\">\n<thead><tr><th>Scenario</th><th>Subject</th><th>Opponent</th><th>Subject mean</th>\
+        "<div class=\"scroll\"><table class=\"comparison\">\n<thead><tr><th>Scenario</th><th>Subject</th><th>Opponent</th><th>Subject mean</th>\
          <th>Opponent mean</th><th>Mean difference</th><th>Confidence interval</th><th>Margin</th><th>Completed (subject, opponent)</th>\
          <th>n pairs</th><th>Outcome</th><th>At matched effort (indication, not a verdict)</th></tr></thead>\n<tbody>\n",
     );
@@ -318,7 +416,7 @@ fn comparisons(h: &mut String, cs: &[Comparison]) {
             esc(&c.matched_effort)
         );
     }
-    h.push_str("</tbody>\n</table>\n</details>\n");
+    h.push_str("</tbody>\n</table></div>\n</details>\n");
 }
 
 fn playback_section(h: &mut String, report: &Report) {
@@ -356,7 +454,7 @@ fn playback_section(h: &mut String, report: &Report) {
 }
 
 fn table(h: &mut String, class: &str, headers: &[String], rows: &[Vec<String>]) {
-    let _ = writeln!(h, "<table class=\"{class}\">");
+    let _ = writeln!(h, "<div class=\"scroll\"><table class=\"{class}\">");
     if !headers.is_empty() {
         h.push_str("<thead><tr>");
         for c in headers {
@@ -374,7 +472,7 @@ fn table(h: &mut String, class: &str, headers: &[String], rows: &[Vec<String>]) 
         }
         h.push_str("</tr>\n");
     }
-    h.push_str("</tbody>\n</table>\n");
+    h.push_str("</tbody>\n</table></div>\n");
 }
 
 fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&Path>) -> Result<(), ReportError> {

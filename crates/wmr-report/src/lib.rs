@@ -13,10 +13,13 @@
 //!   error-magnified x–y panel; [`FigureOptions`]).
 //! - [`write_boxplots`] and [`write_pareto`] draw the population study's figures: metrics across
 //!   replicates as box plots, and tracking error against control effort over gain sweeps.
+//! - [`write_forest`] draws a forest plot of verdicts: one row per paired comparison, its mean
+//!   difference and interval against a band of ± its margin, coloured and labelled by outcome.
 //! - [`envelope`] draws the robustness envelope of `wmr envelope`: a claim × variant grid of
 //!   the verdicts' outcomes, and its self-contained page.
-//! - [`write_report`] writes one HTML file with no external resources: verdicts with their
-//!   outcomes and paired comparisons, the Pareto figure, per-scenario
+//! - [`write_report`] writes one HTML file with no external resources: a first screen with
+//!   every claim's outcome and its forest plot, the verdicts with their paired comparisons, the
+//!   setup stated once, the Pareto figure, per-scenario
 //!   parameters, robot-vs-model differences, metrics, run statuses, the figures (SVG embedded as
 //!   `data:` images) and an animated playback of all robots on the x–y plane, with zoom and
 //!   follow.
@@ -51,12 +54,13 @@
 
 // Layers, bottom up (no module uses one above it): `style` and `data`; `plot`, the plotting kit
 // (font, colours, legends, axes, number format, SVG/PNG backends); `figures` (a scenario's
-// figures, `Figure`, `FigureKind`); `study` (verdicts, box plots, Pareto figure); `html` (the
-// report page); `envelope`, `sweep` and `animation` on top.
+// figures, `Figure`, `FigureKind`); `study` (verdicts, box plots, Pareto figure); `forest` (the
+// verdicts' forest plots); `html` (the report page); `envelope`, `sweep` and `animation` on top.
 pub mod animation;
 mod data;
 pub mod envelope;
 mod figures;
+mod forest;
 mod html;
 mod plot;
 mod study;
@@ -69,10 +73,12 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 pub use figures::{write_figures, write_figures_with, Figure, FigureKind, FigureOptions, MAX_POINTS_PER_SERIES};
+pub use forest::{outcome_colour, write_forest, ForestOptions};
 pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
 pub use plot::format_number;
 pub use study::{
-    pareto_optimal, write_boxplots, write_pareto, BoxStats, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint, Verdict,
+    pareto_optimal, write_boxplots, write_pareto, BoxStats, Claim, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint,
+    Verdict,
 };
 pub use sweep::{write_sweep_report, SweepReportSpec};
 pub use wmr_sim::log::LogRow;

@@ -27,6 +27,24 @@ pub(crate) fn printable(s: &str, max: usize) -> String {
     s.chars().take(max).map(|c| if c.is_control() { '\u{fffd}' } else { c }).collect()
 }
 
+/// HTML- and XML-escapes text for element content and quoted attribute values.
+pub(crate) fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            // Control characters other than tab/newline are not allowed in HTML text.
+            c if c.is_control() && c != '\n' && c != '\t' && c != '\r' => out.push('\u{fffd}'),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// A number for a table or a caption: four significant digits in fixed point
 /// (`0.02360`, `12.35`, `1234`), and three significant digits in scientific notation when its
 /// magnitude is below 10⁻³ or at least 10⁵ (`1.90e-7`, `2.35e5`), so a sub-millimetre length
@@ -105,6 +123,16 @@ pub(crate) trait Drawing {
     fn size(&self) -> (u32, u32);
     /// Draws everything onto `root` (already white).
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    /// A `<metadata>` element for the SVG, made after drawing (the plotted numbers and where
+    /// they were drawn, for tests and readers); `None` by default.
+    fn svg_metadata(&self) -> Option<String> {
+        None
+    }
+    /// Whether the PNG is compressed harder (about half the bytes, twice the time): for small
+    /// figures meant to be shared, such as the forest plots. Fast compression by default.
+    fn compact_png(&self) -> bool {
+        false
+    }
 }
 
 /// Writes a drawing as `{stem}.svg` and `{stem}.png` in `dir` (atomically); returns the paths.
@@ -129,6 +157,12 @@ fn render_svg(d: &impl Drawing, path: &Path) -> Result<String, ReportError> {
             .and_then(|()| root.present().map_err(|e| e.to_string()))
     }
     .map_err(|message| ReportError::Render { path: path.to_path_buf(), message })?;
+    if let Some(meta) = d.svg_metadata() {
+        // Right after the root element's start tag.
+        if let Some(end) = svg.find("<svg").and_then(|k| svg[k..].find('>').map(|e| k + e + 1)) {
+            svg.insert_str(end, &meta);
+        }
+    }
     Ok(svg)
 }
 
@@ -153,7 +187,7 @@ fn render_png(d: &impl Drawing, path: &Path) -> Result<Vec<u8>, ReportError> {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Fast);
+        enc.set_compression(if d.compact_png() { png::Compression::High } else { png::Compression::Fast });
         let mut writer = enc.write_header()?;
         writer.write_image_data(pixels)?;
         writer.finish()?;
@@ -220,6 +254,10 @@ pub(crate) enum Swatch {
     Dot { filled: bool },
     /// A dot inside a black ring.
     Ring,
+    /// A filled square marker.
+    Square,
+    /// A filled block (a shaded band).
+    Block,
 }
 
 /// One entry of a legend strip.
@@ -278,6 +316,8 @@ pub(crate) fn legend_strip<DB: DrawingBackend>(
                     .and_then(|()| strip.draw(&Circle::new((mid, y), 5, colour.filled()))),
                 Swatch::Dot { filled: true } => strip.draw(&Circle::new((mid, y), 5, colour.filled())),
                 Swatch::Dot { filled: false } => strip.draw(&Circle::new((mid, y), 5, colour.stroke_width(2))),
+                Swatch::Square => strip.draw(&Rectangle::new([(mid - 5, y - 5), (mid + 5, y + 5)], colour.filled())),
+                Swatch::Block => strip.draw(&Rectangle::new([(x, y - 7), (x + SWATCH, y + 7)], colour.filled())),
                 Swatch::Ring => strip
                     .draw(&Circle::new((mid, y), 5, colour.filled()))
                     .and_then(|()| strip.draw(&Circle::new((mid, y), 9, BLACK.stroke_width(2)))),

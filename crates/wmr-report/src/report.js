@@ -4,6 +4,92 @@
  * wheel (zoom around the pointer) and dragging (pan) on the canvas; readouts: #time (its data-t
  * attribute holds the time in seconds) and #zoom-level (data-zoom: the zoom factor). With the URL hash #autotest the page tests itself and writes the result
  * into #selftest (first word PASS or FAIL). */
+/* The first screen's claims (#glance): each claim is a tab whose panel is its forest plot.
+ * Only the selected panel is shown; without scripts (and in print) all are. Arrow keys, Home
+ * and End move between the claims. With the URL hash #layout the page writes a JSON record of
+ * its layout into #selftest (viewport, where the shown forest plot and every claim's outcome
+ * lie, elements of the main text wider than the viewport, a tab switch, errors) for the
+ * headless-browser test. */
+(function () {
+  var tabs = Array.prototype.slice.call(document.querySelectorAll('#glance [role="tab"]'));
+  var panel = function (t) { return document.getElementById(t.getAttribute('aria-controls')); };
+  function select(k, focus) {
+    tabs.forEach(function (t, i) {
+      var on = i === k;
+      t.setAttribute('aria-selected', on ? 'true' : 'false');
+      t.tabIndex = on ? 0 : -1;
+      var p = panel(t);
+      if (p) p.hidden = !on;
+    });
+    if (focus && tabs[k]) tabs[k].focus();
+  }
+  tabs.forEach(function (t, i) {
+    t.addEventListener('click', function () { select(i, false); });
+    t.addEventListener('keydown', function (ev) {
+      var n = tabs.length, k = -1;
+      if (ev.key === 'ArrowDown' || ev.key === 'ArrowRight') k = (i + 1) % n;
+      else if (ev.key === 'ArrowUp' || ev.key === 'ArrowLeft') k = (i + n - 1) % n;
+      else if (ev.key === 'Home') k = 0;
+      else if (ev.key === 'End') k = n - 1;
+      if (k >= 0) { ev.preventDefault(); select(k, true); }
+    });
+  });
+  if (tabs.length) select(0, false);
+
+  function layout() {
+    var vw = window.innerWidth, vh = window.innerHeight;
+    var box = function (el) {
+      var r = el.getBoundingClientRect(), cs = getComputedStyle(el);
+      return { left: r.left, top: r.top, right: r.right, bottom: r.bottom, width: r.width, height: r.height,
+        shown: cs.display !== 'none' && cs.visibility !== 'hidden' && r.width > 0 && r.height > 0 };
+    };
+    var forests = Array.prototype.slice.call(document.querySelectorAll('figure.forest')).map(function (f) {
+      var img = f.querySelector('img');
+      var b = img ? box(img) : box(f);
+      b.id = f.id; b.hidden = f.hidden; b.loaded = !!(img && img.complete && img.naturalWidth > 0);
+      return b;
+    });
+    var claims = tabs.map(function (t) {
+      var o = t.querySelector('.outcome');
+      var b = box(o || t);
+      b.id = t.id; b.text = (o || t).textContent;
+      return b;
+    });
+    var wide = [];
+    var all = document.querySelectorAll('body *');
+    for (var i = 0; i < all.length; i++) {
+      var el = all[i];
+      if (el.closest('.scroll, pre, #selftest, script, style, head')) continue;
+      var r = el.getBoundingClientRect();
+      if (r.width === 0 && r.height === 0) continue;
+      if (r.right > vw + 0.5 || r.left < -0.5) {
+        wide.push(el.tagName.toLowerCase() + (el.id ? '#' + el.id : '') + (el.className && typeof el.className === 'string' ? '.' + el.className.split(' ').join('.') : '') + ' [' + Math.round(r.left) + ', ' + Math.round(r.right) + ']');
+      }
+    }
+    var tabsOk = null;
+    if (tabs.length > 1) {
+      tabs[0].dispatchEvent(new KeyboardEvent('keydown', { key: 'ArrowDown', bubbles: true }));
+      var p0 = panel(tabs[0]), p1 = panel(tabs[1]);
+      tabsOk = tabs[1].getAttribute('aria-selected') === 'true' && p1 && !p1.hidden && p0 && p0.hidden && document.activeElement === tabs[1];
+      select(0, false);
+    }
+    return { vw: vw, vh: vh, scrollWidth: document.documentElement.scrollWidth, forests: forests, claims: claims, wide: wide,
+      tabs: tabsOk, errors: (window.__wmrErrors || []).slice() };
+  }
+  if (location.hash === '#layout') {
+    window.addEventListener('load', function () {
+      window.requestAnimationFrame(function () {
+        var out = document.getElementById('selftest');
+        if (!out) return;
+        out.textContent = JSON.stringify(layout());
+        out.setAttribute('data-result', 'layout');
+        /* Inside a frame (a narrow test viewport), also to the page around it. */
+        if (window.parent !== window) window.parent.postMessage({ wmrLayout: out.textContent }, '*');
+      });
+    });
+  }
+})();
+
 (function () {
   'use strict';
 

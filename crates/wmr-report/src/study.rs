@@ -12,6 +12,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::fs;
 use std::path::Path;
 
+/// What a comparison asserts of `subject − opponent`: superiority (lower by more than the
+/// margin) or non-inferiority (not higher by more than the margin).
+pub use wmr_sim::stats::Claim;
 /// The outcome of a claim or of one comparison, decided by the caller from a paired confidence
 /// interval and a practical-significance margin ([`wmr_sim::stats::decide`]).
 pub use wmr_sim::stats::Outcome;
@@ -26,6 +29,8 @@ pub struct Comparison {
     pub subject: String,
     /// The controller it is compared with.
     pub opponent: String,
+    /// What is asserted of `subject − opponent` (it sets which edge of the margin decides).
+    pub claim: Claim,
     /// Mean of the subject's metric over the replicates.
     pub subject_mean: f64,
     /// Mean of the opponent's metric.
@@ -60,16 +65,28 @@ pub struct Comparison {
 /// A claim of the seed paper, its outcome and the numbers behind it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Verdict {
+    /// Short identifier (`claim_1`, …): the forest plot's file is `forest_{id}` and the
+    /// report's anchors use it.
+    pub id: String,
+    /// A short title for the report's first screen and the forest plot (the claim in full when
+    /// empty).
+    pub title: String,
     /// The claim.
     pub claim: String,
     /// Its outcome.
     pub outcome: Outcome,
     /// One paragraph with the deciding numbers (plain text).
     pub evidence: String,
-    /// What the controllers were given, how the experiment was set up (plain text).
+    /// What is particular to this claim's setup: who is compared with whom, and where (plain
+    /// text).
     pub setup: String,
+    /// The scope the claim shares with others drawn from the same population (plain text;
+    /// the report states each distinct scope once, in its Setup section).
+    pub scope: String,
     /// The paired comparisons it rests on.
     pub comparisons: Vec<Comparison>,
+    /// Its forest plot ([`crate::write_forest`]), shown on the report's first screen.
+    pub forest: Option<Figure>,
 }
 
 /// One metric across the replicates of a scenario, per controller (for box plots).

@@ -520,6 +520,29 @@ pub struct Comparison {
     pub matched_effort: Option<MatchedEffort>,
 }
 
+impl Comparison {
+    /// How far the interval is from reproducing the claim, in the metric's unit: for a refuted
+    /// comparison the interval's lower end beyond the margin (`low − margin`), otherwise its
+    /// upper end beyond the claim's threshold (`high − threshold`: negative when reproduced).
+    /// Infinite when failed runs decided or there is no interval.
+    fn distance(&self) -> f64 {
+        match self.interval {
+            Some(i) if self.decided_by == DecidedBy::Errors => {
+                if self.outcome == Outcome::Refuted {
+                    i.low - self.margin
+                } else {
+                    let threshold = match self.claim {
+                        Claim::NotHigher => self.margin,
+                        _ => -self.margin,
+                    };
+                    i.high - threshold
+                }
+            }
+            _ => f64::INFINITY,
+        }
+    }
+}
+
 /// A claim, its outcome and its evidence.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verdict {
@@ -527,14 +550,62 @@ pub struct Verdict {
     /// `claim_1_extension` (wmr's: against every other controller), `claim_2_untrained`,
     /// `claim_2_other_robot`, or `kind_NAME`.
     pub id: String,
+    /// A short title for summaries and figure headings, e.g. `1. NN vs computed torque (the
+    /// paper's claim)`; [`Verdict::claim`] is the claim in full.
+    pub title: String,
     /// The claim.
     pub claim: String,
     /// Outcome.
     pub outcome: Outcome,
     /// The numbers.
     pub evidence: Evidence,
-    /// What the controllers were given and how the experiment was set up.
+    /// What the controllers were given and how the experiment was set up: first what is
+    /// particular to this claim (who is compared with whom, and where), then, from
+    /// [`SCOPE_MARKER`] on, the scope it shares with the other claims of the same study
+    /// ([`Verdict::setup_parts`]).
     pub setup: String,
+}
+
+/// Where a verdict's [`Verdict::setup`] turns from the claim's own comparison to the scope it
+/// shares with the other claims drawn from the same population.
+pub const SCOPE_MARKER: &str = "Scope: ";
+
+impl Verdict {
+    /// The setup split at [`SCOPE_MARKER`]: `(own, shared)`, where `own` says who is compared
+    /// with whom and on what, and `shared` (starting with the marker) is the population's scope,
+    /// the same text for every claim drawn from it. With no marker, `shared` is empty.
+    ///
+    /// ```
+    /// use wmr_sim::experiment::Verdict;
+    /// # let v = |setup: &str| Verdict { id: "x".into(), title: "x".into(), claim: "x".into(), outcome: Default::default(),
+    /// #   evidence: wmr_sim::experiment::Evidence { summary: String::new(), replicates: 0, margin: Default::default(),
+    /// #   confidence: 0.95, confidence_each: 0.95, comparisons: vec![] }, setup: setup.into() };
+    /// assert_eq!(v("`a` against `b`. Scope: 20 replicates.").setup_parts(), ("`a` against `b`.", "Scope: 20 replicates."));
+    /// assert_eq!(v("no scope").setup_parts(), ("no scope", ""));
+    /// ```
+    pub fn setup_parts(&self) -> (&str, &str) {
+        match self.setup.find(SCOPE_MARKER) {
+            Some(k) => (self.setup[..k].trim_end(), self.setup[k..].trim_end()),
+            None => (self.setup.trim_end(), ""),
+        }
+    }
+
+    /// The (at most) two comparisons that decided the outcome, the most telling first:
+    /// - refuted: the refuting comparisons, furthest beyond the margin first;
+    /// - inconclusive: the inconclusive ones, furthest from being reproduced first;
+    /// - reproduced: the comparisons that came closest to not being reproduced.
+    ///
+    /// Comparisons decided by failed runs, or without an interval, count as the furthest.
+    pub fn deciding(&self) -> Vec<&Comparison> {
+        let side = match self.outcome {
+            Outcome::Reproduced | Outcome::Refuted => self.outcome,
+            _ => Outcome::Inconclusive,
+        };
+        let mut cs: Vec<&Comparison> = self.evidence.comparisons.iter().filter(|c| c.outcome == side).collect();
+        cs.sort_by(|a, b| b.distance().total_cmp(&a.distance()));
+        cs.truncate(2);
+        cs
+    }
 }
 
 /// The numbers behind a verdict.
@@ -745,7 +816,7 @@ fn population_setup(studies: &[ScenarioStudy], settings: &StudySettings) -> Stri
     let draws: Vec<String> =
         studies.iter().map(|s| format!("{}: {}", s.scenario.scenario.name, population::describe_draws(&s.sweep))).collect();
     format!(
-        "Scope: {} replicates per scenario (master seed {}), each drawing, independently and uniformly (docs/study.md, \
+        "{SCOPE_MARKER}{} replicates per scenario (master seed {}), each drawing, independently and uniformly (docs/study.md, \
          \"The population\"): {}. The same draws for every controller (paired); fixed: the controllers' nominal model, their \
          gains and the NN's offline weights. The intervals speak of this population of robots, references, starts and \
          disturbances, not of others. Scenarios: {}.",
@@ -840,9 +911,10 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
     } else {
         "No scenario has model error or disturbances, so the claim has nothing to be judged on."
     };
-    for (id, claim, scope, opponents) in [
+    for (id, title, claim, scope, opponents) in [
         (
             "claim_1",
+            "1. NN vs computed torque, under model error and disturbances (the paper's claim)",
             "1. As the paper wrote it: the NN controller deals with unmodelled bounded disturbances and unstructured unmodelled \
              dynamics better than the backstepping computed-torque controller it was compared with (seed Figs. 6–7): its tracking \
              error is lower than computed torque's, by more than the margin, wherever the robot differs from the model or is disturbed",
@@ -851,6 +923,7 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
         ),
         (
             "claim_1_extension",
+            "1 (extension). NN vs every other controller, under model error and disturbances",
             "1 (extension, wmr's, beyond the paper). The NN controller's tracking error is lower than every other controller's of \
              the study (the seed's kinematic + PD and computed torque, computed torque with an identified model, and the trackers \
              of the wider field), by more than the margin, wherever the robot differs from the model or is disturbed",
@@ -870,16 +943,27 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
         let summary = if comps.is_empty() { nothing.to_string() } else { tally(&comps) };
         out.push(Verdict {
             id: id.into(),
+            title: title.into(),
             claim: claim.into(),
             outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
             evidence: evidence(summary, comps, settings, each),
-            setup: format!("{scope} {base_setup} Judged on: {judged_on}. {nn_words}"),
+            setup: format!("{scope} Judged on: {judged_on}. {base_setup} {nn_words}"),
         });
     }
     // Claim 2: NNs that start without the true robot's training against computed torque.
-    for (id, row, words) in [
-        ("claim_2_untrained", "nn_untrained", "an NN without any training (Ŵ = 0)"),
-        ("claim_2_other_robot", "nn_other_robot", "an NN trained offline on the nominal robot (not on the true one)"),
+    for (id, row, words, title) in [
+        (
+            "claim_2_untrained",
+            "nn_untrained",
+            "an NN without any training (Ŵ = 0)",
+            "2. An untrained NN (Ŵ = 0) is no worse than computed torque",
+        ),
+        (
+            "claim_2_other_robot",
+            "nn_other_robot",
+            "an NN trained offline on the nominal robot (not on the true one)",
+            "2. An NN trained on the nominal robot is no worse than computed torque",
+        ),
     ] {
         let pairs: Vec<&ScenarioStudy> = studies.iter().filter(|s| s.arm(row).is_some() && s.arm("computed_torque").is_some()).collect();
         let each = stats::bonferroni(settings.confidence, pairs.len());
@@ -888,6 +972,7 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
         let summary = if comps.is_empty() { format!("No scenario runs both `{row}` and `computed_torque`.") } else { tally(&comps) };
         out.push(Verdict {
             id: id.into(),
+            title: title.into(),
             claim: format!(
                 "2. No knowledge of the system dynamics and parameters is needed: {words} tracks at least as well as computed torque \
                  given the nominal model (its error is not higher by more than the margin), on every scenario"
@@ -914,6 +999,7 @@ pub fn verdicts(studies: &[ScenarioStudy], settings: &StudySettings) -> Vec<Verd
         let summary = if comps.is_empty() { "No scenario runs both.".to_string() } else { tally(&comps) };
         out.push(Verdict {
             id: format!("kind_{name}"),
+            title: format!("{name} is no worse than computed torque"),
             claim: format!("{name} (registered kind `{kind}`) tracks at least as well as computed torque with the nominal model"),
             outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
             evidence: evidence(summary, comps, settings, each),

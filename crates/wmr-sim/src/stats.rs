@@ -41,11 +41,12 @@
 use serde::Serialize;
 
 /// What a comparison asserts about the difference `a − b` of a metric where lower is better.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Claim {
     /// `a` is lower than `b` by more than the margin (superiority).
+    #[default]
     Lower,
     /// `a` is not higher than `b` by more than the margin (non-inferiority).
     NotHigher,

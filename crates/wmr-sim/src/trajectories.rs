@@ -402,12 +402,13 @@ pub fn setup(set: &TrajectorySet, results: &[TrajectoryResult]) -> String {
             format!("kx {}, ky {}, ktheta {}, K4 [{}, {}]", g[0], g[1], g[2], g[3], g[4])
         });
     format!(
-        "Scope: {} trajectories of the set {} ({}), the claim's replicates (paired, one per trajectory), on the robot, model and timing of {} ({robot}; \
+        "{}{} trajectories of the set {} ({}), the claim's replicates (paired, one per trajectory), on the robot, model and timing of {} ({robot}; \
          the same robot on every trajectory, fixed). Each start pose is drawn within ±{} m along, ±{} m across and ±{} rad of the \
          reference's start pose. `computed_torque` runs its fixed gains ({gains}); \
          `computed_torque_tuned` runs the gains `wmr tune` found for that trajectory and start alone (Nelder–Mead on kx, ky, \
          ktheta and K4 in nn_gain_tuning's gain box, for the headline metric, at most 40 runs: {runs} runs in all); \
          `nn_gain_tuning` starts from its entry's initial gains. Compared per reference family, Bonferroni over the families.",
+        crate::experiment::SCOPE_MARKER,
         set.trajectories.len(),
         set.origin,
         fams.join(", "),
@@ -453,9 +454,10 @@ pub fn verdicts(set: &TrajectorySet, results: &[TrajectoryResult], settings: &St
     let each = stats::bonferroni(settings.confidence, families.len());
     let base_setup = setup(set, results);
     let mut out = Vec::new();
-    for (id, opponent, claim, text, scope) in [
+    for (id, title, opponent, claim, text, scope) in [
         (
             "claim_3a",
+            "3a. Online gain tuning beats the fixed default gains",
             "computed_torque",
             Claim::Lower,
             "3a. Online tuning through the NN direct model improves on the fixed default gains: nn_gain_tuning's tracking \
@@ -465,6 +467,7 @@ pub fn verdicts(set: &TrajectorySet, results: &[TrajectoryResult], settings: &St
         ),
         (
             "claim_3b",
+            "3b. Online gain tuning is no worse than gains tuned offline per trajectory",
             "computed_torque_tuned",
             Claim::NotHigher,
             "3b. Online tuning removes the per-trajectory tuning step: nn_gain_tuning's tracking error is not higher than \
@@ -482,6 +485,7 @@ pub fn verdicts(set: &TrajectorySet, results: &[TrajectoryResult], settings: &St
             .collect();
         out.push(Verdict {
             id: id.into(),
+            title: title.into(),
             claim: text.into(),
             outcome: Outcome::all(comps.iter().map(|c| c.outcome)),
             evidence: Evidence {

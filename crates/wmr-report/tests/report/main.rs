@@ -3,6 +3,7 @@
 mod animation;
 mod common;
 mod figures;
+mod forest;
 mod report;
 mod study;
 mod sweep_report;

@@ -56,6 +56,7 @@ fn comparison(opponent: &str, subject_mean: f64, opponent_mean: f64, outcome: Ou
         by_failures: false,
         outcome,
         matched_effort: "holds at 60 N²m²s".into(),
+        ..Default::default()
     }
 }
 
@@ -71,6 +72,7 @@ fn verdicts() -> Vec<Verdict> {
                 comparison("kinematic_pd", 1.9e-7, 2.0e-6, Outcome::Inconclusive),
                 Comparison { subject_completed: 7, by_failures: true, ..comparison("nn_untrained", 0.05, 0.01, Outcome::Refuted) },
             ],
+            ..Default::default()
         },
         Verdict { claim: "NN rejects disturbances".into(), outcome: Outcome::Refuted, evidence: "no".into(), ..Default::default() },
         Verdict { claim: "weights settle".into(), outcome: Outcome::Inconclusive, evidence: "not run".into(), ..Default::default() },
@@ -100,8 +102,15 @@ fn report_has_every_section_and_is_self_contained() {
         "<td class=\"verdict reproduced\">✓ reproduced</td>",
         "<td class=\"verdict refuted\">✗ refuted</td>",
         "<td class=\"verdict inconclusive\">? inconclusive</td>",
-        "<b>Setup.</b>",
+        "<b>Compared.</b>",
         "20 replicates, paired",
+        // The first screen: a tab per claim with its outcome, the setup stated once.
+        "id=\"glance\"",
+        "role=\"tab\" class=\"claim\" id=\"claim-tab-2\"",
+        "<span class=\"verdict inconclusive outcome\">? inconclusive</span>",
+        "What was found: of 3 claims, <b>1 reproduced</b>, <b>1 refuted</b>, <b>1 inconclusive</b>.",
+        "<section id=\"setup\">",
+        "<p>Synthetic data.</p>",
         "<details><summary>3 paired comparisons: 1 reproduced, 1 refuted, 1 inconclusive</summary>",
         // The comparison rows: labels, means, difference, interval, margin, completions, n,
         // outcome, effort.
@@ -235,7 +244,10 @@ fn text_from_scenarios_is_escaped() {
             outcome: Outcome::Inconclusive,
             evidence: "<img src=x onerror=alert(4)>".into(),
             setup: "</details><script>alert(8)</script>".into(),
+            title: "<b onmouseover=alert(9)>".into(),
+            scope: "</section><script>alert(10)</script>".into(),
             comparisons: vec![c],
+            ..Default::default()
         }],
         pareto: pareto(dir.path(), HOSTILE),
         scenarios: vec![sc],
@@ -287,7 +299,7 @@ fn find_chromium() -> Option<PathBuf> {
 
 /// Chromium, or `None` after printing why the test is skipped; panics if it is required
 /// (`WMR_REQUIRE_CHROMIUM=1`) and absent.
-fn chromium_or_skip() -> Option<PathBuf> {
+pub fn chromium_or_skip() -> Option<PathBuf> {
     let found = find_chromium();
     if found.is_none() {
         assert!(
@@ -300,7 +312,7 @@ fn chromium_or_skip() -> Option<PathBuf> {
 }
 
 /// Runs headless Chromium on `url` with `extra` arguments; returns (stdout, stderr).
-fn run_chromium(chromium: &Path, profile: &Path, extra: &[&str], url: &str) -> (String, String) {
+pub fn run_chromium(chromium: &Path, profile: &Path, extra: &[&str], url: &str) -> (String, String) {
     let dir = tempfile::tempdir().unwrap();
     let (out_path, err_path) = (dir.path().join("stdout"), dir.path().join("stderr"));
     let mut child = Command::new(chromium)
@@ -344,7 +356,7 @@ fn run_chromium(chromium: &Path, profile: &Path, extra: &[&str], url: &str) -> (
 }
 
 /// Console messages Chromium logged for our page (`--enable-logging=stderr`).
-fn console_lines(stderr: &str) -> Vec<&str> {
+pub fn console_lines(stderr: &str) -> Vec<&str> {
     stderr.lines().filter(|l| l.contains(":CONSOLE") && l.contains("file://")).collect()
 }
 
@@ -384,15 +396,15 @@ fn chromium_plays_the_report_without_errors() {
     let console = console_lines(&stderr);
     assert!(console.is_empty(), "console messages: {console:#?}");
 
-    // 2. A screenshot: the page (header, verdicts, controls, playback canvas) is drawn. The
-    //    window is tall enough to hold the whole canvas below the verdicts.
+    // 2. A screenshot: the page (header, claims, verdicts, controls, playback canvas) is drawn.
+    //    The window is tall enough to hold the whole canvas below the verdicts.
     let shot = dir.path().join("shot.png");
     let profile = tempfile::tempdir().unwrap();
     let arg = format!("--screenshot={}", shot.display());
-    let (_, stderr) = run_chromium(&chromium, profile.path(), &[&arg, "--window-size=1200,1400"], &url);
+    let (_, stderr) = run_chromium(&chromium, profile.path(), &[&arg, "--window-size=1200,2400"], &url);
     assert!(shot.is_file(), "no screenshot written:\n{stderr}");
     let img = common::decode_png(&shot);
-    assert_eq!((img.width, img.height), (1200, 1400));
+    assert_eq!((img.width, img.height), (1200, 2400));
     let inked = img.count_not([255, 255, 255], 0, 0, img.width, img.height);
     assert!(inked > img.width * img.height / 100, "screenshot nearly blank: {inked} non-white pixels");
     assert!(img.distinct_colours(0, 0, img.width, img.height) > 50);

@@ -77,4 +77,96 @@ fn a_false_claim_is_refuted() {
     // The nominal robot is the true one here, so the NN trained on it is the trained NN.
     assert_eq!(by_id("claim_2_other_robot").outcome, Outcome::Refuted, "{:?}", by_id("claim_2_other_robot").evidence.summary);
     assert!(by_id("claim_2_other_robot").setup.contains("exact model"), "{}", by_id("claim_2_other_robot").setup);
+    // Claims 1 and 2 are drawn from one population: their setups differ in what is compared and
+    // share one scope, which the report states once.
+    let scope = by_id("claim_1").setup_parts().1;
+    assert!(scope.starts_with(experiment::SCOPE_MARKER) && scope.contains("3 replicates per scenario"), "{scope}");
+    for id in ["claim_1_extension", "claim_2_untrained", "claim_2_other_robot"] {
+        let (own, shared) = by_id(id).setup_parts();
+        assert_eq!(shared, scope, "{id}");
+        assert!(!own.is_empty() && !own.contains(experiment::SCOPE_MARKER), "{id}: {own}");
+    }
+    assert_ne!(by_id("claim_1").setup_parts().0, by_id("claim_2_untrained").setup_parts().0);
+    // The refuting comparison decided claim 2 (other robot), and is named as deciding it.
+    let d = by_id("claim_2_other_robot").deciding();
+    assert_eq!(d.len(), 1);
+    assert_eq!((d[0].opponent.as_str(), d[0].outcome), ("computed_torque", Outcome::Refuted));
+    assert!(v.iter().all(|x| !x.title.is_empty() && x.title.len() < x.claim.len()), "short titles");
+}
+
+fn comparison_with(low: f64, high: f64, margin: f64, claim: Claim, outcome: Outcome) -> experiment::Comparison {
+    use wmr_sim::stats::{Completion, DecidedBy, PairedInterval};
+    experiment::Comparison {
+        scenario: format!("[{low}, {high}]"),
+        subject: "a".into(),
+        opponent: "b".into(),
+        claim,
+        metric: "m",
+        interval: Some(PairedInterval {
+            n: 5,
+            mean_a: 0.0,
+            mean_b: 0.0,
+            diff: 0.5 * (low + high),
+            std_diff: 1.0,
+            low,
+            high,
+            confidence: 0.95,
+            a_lower: 0,
+        }),
+        margin,
+        completion: Completion::default(),
+        decided_by: DecidedBy::Errors,
+        outcome,
+        matched_effort: None,
+    }
+}
+
+fn verdict_of(outcome: Outcome, comparisons: Vec<experiment::Comparison>) -> experiment::Verdict {
+    experiment::Verdict {
+        id: "v".into(),
+        title: "v".into(),
+        claim: "v".into(),
+        outcome,
+        evidence: experiment::Evidence {
+            summary: String::new(),
+            replicates: 5,
+            margin: Default::default(),
+            confidence: 0.95,
+            confidence_each: 0.95,
+            comparisons,
+        },
+        setup: String::new(),
+    }
+}
+
+/// `Verdict::deciding`: the comparison closest to failing for a reproduced claim, the clearest
+/// refutations for a refuted one, the furthest from reproduced for an inconclusive one.
+#[test]
+fn deciding_comparisons_are_the_closest_or_the_clearest() {
+    use Outcome::*;
+    let c = comparison_with;
+    let names = |v: &experiment::Verdict| v.deciding().iter().map(|c| c.scenario.clone()).collect::<Vec<_>>();
+    // Reproduced (lower): the one whose upper end is nearest −margin.
+    let v = verdict_of(Reproduced, vec![c(-5.0, -3.0, 1.0, Claim::Lower, Reproduced), c(-2.5, -1.2, 1.0, Claim::Lower, Reproduced)]);
+    assert_eq!(names(&v), ["[-2.5, -1.2]", "[-5, -3]"]);
+    // Not higher: the threshold is +margin, so an interval ending at 0.9 is the closest.
+    let v = verdict_of(Reproduced, vec![c(-3.0, -2.0, 1.0, Claim::NotHigher, Reproduced), c(-1.0, 0.9, 1.0, Claim::NotHigher, Reproduced)]);
+    assert_eq!(names(&v)[0], "[-1, 0.9]");
+    // Refuted: only the refuting ones, the one furthest beyond the margin first, two at most.
+    let v = verdict_of(
+        Refuted,
+        vec![
+            c(-5.0, -3.0, 1.0, Claim::Lower, Reproduced),
+            c(1.5, 2.0, 1.0, Claim::Lower, Refuted),
+            c(4.0, 5.0, 1.0, Claim::Lower, Refuted),
+            c(1.1, 3.0, 1.0, Claim::Lower, Refuted),
+        ],
+    );
+    assert_eq!(names(&v), ["[4, 5]", "[1.5, 2]"]);
+    // Inconclusive: the inconclusive ones; one decided by failed runs counts as the furthest.
+    let mut failed = c(-9.0, -8.0, 1.0, Claim::Lower, Inconclusive);
+    failed.decided_by = wmr_sim::stats::DecidedBy::Failures;
+    let v =
+        verdict_of(Inconclusive, vec![c(-1.5, 0.5, 1.0, Claim::Lower, Inconclusive), failed, c(-5.0, -3.0, 1.0, Claim::Lower, Reproduced)]);
+    assert_eq!(names(&v), ["[-9, -8]", "[-1.5, 0.5]"]);
 }
