@@ -217,6 +217,7 @@ def compare(
     extra_rows: bool = True,
     failure_share: float = 0.05,
     trajectories: Optional[StrPath] = None,
+    envelope: Optional[StrPath] = None,
     figures: bool = True,
     logs: str = "decimated",
     cache: StrPath = ".wmr-cache",

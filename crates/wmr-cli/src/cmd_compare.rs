@@ -55,6 +55,10 @@ pub struct Args {
     /// Skip figures and the HTML report (CSV and metrics only).
     #[arg(long)]
     no_figures: bool,
+    /// An earlier `wmr envelope` output folder: its claim × variant outcomes go into the
+    /// report, one click from the first screen (docs/envelope.md).
+    #[arg(long, value_name = "DIR")]
+    envelope: Option<PathBuf>,
     /// Replicates per scenario (at least 2): each draws its true robot's unmodelled parts, the
     /// reference's size and speed, the start pose, the disturbance times and sizes and the
     /// noise seed (docs/study.md, "The population").
@@ -137,6 +141,8 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     if !(0.0..1.0).contains(&a.failure_share) {
         return Err(format!("--failure-share {}: expected a share in [0, 1) of the replicates", a.failure_share).into());
     }
+    // Read before the study runs, so a wrong folder fails at once.
+    let envelope = a.envelope.as_deref().map(read_envelope).transpose().map_err(|e| format!("--envelope: {e}"))?;
     let settings = StudySettings {
         replicates: a.replicates,
         seed: a.seed,
@@ -287,7 +293,7 @@ pub fn main(a: Args, registry: &Registry) -> Result<Outcome, CliError> {
     }
     if !a.no_figures {
         let fig_dir = out_dir.subdir("figures")?;
-        write_report(&root, &fig_dir, &results, &studies, &verdicts, &settings, &notes)?;
+        write_report(&root, &fig_dir, &results, &studies, &verdicts, &settings, PageExtras { notes: &notes, envelope })?;
     }
     results
         .iter()
@@ -608,8 +614,9 @@ fn write_report(
     studies: &[ScenarioStudy],
     verdicts: &[experiment::Verdict],
     settings: &StudySettings,
-    notes: &[String],
+    extras: PageExtras,
 ) -> Result<(), CliError> {
+    let PageExtras { notes, envelope } = extras;
     let mut scenarios = Vec::new();
     let mut panels = Vec::new();
     for (res, st) in results.iter().zip(studies) {
@@ -760,10 +767,63 @@ fn write_report(
     }
     let all: Vec<&report::Verdict> = report_verdicts.iter().collect();
     report::write_forest(fig_dir, "forest", &all, &options)?;
-    let rep =
-        report::Report { title: title(results), summary: summary(studies, settings, notes), verdicts: report_verdicts, scenarios, pareto };
+    let rep = report::Report {
+        title: title(results),
+        summary: summary(studies, settings, notes),
+        verdicts: report_verdicts,
+        scenarios,
+        pareto,
+        envelope,
+    };
     report::write_report(&out.join("report.html"), &rep)?;
     Ok(())
+}
+
+/// What the report shows besides the study: the notes for its setup, the envelope when given.
+struct PageExtras<'a> {
+    notes: &'a [String],
+    envelope: Option<report::Envelope>,
+}
+
+/// An earlier `wmr envelope` output folder for the report: the outcomes of `envelope.json`'s
+/// rows (`variant`, `claim`, `outcome`), and its grid figure when there is one.
+fn read_envelope(dir: &Path) -> Result<report::Envelope, CliError> {
+    let file = dir.join("envelope.json");
+    let json = crate::cmd_tables::read_json(&file)?;
+    let bad = |what: &str| -> CliError { format!("{}: {what} (expected what wmr envelope writes)", file.display()).into() };
+    let rows = json.get("rows").and_then(serde_json::Value::as_array).ok_or_else(|| bad("no `rows` list"))?;
+    let text = |r: &serde_json::Value, k: &str| r.get(k).and_then(serde_json::Value::as_str).map(str::to_string);
+    let mut variants: Vec<String> = Vec::new();
+    let mut cells: Vec<(String, String, stats::Outcome)> = Vec::new();
+    for (k, r) in rows.iter().enumerate() {
+        let (Some(variant), Some(claim), Some(outcome)) = (text(r, "variant"), text(r, "claim"), text(r, "outcome")) else {
+            return Err(bad(&format!("row {k} lacks `variant`, `claim` or `outcome`")));
+        };
+        let outcome = match outcome.as_str() {
+            "reproduced" => stats::Outcome::Reproduced,
+            "refuted" => stats::Outcome::Refuted,
+            "inconclusive" => stats::Outcome::Inconclusive,
+            other => return Err(bad(&format!("row {k}: outcome {other:?}, not reproduced, refuted or inconclusive"))),
+        };
+        if !variants.contains(&variant) {
+            variants.push(variant.clone());
+        }
+        cells.push((claim, variant, outcome));
+    }
+    let mut claims: Vec<(String, Vec<Option<stats::Outcome>>)> = Vec::new();
+    for (claim, _, _) in &cells {
+        if !claims.iter().any(|(c, _)| c == claim) {
+            let outcomes = variants.iter().map(|v| cells.iter().find(|(c, w, _)| c == claim && w == v).map(|x| x.2)).collect();
+            claims.push((claim.clone(), outcomes));
+        }
+    }
+    let n = |k: &str| json.get("settings").and_then(|s| s.get(k)).and_then(serde_json::Value::as_u64);
+    let run = match (n("replicates"), n("seed")) {
+        (Some(r), Some(s)) => format!(" ({r} replicates, seed {s})"),
+        _ => String::new(),
+    };
+    let grid = dir.join("figures").join("envelope.svg");
+    Ok(report::Envelope { source: format!("{}{run}", dir.display()), variants, claims, grid_svg: grid.is_file().then_some(grid) })
 }
 
 /// The short summary `wmr compare` ends with: per claim its outcome, its short title and the

@@ -77,7 +77,7 @@ fn names(blocks: &[(String, String)]) -> String {
     blocks.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
 }
 
-fn read_json(path: &Path) -> Result<Value, CliError> {
+pub(crate) fn read_json(path: &Path) -> Result<Value, CliError> {
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read ({e}); is it an output folder of wmr?", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: not the JSON wmr writes ({e})", path.display()).into())

@@ -216,12 +216,14 @@ impl Study {
 /// exceed the other's to decide a comparison (docs/study.md, "Failed runs count").
 /// `trajectories`: claim 3's trajectory set (a file or the built-in `"trajectories"`), which
 /// runs by default only when no scenarios are given (docs/study.md, "Claim 3").
+/// `envelope`: an earlier `wmr envelope` output folder whose outcomes go into report.html
+/// (docs/envelope.md, "In the study's report").
 /// `out`: the output folder (must be absent or empty unless `force`); None: a temporary folder,
 /// removed with the returned `wmr.Study`. `logs`: per-run CSVs under runs/ (`"decimated"`,
 /// `"full"` or `"none"`). Runs without the GIL, on every core (RAYON_NUM_THREADS).
 #[pyfunction]
 #[pyo3(signature = (scenarios = None, out = None, *, replicates = 20, seed = 1, sweep_replicates = 3, extra_rows = true,
-    failure_share = wmr_sim::stats::FAILURE_SHARE, trajectories = None, figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
+    failure_share = wmr_sim::stats::FAILURE_SHARE, trajectories = None, envelope = None, figures = true, logs = "decimated", cache = PathBuf::from(".wmr-cache"), retrain = false, force = false,
     allow_long = false, allow_large_logs = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn compare(
@@ -234,6 +236,7 @@ pub fn compare(
     extra_rows: bool,
     failure_share: f64,
     trajectories: Option<PathBuf>,
+    envelope: Option<PathBuf>,
     figures: bool,
     logs: &str,
     cache: PathBuf,
@@ -255,6 +258,7 @@ pub fn compare(
     opt(&mut args, "--failure-share", Some(failure_share));
     opt(&mut args, "--logs", Some(logs));
     opt(&mut args, "--trajectories", trajectories.as_ref().map(|p| p.display()));
+    opt(&mut args, "--envelope", envelope.as_ref().map(|p| p.display()));
     flag(&mut args, "--no-extra-rows", !extra_rows);
     flag(&mut args, "--no-figures", !figures);
     flag(&mut args, "--retrain", retrain);

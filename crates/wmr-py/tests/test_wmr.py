@@ -253,3 +253,11 @@ def test_the_stubs_describe_the_module():
             attrs = {t.target.id for t in stub.body if isinstance(t, ast.AnnAssign)}
             have = {m for m in dir(obj) if not m.startswith("_")} - set(dir(BaseException))
             assert have <= methods | attrs, (name, have - methods - attrs)
+
+
+def test_compare_envelope_of_a_wrong_folder_names_the_file(tmp_path):
+    # The envelope is read before the study runs: the error names the file it needed.
+    with pytest.raises(Exception, match="envelope.json"):
+        wmr.compare(["line"], envelope=tmp_path / "nowhere", replicates=2, sweep_replicates=0, logs="none")
+    study = wmr.compare(["line"], replicates=2, sweep_replicates=0, figures=False, logs="none")
+    assert study.verdicts and all(v["title"] for v in study.verdicts)

@@ -243,6 +243,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             budget: budget_table,
             ..Default::default()
         }],
+        envelope: None,
     };
     // The forest plot of each verdict with comparisons: the report's first screen.
     let mut report = report;

@@ -46,6 +46,25 @@ pub struct Report<'a> {
     pub pareto: Option<Figure>,
     /// One section per scenario.
     pub scenarios: Vec<ScenarioReport<'a>>,
+    /// The robustness envelope of an earlier `wmr envelope` run, when given: its outcome counts
+    /// go on the first screen, its grid into a section one click from it.
+    pub envelope: Option<Envelope>,
+}
+
+/// The robustness envelope (`wmr envelope`): each claim's outcome under each variant of the
+/// study scenarios.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Envelope {
+    /// Where it was read from and how it was run (plain text), e.g. `wmr-envelope (20
+    /// replicates, seed 1)`.
+    pub source: String,
+    /// The variants' names, in order.
+    pub variants: Vec<String>,
+    /// Per claim id ([`Verdict::id`]): its outcome under each variant, in the order of
+    /// `variants` (`None` where it was not judged).
+    pub claims: Vec<(String, Vec<Option<Outcome>>)>,
+    /// The claim × variant grid's SVG file, embedded when given.
+    pub grid_svg: Option<std::path::PathBuf>,
 }
 
 /// One scenario's section.
@@ -152,8 +171,11 @@ pub fn render_report(report: &Report, report_dir: Option<&Path>) -> Result<Strin
     lede(&mut h, &report.verdicts);
     contents(&mut h, report);
     h.push_str("</header>\n<main>\n");
-    glance(&mut h, &report.verdicts, report_dir)?;
+    glance(&mut h, &report.verdicts, report.envelope.as_ref(), report_dir)?;
     verdicts(&mut h, &report.verdicts);
+    if let Some(e) = &report.envelope {
+        envelope_section(&mut h, e, &report.verdicts)?;
+    }
     setup_section(&mut h, report);
     if let Some(f) = &report.pareto {
         h.push_str(
@@ -225,7 +247,7 @@ fn lede(h: &mut String, verdicts: &[Verdict]) {
 
 /// The first screen: each claim with its outcome (a tab), and the selected claim's forest plot.
 /// Without scripts (and in print) every forest plot is shown, one under the other.
-fn glance(h: &mut String, verdicts: &[Verdict], report_dir: Option<&Path>) -> Result<(), ReportError> {
+fn glance(h: &mut String, verdicts: &[Verdict], envelope: Option<&Envelope>, report_dir: Option<&Path>) -> Result<(), ReportError> {
     if verdicts.is_empty() {
         return Ok(());
     }
@@ -237,28 +259,45 @@ fn glance(h: &mut String, verdicts: &[Verdict], report_dir: Option<&Path>) -> Re
         let title = if v.title.is_empty() { &v.claim } else { &v.title };
         let count = |o: Outcome| v.comparisons.iter().filter(|c| c.outcome == o).count();
         let (pairs, replicates): (usize, usize) = v.comparisons.iter().fold((0, 0), |(a, b), c| (a + c.n, b + c.replicates));
-        let runs = if replicates == 0 {
-            String::new()
-        } else if pairs == replicates {
-            format!(" · all {replicates} replicate pairs completed")
-        } else {
-            format!(" · {pairs} of {replicates} replicate pairs completed")
-        };
+        let mut runs = if replicates == 0 { String::new() } else { format!(" · {pairs}/{replicates} pairs completed") };
+        if let Some(e) = envelope {
+            match e.claims.iter().find(|(id, _)| *id == v.id) {
+                Some((_, outcomes)) => {
+                    let judged = outcomes.iter().flatten().count();
+                    let same = outcomes.iter().flatten().filter(|o| **o == v.outcome).count();
+                    let _ = write!(runs, " · envelope: {same}/{judged} variants agree");
+                }
+                None => runs.push_str(" · not in the envelope"),
+            }
+        }
         let _ = writeln!(
             h,
             "<button type=\"button\" role=\"tab\" class=\"claim\" id=\"claim-tab-{k}\" aria-controls=\"forest-{k}\" \
              aria-selected=\"{}\" tabindex=\"{}\"><span class=\"verdict {class} outcome\">{text}</span> \
-             <span class=\"claim-title\">{}</span><span class=\"claim-meta\">{} comparison{}: {} reproduced, {} refuted, \
-             {} inconclusive{runs}</span></button>",
+             <span class=\"claim-title\">{}</span><span class=\"claim-meta\">{} reproduced, {} refuted, {} inconclusive \
+             of {}{runs}</span></button>",
             k == 0,
             if k == 0 { 0 } else { -1 },
             esc(title),
-            v.comparisons.len(),
-            if v.comparisons.len() == 1 { "" } else { "s" },
             count(Outcome::Reproduced),
             count(Outcome::Refuted),
             count(Outcome::Inconclusive),
+            v.comparisons.len(),
         );
+    }
+    match envelope {
+        Some(e) => {
+            let _ = writeln!(
+                h,
+                "<p class=\"claim-meta\">Robustness: <a href=\"#envelope\">the envelope</a> reruns the claims under {} variants of \
+                 the study scenarios.</p>",
+                e.variants.len()
+            );
+        }
+        None => h.push_str(
+            "<p class=\"claim-meta\">Robustness: not in this report. <code>wmr envelope</code> reruns the claims under variants of \
+             the study scenarios; <code>wmr compare --envelope DIR</code> puts its outcomes here (docs/envelope.md).</p>\n",
+        ),
     }
     h.push_str("</div>\n<div class=\"forests\">\n");
     for (k, v) in verdicts.iter().enumerate() {
@@ -290,6 +329,44 @@ fn glance(h: &mut String, verdicts: &[Verdict], report_dir: Option<&Path>) -> Re
     Ok(())
 }
 
+/// The envelope: a claim × variant table of outcomes, and the grid figure when given.
+fn envelope_section(h: &mut String, e: &Envelope, verdicts: &[Verdict]) -> Result<(), ReportError> {
+    let _ = writeln!(
+        h,
+        "<section id=\"envelope\">\n<h2>Robustness envelope</h2>\n<p class=\"muted\">Each claim's outcome when the whole study \
+         is rerun on a variant of the study scenarios (<code>wmr envelope</code>, docs/envelope.md), from {}.</p>",
+        esc(&e.source)
+    );
+    h.push_str("<div class=\"scroll\"><table class=\"envelope\">\n<thead><tr><th>Claim</th>");
+    for v in &e.variants {
+        let _ = write!(h, "<th>{}</th>", esc(v));
+    }
+    h.push_str("</tr></thead>\n<tbody>\n");
+    for (id, outcomes) in &e.claims {
+        let name = verdicts.iter().find(|v| v.id == *id).map_or(id.as_str(), |v| if v.title.is_empty() { &v.claim } else { &v.title });
+        let _ = write!(h, "<tr><td>{}</td>", esc(name));
+        for o in outcomes {
+            match o {
+                Some(o) => {
+                    let (class, text) = outcome_cell(*o);
+                    let _ = write!(h, "<td class=\"verdict {class}\">{text}</td>");
+                }
+                None => h.push_str("<td class=\"muted\">–</td>"),
+            }
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</tbody>\n</table></div>\n");
+    if let Some(svg) = &e.grid_svg {
+        let bytes = fs::read(svg).map_err(|source| ReportError::ReadFigure { path: svg.clone(), source })?;
+        h.push_str("<figure id=\"fig-envelope\"><img loading=\"lazy\" alt=\"The robustness envelope: claims × variants\" src=\"data:image/svg+xml;base64,");
+        base64(h, &bytes);
+        h.push_str("\"></figure>\n");
+    }
+    h.push_str("</section>\n");
+    Ok(())
+}
+
 /// The setup, once: the report's summary, then each distinct scope the verdicts share, naming
 /// the claims it applies to.
 fn setup_section(h: &mut String, report: &Report) {
@@ -314,7 +391,11 @@ fn setup_section(h: &mut String, report: &Report) {
 }
 
 fn contents(h: &mut String, report: &Report) {
-    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n<li><a href=\"#setup\">Setup</a></li>\n");
+    h.push_str("<nav><ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n");
+    if report.envelope.is_some() {
+        h.push_str("<li><a href=\"#envelope\">Robustness envelope</a></li>\n");
+    }
+    h.push_str("<li><a href=\"#setup\">Setup</a></li>\n");
     if report.pareto.is_some() {
         h.push_str("<li><a href=\"#pareto\">Accuracy against effort</a></li>\n");
     }

@@ -74,7 +74,7 @@ use std::path::{Path, PathBuf};
 
 pub use figures::{write_figures, write_figures_with, Figure, FigureKind, FigureOptions, MAX_POINTS_PER_SERIES};
 pub use forest::{outcome_colour, write_forest, ForestOptions};
-pub use html::{render_report, write_report, Difference, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
+pub use html::{render_report, write_report, Difference, Envelope, Report, RunStatus, ScenarioReport, StatusLevel, Table, PLAYBACK_HZ};
 pub use plot::format_number;
 pub use study::{
     pareto_optimal, write_boxplots, write_pareto, BoxStats, Claim, Comparison, Front, MetricSamples, Outcome, ParetoPanel, ParetoPoint,

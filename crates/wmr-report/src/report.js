@@ -35,6 +35,13 @@
     });
   });
   if (tabs.length) select(0, false);
+  /* A link to a verdict also opens its comparisons, so they are one click from the first screen. */
+  document.addEventListener('click', function (ev) {
+    var a = ev.target && ev.target.closest ? ev.target.closest('a[href^="#verdict-"]') : null;
+    var row = a ? document.getElementById(a.getAttribute('href').slice(1)) : null;
+    var d = row && row.nextElementSibling ? row.nextElementSibling.querySelector('details') : null;
+    if (d) d.open = true;
+  });
 
   function layout() {
     var vw = window.innerWidth, vh = window.innerHeight;
@@ -73,19 +80,34 @@
       tabsOk = tabs[1].getAttribute('aria-selected') === 'true' && p1 && !p1.hidden && p0 && p0.hidden && document.activeElement === tabs[1];
       select(0, false);
     }
-    return { vw: vw, vh: vh, scrollWidth: document.documentElement.scrollWidth, forests: forests, claims: claims, wide: wide,
+    var link = document.querySelector('figure.forest a[href^="#verdict-"]');
+    var opened = null;
+    if (link) {
+      var row = document.getElementById(link.getAttribute('href').slice(1));
+      var d = row && row.nextElementSibling ? row.nextElementSibling.querySelector('details') : null;
+      if (d) {
+        link.click();
+        opened = d.open;
+        d.open = false;
+        window.scrollTo(0, 0);
+      }
+    }
+    return { vw: vw, vh: vh, evidence_opens: opened, scrollWidth: document.documentElement.scrollWidth, forests: forests, claims: claims, wide: wide,
       tabs: tabsOk, errors: (window.__wmrErrors || []).slice() };
   }
   if (location.hash === '#layout') {
     window.addEventListener('load', function () {
-      window.requestAnimationFrame(function () {
+      /* A timer, not requestAnimationFrame: a headless browser need not paint a frame (an
+       * <iframe>'s) before it dumps the DOM, but it runs due timers. getBoundingClientRect lays
+       * the page out itself. */
+      window.setTimeout(function () {
         var out = document.getElementById('selftest');
         if (!out) return;
         out.textContent = JSON.stringify(layout());
         out.setAttribute('data-result', 'layout');
         /* Inside a frame (a narrow test viewport), also to the page around it. */
         if (window.parent !== window) window.parent.postMessage({ wmrLayout: out.textContent }, '*');
-      });
+      }, 0);
     });
   }
 })();

@@ -213,4 +213,32 @@ fn tables_regenerate_and_check_the_marked_blocks_of_a_document() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2));
     assert!(err.contains("nowhere") && err.contains("verdicts.json") && err.contains("output folder of wmr"), "{err}");
+    // The envelope in the report: its outcome counts on the first screen, its grid one click away.
+    let with_figures: Vec<&str> = common.iter().copied().filter(|a| *a != "--no-figures").collect();
+    let o = wmr(&[&["compare", "--out", "cmp2", "--logs", "none", "--envelope", "env"][..], &with_figures[..]].concat(), &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = read(&dir.join("cmp2/report.html"));
+    for needle in ["<section id=\"envelope\">", "<th>exact_model</th>", "variants agree", "(2 replicates, seed 1)"] {
+        assert!(html.contains(needle), "{needle} not in the report");
+    }
+    // The envelope changes the report only.
+    assert!(read(&dir.join("cmp2/verdicts.json")) == read(&dir.join("cmp/verdicts.json")), "--envelope changed the verdicts");
+}
+
+/// `wmr compare --envelope` on a folder that is not an envelope's output fails before the study
+/// runs, naming the file.
+#[test]
+fn compare_envelope_of_a_wrong_folder_is_a_clear_error() {
+    let dir = tmpdir("envelope-wrong");
+    let o = wmr(&["compare", "--envelope", "nowhere", "--out", "cmp", "-q"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--envelope") && err.contains("nowhere/envelope.json") && err.contains("output folder of wmr"), "{err}");
+    assert!(!dir.join("cmp").exists(), "a failed compare left an output folder");
+    std::fs::create_dir_all(dir.join("bad")).unwrap();
+    std::fs::write(dir.join("bad/envelope.json"), r#"{"rows": [{"variant": "v", "claim": "claim_1", "outcome": "maybe"}]}"#).unwrap();
+    let o = wmr(&["compare", "--envelope", "bad", "--out", "cmp", "-q"], &dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("bad/envelope.json") && err.contains("\"maybe\"") && err.contains("reproduced, refuted or inconclusive"), "{err}");
 }

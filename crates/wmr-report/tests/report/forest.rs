@@ -321,28 +321,26 @@ fn write_synthetic_report(dir: &Path, runs: &[(&'static str, Vec<LogRow>)]) -> P
     path
 }
 
-/// The page's `#layout` record in a viewport of `w`×`h`: the browser window itself from 500 px
-/// on, below that (headless Chromium's windows are at least 500 px wide) an `<iframe>` of that
-/// size in a wrapper page, to which the report posts its record.
+/// The page's `#layout` record in a viewport of exactly `w`×`h`: the report in an `<iframe>` of
+/// that size inside a larger window of a wrapper page, to which the report posts its record
+/// (a headless window's own viewport is smaller than `--window-size` by an amount that varies,
+/// and is at least 500 px wide).
 fn layout(chromium: &Path, page: &Path, w: u32, h: u32) -> serde_json::Value {
     let profile = tempfile::tempdir().unwrap();
-    let (size, url) = if w >= 500 {
-        (format!("--window-size={w},{h}"), format!("file://{}#layout", page.display()))
-    } else {
-        let wrapper = page.with_file_name("narrow.html");
-        let name = page.file_name().unwrap().to_str().unwrap();
-        std::fs::write(
-            &wrapper,
-            format!(
-                "<!DOCTYPE html><html><head><meta charset=\"utf-8\"></head><body style=\"margin:0\">\
-                 <iframe src=\"{name}#layout\" style=\"width:{w}px;height:{h}px;border:0\"></iframe><pre id=\"selftest\"></pre>\
-                 <script>addEventListener('message', function (e) {{ if (e.data && e.data.wmrLayout) \
-                 document.getElementById('selftest').textContent = e.data.wmrLayout; }});</script></body></html>"
-            ),
-        )
-        .unwrap();
-        (format!("--window-size={},{}", w + 600, h + 200), format!("file://{}", wrapper.display()))
-    };
+    let wrapper = page.with_file_name(format!("frame_{w}x{h}.html"));
+    let name = page.file_name().unwrap().to_str().unwrap();
+    std::fs::write(
+        &wrapper,
+        format!(
+            "<!DOCTYPE html><html><head><meta charset=\"utf-8\"></head><body style=\"margin:0\">\
+             <iframe src=\"{name}#layout\" style=\"display:block;width:{w}px;height:{h}px;border:0\"></iframe><pre id=\"selftest\"></pre>\
+             <script>addEventListener('message', function (e) {{ if (e.data && e.data.wmrLayout) \
+             document.getElementById('selftest').textContent = e.data.wmrLayout; }});</script></body></html>"
+        ),
+    )
+    .unwrap();
+    let size = format!("--window-size={},{}", w + 600, h + 400);
+    let url = format!("file://{}", wrapper.display());
     let (dom, stderr) = run_chromium(chromium, profile.path(), &["--dump-dom", &size], &url);
     let start = dom.find("id=\"selftest\"").expect("no #selftest in the dumped DOM");
     let body = &dom[start..];
@@ -363,7 +361,7 @@ fn inside(b: &serde_json::Value, vw: f64, vh: f64) -> bool {
 fn first_screen_problems(l: &serde_json::Value, claims: usize) -> Vec<String> {
     let mut p = Vec::new();
     let (vw, vh) = (l["vw"].as_f64().unwrap(), l["vh"].as_f64().unwrap());
-    if vw != 1280.0 || !(600.0..=800.0).contains(&vh) {
+    if (vw, vh) != (1280.0, 800.0) {
         p.push(format!("viewport {vw}×{vh}, not 1280×800"));
     }
     let forests = l["forests"].as_array().unwrap();
@@ -391,6 +389,9 @@ fn first_screen_problems(l: &serde_json::Value, claims: usize) -> Vec<String> {
         if !inside(c, vw, vh) {
             p.push(format!("claim {}'s outcome outside the first viewport: {c}", c["id"]));
         }
+    }
+    if l["evidence_opens"] == false {
+        p.push("the forest plot's evidence link did not open the claim's comparisons".into());
     }
     if claims > 1 && l["tabs"] != true {
         p.push("ArrowDown on the first claim did not show the second claim's forest plot".into());

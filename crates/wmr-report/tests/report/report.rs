@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use wmr_report::style;
 use wmr_report::{
-    render_report, write_boxplots, write_figures, write_pareto, write_report, Comparison, Difference, Front, LogRow, MetricSamples,
-    Outcome, ParetoPanel, ParetoPoint, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
+    render_report, write_boxplots, write_figures, write_pareto, write_report, Comparison, Difference, Envelope, Front, LogRow,
+    MetricSamples, Outcome, ParetoPanel, ParetoPoint, Report, RunStatus, ScenarioReport, Series, StatusLevel, Table, Verdict,
 };
 
 const HOSTILE: &str = "<script>alert(1)</script>";
@@ -63,6 +63,7 @@ fn comparison(opponent: &str, subject_mean: f64, opponent_mean: f64, outcome: Ou
 fn verdicts() -> Vec<Verdict> {
     vec![
         Verdict {
+            id: "claim_a".into(),
             claim: "NN tracks better than backstepping".into(),
             outcome: Outcome::Reproduced,
             evidence: "RMS e_y 0.01 vs 0.02 m".into(),
@@ -91,6 +92,12 @@ fn report_has_every_section_and_is_self_contained() {
         verdicts: verdicts(),
         pareto: pareto(dir.path(), "circle"),
         scenarios: vec![first, scenario("circle_2", dir.path(), &runs)],
+        envelope: Some(Envelope {
+            source: "wmr-envelope (20 replicates, seed 1)".into(),
+            variants: vec!["default".into(), "exact_model".into()],
+            claims: vec![("claim_a".into(), vec![Some(Outcome::Reproduced), Some(Outcome::Refuted)])],
+            grid_svg: None,
+        }),
     };
     let path = dir.path().join("report.html");
     write_report(&path, &report).unwrap();
@@ -111,6 +118,13 @@ fn report_has_every_section_and_is_self_contained() {
         "What was found: of 3 claims, <b>1 reproduced</b>, <b>1 refuted</b>, <b>1 inconclusive</b>.",
         "<section id=\"setup\">",
         "<p>Synthetic data.</p>",
+        // The envelope: counts on the first screen, the grid one click away.
+        "envelope: 1/2 variants agree",
+        "not in the envelope",
+        "<a href=\"#envelope\">the envelope</a>",
+        "<section id=\"envelope\">",
+        "<th>exact_model</th>",
+        "from wmr-envelope (20 replicates, seed 1).",
         "<details><summary>3 paired comparisons: 1 reproduced, 1 refuted, 1 inconclusive</summary>",
         // The comparison rows: labels, means, difference, interval, margin, completions, n,
         // outcome, effort.
@@ -251,6 +265,12 @@ fn text_from_scenarios_is_escaped() {
         }],
         pareto: pareto(dir.path(), HOSTILE),
         scenarios: vec![sc],
+        envelope: Some(Envelope {
+            source: HOSTILE.into(),
+            variants: vec![HOSTILE.into()],
+            claims: vec![(HOSTILE.into(), vec![None])],
+            grid_svg: None,
+        }),
     };
     let html = render_report(&report, Some(dir.path())).unwrap();
     assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
