@@ -51,13 +51,13 @@ pub fn write_forest(dir: &Path, stem: &str, verdicts: &[&Verdict], options: &For
     let Some(spec) = ForestSpec::new(verdicts, options) else { return Ok(None) };
     fs::create_dir_all(dir).map_err(|source| ReportError::CreateDir { path: dir.to_path_buf(), source })?;
     let (svg, png) = write_pair(dir, &wmr_sim::io::sanitize(stem), &spec)?;
-    let mut series: Vec<String> = Vec::new();
-    for c in verdicts.iter().flat_map(|v| &v.comparisons) {
-        if !series.contains(&c.subject) {
-            series.push(c.subject.clone());
-        }
-    }
-    Ok(Some(Figure { kind: FigureKind::Forest, svg, png, title: spec.title.clone(), series, notes: spec.notes.clone() }))
+    Ok(Some(Figure { kind: FigureKind::Forest, svg, png, title: spec.title, series: spec.subjects, notes: spec.notes }))
+}
+
+/// The opponent of every comparison of `v`, when they all have the same one.
+fn single_opponent(v: &Verdict) -> Option<&str> {
+    let first = &v.comparisons.first()?.opponent;
+    v.comparisons.iter().all(|c| c.opponent == *first).then_some(first.as_str())
 }
 
 /// The colour of an outcome on a forest plot and in the report (Okabe–Ito: bluish green,
@@ -68,15 +68,6 @@ pub fn outcome_colour(o: Outcome) -> Rgb {
         Outcome::Reproduced => Rgb(0x00, 0x9e, 0x73),
         Outcome::Refuted => Rgb(0xd5, 0x5e, 0x00),
         _ => Rgb(0x00, 0x72, 0xb2),
-    }
-}
-
-/// The word for an outcome on a forest plot.
-fn outcome_word(o: Outcome) -> &'static str {
-    match o {
-        Outcome::Reproduced => "reproduced",
-        Outcome::Refuted => "refuted",
-        _ => "inconclusive",
     }
 }
 
@@ -116,6 +107,8 @@ struct Drawn {
 
 struct ForestSpec {
     title: String,
+    /// The verdicts' subjects, in order of first appearance.
+    subjects: Vec<String>,
     /// The second title line of a one-verdict plot: who against whom, and the outcome.
     subtitle: Option<(String, Outcome)>,
     x_desc: String,
@@ -133,16 +126,13 @@ impl ForestSpec {
         if verdicts.is_empty() {
             return None;
         }
-        let heading = |v: &Verdict| {
-            let t = if v.title.is_empty() { &v.claim } else { &v.title };
-            printable(t, 90)
-        };
+        let heading = |v: &Verdict| printable(v.heading(), 90);
         let mut lines = Vec::new();
         for v in &verdicts {
             if verdicts.len() > 1 {
                 lines.push(Line::Claim { text: heading(v), outcome: v.outcome });
             }
-            let one_opponent = v.comparisons.iter().all(|c| c.opponent == v.comparisons[0].opponent);
+            let one_opponent = single_opponent(v).is_some();
             let mut scenario: Option<&str> = None;
             for c in &v.comparisons {
                 let label = if one_opponent {
@@ -157,30 +147,23 @@ impl ForestSpec {
                 lines.push(Line::Row(Box::new(Row { group: v.id.clone(), label, c: c.clone() })));
             }
         }
-        let subjects: Vec<&str> = {
-            let mut s: Vec<&str> = Vec::new();
-            for c in verdicts.iter().flat_map(|v| &v.comparisons) {
-                if !s.contains(&c.subject.as_str()) {
-                    s.push(&c.subject);
-                }
+        let mut subjects: Vec<String> = Vec::new();
+        for c in verdicts.iter().flat_map(|v| &v.comparisons) {
+            if !subjects.contains(&c.subject) {
+                subjects.push(c.subject.clone());
             }
-            s
-        };
-        let subject = if subjects.len() == 1 { style::label(subjects[0]).to_string() } else { "subject".into() };
+        }
+        let subject = if let [one] = &subjects[..] { style::label(one).to_string() } else { "subject".into() };
         let (title, subtitle) = if let [v] = verdicts[..] {
-            let opp = if v.comparisons.iter().all(|c| c.opponent == v.comparisons[0].opponent) {
-                style::label(&v.comparisons[0].opponent).to_string()
-            } else {
-                "each opponent".into()
-            };
-            (heading(v), Some((format!("{subject} − {opp}: {}", outcome_word(v.outcome)), v.outcome)))
+            let opp = single_opponent(v).map_or_else(|| "each opponent".to_string(), |o| style::label(o).to_string());
+            (heading(v), Some((format!("{subject} − {opp}: {}", v.outcome.label()), v.outcome)))
         } else {
             ("The claims at a glance: paired differences against the margin".to_string(), None)
         };
         let x_desc = format!("{subject} − opponent: {} [{}]", printable(&options.quantity, 60), printable(&options.unit, 12));
         let mut legend: Vec<LegendEntry> = [Outcome::Reproduced, Outcome::Refuted, Outcome::Inconclusive]
             .into_iter()
-            .map(|o| LegendEntry { label: outcome_word(o).into(), colour: outcome_colour(o), swatch: marker_swatch(o) })
+            .map(|o| LegendEntry { label: o.label().into(), colour: outcome_colour(o), swatch: marker_swatch(o) })
             .collect();
         legend.push(LegendEntry { label: "±margin".into(), colour: BAND, swatch: Swatch::Block });
         let conf: Vec<f64> = {
@@ -220,6 +203,7 @@ impl ForestSpec {
         Some(ForestSpec {
             title: printable(&title, 140),
             subtitle,
+            subjects,
             x_desc,
             scale: options.scale,
             lines,
@@ -316,7 +300,7 @@ impl Drawing for ForestSpec {
                     let colour = rgb(outcome_colour(*outcome));
                     let style = font(16.0).color(&colour).pos(Pos::new(HPos::Left, VPos::Center));
                     let at = EmptyElement::at((lo, y))
-                        + Text::new(format!("{text} — {}", outcome_word(*outcome)), (-(self.label_width as i32) - 12, 0), style);
+                        + Text::new(format!("{text} — {}", outcome.label()), (-(self.label_width as i32) - 12, 0), style);
                     chart.draw_series([at]).map_err(err)?;
                 }
                 Line::Scenario(text) => {
@@ -330,7 +314,7 @@ impl Drawing for ForestSpec {
                     let colour = rgb(outcome_colour(c.outcome));
                     let (dl, dh, dm) = (c.ci_low * s, c.ci_high * s, c.diff_mean * s);
                     chart.draw_series([EmptyElement::at((lo, y)) + Text::new(r.label.clone(), (-8, 0), left.clone())]).map_err(err)?;
-                    let mut word = outcome_word(c.outcome).to_string();
+                    let mut word = c.outcome.label().to_string();
                     if c.by_failures {
                         word.push_str(", by failures");
                     }
@@ -394,7 +378,7 @@ impl Drawing for ForestSpec {
                 esc(&c.scenario),
                 esc(&c.subject),
                 esc(&c.opponent),
-                outcome_word(c.outcome),
+                c.outcome.label(),
                 c.diff_mean,
                 c.ci_low,
                 c.ci_high,

@@ -256,7 +256,7 @@ fn glance(h: &mut String, verdicts: &[Verdict], envelope: Option<&Envelope>, rep
     );
     for (k, v) in verdicts.iter().enumerate() {
         let (class, text) = outcome_cell(v.outcome);
-        let title = if v.title.is_empty() { &v.claim } else { &v.title };
+        let title = v.heading();
         let count = |o: Outcome| v.comparisons.iter().filter(|c| c.outcome == o).count();
         let (pairs, replicates): (usize, usize) = v.comparisons.iter().fold((0, 0), |(a, b), c| (a + c.n, b + c.replicates));
         let mut runs = if replicates == 0 { String::new() } else { format!(" · {pairs}/{replicates} pairs completed") };
@@ -304,19 +304,11 @@ fn glance(h: &mut String, verdicts: &[Verdict], envelope: Option<&Envelope>, rep
         let _ = writeln!(h, "<figure class=\"forest\" id=\"forest-{k}\" role=\"tabpanel\" aria-labelledby=\"claim-tab-{k}\">");
         match &v.forest {
             Some(f) => {
-                let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure { path: f.svg.clone(), source })?;
-                let _ = write!(h, "<img alt=\"{}\" src=\"data:image/svg+xml;base64,", esc(&f.title));
-                base64(h, &svg);
-                let _ = write!(h, "\">\n<figcaption>{}", esc(f.kind.description()));
-                for note in &f.notes {
-                    let _ = write!(h, " {}.", esc(note.trim_end_matches('.')));
-                }
+                embed_svg(h, &f.svg, &f.title, false)?;
+                let _ = write!(h, "\n<figcaption>{}", esc(f.kind.description()));
+                figure_notes(h, f);
                 let _ = write!(h, " <a href=\"#verdict-{k}\">Evidence and comparisons</a>");
-                if let Some(dir) = report_dir {
-                    if let (Some(svg), Some(png)) = (relative_href(dir, &f.svg), relative_href(dir, &f.png)) {
-                        let _ = write!(h, " · <a href=\"{}\">SVG</a> · <a href=\"{}\">PNG</a>", esc(&svg), esc(&png));
-                    }
-                }
+                figure_links(h, f, report_dir, " · ");
                 h.push_str("</figcaption>\n");
             }
             None => {
@@ -343,7 +335,7 @@ fn envelope_section(h: &mut String, e: &Envelope, verdicts: &[Verdict]) -> Resul
     }
     h.push_str("</tr></thead>\n<tbody>\n");
     for (id, outcomes) in &e.claims {
-        let name = verdicts.iter().find(|v| v.id == *id).map_or(id.as_str(), |v| if v.title.is_empty() { &v.claim } else { &v.title });
+        let name = verdicts.iter().find(|v| v.id == *id).map_or(id.as_str(), Verdict::heading);
         let _ = write!(h, "<tr><td>{}</td>", esc(name));
         for o in outcomes {
             match o {
@@ -358,10 +350,9 @@ fn envelope_section(h: &mut String, e: &Envelope, verdicts: &[Verdict]) -> Resul
     }
     h.push_str("</tbody>\n</table></div>\n");
     if let Some(svg) = &e.grid_svg {
-        let bytes = fs::read(svg).map_err(|source| ReportError::ReadFigure { path: svg.clone(), source })?;
-        h.push_str("<figure id=\"fig-envelope\"><img loading=\"lazy\" alt=\"The robustness envelope: claims × variants\" src=\"data:image/svg+xml;base64,");
-        base64(h, &bytes);
-        h.push_str("\"></figure>\n");
+        h.push_str("<figure id=\"fig-envelope\">");
+        embed_svg(h, svg, "The robustness envelope: claims × variants", true)?;
+        h.push_str("</figure>\n");
     }
     h.push_str("</section>\n");
     Ok(())
@@ -383,7 +374,7 @@ fn setup_section(h: &mut String, report: &Report) {
     h.push_str("<section id=\"setup\">\n<h2>Setup</h2>\n");
     paragraphs(h, &report.summary);
     for (scope, vs) in scopes {
-        let names: Vec<String> = vs.iter().map(|v| esc(if v.title.is_empty() { &v.claim } else { &v.title })).collect();
+        let names: Vec<String> = vs.iter().map(|v| esc(v.heading())).collect();
         let _ = writeln!(h, "<h3>For {}</h3>", names.join("; "));
         paragraphs(h, scope);
     }
@@ -627,25 +618,43 @@ fn scenario(h: &mut String, i: usize, sc: &ScenarioReport, report_dir: Option<&P
 }
 
 fn figure(h: &mut String, i: &str, f: &Figure, report_dir: Option<&Path>) -> Result<(), ReportError> {
-    let svg = fs::read(&f.svg).map_err(|source| ReportError::ReadFigure { path: f.svg.clone(), source })?;
     let _ = writeln!(h, "<figure id=\"fig-{i}-{}\">", f.kind.slug());
-    let _ = write!(h, "<img loading=\"lazy\" alt=\"{}\" src=\"data:image/svg+xml;base64,", esc(&f.title));
-    base64(h, &svg);
-    h.push_str("\">\n<figcaption>");
+    embed_svg(h, &f.svg, &f.title, true)?;
+    h.push_str("\n<figcaption>");
     let _ = write!(h, "<b>{}.</b> {}", esc(&f.title), esc(f.kind.description()));
-    for note in &f.notes {
-        let _ = write!(h, " {}.", esc(note.trim_end_matches('.')));
-    }
+    figure_notes(h, f);
     if let Some(seed) = f.kind.seed_figures() {
         let _ = write!(h, " <span class=\"muted\">(seed {seed})</span>");
     }
-    if let Some(dir) = report_dir {
-        if let (Some(svg), Some(png)) = (relative_href(dir, &f.svg), relative_href(dir, &f.png)) {
-            let _ = write!(h, " <a href=\"{}\">SVG</a> · <a href=\"{}\">PNG</a>", esc(&svg), esc(&png));
-        }
-    }
+    figure_links(h, f, report_dir, " ");
     h.push_str("</figcaption>\n</figure>\n");
     Ok(())
+}
+
+/// An `<img>` showing the SVG file `svg`, embedded as a `data:` URL; `lazy` for figures below
+/// the first screen.
+fn embed_svg(h: &mut String, svg: &Path, alt: &str, lazy: bool) -> Result<(), ReportError> {
+    let bytes = fs::read(svg).map_err(|source| ReportError::ReadFigure { path: svg.to_path_buf(), source })?;
+    let _ = write!(h, "<img {}alt=\"{}\" src=\"data:image/svg+xml;base64,", if lazy { "loading=\"lazy\" " } else { "" }, esc(alt));
+    base64(h, &bytes);
+    h.push_str("\">");
+    Ok(())
+}
+
+/// A figure's notes, for its caption.
+fn figure_notes(h: &mut String, f: &Figure) {
+    for note in &f.notes {
+        let _ = write!(h, " {}.", esc(note.trim_end_matches('.')));
+    }
+}
+
+/// Links to a figure's SVG and PNG files, after `sep`, when they lie inside the report's folder.
+fn figure_links(h: &mut String, f: &Figure, report_dir: Option<&Path>, sep: &str) {
+    if let Some(dir) = report_dir {
+        if let (Some(svg), Some(png)) = (relative_href(dir, &f.svg), relative_href(dir, &f.png)) {
+            let _ = write!(h, "{sep}<a href=\"{}\">SVG</a> · <a href=\"{}\">PNG</a>", esc(&svg), esc(&png));
+        }
+    }
 }
 
 /// A relative URL from `dir` to `file` when `file` lies inside `dir` (no `..`), with every

@@ -89,6 +89,18 @@ pub struct Verdict {
     pub forest: Option<Figure>,
 }
 
+impl Verdict {
+    /// The name to show for it: its short [`title`](Self::title), or the claim in full when
+    /// there is none.
+    pub fn heading(&self) -> &str {
+        if self.title.is_empty() {
+            &self.claim
+        } else {
+            &self.title
+        }
+    }
+}
+
 /// One metric across the replicates of a scenario, per controller (for box plots).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MetricSamples {
