@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Builds the four firmware binaries (release) in f32 and in f64, runs each in QEMU (mps2-an386, see
+# Builds the six firmware binaries (release) in f32 and in f64, runs each in QEMU (mps2-an386, see
 # .cargo/config.toml) under a timeout, prints their result lines and the size of each ELF.
 #
-#   ./run.sh                 # all four: pd ct nn gt
+#   ./run.sh                 # all six: pd ct nn gt mpc mpc_horizons
 #   ./run.sh gt ct           # some
 #   TIMEOUT=120 ./run.sh     # seconds per run (default 90; a run takes ~12-15 s)
 #   SCALARS=f32 ./run.sh     # only the f32 build (default: f32 and f64)
@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 bins=("$@")
-[ ${#bins[@]} -eq 0 ] && bins=(pd ct nn gt)
+[ ${#bins[@]} -eq 0 ] && bins=(pd ct nn gt mpc mpc_horizons)
 timeout_s=${TIMEOUT:-90}
 target=thumbv7em-none-eabihf
 
@@ -44,7 +44,7 @@ elf_dir_of() { [ "$1" = f32 ] && echo "target/$target/release" || echo "target/f
 
 # The runner of .cargo/config.toml, so that this script and `cargo run` run the same machine.
 runner=$(sed -n 's/^runner *= *"\(.*\)"$/\1/p' .cargo/config.toml)
-# The eight runs at once: each QEMU sleeps most of its time (virtual time follows the host's clock
+# The twelve runs at once: each QEMU sleeps most of its time (virtual time follows the host's clock
 # while the core waits for SysTick), and the instruction counts do not depend on the host's load.
 logs=$(mktemp -d)
 trap 'rm -rf "$logs"' EXIT

@@ -1,12 +1,14 @@
 //! # wmr-firmware — a wmr controller closing the loop alone on a Cortex-M4F
 //!
-//! Each binary — `pd`, `ct`, `nn` (the seed study's three controllers) and `gt` (the NN gain
-//! tuning, `nn_gain_tuning`), one per controller so that `size` of each ELF gives its flash and
-//! RAM — builds its closed loop with [`SeedLine::closed_loop`] (the seed's line experiment,
+//! Each binary — `pd`, `ct`, `nn` (the seed study's three controllers), `gt` (the NN gain
+//! tuning, `nn_gain_tuning`) and `mpc` (the MPC with wmr-core's active-set QP solver, behind the
+//! PD wheel loops), one per controller so that `size` of each ELF gives its flash and RAM —
+//! builds its closed loop with [`SeedLine::closed_loop`] (the seed's line experiment,
 //! the built-in `line` scenario's set-up) and hands it to [`run`], which runs it for [`TICKS`]
 //! control periods on the chip, in QEMU's `mps2-an386` (a Cortex-M4F at [`CORE_CLOCK_HZ`]), and
 //! reports over semihosting. The scalar type is [`Scalar`]: `f32` (the FPU's precision), or
-//! `f64` with the feature `f64`.
+//! `f64` with the feature `f64`. A sixth, `mpc_horizons`, times the MPC against its horizon on
+//! a figure-eight with [`start`] and [`timed_ticks`] (its own docs give its output).
 //!
 //! ## The loop
 //!
@@ -73,7 +75,7 @@ use wmr_core::closed_loop::SeedLine;
 use wmr_core::closed_loop::{ClosedLoop, LoopFault};
 use wmr_core::control::Controller;
 use wmr_core::real::Real;
-use wmr_core::reference::PreparedLine;
+use wmr_core::reference::{PreparedLine, Reference};
 
 /// The scalar type of this build: `f32` (the M4F's FPU), or `f64` with the feature `f64`
 /// (software floating point: for comparison).
@@ -267,27 +269,24 @@ pub fn check_clock() -> bool {
     ok
 }
 
-/// Runs `l` (built by [`SeedLine::closed_loop`]) for [`TICKS`] periods (the loop of the
-/// [crate docs](crate)), prints the results and exits QEMU. `name` labels the output.
-///
-/// Output, one line each, `key=value` separated by spaces, every line starting with
-/// `wmr-firmware`: the DWT check, the calibration cases, the clock check, and the result
-///
-/// ```text
-/// wmr-firmware controller=<name> scalar=<f32|f64> status=ok ticks=10000 t=10.000
-///   e_pos_final_m=<{:e}> e_pos_final_bits=<hex of to_bits> e_pos_rms_m=<{:e}> e_pos_rms_bits=<hex>
-///   step_insns_mean=<> step_insns_max=<> step_insns_min=<> resolution_insns=40 overruns=<>
-///   controller_bytes=<size_of the controller>
-/// ```
-///
-/// (one line), then the in-loop clock ratio (information) and `final_state_bits=[x, y, θ, v, ω]`
-/// in hex. A non-finite state prints `status=diverged` with the tick's time and state and
-/// exits 1; a command other than wheel torques, a controller fault, or a clock that fails
-/// [`check_clock`] also exit 1. `overruns` counts ticks the loop missed; it is reported, not
-/// failed on: under `-icount` a step runs at one instruction per ns (1 GHz at one instruction
-/// per cycle), and a host that deschedules QEMU during a sleep can make virtual time skip a
-/// period, so an overrun here says nothing about a real chip (the instruction counts do).
-pub fn run<C: Controller<Scalar>>(name: &str, l: &mut Loop<C>) -> ! {
+/// Instruction counts of a run of [`timed_ticks`].
+#[derive(Clone, Copy, Debug)]
+pub struct StepCounts {
+    /// Mean instructions per `step` call.
+    pub mean_insns: f64,
+    /// Most instructions of one call.
+    pub max_insns: u64,
+    /// Fewest instructions of one call.
+    pub min_insns: u64,
+    /// Ticks the loop missed (see [`run`]).
+    pub overruns: u32,
+    /// SysTick periods from the first tick to the last.
+    pub periods: u32,
+}
+
+/// Starts the instruments: DWT check, SysTick at [`TICK_HZ`] with its interrupt,
+/// [`calibrate`], [`check_clock`] (a wrong clock exits 1). Call once, before [`timed_ticks`].
+pub fn start() {
     let Some(mut cp) = cortex_m::Peripherals::take() else { fail() };
     check_dwt(&mut cp.DCB, &mut cp.DWT);
 
@@ -303,15 +302,19 @@ pub fn run<C: Controller<Scalar>>(name: &str, l: &mut Loop<C>) -> ! {
         // The counts would not be instructions.
         fail();
     }
+}
 
+/// Runs `ticks` control periods of `l` (any reference), one per SysTick, timing each `step`
+/// call alone (the loop of the [crate docs](crate)); a fault, an unsupported command or a
+/// divergence prints its line (labelled `name`) and exits 1.
+pub fn timed_ticks<R: Reference<Scalar>, C: Controller<Scalar>>(name: &str, l: &mut ClosedLoop<Scalar, R, C>, ticks: u32) -> StepCounts {
     let scalar = Scalar::NAME;
     let (mut sum_counts, mut max_counts, mut min_counts) = (0u64, 0u32, u32::MAX);
     let mut overruns = 0u32;
     let mut last = wait_tick(TICK.load(Ordering::Relaxed));
-    let hz100_start = fpga_100hz();
     let tick_start = last;
 
-    for _ in 0..TICKS {
+    for _ in 0..ticks {
         let tick = wait_tick(last);
         overruns += tick - last - 1;
         last = tick;
@@ -354,20 +357,53 @@ pub fn run<C: Controller<Scalar>>(name: &str, l: &mut Loop<C>) -> ! {
             }
         }
     }
+    let per = INSNS_PER_COUNT as u64;
+    StepCounts {
+        mean_insns: (sum_counts * per) as f64 / f64::from(ticks),
+        max_insns: max_counts as u64 * per,
+        min_insns: min_counts as u64 * per,
+        overruns,
+        periods: last - tick_start,
+    }
+}
+
+/// Runs `l` (built by [`SeedLine::closed_loop`]) for [`TICKS`] periods (the loop of the
+/// [crate docs](crate)), prints the results and exits QEMU. `name` labels the output.
+///
+/// Output, one line each, `key=value` separated by spaces, every line starting with
+/// `wmr-firmware`: the DWT check, the calibration cases, the clock check, and the result
+///
+/// ```text
+/// wmr-firmware controller=<name> scalar=<f32|f64> status=ok ticks=10000 t=10.000
+///   e_pos_final_m=<{:e}> e_pos_final_bits=<hex of to_bits> e_pos_rms_m=<{:e}> e_pos_rms_bits=<hex>
+///   step_insns_mean=<> step_insns_max=<> step_insns_min=<> resolution_insns=40 overruns=<>
+///   controller_bytes=<size_of the controller>
+/// ```
+///
+/// (one line), then the in-loop clock ratio (information) and `final_state_bits=[x, y, θ, v, ω]`
+/// in hex. A non-finite state prints `status=diverged` with the tick's time and state and
+/// exits 1; a command other than wheel torques, a controller fault, or a clock that fails
+/// [`check_clock`] also exit 1. `overruns` counts ticks the loop missed; it is reported, not
+/// failed on: under `-icount` a step runs at one instruction per ns (1 GHz at one instruction
+/// per cycle), and a host that deschedules QEMU during a sleep can make virtual time skip a
+/// period, so an overrun here says nothing about a real chip (the instruction counts do).
+pub fn run<C: Controller<Scalar>>(name: &str, l: &mut Loop<C>) -> ! {
+    start();
+    let hz100_start = fpga_100hz();
+    let t = timed_ticks(name, l, TICKS);
     // Both counters read less than a period after a tick: `TICKS` periods apart. Information
     // only (see `check_clock`).
     let hz100 = fpga_100hz().wrapping_sub(hz100_start);
     hprintln!(
         "wmr-firmware clock_in_loop systick_periods={} fpga_100hz_counts={} ratio={:.4}",
-        last - tick_start,
+        t.periods,
         hz100,
-        hz100 as f64 * (TICK_HZ / 100) as f64 / (last - tick_start) as f64
+        hz100 as f64 * (TICK_HZ / 100) as f64 / t.periods as f64
     );
 
     let e_final = l.position_error();
     let e_rms = l.rms_position_error();
-    let per = INSNS_PER_COUNT as u64;
-    let mean = (sum_counts * per) as f64 / TICKS as f64;
+    let scalar = Scalar::NAME;
     hprintln!(
         "wmr-firmware controller={} scalar={} status=ok ticks={} t={:.3} e_pos_final_m={:e} e_pos_final_bits={:#x} e_pos_rms_m={:e} e_pos_rms_bits={:#x} step_insns_mean={:.1} step_insns_max={} step_insns_min={} resolution_insns={} overruns={} controller_bytes={}",
         name,
@@ -378,11 +414,11 @@ pub fn run<C: Controller<Scalar>>(name: &str, l: &mut Loop<C>) -> ! {
         e_final.to_bits(),
         e_rms,
         e_rms.to_bits(),
-        mean,
-        max_counts as u64 * per,
-        min_counts as u64 * per,
+        t.mean_insns,
+        t.max_insns,
+        t.min_insns,
         INSNS_PER_COUNT,
-        overruns,
+        t.overruns,
         core::mem::size_of::<C>()
     );
     let x = l.state();

@@ -29,8 +29,9 @@
 
 use crate::control::computed_torque::{ComputedTorque, CtGains};
 use crate::control::gain_tuning::{IdentifierGains, NnGainTuning, TuningGains};
+use crate::control::mpc::{self, Mpc, MpcConfig};
 use crate::control::nn::{NnController, NnGains, NnWeights};
-use crate::control::pd::{KinematicPd, PdGains};
+use crate::control::pd::{KinematicPd, PdGains, WithWheelPd};
 use crate::control::{Command, ControlInput, Controller, KinematicLaw};
 use crate::integrate::rk4_step;
 use crate::kinematics::Pose;
@@ -205,6 +206,10 @@ impl<T: Real, R: Reference<T>, C: Controller<T>> ClosedLoop<T, R, C> {
 #[derive(Clone, Copy, Debug)]
 pub struct SeedLine;
 
+/// The MPC of [`SeedLine::mpc`]: horizon [`SeedLine::MPC_HORIZON`], its buffers in arrays, the
+/// wheel loops in front.
+pub type SeedMpc<T> = WithWheelPd<T, Mpc<T, [T; mpc::real_len(SeedLine::MPC_HORIZON, 0)], [u16; mpc::index_len(SeedLine::MPC_HORIZON)]>>;
+
 impl SeedLine {
     /// Control period `T_c` (= the RK4 step), s.
     pub const CONTROL_PERIOD: f64 = 1e-3;
@@ -261,6 +266,23 @@ impl SeedLine {
         NnController::new(KinematicLaw::default(), NnGains::default(), Self::robot(), w)
     }
 
+    /// Horizon of [`SeedLine::mpc`].
+    pub const MPC_HORIZON: usize = 10;
+
+    /// The MPC (`kind = "mpc"` with no `[controller.params]`: horizon 10, no rate bounds, a QP
+    /// every tick) behind the PD wheel loops of the scenario's `simulation.velocity_loop`
+    /// (default gains, the robot's geometry), its buffers in arrays: 10 256 bytes of state in f32
+    /// (the firmware's `controller_bytes`).
+    pub fn mpc<T: Real>() -> SeedMpc<T> {
+        let cfg = MpcConfig::default();
+        let reals = [T::zero(); mpc::real_len(SeedLine::MPC_HORIZON, 0)];
+        let indices = [0u16; mpc::index_len(SeedLine::MPC_HORIZON)];
+        match Mpc::new(cfg, T::of(Self::CONTROL_PERIOD), reals, indices) {
+            Ok(m) => WithWheelPd::new(m, PdGains::default(), Self::robot()),
+            Err(_) => unreachable!("the buffers have the lengths of horizon 10 without rate bounds"),
+        }
+    }
+
     /// The closed loop of `controller` on this experiment, at `t = 0`.
     pub fn closed_loop<T: Real, C: Controller<T>>(controller: C) -> ClosedLoop<T, PreparedLine<T>, C> {
         let [x, y, theta] = Self::START.map(T::of);
@@ -292,6 +314,7 @@ mod tests {
             ("ct", 1e-4, run::<f32, _>(SeedLine::computed_torque()), run::<f64, _>(SeedLine::computed_torque())),
             ("nn", 1e-4, run::<f32, _>(SeedLine::nn()), run::<f64, _>(SeedLine::nn())),
             ("gt", 1e-3, run::<f32, _>(SeedLine::nn_gain_tuning()), run::<f64, _>(SeedLine::nn_gain_tuning())),
+            ("mpc", 1e-3, run::<f32, _>(SeedLine::mpc()), run::<f64, _>(SeedLine::mpc())),
         ];
         for (name, converged, (e32, rms32), (e64, rms64)) in cases {
             assert!(e64 < converged, "{name}: f64 final error {e64} m");

@@ -53,6 +53,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod params;
 pub mod plant;
+pub mod qp;
 pub mod real;
 pub mod reference;
 pub mod rng;

@@ -38,6 +38,10 @@ pub trait Real: RealField + Copy + Default + Debug + Sum + Send + Sync + 'static
     /// Short name of the type (`"f32"`, `"f64"`), for reports.
     const NAME: &'static str;
 
+    /// Machine epsilon of the type (`f64::EPSILON`, `f32::EPSILON`), as an f64: for tolerances
+    /// that scale with the precision.
+    const EPSILON: f64;
+
     /// The nearest value of this type to `x` (exact for f64): how literals and f64
     /// configuration enter generic code, `T::of(0.5) * r`.
     fn of(x: f64) -> Self;
@@ -70,6 +74,7 @@ macro_rules! impl_real {
     ($t:ty, $name:literal, $sin:ident, $cos:ident, $sincos:ident, $atan2:ident, $exp:ident, $tanh:ident, $sqrt:ident, $remainder:ident) => {
         impl Real for $t {
             const NAME: &'static str = $name;
+            const EPSILON: f64 = <$t>::EPSILON as f64;
             #[inline(always)]
             fn of(x: f64) -> Self {
                 x as $t

@@ -65,7 +65,9 @@
 //!   ([`study`], [`experiment`], [`stats`], [`population`]) and its robustness envelope
 //!   ([`envelope`]), claim 3's trajectory population ([`trajectories`]), identification
 //!   ([`identify`]), sweeps ([`sweep`]), gain tuning ([`tune`]), offline training of the NN
-//!   ([`train`]), and the work estimates that guard every long job ([`work`]).
+//!   ([`train`]), the work estimates that guard every long job ([`work`]), and the MPC with both
+//!   of its QP solvers on every QP, for the agreement tests and the solver benchmark
+//!   ([`mpc_check`]).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -84,6 +86,7 @@ pub mod io;
 pub mod kinds;
 pub mod log;
 pub mod metrics;
+pub mod mpc_check;
 pub mod open_loop;
 pub mod population;
 pub mod reference;

@@ -3,7 +3,8 @@
 //! A counting global allocator (this test binary only) counts the allocations of one run. Every
 //! run allocates a fixed amount when it starts (the disturbance tables, the delay buffer); if
 //! anything allocated per tick, a run of 5000 ticks would allocate more than one of 1000 ticks.
-//! Checked for every controller kind (the NN at two widths, open-loop playback), ideal
+//! Checked for the seed's controller kinds (the NN at two widths), open-loop playback and the
+//! MPC (wmr-core's active set; with tight bounds too, so that constraints are active), ideal
 //! actuators and DC motors, with every kind of disturbance (torque noise, sine, pulses, step,
 //! friction, payload, velocity and pose jumps, sensor noise, delay), logged (each row through
 //! the streaming metrics, as a sweep does) and unlogged.
@@ -111,6 +112,15 @@ hidden = 40
 [[controller]]
 kind = 'open_loop'
 path = 'u.csv'
+[[controller]]
+kind = 'mpc'
+[[controller]]
+kind = 'mpc'
+name = 'mpc_tight'
+[controller.params]
+v_max = 0.6
+omega_max = 0.8
+a_max = 2.0
 ";
 
 fn prepared(duration: f64, motors: bool, disturbances: bool, dir: &std::path::Path) -> Prepared {
@@ -172,7 +182,7 @@ fn simulate_allocates_nothing_per_tick() {
             }
         }
     }
-    assert_eq!(checked, 5 * 4);
+    assert_eq!(checked, 7 * 4);
     // The counter works: an allocation is seen.
     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
 }

@@ -89,6 +89,7 @@ pub mod computed_torque_pi;
 pub mod feedback_linearization;
 pub mod gain_tuning;
 pub mod kinematic;
+pub mod mpc;
 pub mod nn;
 pub mod pd;
 pub mod ramsete;

@@ -76,6 +76,56 @@ impl<T: Real> WheelPd<T> {
     }
 }
 
+/// A velocity-level controller ([`Command::Velocity`]) with the PD wheel-speed loops in front
+/// of the wheels: its body-velocity command becomes wheel torques, as the simulator's
+/// `simulation.velocity_loop` turns it (the same [`WheelPd`], on the measured ν, every tick).
+/// Torque and voltage commands pass through. For a micro-controller that drives the wheels
+/// itself (the firmware's `mpc`).
+#[derive(Clone, Debug)]
+pub struct WithWheelPd<T: Real, C> {
+    /// The velocity-level controller.
+    pub inner: C,
+    /// The wheel loops.
+    pub wheels: WheelPd<T>,
+}
+
+impl<T: Real, C: Controller<T>> WithWheelPd<T, C> {
+    /// `inner` with wheel loops of the given gains on the nominal geometry `model`.
+    pub fn new(inner: C, gains: PdGains<T>, model: RobotParams<T>) -> Self {
+        Self { inner, wheels: WheelPd::new(gains, model) }
+    }
+}
+
+impl<T: Real, C: Controller<T>> Controller<T> for WithWheelPd<T, C> {
+    fn step(&mut self, input: &ControlInput<T>) -> Command<T> {
+        match self.inner.step(input) {
+            Command::Velocity(v_c) => Command::Torque(self.wheels.torque(v_c, input.nu, input.dt)),
+            other => other,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.wheels.reset();
+    }
+
+    fn velocity_command(&self) -> Option<Vector2<T>> {
+        self.inner.velocity_command()
+    }
+
+    fn signals(&self) -> &[super::Signal] {
+        self.inner.signals()
+    }
+
+    fn read_signals(&self, out: &mut [T]) {
+        self.inner.read_signals(out)
+    }
+
+    fn fault(&self) -> Option<&'static str> {
+        self.inner.fault()
+    }
+}
+
 /// Kinematic law + PD wheel-speed loops.
 #[derive(Clone, Debug, PartialEq)]
 pub struct KinematicPd<T: Real = f64> {

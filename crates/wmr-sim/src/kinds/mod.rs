@@ -10,11 +10,12 @@
 //! | `dynamic_feedback_linearization` | torque | Oriolo, De Luca & Vendittelli 2002 on the flat outputs |
 //! | `sliding_mode` | torque | sliding surfaces with a boundary layer (Yang & Kim 1999) |
 //! | `ramsete` | velocity | the RAMSETE law (b, ζ) with the PD wheel loops |
-//! | `mpc` | velocity | linear time-varying MPC on the error dynamics, a QP per tick (clarabel) |
+//! | `mpc` | velocity | linear time-varying MPC on the error dynamics, a QP per tick (wmr-core's active set; clarabel as the reference) |
 //! | `nn_gain_tuning` | torque | computed torque whose gains adapt online through an NN direct model (the seed's announced controller) |
 //!
-//! The laws themselves are in `wmr_core::control` (no_std), except the MPC, whose QP solver
-//! needs `std` ([`mpc`]). Each file here is the kind's glue: parameters, validation, build.
+//! The laws themselves are in `wmr_core::control` (no_std), the MPC's QP solver too
+//! (`wmr_core::qp`). Each file here is the kind's glue: parameters, validation, build
+//! ([`crate::mpc_check`] runs the MPC with both of its QP solvers, for the agreement tests).
 
 pub mod adaptive_ct;
 pub mod computed_torque_pi;

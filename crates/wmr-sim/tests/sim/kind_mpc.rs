@@ -21,7 +21,14 @@ fn short_line(duration: f64, params: &str) -> RunRecord {
 }
 
 fn check(name: &str, duration: f64) -> f64 {
-    let rec = run_builtin(name, "", &entry(""));
+    let rms = check_with(name, duration, "");
+    let reference = check_with(name, duration, "solver = \"clarabel\"");
+    assert!((rms - reference).abs() < 1e-6 * reference, "{name}: active set {rms} vs clarabel {reference}");
+    rms
+}
+
+fn check_with(name: &str, duration: f64, params: &str) -> f64 {
+    let rec = run_builtin(name, "", &entry(params));
     assert_eq!(rec.status.label(), "completed", "{name}: {}", rec.status);
     let rms = rec.metrics.pos_rms_after_transient_m.expect("metric");
     let own = rms_after(&rec, 0.2 * duration);
@@ -30,7 +37,7 @@ fn check(name: &str, duration: f64) -> f64 {
     assert!(status.iter().all(|&s| s == 1.0 || s == 4.0), "{name}: a tick not solved");
     let it = signal(&rec, "mpc_iterations");
     println!(
-        "mpc {name}: pos RMS after transient {rms:.3e} m; iterations mean {:.2}, max {}",
+        "mpc {name} ({params:?}): pos RMS after transient {rms:.3e} m; iterations mean {:.2}, max {}",
         it.iter().sum::<f64>() / it.len() as f64,
         it.iter().cloned().fold(0.0, f64::max)
     );
@@ -95,9 +102,18 @@ fn rate_bounds_hold_between_consecutive_ticks() {
     println!("rate-bounded: max |Δv_c|/T_c {ra:.4} (free {fa:.1}), max |Δω_c|/T_c {ralpha:.4} (free {falpha:.1})");
 }
 
+/// Both solvers' iteration limits: the active set's with the speed and yaw-rate bounds active
+/// on the first tick (two bounds to add, one step allowed), clarabel's at one interior-point
+/// iteration.
 #[test]
 fn a_failed_solve_stops_the_run_as_a_controller_fault() {
-    let rec = short_line(1.0, "max_iter = 1");
+    for params in ["max_iter = 1\nv_max = 0.6\nomega_max = 0.8", "solver = \"clarabel\"\nmax_iter = 1"] {
+        failed_solve(params);
+    }
+}
+
+fn failed_solve(params: &str) {
+    let rec = short_line(1.0, params);
     match &rec.status {
         RunStatus::Diverged { t, cause, .. } => {
             assert!(
@@ -171,11 +187,36 @@ fn measure_per_tick_cost() {
 /// after a reset gives the fresh controller's rows bit for bit.
 #[test]
 fn reset_gives_a_fresh_controllers_run() {
+    reset_case("");
+    reset_case("solver = \"clarabel\"");
+}
+
+/// The closed loop with either solver is the same run: on the line's transient (speed, yaw-rate
+/// and acceleration bounds active at the start) the positions agree to 1e-7 m on every logged
+/// row, the commands to 1e-4 (measured 7.0e-5 and 9.3e-8 m: clarabel's interior point stops
+/// within its tolerances of a bound that the active set meets exactly; the agreement test on
+/// recorded QPs measures this per QP).
+#[test]
+fn both_solvers_run_the_same_loop() {
+    let bounds = "v_max = 0.6\nomega_max = 0.8\na_max = 3.0";
+    let a = short_line(3.0, bounds);
+    let c = short_line(3.0, &format!("{bounds}\nsolver = \"clarabel\""));
+    assert_eq!((a.status.label(), c.status.label()), ("completed", "completed"));
+    let mut worst = (0.0f64, 0.0f64);
+    for (x, y) in a.rows.iter().zip(&c.rows) {
+        worst.0 = worst.0.max((x.v_c[0] - y.v_c[0]).abs().max((x.v_c[1] - y.v_c[1]).abs()));
+        worst.1 = worst.1.max((x.pose[0] - y.pose[0]).abs().max((x.pose[1] - y.pose[1]).abs()));
+    }
+    assert!(worst.0 < 1e-4 && worst.1 < 1e-7, "largest difference of v_c {:e}, of the position {:e}", worst.0, worst.1);
+    println!("active set vs clarabel, line 3 s: largest |Δv_c| {:e}, |Δposition| {:e} m", worst.0, worst.1);
+}
+
+fn reset_case(params: &str) {
     use wmr_core::control::Controller;
     let load = |pose: &str| {
         let text = builtin_text("line").replace("duration = 20.0", "duration = 2.0").replace("pose = [0.0, -0.5, 0.5236]", pose);
         assert!(text.contains(pose));
-        let s = wmr_sim::scenario::parse(&format!("{text}\n{}", entry("")), "t.toml", std::path::PathBuf::from(".")).unwrap();
+        let s = wmr_sim::scenario::parse(&format!("{text}\n{}", entry(params)), "t.toml", std::path::PathBuf::from(".")).unwrap();
         let c = wmr_sim::build::controller(&s, &s.controllers()[0]).unwrap();
         (wmr_sim::build::setup(&s).unwrap(), c)
     };

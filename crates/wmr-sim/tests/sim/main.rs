@@ -20,6 +20,7 @@ mod kind_mpc;
 mod kind_ramsete;
 mod kind_sliding_mode;
 mod kind_smoke;
+mod mpc_solvers;
 mod physics;
 mod regressions;
 mod study;
