@@ -857,19 +857,30 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> DenseQ
         self.idx.as_ref()[..self.q].iter().zip(u).map(|(k, u)| (usize::from(*k), *u))
     }
 
+    /// The lower and upper limit of bound-or-row `i` (`i < n`: the bounds of `x_i`; else row
+    /// `i − n`'s `lo`, `hi`): the numbering of the constraints `k` (side `k mod 2` of `⌊k/2⌋`).
+    pub fn limits(&self, i: usize) -> (T, T) {
+        let (_, _, lb, ub, _, lo, hi) = self.data();
+        let n = self.n;
+        if i < n {
+            (lb[i], ub[i])
+        } else {
+            (lo[i - n], hi[i - n])
+        }
+    }
+
     /// How far the last solution is from the optimality (KKT) conditions, each in the data's
     /// units: an independent check of a solve, computed from the data and the reported active
     /// set and multipliers only.
     pub fn kkt(&self) -> Kkt<T> {
-        let (h, f, lb, ub, a, lo, hi) = self.data();
+        let (h, f, _, _, a, _, _) = self.data();
         let (n, x) = (self.n, self.solution());
         // g = H x + f − Σ u_k n_k.
         let mut stationarity = T::zero();
         let mut primal = T::zero();
-        let limits = |i: usize| if i < n { (lb[i], ub[i]) } else { (lo[i - n], hi[i - n]) };
         let value = |i: usize| if i < n { x[i] } else { dot(&a[(i - n) * n..(i - n + 1) * n], x) };
         for i in 0..n + self.m {
-            let (l, u) = limits(i);
+            let (l, u) = self.limits(i);
             let v = value(i);
             primal = primal.max(l - v).max(v - u);
         }
@@ -877,7 +888,7 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> DenseQ
         let mut complementarity = T::zero();
         for (k, u) in self.active() {
             dual = dual.max(-u);
-            let (l, h) = limits(k / 2);
+            let (l, h) = self.limits(k / 2);
             let v = value(k / 2);
             complementarity = complementarity.max((if k % 2 == 0 { v - l } else { h - v }).abs());
         }

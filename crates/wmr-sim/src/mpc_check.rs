@@ -14,7 +14,6 @@ use crate::runner::{Prepared, RunOptions};
 use clarabel::solver::SolverStatus;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
-use wmr_core::control::mpc::{fault_of, status_code};
 use wmr_core::control::{Command, ControlInput, Controller, Signal};
 use wmr_core::nalgebra::Vector2;
 use wmr_core::qp::{Kkt, QpStatus};
@@ -84,9 +83,10 @@ impl Controller for MpcCheck {
         let t0 = Instant::now();
         let status = qp.solve();
         let time_active_set = t0.elapsed().as_secs_f64();
+        let (solution, iterations, code) = self.core.active_set_solution();
         let qp = self.core.qp();
         let (x, objective) = (qp.solution().to_vec(), qp.objective());
-        let (kkt, active, iterations) = (qp.kkt(), qp.active().count(), qp.iterations());
+        let (kkt, active) = (qp.kkt(), qp.active().count());
         let t1;
         match self.clarabel.as_mut() {
             Some(c) => {
@@ -117,11 +117,7 @@ impl Controller for MpcCheck {
             time_clarabel,
         };
         self.log.lock().unwrap_or_else(|e| e.into_inner()).push(record);
-        let solution = match fault_of(status) {
-            None => Ok((Vector2::new(x[0], x[1]), objective)),
-            Some(f) => Err(f),
-        };
-        self.core.conclude(solution, iterations, status_code(status))
+        self.core.conclude(solution, iterations, code)
     }
 
     fn reset(&mut self) {

@@ -100,9 +100,14 @@ impl<T: Real> Default for MpcConfig<T> {
 }
 
 impl<T: Real> MpcConfig<T> {
-    /// Rows of the QP: `2N` per rate bound.
+    /// Rate bounds configured: 0, 1 or 2 (`a_max`, `alpha_max`).
+    pub const fn rate_bounds(&self) -> usize {
+        self.a_max.is_some() as usize + self.alpha_max.is_some() as usize
+    }
+
+    /// Rows of the QP: `N` (two-sided) per rate bound.
     pub const fn qp_rows(&self) -> usize {
-        self.horizon * (self.a_max.is_some() as usize + self.alpha_max.is_some() as usize)
+        self.horizon * self.rate_bounds()
     }
 }
 
@@ -183,7 +188,7 @@ pub struct Mpc<T: Real, B, I> {
 impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> Mpc<T, B, I> {
     /// Length of the real buffer for `cfg`.
     pub const fn real_len(cfg: &MpcConfig<T>) -> usize {
-        real_len(cfg.horizon, cfg.a_max.is_some() as usize + cfg.alpha_max.is_some() as usize)
+        real_len(cfg.horizon, cfg.rate_bounds())
     }
 
     /// Length of the index buffer for `cfg`.
@@ -265,13 +270,14 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> Mpc<T,
         let e0 = TrackingError::between(&input.pose, &r.pose);
         let solve = self.tick.is_multiple_of(u64::from(self.cfg.solve_every.max(1)));
         self.tick += 1;
-        self.ff = Vector2::new(r.v * real::cos(e0.theta), r.omega);
+        let cos0 = real::cos(e0.theta);
+        self.ff = Vector2::new(r.v * cos0, r.omega);
         if !solve {
             // Between solves: the held feedback u₀ on this tick's feed-forward.
             self.v_c = self.ff - self.u0;
             return Some(Command::Velocity(self.v_c));
         }
-        self.build_qp(&e0, input);
+        self.build_qp(&e0, cos0, input);
         None
     }
 
@@ -299,10 +305,34 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> Mpc<T,
         Command::Velocity(self.v_c)
     }
 
+    /// Solves the QP of [`prepare`](Self::prepare) with the active set: the solution for
+    /// [`conclude`](Self::conclude), the solver's steps and the status code
+    /// ([`status_code`]).
+    pub fn solve_active_set(&mut self) -> (Solution<T>, u32, u8) {
+        self.qp.solve();
+        self.active_set_solution()
+    }
+
+    /// What the last [`DenseQp::solve`] of [`qp`](Self::qp) gave, as
+    /// [`solve_active_set`](Self::solve_active_set) returns it (for a caller that times the
+    /// solve alone).
+    pub fn active_set_solution(&self) -> (Solution<T>, u32, u8) {
+        let status = self.qp.status();
+        let solution = match fault_of(status) {
+            None => {
+                let x = self.qp.solution();
+                Ok((Vector2::new(x[0], x[1]), self.qp.objective()))
+            }
+            Some(f) => Err(f),
+        };
+        (solution, self.qp.iterations(), status_code(status))
+    }
+
     /// Fills `Γ`, `Φ e₀`, `P`, `q`, the bounds and the rows' bounds for this tick.
     // Out of line: keeps the f64 firmware's functions within Thumb-2's pc-relative reach.
     #[inline(never)]
-    fn build_qp(&mut self, e0: &TrackingError<T>, input: &ControlInput<T>) {
+    /// `cos0` is `cos e_θ(0)`, computed once by [`prepare`](Self::prepare).
+    fn build_qp(&mut self, e0: &TrackingError<T>, cos0: T, input: &ControlInput<T>) {
         let p = &self.cfg;
         let n = p.horizon;
         let nu = 2 * n;
@@ -406,7 +436,6 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> Mpc<T,
             d.f[2 * l + 1] = two * ts * lam[cols[1]];
         }
         // Bounds on v_j = c_j − u₁,j, ω_j = ω_{r,j} − u₂,j (c_j = v_{r,j} cos e_θ(0)).
-        let cos0 = real::cos(e0.theta);
         let c = |j: usize| [vr(j) * cos0, wr(j)];
         let lim = [p.v_max, p.omega_max];
         for j in 0..n {
@@ -452,16 +481,8 @@ impl<T: Real, B: AsRef<[T]> + AsMut<[T]>, I: AsRef<[u16]> + AsMut<[u16]>> Contro
         if let Some(held) = self.prepare(input) {
             return held;
         }
-        let status = self.qp.solve();
-        let solution = match fault_of(status) {
-            None => {
-                let x = self.qp.solution();
-                Ok((Vector2::new(x[0], x[1]), self.qp.objective()))
-            }
-            Some(f) => Err(f),
-        };
-        let iterations = self.qp.iterations();
-        self.conclude(solution, iterations, status_code(status))
+        let (solution, iterations, status) = self.solve_active_set();
+        self.conclude(solution, iterations, status)
     }
 
     fn reset(&mut self) {
@@ -541,7 +562,7 @@ mod tests {
         let mut m = mpc(cfg);
         let r = reference();
         let (e0, ci) = input([0.2, -0.3, 0.5], r);
-        m.build_qp(&e0, &ci);
+        m.build_qp(&e0, libm::cos(e0.theta), &ci);
         let n = cfg.horizon;
         let nu = 2 * n;
         let (h, f, ..) = m.qp().data();
@@ -579,13 +600,13 @@ mod tests {
         let mut kept = mpc(cfg);
         let r = reference();
         let (e0, ci) = input([0.2, -0.1, 0.3], r);
-        kept.build_qp(&e0, &ci);
+        kept.build_qp(&e0, libm::cos(e0.theta), &ci);
         let other = RefPoint { omega: 0.31, ..r };
         for (rr, e) in [(r, [0.05, 0.02, -0.1]), (other, [0.05, 0.02, -0.1]), (r, [0.0, 0.1, 0.0])] {
             let (e0, ci) = input(e, rr);
-            kept.build_qp(&e0, &ci);
+            kept.build_qp(&e0, libm::cos(e0.theta), &ci);
             let mut fresh = mpc(cfg);
-            fresh.build_qp(&e0, &ci);
+            fresh.build_qp(&e0, libm::cos(e0.theta), &ci);
             let bits = |m: &HostMpc| {
                 let (h, f, lb, ub, _, lo, hi) = m.qp().data();
                 [h, f, lb, ub, lo, hi].iter().flat_map(|v| v.iter().map(|x| x.to_bits())).collect::<Vec<u64>>()
@@ -602,7 +623,7 @@ mod tests {
         let mut m = mpc(cfg);
         let r = reference();
         let (e0, ci) = input([0.1, 0.2, -0.6], r);
-        m.build_qp(&e0, &ci);
+        m.build_qp(&e0, libm::cos(e0.theta), &ci);
         let (_, _, lb, ub, a, lo, hi) = m.qp().data();
         let c = r.v * libm::cos(e0.theta);
         assert!((ub[0] - (cfg.v_max + c)).abs() < 1e-15 && (lb[0] - (c - cfg.v_max)).abs() < 1e-15);

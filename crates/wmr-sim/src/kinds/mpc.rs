@@ -257,10 +257,10 @@ impl ClarabelQp {
     /// clarabel refuses the data.
     pub fn new(qp: &HostQp, max_iter: u32) -> Option<Self> {
         let n = qp.variables();
-        let (h, f, lb, ub, a, lo, hi) = qp.data();
+        let (h, f, _, _, a, _, _) = qp.data();
         let mut sides = Vec::new();
         for i in 0..n + qp.rows() {
-            let (l, u) = if i < n { (lb[i], ub[i]) } else { (lo[i - n], hi[i - n]) };
+            let (l, u) = qp.limits(i);
             if u.is_finite() {
                 sides.push((i, true));
             }
@@ -315,11 +315,9 @@ impl ClarabelQp {
 
     /// `b` of `qp` for the rows `sides`.
     fn fill_b(sides: &[(usize, bool)], qp: &HostQp, b: &mut Vec<f64>) {
-        let n = qp.variables();
-        let (_, _, lb, ub, _, lo, hi) = qp.data();
         b.clear();
         for &(i, upper) in sides {
-            let (l, u) = if i < n { (lb[i], ub[i]) } else { (lo[i - n], hi[i - n]) };
+            let (l, u) = qp.limits(i);
             b.push(if upper { u } else { -l });
         }
     }
@@ -429,24 +427,13 @@ impl Mpc {
 
 impl Controller for Mpc {
     fn step(&mut self, input: &ControlInput) -> Command {
-        if self.solver == MpcSolver::ActiveSet && !self.log_solve_time {
-            return self.core.step(input);
-        }
         if let Some(held) = self.core.prepare(input) {
             return held;
         }
         let t0 = self.log_solve_time.then(std::time::Instant::now);
         let (solution, iterations, code) = match self.solver {
             MpcSolver::Clarabel => self.solve_clarabel(),
-            MpcSolver::ActiveSet => {
-                let qp = self.core.qp_mut();
-                let status = qp.solve();
-                let out = match core_mpc::fault_of(status) {
-                    None => Ok((Vector2::new(qp.solution()[0], qp.solution()[1]), qp.objective())),
-                    Some(f) => Err(f),
-                };
-                (out, qp.iterations(), core_mpc::status_code(status))
-            }
+            MpcSolver::ActiveSet => self.core.solve_active_set(),
         };
         if let Some(t0) = t0 {
             self.solve_time = t0.elapsed().as_secs_f64();
