@@ -1,4 +1,4 @@
-//! `wmr run`: one scenario, one CSV per controller, and a table of the runs.
+//! `wmr run`: one scenario, one CSV per controller, `metrics.json`, and a table of the runs.
 
 use crate::{progress, show, CliError, Outcome};
 use std::path::Path;
@@ -7,6 +7,9 @@ use wmr_sim::registry::Registry;
 use wmr_sim::run::RunStatus;
 use wmr_sim::runner::{CsvLogs, Prepared, RunOptions};
 use wmr_sim::scenario;
+
+/// Every run's status and metrics at full precision (docs/output.md).
+pub const METRICS_FILE: &str = "metrics.json";
 
 /// The guards a user lifts explicitly: `--allow-large-logs` (logs over 2 GB) and `--allow-long`
 /// (work over the limit of `wmr_sim::work`). `--force` lifts neither.
@@ -60,6 +63,9 @@ pub fn run(
     for rec in records.iter().filter(|r| matches!(r.status, RunStatus::Diverged { .. })) {
         eprintln!("run `{}` {}", show::name(&rec.name), rec.status);
     }
+    let metrics = work.join(METRICS_FILE);
+    wmr_sim::io::write_atomic(&metrics, wmr_sim::runner::metrics_json(&prepared.loaded.scenario.name, &records).as_bytes())
+        .map_err(|e| format!("{}: {e}", metrics.display()))?;
     animation.write(&work, out, &prepared.loaded.scenario.name, &records, quiet)?;
     out_dir.commit()?;
     Ok(if failed { Outcome::RunFailed } else { Outcome::Ok })

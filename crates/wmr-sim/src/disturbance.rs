@@ -79,7 +79,7 @@ impl TorqueTerm {
             }
             TorqueTerm::Sine { a, w, phase, start, end } => {
                 if in_window(gate, *start, *end) {
-                    a * (w * (t - start) + phase).sin()
+                    a * libm::sin(w * (t - start) + phase)
                 } else {
                     Vector2::zeros()
                 }
@@ -91,8 +91,8 @@ impl TorqueTerm {
                 // Each wheel: Σ √(2/K) sin(ω_k t + φ_k) has unit variance (random phases).
                 let mut s = Vector2::<f64>::zeros();
                 for &(w, p_r, p_l) in comps {
-                    s[0] += (w * t + p_r).sin();
-                    s[1] += (w * t + p_l).sin();
+                    s[0] += libm::sin(w * t + p_r);
+                    s[1] += libm::sin(w * t + p_l);
                 }
                 let k = (2.0 / comps.len() as f64).sqrt();
                 Vector2::new(std[0] * k * s[0], std[1] * k * s[1])

@@ -23,12 +23,12 @@
 
 use crate::error::{InputError, InputIssue};
 use crate::identify::Identification;
+use crate::par::*;
 use crate::population::{self, Arm, Front, Role};
 use crate::scenario::{BuiltinSpec, ControllerSpec, LoadedScenario};
 use crate::stats::{self, Claim, Completion, DecidedBy, Describe, Margin, Outcome, PairedInterval};
 use crate::study::{self, StudyError};
 use crate::sweep::{PointResult, Sweep};
-use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 use wmr_core::params::RobotParams;

@@ -173,7 +173,7 @@ impl DormandPrince {
                 }
                 continue;
             }
-            let factor = (0.9 * en.powf(-0.2)).clamp(0.2, 5.0);
+            let factor = (0.9 * libm::pow(en, -0.2)).clamp(0.2, 5.0);
             if en <= 1.0 {
                 stats.accepted += 1;
                 t = if last { t1 } else { t + h };

@@ -86,8 +86,10 @@ pub mod io;
 pub mod kinds;
 pub mod log;
 pub mod metrics;
+#[cfg(feature = "clarabel")]
 pub mod mpc_check;
 pub mod open_loop;
+pub(crate) mod par;
 pub mod population;
 pub mod reference;
 pub(crate) mod reference_spec;

@@ -376,7 +376,7 @@ impl MetricsAccumulator {
         self.rows += 1;
 
         let tau = row.t - self.t0;
-        let ep = row.error[0].hypot(row.error[1]);
+        let ep = libm::hypot(row.error[0], row.error[1]);
         let eth = wrap_angle(row.error[2]);
         let [tr, tl] = row.torque;
         let peak = max_nan(tr.abs(), tl.abs());
@@ -401,7 +401,7 @@ impl MetricsAccumulator {
                 self.nn_seen = true;
                 self.nn_w_max = max_nan(self.nn_w_max, w);
                 self.nn_v_max = max_nan(self.nn_v_max, v);
-                self.nn_z_max = max_nan(self.nn_z_max, w.hypot(v));
+                self.nn_z_max = max_nan(self.nn_z_max, libm::hypot(w, v));
             }
         }
 

@@ -83,6 +83,50 @@ pub struct RunRecord {
     pub csv: Option<PathBuf>,
 }
 
+/// One run's outcome and metrics as `wmr run`'s `metrics.json` lists it ([`metrics_json`]), and
+/// the playground's runs (crate `wmr-web`): every metric at full precision (shortest form that
+/// reads back to the same `f64`; a NaN or undefined metric is `null`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RunSummary {
+    /// Run name.
+    pub name: String,
+    /// Controller kind.
+    pub kind: String,
+    /// `completed` or `diverged` ([`RunStatus::label`]).
+    pub status: String,
+    /// The status as the console prints it: when and in which state a run diverged.
+    pub message: String,
+    /// The metrics over every logged row (up to a divergence).
+    pub metrics: Metrics,
+}
+
+impl RunSummary {
+    /// The summary of a run.
+    pub fn of(r: &RunRecord) -> Self {
+        Self {
+            name: r.name.clone(),
+            kind: r.kind.clone(),
+            status: r.status.label().into(),
+            message: r.status.to_string(),
+            metrics: r.metrics,
+        }
+    }
+}
+
+/// `wmr run`'s `metrics.json`: `{"scenario": NAME, "runs": [RunSummary, …]}`, pretty-printed,
+/// with a final newline.
+pub fn metrics_json(scenario: &str, records: &[RunRecord]) -> String {
+    #[derive(serde::Serialize)]
+    struct File<'a> {
+        scenario: &'a str,
+        runs: Vec<RunSummary>,
+    }
+    let file = File { scenario, runs: records.iter().map(RunSummary::of).collect() };
+    let mut s = serde_json::to_string_pretty(&file).unwrap_or_else(|e| unreachable!("metrics serialise to JSON: {e}"));
+    s.push('\n');
+    s
+}
+
 /// The process-wide stop request of [`request_stop`].
 static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
 

@@ -223,10 +223,10 @@ fn located(file: &str, s: &Samples, e: SplineError) -> SampledError {
 fn check_theta(file: &str, spline: &WaypointSpline, s: &Samples, thetas: &[f64]) -> Result<(), SampledError> {
     for ((&t, &theta), &line) in s.t.iter().zip(thetas).zip(&s.lines) {
         let [xd, yd] = spline.flat(t).d1;
-        if xd.hypot(yd) < THETA_CHECK_MIN_SPEED {
+        if libm::hypot(xd, yd) < THETA_CHECK_MIN_SPEED {
             continue;
         }
-        let heading = yd.atan2(xd);
+        let heading = libm::atan2(yd, xd);
         let diff = wrap_angle(theta - heading);
         if diff.abs() > THETA_TOLERANCE {
             return Err(SampledError::ThetaMismatch { file: file.to_owned(), line, theta, heading, diff });

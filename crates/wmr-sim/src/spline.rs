@@ -345,7 +345,7 @@ impl Reference for WaypointSpline {
 fn heading(f: &FlatOutput, side: f64) -> f64 {
     let nonzero = |v: [f64; 2]| v != [0.0, 0.0];
     let [x, y] = [f.d1, f.d2.map(|a| side * a), f.d3].into_iter().find(|&v| nonzero(v)).unwrap_or([0.0; 2]);
-    y.atan2(x)
+    libm::atan2(y, x)
 }
 
 fn sub(p: [f64; 2], q: [f64; 2]) -> [f64; 2] {

@@ -24,12 +24,12 @@
 use crate::error::{InputError, InputIssue};
 use crate::experiment::{Comparison, Evidence, StudySettings, Verdict};
 use crate::metrics::Metrics;
+use crate::par::*;
 use crate::registry::Registry;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
 use crate::scenario::LoadedScenario;
 use crate::stats::{self, Claim, DecidedBy, Outcome, RunEnd};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use wmr_core::reference::Reference;

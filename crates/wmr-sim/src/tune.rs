@@ -24,10 +24,10 @@ use crate::diag;
 use crate::edit::{get_value, load_relative, locate, overlap_issues, parse_table, scenario_table, schema_problem, set_value, KeyPath};
 use crate::error::{InputError, InputIssue, InputWarning};
 use crate::metrics::Metrics;
+use crate::par::*;
 use crate::registry::Registry;
 use crate::run::RunStatus;
 use crate::runner::{Prepared, RunOptions};
-use rayon::prelude::*;
 use std::path::Path;
 
 /// Built-in example tune files (`crates/wmr-sim/tunes/`), embedded in the binary: `(name, TOML)`.

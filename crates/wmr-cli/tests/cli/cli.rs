@@ -355,3 +355,37 @@ fn unit_slips_are_warned_once_per_file() {
     let o = wmr(&["run", "line", "--out", "out_line", "--quiet"], &dir);
     assert!(warnings(&o).is_empty());
 }
+
+/// `wmr run`'s metrics.json: every run, its status, and metrics that agree with its own CSV
+/// (the largest position error of the rows, the logged time), at full precision.
+#[test]
+fn run_writes_metrics_json() {
+    let dir = tmpdir("metrics-json");
+    let out = wmr(&["run", "line", "--out", "out", "--quiet"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(dir.join("out/metrics.json")).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(m["scenario"], "line");
+    let runs = m["runs"].as_array().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["kinematic_pd", "computed_torque", "nn"]);
+    for r in runs {
+        assert_eq!(r["status"], "completed");
+        let csv = std::fs::read_to_string(dir.join(format!("out/line_{}.csv", r["name"].as_str().unwrap()))).unwrap();
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let (ex, ey, t) = (col("ex_m"), col("ey_m"), col("t_s"));
+        let mut max = 0.0f64;
+        let mut last_t = 0.0;
+        for line in lines {
+            let f: Vec<f64> = line.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+            max = max.max(f[ex].hypot(f[ey]));
+            last_t = f[t];
+        }
+        let metrics = &r["metrics"];
+        assert!((metrics["pos_max_m"].as_f64().unwrap() - max).abs() <= 1e-15 * max, "{} vs {max}", metrics["pos_max_m"]);
+        assert_eq!(metrics["logged_time_s"].as_f64(), Some(last_t));
+        assert!(metrics["settling_time_s"].as_f64().is_some());
+    }
+}

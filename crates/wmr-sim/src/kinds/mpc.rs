@@ -20,11 +20,13 @@
 //! end `Solved`/`AlmostSolved` is a controller fault ([`Controller::fault`]).
 
 use crate::registry::{BuildContext, ControllerKind, Registry};
+#[cfg(feature = "clarabel")]
 use clarabel::algebra::CscMatrix;
+#[cfg(feature = "clarabel")]
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use wmr_core::control::mpc::{self as core_mpc, MpcConfig, Solution};
+use wmr_core::control::mpc::{self as core_mpc, MpcConfig};
 use wmr_core::control::{Command, ControlInput, Controller, Signal};
 use wmr_core::nalgebra::Vector2;
 use wmr_core::params::{check_non_negative, check_positive, Validate, Violation};
@@ -166,6 +168,7 @@ impl Validate for MpcParams {
 /// infeasible, 6 almost dual infeasible, 7 max iterations, 8 max time, 9 numerical error, 10
 /// insufficient progress, 11 callback terminated, 12 solver setup failed (not a clarabel
 /// status).
+#[cfg(feature = "clarabel")]
 pub fn status_code(s: SolverStatus) -> u8 {
     match s {
         SolverStatus::Unsolved => 0,
@@ -188,6 +191,7 @@ pub const STATUS_SETUP_FAILED: u8 = 12;
 
 /// The fault message of a clarabel status that is not a solution (`None` for
 /// Solved/AlmostSolved).
+#[cfg(feature = "clarabel")]
 pub fn fault_of(s: SolverStatus) -> Option<&'static str> {
     Some(match s {
         SolverStatus::Solved | SolverStatus::AlmostSolved => return None,
@@ -218,6 +222,7 @@ pub fn host_mpc(p: &MpcParams, dt: f64) -> HostMpc {
     HostMpc::new(cfg, dt, reals, indices).expect("buffers of the lengths the core asks for")
 }
 
+#[cfg(feature = "clarabel")]
 /// A [`HostQp`] in clarabel's form, `min ½xᵀPx + qᵀx` subject to `Ax + s = b`, `s ≥ 0`: per
 /// bound `i` the rows `+xᵢ ≤ ubᵢ`, `−xᵢ ≤ −lbᵢ`, per row `r` the rows `+a_r x ≤ hi_r`,
 /// `−a_r x ≤ −lo_r`, in that order, a side that is infinite left out. Set up once on a QP's
@@ -232,6 +237,7 @@ pub struct ClarabelQp {
     b: Vec<f64>,
 }
 
+#[cfg(feature = "clarabel")]
 impl fmt::Debug for ClarabelQp {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("ClarabelQp").field("rows", &self.sides.len()).finish_non_exhaustive()
@@ -239,6 +245,7 @@ impl fmt::Debug for ClarabelQp {
 }
 
 /// What a clarabel solve gave.
+#[cfg(feature = "clarabel")]
 #[derive(Clone, Copy, Debug)]
 pub struct ClarabelOutcome<'a> {
     /// Its status.
@@ -251,6 +258,7 @@ pub struct ClarabelOutcome<'a> {
     pub iterations: u32,
 }
 
+#[cfg(feature = "clarabel")]
 impl ClarabelQp {
     /// Sets clarabel up on `qp`'s current data with an iteration limit (its settings as the
     /// `mpc` kind uses them: presolve off, zeros kept, no iterative refinement). `None` if
@@ -361,6 +369,7 @@ const SIGNALS: [Signal; 6] = [
 pub struct Mpc {
     core: HostMpc,
     solver: MpcSolver,
+    #[cfg(feature = "clarabel")]
     clarabel: Option<Box<ClarabelQp>>,
     log_solve_time: bool,
     solve_time: f64,
@@ -372,6 +381,7 @@ impl Clone for Mpc {
         Self {
             core: self.core.clone(),
             solver: self.solver,
+            #[cfg(feature = "clarabel")]
             clarabel: None,
             log_solve_time: self.log_solve_time,
             solve_time: self.solve_time,
@@ -381,19 +391,25 @@ impl Clone for Mpc {
 
 impl fmt::Debug for Mpc {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Mpc")
-            .field("config", self.core.config())
-            .field("solver", &self.solver)
-            .field("clarabel_set_up", &self.clarabel.is_some())
-            .field("v_c", &self.core.velocity_command())
-            .finish_non_exhaustive()
+        let mut d = f.debug_struct("Mpc");
+        d.field("config", self.core.config()).field("solver", &self.solver);
+        #[cfg(feature = "clarabel")]
+        d.field("clarabel_set_up", &self.clarabel.is_some());
+        d.field("v_c", &self.core.velocity_command()).finish_non_exhaustive()
     }
 }
 
 impl Mpc {
     /// An MPC with validated parameters and control period `dt` (s).
     pub fn new(p: &MpcParams, dt: f64) -> Self {
-        Self { core: host_mpc(p, dt), solver: p.solver, clarabel: None, log_solve_time: p.log_solve_time, solve_time: 0.0 }
+        Self {
+            core: host_mpc(p, dt),
+            solver: p.solver,
+            #[cfg(feature = "clarabel")]
+            clarabel: None,
+            log_solve_time: p.log_solve_time,
+            solve_time: 0.0,
+        }
     }
 
     /// The core MPC (its QP of the last solving tick, its configuration).
@@ -403,7 +419,8 @@ impl Mpc {
 
     /// This tick's QP with clarabel; `Err` with the status code and fault if clarabel fails to
     /// set up or to solve.
-    fn solve_clarabel(&mut self) -> (Solution<f64>, u32, u8) {
+    #[cfg(feature = "clarabel")]
+    fn solve_clarabel(&mut self) -> (core_mpc::Solution<f64>, u32, u8) {
         let qp = self.core.qp();
         match self.clarabel.as_mut() {
             Some(c) => {
@@ -432,7 +449,11 @@ impl Controller for Mpc {
         }
         let t0 = self.log_solve_time.then(std::time::Instant::now);
         let (solution, iterations, code) = match self.solver {
+            #[cfg(feature = "clarabel")]
             MpcSolver::Clarabel => self.solve_clarabel(),
+            // Refused when the controller is built (MpcKind::build).
+            #[cfg(not(feature = "clarabel"))]
+            MpcSolver::Clarabel => (Err("MPC: no clarabel in this build"), 0, STATUS_SETUP_FAILED),
             MpcSolver::ActiveSet => self.core.solve_active_set(),
         };
         if let Some(t0) = t0 {
@@ -445,7 +466,10 @@ impl Controller for Mpc {
         // Clarabel's solver goes too: it keeps the equilibration (scaling) of the data of its
         // first tick, so a reused one would not give a fresh controller's bits. The next tick
         // sets up a new one.
-        self.clarabel = None;
+        #[cfg(feature = "clarabel")]
+        {
+            self.clarabel = None;
+        }
         self.core.reset();
         self.solve_time = 0.0;
     }
@@ -490,6 +514,15 @@ impl ControllerKind for MpcKind {
     }
 
     fn build(&self, params: &MpcParams, ctx: &BuildContext<'_>) -> Result<Mpc, String> {
+        if cfg!(not(feature = "clarabel")) && params.solver == MpcSolver::Clarabel {
+            return Err("solver = \"clarabel\": this build of wmr has no clarabel (wmr-sim's feature `clarabel`, off in the \
+                        browser's build): use \"active_set\""
+                .into());
+        }
+        // WebAssembly in a browser has no std clock (`Instant::now` would abort the run).
+        if cfg!(target_family = "wasm") && params.log_solve_time {
+            return Err("log_solve_time = true: this build (WebAssembly) has no clock to time solves with".into());
+        }
         Ok(Mpc::new(params, ctx.control_period))
     }
 }

@@ -5,7 +5,7 @@ use super::{PointResult, Sweep, DEFAULT_CHUNK, FORMAT_VERSION};
 use crate::error::InputError;
 use crate::io::csv_field;
 use crate::metrics::{Metrics, METRICS_COUNT};
-use rayon::prelude::*;
+use crate::par::*;
 use std::fmt::Write as _;
 use std::fs::{self, File};
 use std::io::{self, BufRead, BufWriter, Seek, SeekFrom, Write};
@@ -77,7 +77,8 @@ impl std::fmt::Display for Shard {
 pub struct RunConfig {
     /// Which points.
     pub shard: Shard,
-    /// Worker threads (0: rayon's default, `RAYON_NUM_THREADS` or the number of cores).
+    /// Worker threads (0: rayon's default, `RAYON_NUM_THREADS` or the number of cores; one, the
+    /// caller's, without the `parallel` feature).
     pub threads: usize,
     /// Points per chunk (rows of a chunk are held in memory, then written and flushed).
     pub chunk: usize,
@@ -277,10 +278,7 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
         }
     };
     let mut w = BufWriter::with_capacity(1 << 16, file);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.threads)
-        .build()
-        .map_err(|e| SweepError::Io { path: partial.clone(), source: io::Error::other(e) })?;
+    let pool = Pool::new(cfg.threads).map_err(|e| SweepError::Io { path: partial.clone(), source: io::Error::other(e) })?;
     let chunk = cfg.chunk.max(1) as u64;
     progress(done, total);
     let finished = std::sync::atomic::AtomicU64::new(done);
@@ -312,6 +310,8 @@ pub fn run_to_file(sweep: &Sweep, path: &Path, cfg: &RunConfig, progress: &(dyn 
     f.sync_all().map_err(io_err(&partial))?;
     crate::io::check_destination(path).map_err(io_err(path))?;
     fs::rename(&partial, path).map_err(io_err(path))?;
+    // std's File has no Drop on wasm32-unknown-unknown (which has no files): clippy's lint there.
+    #[allow(clippy::drop_non_drop)]
     drop(f); // releases the lock, after the rename
     Ok(RunReport { path: path.to_path_buf(), points: total, already_done: done, was_complete: false })
 }
