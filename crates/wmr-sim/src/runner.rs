@@ -83,11 +83,12 @@ pub struct RunRecord {
     pub csv: Option<PathBuf>,
 }
 
-/// One run's outcome and metrics as `wmr run`'s `metrics.json` lists it ([`metrics_json`]), and
-/// the playground's runs (crate `wmr-web`): every metric at full precision (shortest form that
-/// reads back to the same `f64`; a NaN or undefined metric is `null`).
+/// One run's entry in `wmr run`'s `metrics.json` ([`metrics_json`]) and in the playground's
+/// replies (crate `wmr-web`): its name, outcome and metrics, every metric at full precision
+/// (serialised as the shortest form that reads back to the same `f64`; a NaN or undefined
+/// metric is `null`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct RunSummary {
+pub struct RunEntry {
     /// Run name.
     pub name: String,
     /// Controller kind.
@@ -100,7 +101,7 @@ pub struct RunSummary {
     pub metrics: Metrics,
 }
 
-impl RunSummary {
+impl RunEntry {
     /// The summary of a run.
     pub fn of(r: &RunRecord) -> Self {
         Self {
@@ -113,15 +114,15 @@ impl RunSummary {
     }
 }
 
-/// `wmr run`'s `metrics.json`: `{"scenario": NAME, "runs": [RunSummary, …]}`, pretty-printed,
+/// `wmr run`'s `metrics.json`: `{"scenario": NAME, "runs": [RunEntry, …]}`, pretty-printed,
 /// with a final newline.
 pub fn metrics_json(scenario: &str, records: &[RunRecord]) -> String {
     #[derive(serde::Serialize)]
     struct File<'a> {
         scenario: &'a str,
-        runs: Vec<RunSummary>,
+        runs: Vec<RunEntry>,
     }
-    let file = File { scenario, runs: records.iter().map(RunSummary::of).collect() };
+    let file = File { scenario, runs: records.iter().map(RunEntry::of).collect() };
     let mut s = serde_json::to_string_pretty(&file).unwrap_or_else(|e| unreachable!("metrics serialise to JSON: {e}"));
     s.push('\n');
     s

@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use wmr_sim::edit::{get_value, parse_table, scenario_table, set_value, KeyPath, TomlValue};
 use wmr_sim::registry::Registry;
-use wmr_sim::runner::{Prepared, RunOptions, RunSummary};
+use wmr_sim::runner::{Prepared, RunEntry, RunOptions};
 use wmr_sim::scenario::{self, LoadedScenario, BUILTIN};
 
 #[cfg(target_family = "wasm")]
@@ -278,7 +278,7 @@ pub struct RunInfo {
     /// Name, kind, status and metrics: an entry of `wmr run`'s `metrics.json`, serialised by
     /// the same code.
     #[serde(flatten)]
-    pub summary: RunSummary,
+    pub entry: RunEntry,
     /// Plant (RK4) steps simulated: `logged_time / plant_step`, rounded.
     pub plant_steps: u64,
     /// Curves for the page.
@@ -561,7 +561,7 @@ pub fn run(source: &Source, settings: &Settings, keep: usize) -> Result<RunReply
         runs.push(RunInfo {
             series: series(&rec),
             plant_steps: (rec.metrics.logged_time_s / plant_step).round() as u64,
-            summary: RunSummary::of(&rec),
+            entry: RunEntry::of(&rec),
         });
     }
     Ok(RunReply { ok: true, scenario: text, name, runs, warnings })

@@ -219,6 +219,18 @@ try {
   if (pageErr !== cliErr) fail(`the page's message for a bad file is not the CLI's:\n  page: ${pageErr}\n  CLI:  ${cliErr}`);
   else check(`a bad scenario file gets the CLI's message: ${pageErr.split("\n")[0].slice(0, 100)}…`);
 
+  // A run that diverges: the table says so, and the message says when and in which state.
+  const slow = 'name = "slow"\n[simulation]\nmax_speed = 0.2\n[[controller]]\nkind = "computed_torque"\n';
+  await page.$eval("#toml", (t, text) => { t.value = text; }, slow);
+  n = await runs();
+  await page.click("#run-file");
+  await waitRun(n);
+  const status = await page.$eval("#table tbody tr", (tr) => [tr.className, tr.children[1].textContent]);
+  const note = await page.$eval("#warnings", (p) => p.textContent);
+  if (status[0] !== "diverged" || status[1] !== "diverged" || !/diverged at t = .* exceeds simulation\.max_speed = 0\.2 m\/s/.test(note)) {
+    fail(`a diverging run is not shown as such: row ${status}, note ${note}`);
+  } else check("a diverged run is marked in the table, with when and why below it");
+
   // A screenshot for people to look at: study_eight, the seed's three, mid-playback.
   await open("#s=study_eight");
   await page.$eval("#time", (s) => { s.value = String(Math.round(Number(s.max) * 0.6)); s.dispatchEvent(new Event("input")); });

@@ -2,7 +2,7 @@
 //! run is `wmr run`'s, and bad input gets a message, never a panic.
 
 use serde_json::{json, Value};
-use wmr_sim::runner::{Prepared, RunOptions, RunSummary};
+use wmr_sim::runner::{Prepared, RunEntry, RunOptions};
 use wmr_web::{apply, handle, load, Payload, Settings, Source};
 
 fn call(request: Value) -> Value {
@@ -19,7 +19,7 @@ fn a_run_is_the_runner_s_number_for_number() {
     let loaded = wmr_sim::scenario::builtin("line").unwrap().unwrap();
     let p = Prepared::new(loaded).unwrap();
     let expected: Vec<Value> = (0..p.controllers.len())
-        .map(|i| serde_json::to_value(RunSummary::of(&p.run_with_progress(i, &RunOptions::default(), &|_| {}).unwrap())).unwrap())
+        .map(|i| serde_json::to_value(RunEntry::of(&p.run_with_progress(i, &RunOptions::default(), &|_| {}).unwrap())).unwrap())
         .collect();
     let reply = call(json!({"op": "run", "builtin": "line"}));
     assert_eq!(reply["ok"], true, "{reply}");
@@ -150,6 +150,21 @@ fn bad_input_gets_a_message() {
         let reply: Value = serde_json::from_str(&handle(junk)).unwrap();
         assert_eq!(reply["ok"], false, "{junk}");
     }
+}
+
+#[test]
+fn a_diverged_run_says_when_and_in_which_state() {
+    // A speed bound below the reference's 0.5 m/s: the run must stop, and say so.
+    let text = "name = \"slow\"\n[simulation]\nmax_speed = 0.2\n[[controller]]\nkind = \"computed_torque\"\n";
+    let reply = call(json!({"op": "run", "toml": text}));
+    assert_eq!(reply["ok"], true, "{reply}");
+    let r = &reply["runs"][0];
+    assert_eq!(r["status"], "diverged");
+    let m = r["message"].as_str().unwrap();
+    assert!(m.starts_with("diverged at t = ") && m.contains("exceeds simulation.max_speed = 0.2 m/s"), "{m}");
+    let logged = r["metrics"]["logged_time_s"].as_f64().unwrap();
+    assert!(logged > 0.0 && logged < 20.0, "{logged}");
+    assert_eq!(r["plant_steps"].as_f64().unwrap(), (logged / 0.001).round());
 }
 
 #[test]
