@@ -403,8 +403,13 @@ fn gains_of(entry: &toml::Table, prefix: &str, out: &mut Vec<GainInfo>) {
     }
 }
 
-fn entry_name(entry: &toml::Table) -> String {
-    entry.get("name").or_else(|| entry.get("kind")).and_then(TomlValue::as_str).unwrap_or("").to_string()
+/// The run name and kind of each controller entry ([`ControllerSpec::name`], `kind`), in the
+/// order of the full table's `controller` array ([`scenario_table`] lists
+/// [`LoadedScenario::controllers`]).
+///
+/// [`ControllerSpec::name`]: wmr_sim::scenario::ControllerSpec::name
+fn names_and_kinds(loaded: &LoadedScenario) -> Vec<(String, String)> {
+    loaded.controllers().iter().map(|c| (c.name().to_string(), c.kind().to_string())).collect()
 }
 
 fn controller_entries(table: &toml::Table) -> &[TomlValue] {
@@ -416,11 +421,13 @@ pub fn describe(loaded: &LoadedScenario) -> Result<DescribeReply, String> {
     let table = scenario_table(loaded).map_err(|e| e.to_string())?;
     let controllers = controller_entries(&table)
         .iter()
-        .filter_map(TomlValue::as_table)
-        .map(|e| {
+        .zip(names_and_kinds(loaded))
+        .map(|(e, (name, kind))| {
             let mut gains = Vec::new();
-            gains_of(e, "", &mut gains);
-            ControllerInfo { name: entry_name(e), kind: e.get("kind").and_then(TomlValue::as_str).unwrap_or("").to_string(), gains }
+            if let Some(e) = e.as_table() {
+                gains_of(e, "", &mut gains);
+            }
+            ControllerInfo { name, kind, gains }
         })
         .collect();
     let s = &loaded.scenario;
@@ -460,18 +467,20 @@ fn finite(what: &str, v: f64, at_least: Option<f64>) -> Result<f64, String> {
 /// fields.
 pub fn apply(loaded: &LoadedScenario, s: &Settings) -> Result<toml::Table, String> {
     let mut table = scenario_table(loaded).map_err(|e| e.to_string())?;
+    // The entries' names and kinds, kept in step with the table's `controller` array.
+    let mut names = names_and_kinds(loaded);
     if let Some(keep) = &s.controllers {
-        let entries = controller_entries(&table).to_vec();
-        let names: Vec<String> = entries.iter().filter_map(TomlValue::as_table).map(entry_name).collect();
-        if let Some(unknown) = keep.iter().find(|k| !names.contains(k)) {
-            let all: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+        if let Some(unknown) = keep.iter().find(|k| !names.iter().any(|(n, _)| n == *k)) {
+            let all: Vec<String> = names.iter().map(|(n, _)| format!("`{n}`")).collect();
             return Err(format!("setting `controllers`: `{unknown}` is not a controller of the scenario: one of {}", all.join(", ")));
         }
         if keep.is_empty() {
             return Err("setting `controllers`: expected at least one controller".into());
         }
-        let kept: Vec<TomlValue> = entries.into_iter().zip(&names).filter(|(_, n)| keep.contains(n)).map(|(e, _)| e).collect();
+        let (kept, kept_names): (Vec<TomlValue>, Vec<(String, String)>) =
+            controller_entries(&table).iter().cloned().zip(names).filter(|(_, (n, _))| keep.contains(n)).unzip();
         table.insert("controller".into(), TomlValue::Array(kept));
+        names = kept_names;
     }
     if let Some(p) = s.payload {
         let mp = finite("payload.mass", p.mass, Some(0.0))?;
@@ -494,11 +503,6 @@ pub fn apply(loaded: &LoadedScenario, s: &Settings) -> Result<toml::Table, Strin
     if !s.disturbances {
         table.remove("disturbance");
     }
-    let names: Vec<(String, String)> = controller_entries(&table)
-        .iter()
-        .filter_map(TomlValue::as_table)
-        .map(|e| (entry_name(e), e.get("kind").and_then(TomlValue::as_str).unwrap_or("").to_string()))
-        .collect();
     if !s.learning {
         for (i, (_, kind)) in names.iter().enumerate() {
             if kind == "nn" {
